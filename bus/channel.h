@@ -1,0 +1,82 @@
+// One channel interface over several backends (Zephyr's CAN API style).
+//
+//   socketcan:IFACE          kernel CAN_RAW on IFACE (vcan0, can0, ...)
+//   embedded:BUS             vcanoid's userspace bus named BUS, reached through
+//                            the bus daemon socket (see embedded_bus.h)
+//   embedded:BUS@PATH        the same, with an explicit daemon socket PATH
+//
+// Semantics follow SocketCAN: every frame sent on a bus reaches every other
+// channel on it; the sender does not receive its own frames unless
+// `receive_own` is set; receive filters are ID/mask pairs ((id & mask) ==
+// (filter.id & mask), optionally inverted), and an empty list passes all.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "bus/frame.h"
+
+namespace vcanoid::bus {
+
+// Errors a channel call can return, with stable numbers.
+enum class ChannelError : uint8_t {
+  kOk = 0,
+  kTimeout = 1,        // receive: nothing arrived within the timeout
+  kNoBufferSpace = 2,  // send: the node's TX queue is full (ENOBUFS); retry later
+  kInvalidFrame = 3,   // send: validate() refused the frame
+  kDisconnected = 4,   // the bus or interface went away
+  kNotSupported = 5,   // e.g. an FD frame on a classic-only bus
+  kIo = 6,             // any other system error (errno is kept in last_errno())
+};
+const char* to_string(ChannelError e);
+
+struct Filter {
+  uint32_t id = 0;
+  uint32_t mask = 0;
+  bool inverted = false;
+};
+
+struct ChannelOptions {
+  std::string node_name = "node";   // shown in bus statistics and daemon logs
+  bool receive_own = false;         // CAN_RAW_RECV_OWN_MSGS
+  bool fd = true;                   // CAN_RAW_FD_FRAMES
+  std::vector<Filter> filters;      // empty: receive everything
+  uint32_t error_mask = 0;          // CAN_RAW_ERR_FILTER; 0 = no error frames
+  // When set, received frames are stamped with this clock (virtual time in
+  // lockstep) instead of the backend's own timestamp source.
+  std::function<int64_t()> time_source;
+};
+
+class Channel {
+ public:
+  virtual ~Channel() = default;
+  Channel() = default;
+  Channel(const Channel&) = delete;
+  Channel& operator=(const Channel&) = delete;
+
+  // Queues one frame for transmission. Never blocks.
+  virtual ChannelError send(const Frame& frame) = 0;
+  // Receives one frame. timeout_ns: 0 polls, < 0 waits forever.
+  virtual ChannelError receive(Frame& out, int64_t timeout_ns) = 0;
+  virtual ChannelError set_filters(std::span<const Filter> filters) = 0;
+  // A file descriptor that becomes readable when receive() would not block.
+  virtual int fd() const = 0;
+  // The spec the channel was opened with, e.g. "embedded:leg_l".
+  virtual const std::string& spec() const = 0;
+  // errno of the last kIo error.
+  virtual int last_errno() const = 0;
+};
+
+// Opens a channel from a spec (see top of file). Throws std::runtime_error
+// with a message that names the spec and what to do, e.g. when a SocketCAN
+// interface does not exist or the kernel has no CAN support.
+std::unique_ptr<Channel> open_channel(const std::string& spec, const ChannelOptions& options);
+
+// True when the kernel supports AF_CAN sockets at all.
+bool kernel_has_can();
+
+}  // namespace vcanoid::bus

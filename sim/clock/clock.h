@@ -1,0 +1,137 @@
+// The lockstep clock: vcanoid-sim owns virtual time and hands it out in ticks.
+//
+// Every process that takes part in lockstep (joints, host, bus daemon,
+// recorders) connects to the clock socket, a Unix SOCK_SEQPACKET socket, and
+// then loops: wait_tick() -> do one tick of work -> done(). The server sends a
+// tick to every participant and waits for all their replies before it sends
+// the next one, so each participant costs one wake-up per tick.
+//
+// A tick has two phases, run by the server in order:
+//   1. joints, host and observers get Tick{index, time_ns}. Joints also get
+//      their plant inputs (encoder angle, temperature) and answer with their
+//      motor torque. Frames they send on the embedded bus during this phase
+//      are queued in the bus daemon's socket.
+//   2. bus daemons get Tick{index, time_ns, next_time_ns}: they simulate the
+//      bus over [time_ns, next_time_ns) and deliver the frames whose
+//      transmission ends in that window, then answer.
+// Frames delivered in phase 2 of tick k are read by participants in phase 1
+// of tick k+1. Because every step waits on the one before it, the result does
+// not depend on the OS scheduler: the same inputs give the same trace.
+#pragma once
+
+#include <sys/types.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace vcanoid::clock {
+
+enum class Role : uint32_t { kJoint = 1, kHost = 2, kBus = 3, kObserver = 4 };
+const char* to_string(Role r);
+
+// Plant link, sim -> joint. The joint's HAL turns these into sensor readings.
+struct PlantIn {
+  double position_rad = 0.0;   // joint angle at the output shaft
+  double temperature_C = 25.0; // motor winding temperature
+};
+// Plant link, joint -> sim.
+struct PlantOut {
+  double torque_Nm = 0.0;      // motor torque at the output shaft
+};
+
+struct Tick {
+  uint64_t index = 0;
+  int64_t time_ns = 0;       // virtual time at the start of this tick
+  int64_t next_time_ns = 0;  // virtual time at the start of the next tick
+  PlantIn plant;
+};
+
+// Default clock socket: $VCANOID_CLOCK, else $VCANOID_RUN_DIR/clock.sock.
+// Returns "" when neither is set.
+std::string default_clock_path();
+
+// Participant side. Not thread-safe; one per process is the usual case.
+class ClockClient {
+ public:
+  // Connects and registers `name` with `role`. Throws std::runtime_error that
+  // names the socket path and the reason (refused, duplicate name, ...).
+  ClockClient(const std::string& path, Role role, const std::string& name);
+  ~ClockClient();
+  ClockClient(const ClockClient&) = delete;
+  ClockClient& operator=(const ClockClient&) = delete;
+
+  // Blocks until the next tick. Returns false when the clock has ended
+  // (the sim stopped or went away); the participant should then exit.
+  bool wait_tick(Tick& tick);
+  // Ends this participant's part of the current tick.
+  void done(const PlantOut& out = {});
+
+  int64_t now_ns() const { return now_ns_; }
+  int64_t period_ns() const { return period_ns_; }
+  int fd() const { return fd_; }
+
+ private:
+  int fd_ = -1;
+  int64_t now_ns_ = 0;
+  int64_t period_ns_ = 0;
+  uint64_t index_ = 0;
+};
+
+// Server side, used by vcanoid-sim.
+class ClockServer {
+ public:
+  struct Participant {
+    std::string name;
+    Role role = Role::kObserver;
+    pid_t pid = -1;
+    int fd = -1;
+    bool alive = true;
+    std::string left_reason;  // why it left, once !alive
+    PlantIn in;               // set by the sim before tick()
+    PlantOut out;             // valid after tick()
+  };
+
+  // Listens on `path` (an existing socket file is replaced).
+  ClockServer(const std::string& path, int64_t period_ns);
+  ~ClockServer();
+  ClockServer(const ClockServer&) = delete;
+  ClockServer& operator=(const ClockServer&) = delete;
+
+  // Accepts participants until every name in `names` has joined. Throws
+  // with the missing names after `timeout_ms` of wall time.
+  void wait_for(const std::vector<std::string>& names, int timeout_ms);
+  // Accepts any participants waiting to join, without blocking. Late joiners
+  // (tools, recorders) take part from the next tick on.
+  void accept_pending();
+
+  // Runs one whole tick (both phases). A participant that disconnects or
+  // does not answer within `answer_timeout_ms` is dropped and reported
+  // through participants()[i].alive / left_reason.
+  void tick(uint64_t index, int64_t time_ns, int64_t next_time_ns);
+
+  // Sends SIGKILL to a participant's process (fault injection) and drops it.
+  // Returns false when no live participant has that name.
+  bool kill(const std::string& name);
+
+  std::vector<Participant>& participants() { return participants_; }
+  // Index of a live participant by name, or -1.
+  int find(const std::string& name) const;
+  // Names of participants that left since the last call (for logging).
+  std::vector<std::string> take_departures();
+
+  int answer_timeout_ms = 20000;
+
+ private:
+  void accept_one(int fd);
+  void drop(Participant& p, const std::string& reason);
+  void run_phase(uint64_t index, int64_t time_ns, int64_t next_time_ns, bool bus_phase);
+
+  std::string path_;
+  int listen_fd_ = -1;
+  int64_t period_ns_;
+  std::vector<Participant> participants_;
+  std::vector<std::string> departures_;
+};
+
+}  // namespace vcanoid::clock
