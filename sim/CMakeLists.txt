@@ -1,1 +1,1 @@
-# sim component targets
+add_subdirectory(clock)

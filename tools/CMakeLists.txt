@@ -1,0 +1,1 @@
+# vcanoid CLI (see tools/cli)
