@@ -1,0 +1,301 @@
+#include "sim/robot/robot_description.h"
+
+#include <unistd.h>
+
+#include <console_bridge/console.h>
+#include <urdf_model/model.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include <cerrno>
+#include <climits>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+namespace vcanoid::robot {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+[[noreturn]] void fail(const std::string& file, const std::string& what) {
+  throw std::runtime_error(file + ": " + what);
+}
+
+std::string read_file(const std::string& path, const std::string& what) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(path, "cannot open " + what + ": " + std::strerror(errno));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) fail(path, "cannot read " + what);
+  return ss.str();
+}
+
+// Collects urdfdom's console_bridge messages while one parse runs, so they
+// go into the exception instead of onto stderr.
+class CapturingHandler : public console_bridge::OutputHandler {
+ public:
+  void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_WARN) {
+      if (!text_.empty()) text_ += "; ";
+      text_ += text;
+    }
+  }
+  const std::string& text() const { return text_; }
+
+ private:
+  std::string text_;
+};
+
+// Line number (1-based) of a byte offset in text.
+size_t line_of(const std::string& text, size_t byte) {
+  size_t line = 1;
+  for (size_t i = 0; i < byte && i < text.size(); ++i) {
+    if (text[i] == '\n') ++line;
+  }
+  return line;
+}
+
+const json& require(const json& obj, const char* key, const std::string& file, const std::string& where) {
+  auto it = obj.find(key);
+  if (it == obj.end()) fail(file, where + ": missing field \"" + key + "\"");
+  return *it;
+}
+
+double number(const json& obj, const char* key, const std::string& file, const std::string& where) {
+  const json& v = require(obj, key, file, where);
+  if (!v.is_number()) fail(file, where + ": field \"" + key + "\" must be a number, got " + v.dump());
+  double d = v.get<double>();
+  if (!std::isfinite(d)) fail(file, where + ": field \"" + key + "\" is not finite");
+  return d;
+}
+
+double positive_number(const json& obj, const char* key, const std::string& file, const std::string& where) {
+  double d = number(obj, key, file, where);
+  if (!(d > 0.0)) fail(file, where + ": field \"" + key + "\" must be > 0, got " + std::to_string(d));
+  return d;
+}
+
+std::string string_field(const json& obj, const char* key, const std::string& file, const std::string& where) {
+  const json& v = require(obj, key, file, where);
+  if (!v.is_string()) fail(file, where + ": field \"" + key + "\" must be a string, got " + v.dump());
+  std::string s = v.get<std::string>();
+  if (s.empty()) fail(file, where + ": field \"" + key + "\" is empty");
+  return s;
+}
+
+const char* joint_type_name(int type) {
+  switch (type) {
+    case urdf::Joint::REVOLUTE: return "revolute";
+    case urdf::Joint::CONTINUOUS: return "continuous";
+    case urdf::Joint::PRISMATIC: return "prismatic";
+    case urdf::Joint::FLOATING: return "floating";
+    case urdf::Joint::PLANAR: return "planar";
+    case urdf::Joint::FIXED: return "fixed";
+    default: return "unknown";
+  }
+}
+
+std::string exe_dir() {
+  char buf[PATH_MAX];
+  ssize_t n = ::readlink("/proc/self/exe", buf, sizeof(buf) - 1);
+  if (n <= 0) return {};
+  buf[n] = '\0';
+  return fs::path(buf).parent_path().string();
+}
+
+}  // namespace
+
+const JointConfig* RobotDescription::find_joint(std::string_view n) const {
+  for (const auto& j : joints) {
+    if (j.name == n) return &j;
+  }
+  return nullptr;
+}
+
+const BusConfig* RobotDescription::find_bus(std::string_view n) const {
+  for (const auto& b : buses) {
+    if (b.name == n) return &b;
+  }
+  return nullptr;
+}
+
+int RobotDescription::joint_index(std::string_view n) const {
+  for (size_t i = 0; i < joints.size(); ++i) {
+    if (joints[i].name == n) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+double RobotDescription::pose_angle_rad(std::string_view pose, std::string_view joint) const {
+  auto it = poses.find(std::string(pose));
+  if (it == poses.end()) {
+    std::string known;
+    for (const auto& [k, v] : poses) known += (known.empty() ? "" : ", ") + k;
+    throw std::runtime_error(path + ": unknown pose \"" + std::string(pose) + "\" (known: " + known + ")");
+  }
+  auto jt = it->second.find(std::string(joint));
+  return jt == it->second.end() ? 0.0 : jt->second;
+}
+
+std::shared_ptr<urdf::ModelInterface> parse_urdf_file(const std::string& path) {
+  std::string xml = read_file(path, "URDF");
+  // console_bridge's handler is process-global.
+  static std::mutex mutex;
+  std::lock_guard<std::mutex> lock(mutex);
+  CapturingHandler handler;
+  console_bridge::useOutputHandler(&handler);
+  urdf::ModelInterfaceSharedPtr model;
+  try {
+    model = urdf::parseURDF(xml);
+  } catch (const std::exception& e) {
+    console_bridge::restorePreviousOutputHandler();
+    fail(path, std::string("invalid URDF: ") + e.what());
+  }
+  console_bridge::restorePreviousOutputHandler();
+  if (!model) {
+    fail(path, "invalid URDF: " + (handler.text().empty() ? std::string("urdfdom rejected it") : handler.text()));
+  }
+  return model;
+}
+
+RobotDescription load_robot(const std::string& json_path) {
+  const std::string& file = json_path;
+  std::string text = read_file(file, "robot description");
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::parse_error& e) {
+    fail(file + ":" + std::to_string(line_of(text, e.byte > 0 ? e.byte - 1 : 0)), std::string("bad JSON: ") + e.what());
+  }
+  if (!doc.is_object()) fail(file, "top level must be a JSON object");
+
+  RobotDescription r;
+  r.path = json_path;
+  r.name = string_field(doc, "name", file, "robot");
+  std::string urdf_rel = string_field(doc, "urdf", file, "robot");
+  fs::path up(urdf_rel);
+  r.urdf_path = up.is_absolute() ? up.string() : (fs::path(json_path).parent_path() / up).lexically_normal().string();
+  r.control_rate_hz = positive_number(doc, "control_rate_hz", file, "robot");
+  r.command_rate_hz = positive_number(doc, "command_rate_hz", file, "robot");
+  r.state_rate_hz = positive_number(doc, "state_rate_hz", file, "robot");
+  r.heartbeat_rate_hz = positive_number(doc, "heartbeat_rate_hz", file, "robot");
+
+  const json& buses = require(doc, "buses", file, "robot");
+  if (!buses.is_array() || buses.empty()) fail(file, "\"buses\" must be a non-empty array");
+  for (size_t i = 0; i < buses.size(); ++i) {
+    const json& b = buses[i];
+    std::string where = "buses[" + std::to_string(i) + "]";
+    if (!b.is_object()) fail(file, where + " must be an object");
+    BusConfig bc;
+    bc.name = string_field(b, "name", file, where);
+    where += " (\"" + bc.name + "\")";
+    if (r.find_bus(bc.name)) fail(file, where + ": bus name used twice");
+    double br = positive_number(b, "bitrate", file, where);
+    if (br > 1e9 || br != std::floor(br)) fail(file, where + ": bitrate must be an integer bit/s");
+    bc.bitrate = static_cast<uint32_t>(br);
+    bc.data_bitrate = bc.bitrate;
+    if (b.contains("data_bitrate")) {
+      double dbr = positive_number(b, "data_bitrate", file, where);
+      if (dbr > 1e9 || dbr != std::floor(dbr)) fail(file, where + ": data_bitrate must be an integer bit/s");
+      bc.data_bitrate = static_cast<uint32_t>(dbr);
+    }
+    if (b.contains("fd")) {
+      if (!b["fd"].is_boolean()) fail(file, where + ": field \"fd\" must be true or false");
+      bc.fd = b["fd"].get<bool>();
+    }
+    r.buses.push_back(bc);
+  }
+
+  auto model = parse_urdf_file(r.urdf_path);
+
+  const json& joints = require(doc, "joints", file, "robot");
+  if (!joints.is_array() || joints.empty()) fail(file, "\"joints\" must be a non-empty array");
+  std::set<std::pair<std::string, int>> used_nodes;
+  for (size_t i = 0; i < joints.size(); ++i) {
+    const json& j = joints[i];
+    std::string where = "joints[" + std::to_string(i) + "]";
+    if (!j.is_object()) fail(file, where + " must be an object");
+    JointConfig jc;
+    jc.name = string_field(j, "name", file, where);
+    where += " (\"" + jc.name + "\")";
+    if (r.find_joint(jc.name)) fail(file, where + ": joint listed twice");
+    jc.bus = string_field(j, "bus", file, where);
+    if (!r.find_bus(jc.bus)) fail(file, where + ": unknown bus \"" + jc.bus + "\"");
+    double node = number(j, "node", file, where);
+    if (node != std::floor(node) || node < 1 || node > 63) {
+      fail(file, where + ": node id " + require(j, "node", file, where).dump() + " is outside 1..63");
+    }
+    jc.node = static_cast<uint8_t>(node);
+    if (!used_nodes.insert({jc.bus, jc.node}).second) {
+      fail(file, where + ": node id " + std::to_string(jc.node) + " is used twice on bus \"" + jc.bus + "\"");
+    }
+    jc.kp_Nm_rad = number(j, "kp", file, where);
+    jc.kd_Nm_s_rad = number(j, "kd", file, where);
+    if (jc.kp_Nm_rad < 0 || jc.kd_Nm_s_rad < 0) fail(file, where + ": kp and kd must be >= 0");
+
+    auto uj = model->getJoint(jc.name);
+    if (!uj) fail(file, where + ": joint \"" + jc.name + "\" is not in " + r.urdf_path);
+    if (uj->type != urdf::Joint::REVOLUTE) {
+      fail(file, where + ": joint \"" + jc.name + "\" is " + joint_type_name(uj->type) + " in " + r.urdf_path +
+                     ", not revolute");
+    }
+    if (!uj->limits) fail(r.urdf_path, "revolute joint \"" + jc.name + "\" has no <limit>");
+    jc.lower_rad = uj->limits->lower;
+    jc.upper_rad = uj->limits->upper;
+    jc.velocity_limit_rad_s = uj->limits->velocity;
+    jc.effort_limit_Nm = uj->limits->effort;
+    if (!(jc.lower_rad < jc.upper_rad)) {
+      fail(r.urdf_path, "joint \"" + jc.name + "\": <limit> lower must be below upper");
+    }
+    if (!(jc.effort_limit_Nm > 0) || !(jc.velocity_limit_rad_s > 0)) {
+      fail(r.urdf_path, "joint \"" + jc.name + "\": <limit> effort and velocity must be > 0");
+    }
+    r.joints.push_back(jc);
+  }
+
+  if (doc.contains("poses")) {
+    const json& poses = doc["poses"];
+    if (!poses.is_object()) fail(file, "\"poses\" must be an object of pose name -> {joint: angle}");
+    for (const auto& [pname, pose] : poses.items()) {
+      std::string where = "pose \"" + pname + "\"";
+      if (!pose.is_object()) fail(file, where + " must be an object of joint name -> angle");
+      auto& out = r.poses[pname];
+      for (const auto& [jname, v] : pose.items()) {
+        const JointConfig* jc = r.find_joint(jname);
+        if (!jc) fail(file, where + ": unknown joint \"" + jname + "\"");
+        if (!v.is_number()) fail(file, where + ": angle of \"" + jname + "\" must be a number");
+        double a = v.get<double>();
+        if (!(a >= jc->lower_rad && a <= jc->upper_rad)) {
+          std::ostringstream ss;
+          ss << where << ": " << jname << " = " << a << " rad is outside its limits [" << jc->lower_rad << ", "
+             << jc->upper_rad << "]";
+          fail(file, ss.str());
+        }
+        out[jname] = a;
+      }
+    }
+  }
+  return r;
+}
+
+std::string default_robot_path() {
+  if (const char* env = std::getenv("VCANOID_ROBOT"); env && *env) return env;
+  const std::string rel = "models/vcanoid_humanoid/robot.json";
+  std::string dir = exe_dir();
+  if (!dir.empty()) {
+    fs::path installed = fs::path(dir) / ".." / "share" / "vcanoid" / rel;
+    std::error_code ec;
+    if (fs::exists(installed, ec)) return installed.lexically_normal().string();
+  }
+  return std::string(VCANOID_SOURCE_DIR) + "/sim/" + rel;
+}
+
+}  // namespace vcanoid::robot

@@ -1,0 +1,83 @@
+// The robot description: which joints exist, on which bus and node each sits,
+// its PD gains, its limits, and named poses.
+//
+// A robot is a JSON file (schema: docs/robot.md) next to a URDF. The JSON says
+// how the robot is wired (buses, node ids, gains, rates); the URDF says what
+// the body is (links, joints, limits). Limits are read from the URDF so that
+// the two files never disagree. The host, the launcher and the simulator all
+// read the robot through load_robot(), so this library links urdfdom but not
+// Simbody.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace urdf {
+class ModelInterface;
+}
+
+namespace vcanoid::robot {
+
+struct BusConfig {
+  std::string name;
+  uint32_t bitrate = 1000000;       // arbitration (nominal) bit rate, bit/s
+  uint32_t data_bitrate = 1000000;  // CAN FD data-phase bit rate, bit/s
+  bool fd = false;
+};
+
+struct JointConfig {
+  std::string name;  // URDF joint name; also the joint's clock participant name
+  std::string bus;   // BusConfig::name
+  uint8_t node = 0;  // node id on that bus, 1..63
+  double kp_Nm_rad = 0.0;
+  double kd_Nm_s_rad = 0.0;
+  // From the URDF <limit>.
+  double lower_rad = 0.0;
+  double upper_rad = 0.0;
+  double velocity_limit_rad_s = 0.0;
+  double effort_limit_Nm = 0.0;
+};
+
+struct RobotDescription {
+  std::string name;
+  std::string path;       // the robot.json this was loaded from
+  std::string urdf_path;  // absolute, or relative to the working directory
+  double control_rate_hz = 1000.0;
+  double command_rate_hz = 500.0;
+  double state_rate_hz = 500.0;
+  double heartbeat_rate_hz = 20.0;
+  std::vector<BusConfig> buses;
+  std::vector<JointConfig> joints;  // in robot.json order
+  // pose name -> joint name -> angle. Joints a pose does not name are at 0.
+  std::map<std::string, std::map<std::string, double>> poses;
+
+  const JointConfig* find_joint(std::string_view name) const;  // nullptr if unknown
+  const BusConfig* find_bus(std::string_view name) const;      // nullptr if unknown
+  // Index into joints, or -1.
+  int joint_index(std::string_view name) const;
+  // Angle of `joint` in pose `pose` (0 when the pose omits it). Throws
+  // std::runtime_error when the pose is unknown.
+  double pose_angle_rad(std::string_view pose, std::string_view joint) const;
+};
+
+// Loads and validates a robot.json and its URDF. Throws std::runtime_error
+// naming the file and the problem: missing file, bad JSON (with line), a
+// missing or mistyped field, a joint that is not a revolute joint of the
+// URDF, a node id outside 1..63 or used twice on one bus, an unknown bus, a
+// pose naming an unknown joint or an angle outside the joint's limits, or an
+// invalid URDF (urdfdom's message plus the file).
+RobotDescription load_robot(const std::string& json_path);
+
+// $VCANOID_ROBOT if set, else the installed humanoid robot.json if present,
+// else the one in the source tree.
+std::string default_robot_path();
+
+// Parses a URDF file with urdfdom. Throws std::runtime_error naming the file
+// and carrying urdfdom's own error messages (which it would otherwise print).
+std::shared_ptr<urdf::ModelInterface> parse_urdf_file(const std::string& path);
+
+}  // namespace vcanoid::robot

@@ -1,0 +1,244 @@
+#include "sim/robot/robot_description.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace vcanoid::robot {
+namespace {
+
+namespace fs = std::filesystem;
+
+const char* kUrdf = R"(<?xml version="1.0"?>
+<robot name="two">
+  <link name="base">
+    <inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+  </link>
+  <link name="arm">
+    <inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+  </link>
+  <link name="tip">
+    <inertial><mass value="0.1"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial>
+  </link>
+  <joint name="shoulder" type="revolute">
+    <parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
+    <limit lower="-1.5" upper="1.0" effort="20" velocity="8"/>
+  </joint>
+  <joint name="weld" type="fixed">
+    <parent link="arm"/><child link="tip"/>
+  </joint>
+</robot>
+)";
+
+const char* kGoodJson = R"({
+  "name": "two", "urdf": "two.urdf",
+  "control_rate_hz": 1000, "command_rate_hz": 500, "state_rate_hz": 500, "heartbeat_rate_hz": 20,
+  "buses": [{"name": "b0", "bitrate": 1000000, "data_bitrate": 5000000, "fd": true}],
+  "joints": [{"name": "shoulder", "bus": "b0", "node": 1, "kp": 10, "kd": 0.5}],
+  "poses": {"up": {"shoulder": 0.5}}
+})";
+
+class TempDir : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char tmpl[] = "/tmp/vcanoid_robot_test.XXXXXX";
+    ASSERT_NE(::mkdtemp(tmpl), nullptr);
+    dir_ = tmpl;
+    write("two.urdf", kUrdf);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  std::string write(const std::string& name, const std::string& text) {
+    std::string p = dir_ + "/" + name;
+    std::ofstream(p) << text;
+    return p;
+  }
+  // Loads `json` and returns the exception message ("" if it loaded).
+  std::string load_error(const std::string& json) {
+    std::string p = write("robot.json", json);
+    try {
+      load_robot(p);
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    return "";
+  }
+  static std::string replace(std::string s, const std::string& from, const std::string& to) {
+    size_t at = s.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) s.replace(at, from.size(), to);
+    return s;
+  }
+  std::string dir_;
+};
+
+using RobotDescriptionTest = TempDir;
+
+TEST_F(RobotDescriptionTest, MissingFileNamesTheFile) {
+  std::string p = dir_ + "/nope.json";
+  try {
+    load_robot(p);
+    FAIL() << "loaded a missing file";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(RobotDescriptionTest, BadJsonNamesFileAndLine) {
+  std::string bad = "{\n  \"name\": \"x\",\n  \"urdf\": oops\n}\n";
+  std::string msg = load_error(bad);
+  EXPECT_NE(msg.find(dir_ + "/robot.json:3"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("bad JSON"), std::string::npos) << msg;
+}
+
+TEST_F(RobotDescriptionTest, MissingFieldIsNamed) {
+  std::string msg = load_error(replace(kGoodJson, "\"state_rate_hz\": 500,", ""));
+  EXPECT_NE(msg.find("state_rate_hz"), std::string::npos) << msg;
+}
+
+TEST_F(RobotDescriptionTest, JointNotInUrdf) {
+  std::string msg = load_error(replace(kGoodJson, "\"name\": \"shoulder\"", "\"name\": \"elbow\""));
+  EXPECT_NE(msg.find("\"elbow\" is not in"), std::string::npos) << msg;
+}
+
+TEST_F(RobotDescriptionTest, JointNotRevolute) {
+  std::string msg = load_error(replace(kGoodJson, "\"name\": \"shoulder\"", "\"name\": \"weld\""));
+  EXPECT_NE(msg.find("is fixed"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("not revolute"), std::string::npos) << msg;
+}
+
+TEST_F(RobotDescriptionTest, NodeIdOutOfRange) {
+  for (const char* node : {"0", "64", "1.5", "-3"}) {
+    std::string msg = load_error(replace(kGoodJson, "\"node\": 1", std::string("\"node\": ") + node));
+    EXPECT_NE(msg.find("outside 1..63"), std::string::npos) << node << ": " << msg;
+  }
+}
+
+TEST_F(RobotDescriptionTest, DuplicateNodeOnOneBus) {
+  std::string urdf = replace(kUrdf, "<joint name=\"weld\" type=\"fixed\">\n    <parent link=\"arm\"/><child link=\"tip\"/>",
+                             "<joint name=\"wrist\" type=\"revolute\">\n    <parent link=\"arm\"/><child link=\"tip\"/>"
+                             "<limit lower=\"-1\" upper=\"1\" effort=\"5\" velocity=\"5\"/>");
+  write("two.urdf", urdf);
+  std::string two = replace(kGoodJson, "\"kd\": 0.5}", "\"kd\": 0.5}, {\"name\": \"wrist\", \"bus\": \"b0\", \"node\": 1, \"kp\": 1, \"kd\": 0}");
+  std::string msg = load_error(two);
+  EXPECT_NE(msg.find("used twice on bus \"b0\""), std::string::npos) << msg;
+  // The same node id on another bus is fine.
+  std::string other = replace(two, "\"fd\": true}]", "\"fd\": true}, {\"name\": \"b1\", \"bitrate\": 500000}]");
+  other = replace(other, "\"bus\": \"b0\", \"node\": 1, \"kp\": 1", "\"bus\": \"b1\", \"node\": 1, \"kp\": 1");
+  EXPECT_EQ(load_error(other), "");
+}
+
+TEST_F(RobotDescriptionTest, UnknownBus) {
+  std::string msg = load_error(replace(kGoodJson, "\"bus\": \"b0\"", "\"bus\": \"b9\""));
+  EXPECT_NE(msg.find("unknown bus \"b9\""), std::string::npos) << msg;
+}
+
+TEST_F(RobotDescriptionTest, PoseWithUnknownJoint) {
+  std::string msg = load_error(replace(kGoodJson, "{\"shoulder\": 0.5}", "{\"knee\": 0.5}"));
+  EXPECT_NE(msg.find("pose \"up\": unknown joint \"knee\""), std::string::npos) << msg;
+}
+
+TEST_F(RobotDescriptionTest, PoseOutsideLimits) {
+  std::string msg = load_error(replace(kGoodJson, "{\"shoulder\": 0.5}", "{\"shoulder\": 1.2}"));
+  EXPECT_NE(msg.find("outside its limits"), std::string::npos) << msg;
+}
+
+TEST_F(RobotDescriptionTest, InvalidUrdfCarriesUrdfdomMessageAndFile) {
+  write("two.urdf", "<robot name=\"x\"><link name=\"a\"/><link name=\"a\"/></robot>");
+  std::string msg = load_error(kGoodJson);
+  EXPECT_NE(msg.find(dir_ + "/two.urdf"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("invalid URDF"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("not unique"), std::string::npos) << msg;  // urdfdom's own words
+}
+
+TEST_F(RobotDescriptionTest, UrdfThatIsNotXml) {
+  write("two.urdf", "this is not xml");
+  std::string msg = load_error(kGoodJson);
+  EXPECT_NE(msg.find("invalid URDF"), std::string::npos) << msg;
+}
+
+TEST_F(RobotDescriptionTest, MissingUrdfFile) {
+  fs::remove(dir_ + "/two.urdf");
+  std::string msg = load_error(kGoodJson);
+  EXPECT_NE(msg.find(dir_ + "/two.urdf"), std::string::npos) << msg;
+}
+
+TEST_F(RobotDescriptionTest, GoodFileLoadsWithUrdfLimits) {
+  std::string p = write("robot.json", kGoodJson);
+  RobotDescription r = load_robot(p);
+  EXPECT_EQ(r.name, "two");
+  EXPECT_EQ(r.path, p);
+  EXPECT_EQ(r.urdf_path, dir_ + "/two.urdf");
+  ASSERT_EQ(r.joints.size(), 1u);
+  const JointConfig* j = r.find_joint("shoulder");
+  ASSERT_NE(j, nullptr);
+  EXPECT_EQ(j->node, 1);
+  EXPECT_DOUBLE_EQ(j->kp_Nm_rad, 10);
+  EXPECT_DOUBLE_EQ(j->kd_Nm_s_rad, 0.5);
+  EXPECT_DOUBLE_EQ(j->lower_rad, -1.5);
+  EXPECT_DOUBLE_EQ(j->upper_rad, 1.0);
+  EXPECT_DOUBLE_EQ(j->effort_limit_Nm, 20);
+  EXPECT_DOUBLE_EQ(j->velocity_limit_rad_s, 8);
+  EXPECT_EQ(r.find_joint("nope"), nullptr);
+  const BusConfig* b = r.find_bus("b0");
+  ASSERT_NE(b, nullptr);
+  EXPECT_EQ(b->bitrate, 1000000u);
+  EXPECT_EQ(b->data_bitrate, 5000000u);
+  EXPECT_TRUE(b->fd);
+  EXPECT_EQ(r.find_bus("nope"), nullptr);
+  EXPECT_DOUBLE_EQ(r.pose_angle_rad("up", "shoulder"), 0.5);
+  EXPECT_THROW(r.pose_angle_rad("down", "shoulder"), std::runtime_error);
+}
+
+TEST(Humanoid, LoadsWith23JointsOn4Buses) {
+  RobotDescription r = load_robot(std::string(VCANOID_SOURCE_DIR) + "/sim/models/vcanoid_humanoid/robot.json");
+  EXPECT_EQ(r.name, "vcanoid_humanoid");
+  ASSERT_EQ(r.joints.size(), 23u);
+  ASSERT_EQ(r.buses.size(), 4u);
+  for (const char* side : {"left", "right"}) {
+    for (const char* j : {"hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll"}) {
+      EXPECT_NE(r.find_joint(std::string(side) + "_" + j), nullptr) << side << "_" << j;
+    }
+    for (const char* j : {"shoulder_pitch", "shoulder_roll", "elbow", "wrist"}) {
+      EXPECT_NE(r.find_joint(std::string(side) + "_" + j), nullptr) << side << "_" << j;
+    }
+  }
+  for (const char* j : {"torso_yaw", "neck_yaw", "head_pitch"}) EXPECT_NE(r.find_joint(j), nullptr) << j;
+  EXPECT_EQ(r.find_joint("left_hip_yaw")->bus, "leg_l");
+  EXPECT_EQ(r.find_joint("left_ankle_roll")->node, 6);
+  EXPECT_EQ(r.find_joint("torso_yaw")->bus, "arm_l");
+  EXPECT_EQ(r.find_joint("torso_yaw")->node, 5);
+  EXPECT_EQ(r.find_joint("head_pitch")->bus, "arm_r");
+  EXPECT_EQ(r.find_joint("head_pitch")->node, 6);
+  ASSERT_TRUE(r.poses.count("stand"));
+  ASSERT_TRUE(r.poses.count("zero"));
+  EXPECT_GT(r.pose_angle_rad("stand", "left_knee"), 0.0);
+  // Feet flat: hip pitch + knee + ankle pitch = 0.
+  for (const char* side : {"left_", "right_"}) {
+    std::string s = side;
+    EXPECT_NEAR(r.pose_angle_rad("stand", s + "hip_pitch") + r.pose_angle_rad("stand", s + "knee") +
+                    r.pose_angle_rad("stand", s + "ankle_pitch"),
+                0.0, 1e-12);
+  }
+  for (const auto& j : r.joints) {
+    EXPECT_GT(j.effort_limit_Nm, 0) << j.name;
+    EXPECT_GT(j.kp_Nm_rad, 0) << j.name;
+  }
+}
+
+TEST(Humanoid, DefaultPathHonoursEnvironment) {
+  ::setenv("VCANOID_ROBOT", "/some/where/robot.json", 1);
+  EXPECT_EQ(default_robot_path(), "/some/where/robot.json");
+  ::unsetenv("VCANOID_ROBOT");
+  RobotDescription r = load_robot(default_robot_path());
+  EXPECT_EQ(r.joints.size(), 23u);
+}
+
+}  // namespace
+}  // namespace vcanoid::robot
