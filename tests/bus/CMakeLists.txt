@@ -1,2 +1,3 @@
 # bus component tests
 vcanoid_add_test(frame_test SOURCES frame_test.cc LIBS vcanoid_frame LABELS unit)
+vcanoid_add_test(bit_timing_test SOURCES bit_timing_test.cc LIBS vcanoid_bit_timing LABELS unit)
