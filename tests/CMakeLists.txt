@@ -16,7 +16,7 @@ function(vcanoid_add_test name)
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABELS}")
 endfunction()
 
-foreach(component bus dbc firmware sim host hil vcan tools)
+foreach(component bus clock dbc firmware sim host hil vcan tools)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt")
     add_subdirectory(${component})
   endif()

@@ -6,6 +6,7 @@
 namespace vcanoid::cli {
 
 int cmd_up(int argc, char** argv);     // bring the whole robot up (launcher.h)
+int cmd_trace(int argc, char** argv);  // trace record
 int cmd_vcan(int argc, char** argv);   // create/remove kernel vcan interfaces
 int cmd_bench(int argc, char** argv);  // benchmarks that print figures
 

@@ -1,0 +1,109 @@
+// vcanoid-joint: the motor-controller firmware image, one process per joint.
+#include <csignal>
+#include <cstdio>
+#include <exception>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "bus/channel.h"
+#include "firmware/core/joint_firmware.h"
+#include "firmware/platform/sim_hal.h"
+#include "sim/clock/clock.h"
+
+namespace {
+
+using vcanoid::firmware::Config;
+using vcanoid::firmware::ConfigError;
+using vcanoid::firmware::SafeAction;
+
+const char* to_string(ConfigError e) {
+  switch (e) {
+    case ConfigError::kOk: return "ok";
+    case ConfigError::kBadNodeId: return "node id must be 1..63";
+    case ConfigError::kBadPeriod: return "periods must be positive and no shorter than the control period";
+    case ConfigError::kBadLimits: return "limits are inconsistent (min >= max, or a limit <= 0)";
+    case ConfigError::kBadEncoder: return "encoder counts per revolution must be >= 16";
+  }
+  return "unknown";
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"vcanoid-joint: motor-controller firmware for one joint.\n"
+               "Runs in lockstep with vcanoid-sim (the --clock socket), talks CAN on --can."};
+  Config c;
+  std::string name, can_spec, clock_path = vcanoid::clock::default_clock_path();
+  int node = 0;
+  double control_rate_hz = 1000, state_rate_hz = 500, heartbeat_rate_hz = 20, watchdog_ms = 20;
+  std::string watchdog_action = "damping";
+  app.add_option("--name", name, "joint name (the clock participant name)")->required();
+  app.add_option("--node", node, "CAN node id, 1..63")->required();
+  app.add_option("--can", can_spec, "CAN channel: embedded:BUS or socketcan:IFACE")->required();
+  app.add_option("--clock", clock_path, "lockstep clock socket (default $VCANOID_RUN_DIR/clock.sock)");
+  app.add_option("--torque-limit", c.torque_limit_Nm, "torque limit, N.m")->required();
+  app.add_option("--pos-min", c.position_min_rad, "lower soft position limit, rad")->required();
+  app.add_option("--pos-max", c.position_max_rad, "upper soft position limit, rad")->required();
+  app.add_option("--vel-limit", c.velocity_limit_rad_s, "velocity limit, rad/s")->required();
+  app.add_option("--control-rate", control_rate_hz, "control loop rate, Hz")->capture_default_str();
+  app.add_option("--state-rate", state_rate_hz, "JOINT_STATE rate, Hz")->capture_default_str();
+  app.add_option("--heartbeat-rate", heartbeat_rate_hz, "heartbeat rate, Hz")->capture_default_str();
+  app.add_option("--watchdog-ms", watchdog_ms, "command timeout, ms")->capture_default_str();
+  app.add_option("--watchdog-action", watchdog_action, "what the watchdog does: damping, off or hold")
+      ->check(CLI::IsMember({"damping", "off", "hold"}))->capture_default_str();
+  app.add_option("--damping", c.damping_Nm_s_rad, "safe-state damping, N.m.s/rad")->capture_default_str();
+  app.add_option("--encoder-cpr", c.encoder_counts_per_rev, "encoder counts per revolution")->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (node < 1 || node > 63) {
+    std::fprintf(stderr, "vcanoid-joint %s: --node %d: node id must be 1..63\n", name.c_str(), node);
+    return 2;
+  }
+  c.node_id = static_cast<uint8_t>(node);
+  c.control_period_s = 1.0 / control_rate_hz;
+  c.state_period_s = 1.0 / state_rate_hz;
+  c.heartbeat_period_s = 1.0 / heartbeat_rate_hz;
+  c.watchdog_timeout_s = watchdog_ms * 1e-3;
+  c.watchdog_action = watchdog_action == "off"    ? SafeAction::kTorqueOff
+                      : watchdog_action == "hold" ? SafeAction::kHold
+                                                  : SafeAction::kDamping;
+  if (ConfigError e = vcanoid::firmware::validate(c); e != ConfigError::kOk) {
+    std::fprintf(stderr, "vcanoid-joint %s: bad configuration: %s\n", name.c_str(), to_string(e));
+    return 2;
+  }
+
+  vcanoid::bus::ChannelOptions opts;
+  opts.node_name = name;
+  const uint32_t exact = vcanoid::bus::kSffMask | vcanoid::bus::kEffFlag | vcanoid::bus::kRtrFlag;
+  using namespace vcanoid::protocol;
+  opts.filters = {{Estop::kId, exact, false},
+                  {TimeSync::kId, exact, false},
+                  {Nmt::kId, exact, false},
+                  {JointCmd::id(c.node_id), exact, false}};
+  auto can = vcanoid::bus::open_channel(can_spec, opts);
+  vcanoid::clock::ClockClient clock(clock_path, vcanoid::clock::Role::kJoint, name);
+  vcanoid::firmware::SimHal hal(*can, c.encoder_counts_per_rev);
+  vcanoid::firmware::JointFirmware<vcanoid::firmware::SimHal> fw(hal, c);
+
+  vcanoid::clock::Tick tick;
+  while (clock.wait_tick(tick)) {
+    hal.begin_tick(tick);
+    fw.step();
+    clock.done({hal.motor_torque_Nm()});
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::signal(SIGPIPE, SIG_IGN);
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vcanoid-joint: %s\n", e.what());
+    return 1;
+  }
+}

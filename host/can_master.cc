@@ -1,0 +1,215 @@
+#include "host/can_master.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+#include "dbc/vcanoid_protocol.h"
+
+namespace vcanoid::host {
+namespace {
+
+namespace p = vcanoid::protocol;
+
+constexpr int kStateOperational = static_cast<int>(p::JointStateState::kOperational);
+constexpr int kStatePreOperational = static_cast<int>(p::JointStateState::kPreOperational);
+
+template <class Msg>
+bus::Frame make(const Msg& m, uint32_t id) {
+  bus::Frame f;
+  f.can_id = id;
+  f.len = Msg::kLength;
+  f.flags = Msg::kFd ? (bus::kFdf | bus::kBrs) : 0;
+  p::encode(m, f.data, sizeof(f.data));
+  return f;
+}
+
+}  // namespace
+
+CanMaster::CanMaster(const robot::RobotDescription& robot, SafetySupervisor& safety,
+                     std::vector<bus::Channel*> channels, MasterConfig config)
+    : robot_(robot), safety_(safety), channels_(std::move(channels)), config_(config) {
+  if (channels_.size() != robot.buses.size()) {
+    throw std::runtime_error("CAN master: " + std::to_string(channels_.size()) + " channels for " +
+                             std::to_string(robot.buses.size()) + " buses");
+  }
+  by_node_.assign(robot.buses.size(), std::vector<int>(64, -1));
+  for (const auto& jc : robot.joints) {
+    JointView j;
+    for (size_t b = 0; b < robot.buses.size(); ++b) {
+      if (robot.buses[b].name == jc.bus) j.bus = b;
+    }
+    j.name = jc.name;
+    j.node = jc.node;
+    j.state_rx = e2e::E2EReceiver(static_cast<int64_t>(50e9 / robot.state_rate_hz));
+    by_node_[j.bus][jc.node] = static_cast<int>(joints_.size());
+    joints_.push_back(std::move(j));
+  }
+  command_ticks_ = std::max<uint32_t>(1, static_cast<uint32_t>(std::lround(robot.control_rate_hz / robot.command_rate_hz)));
+}
+
+void CanMaster::event(const std::string& msg) {
+  if (on_event) on_event(msg);
+}
+
+void CanMaster::send(size_t bus, const bus::Frame& f) {
+  if (channels_[bus]->send(f) != bus::ChannelError::kOk) ++tx_errors_;
+}
+
+void CanMaster::on_frame(size_t bus, const bus::Frame& f, int64_t now_ns) {
+  if (f.is_error() || f.is_rtr() || f.is_extended() || bus >= by_node_.size()) return;
+  const uint32_t id = f.id();
+  auto joint_for = [&](uint32_t base) -> JointView* {
+    if (id <= base || id > base + 63) return nullptr;
+    int idx = by_node_[bus][id - base];
+    return idx < 0 ? nullptr : &joints_[static_cast<size_t>(idx)];
+  };
+  if (JointView* j = joint_for(p::Heartbeat::kId)) {
+    p::Heartbeat hb;
+    if (p::decode(f.data, f.len, hb) != p::CodecStatus::kOk) return;
+    if (!j->seen) event("found " + j->name + " (" + robot_.buses[bus].name + " node " + std::to_string(j->node) + ")");
+    j->seen = true;
+    j->state = hb.state;
+    j->last_heartbeat_ns = now_ns;
+    return;
+  }
+  if (JointView* j = joint_for(p::JointState::kId)) {
+    handle_state(*j, f, now_ns);
+  }
+}
+
+void CanMaster::handle_state(JointView& j, const bus::Frame& f, int64_t now_ns) {
+  p::JointState s;
+  if (p::decode(f.data, f.len, s) != p::CodecStatus::kOk) return;
+  if (s.e2e_crc != e2e::e2e_crc(f.id(), f.data, f.len)) {
+    j.state_rx.check(f.id(), f.data, f.len, s.e2e_counter, now_ns);  // counted as a rejection
+    return;
+  }
+  if (j.state_rx.check(f.id(), f.data, f.len, s.e2e_counter, now_ns) != e2e::E2EStatus::kOk) return;
+  j.have_state = true;
+  j.state = s.state;
+  j.position_rad = s.position_rad;
+  j.velocity_rad_s = s.velocity_rad_s;
+  j.torque_Nm = s.torque_Nm;
+  j.temperature_C = s.temperature_degC;
+  j.fault_code = s.fault_code;
+  j.watchdog = s.status_watchdog;
+  j.limit = s.status_limit;
+  j.torque_limited = s.status_torque_limited;
+  j.estop = s.status_estop;
+  if (j.state != kStateOperational) j.setpoint_valid = false;
+}
+
+bool CanMaster::set_goal(int joint_index, double position_rad) {
+  if (joint_index < 0 || joint_index >= static_cast<int>(joints_.size())) return false;
+  JointView& j = joints_[static_cast<size_t>(joint_index)];
+  if (!j.setpoint_valid) return false;
+  j.goal_rad = position_rad;
+  return true;
+}
+
+void CanMaster::reset_all(int64_t now_ns) {
+  p::Nmt nmt;
+  nmt.command = static_cast<uint8_t>(p::NmtCommand::kResetNode);
+  nmt.node = 0;
+  for (size_t b = 0; b < channels_.size(); ++b) send(b, make(nmt, p::Nmt::kId));
+  for (auto& j : joints_) {
+    j.setpoint_valid = false;
+    j.last_nmt_ns = now_ns;
+  }
+  estop_announced_ = false;
+}
+
+bool CanMaster::all_operational() const {
+  return std::all_of(joints_.begin(), joints_.end(),
+                     [](const JointView& j) { return j.seen && j.state == kStateOperational; });
+}
+
+void CanMaster::tick(int64_t now_ns) {
+  const int64_t hb_timeout_ns =
+      static_cast<int64_t>(config_.heartbeat_timeout_periods * 1e9 / robot_.heartbeat_rate_hz);
+  for (auto& j : joints_) {
+    if (j.seen && now_ns - j.last_heartbeat_ns > hb_timeout_ns && !safety_.estopped()) {
+      safety_.trigger_estop("heartbeat lost from " + j.name + " (" + robot_.buses[j.bus].name + " node " +
+                            std::to_string(j.node) + ")");
+    }
+  }
+
+  if (safety_.estopped()) {
+    if (!estop_announced_) {
+      event("EMERGENCY STOP: " + safety_.estop_reason());
+      estop_announced_ = true;
+    }
+    if (now_ns - last_estop_tx_ns_ >= static_cast<int64_t>(config_.estop_repeat_s * 1e9)) {
+      p::Estop e;
+      e.active = 1;
+      e.category = static_cast<uint8_t>(config_.estop_category);
+      for (size_t b = 0; b < channels_.size(); ++b) {
+        bus::Frame f;
+        f.can_id = p::Estop::kId;
+        f.len = p::Estop::kLength;
+        f.flags = p::Estop::kFd ? (bus::kFdf | bus::kBrs) : 0;
+        p::encode_e2e(e, p::Estop::kId, estop_counter_, f.data, sizeof(f.data));
+        send(b, f);
+      }
+      estop_counter_ = (estop_counter_ + 1) & 0x0F;
+      last_estop_tx_ns_ = now_ns;
+    }
+    ++tick_count_;
+    return;
+  }
+
+  for (size_t i = 0; i < joints_.size(); ++i) {
+    JointView& j = joints_[i];
+    if (!j.seen) continue;
+    if (j.state == kStatePreOperational && now_ns - j.last_nmt_ns >= 100'000'000) {
+      p::Nmt nmt;
+      nmt.command = static_cast<uint8_t>(p::NmtCommand::kStart);
+      nmt.node = j.node;
+      send(j.bus, make(nmt, p::Nmt::kId));
+      j.last_nmt_ns = now_ns;
+    }
+    if (j.state == kStateOperational && j.have_state && !j.setpoint_valid) {
+      // Take over from where the joint is, so that nothing jumps.
+      j.setpoint_valid = true;
+      j.goal_rad = j.setpoint_rad = j.position_rad;
+      j.setpoint_velocity_rad_s = 0;
+    }
+    if (j.state == kStateOperational && j.setpoint_valid && (tick_count_ + j.node) % command_ticks_ == 0) {
+      stream_command(i, j);
+    }
+  }
+  ++tick_count_;
+}
+
+void CanMaster::stream_command(size_t index, JointView& j) {
+  const robot::JointConfig& jc = robot_.joints[index];
+  const double dt = 1.0 / robot_.command_rate_hz;
+  const double vmax = std::min(config_.ramp_velocity_rad_s, jc.velocity_limit_rad_s);
+  const double err = j.goal_rad - j.setpoint_rad;
+  const double step = std::clamp(err, -vmax * dt, vmax * dt);
+  j.setpoint_rad += step;
+  j.setpoint_velocity_rad_s = std::fabs(err) > vmax * dt ? step / dt : 0.0;
+
+  const double torque_limit = std::min(jc.effort_limit_Nm, 255.0);
+  if (!safety_.admit(static_cast<int>(index), j.setpoint_rad, j.setpoint_velocity_rad_s, std::floor(torque_limit))) {
+    return;
+  }
+  p::JointCmd c;
+  c.mode = 1;  // position
+  c.position_rad = j.setpoint_rad;
+  c.velocity_rad_s = j.setpoint_velocity_rad_s;
+  c.kp_Nm_rad = jc.kp_Nm_rad;
+  c.kd_Nm_s_rad = jc.kd_Nm_s_rad;
+  c.torque_limit_Nm = static_cast<uint8_t>(std::floor(torque_limit));
+  bus::Frame f;
+  f.can_id = p::JointCmd::id(j.node);
+  f.len = p::JointCmd::kLength;
+  f.flags = p::JointCmd::kFd ? (bus::kFdf | bus::kBrs) : 0;
+  if (p::encode_e2e(c, f.can_id, j.cmd_counter, f.data, sizeof(f.data)) == p::CodecStatus::kOutOfRange) return;
+  j.cmd_counter = (j.cmd_counter + 1) & 0x0F;
+  send(j.bus, f);
+}
+
+}  // namespace vcanoid::host

@@ -1,0 +1,91 @@
+// The CAN master: finds the joints by their heartbeats, brings them to
+// operational, streams their commands and tracks their states.
+//
+// It is driven by the host's tick: on_frame() for every received frame, then
+// tick() once per control period. All motion goes through the
+// SafetySupervisor: targets are checked before set_target() is called, and
+// every command frame passes SafetySupervisor::admit() before it is sent.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "bus/channel.h"
+#include "dbc/e2e.h"
+#include "host/safety_supervisor.h"
+#include "sim/robot/robot_description.h"
+
+namespace vcanoid::host {
+
+// What the master knows of one joint.
+struct JointView {
+  std::string name;
+  size_t bus = 0;           // index into the robot's buses
+  uint8_t node = 0;
+  bool seen = false;        // a heartbeat has arrived
+  int state = -1;           // firmware state (JOINT_STATE.STATE values), -1 unknown
+  int64_t last_heartbeat_ns = 0;
+  bool have_state = false;  // a valid JOINT_STATE has arrived
+  double position_rad = 0, velocity_rad_s = 0, torque_Nm = 0, temperature_C = 0;
+  uint8_t fault_code = 0;
+  bool watchdog = false, limit = false, torque_limited = false, estop = false;
+  // Motion: goal from the operator, setpoint ramping towards it.
+  bool setpoint_valid = false;
+  double goal_rad = 0, setpoint_rad = 0, setpoint_velocity_rad_s = 0;
+  e2e::E2EReceiver state_rx{100'000'000};
+  uint8_t cmd_counter = 0;
+  int64_t last_nmt_ns = -1'000'000'000;
+};
+
+struct MasterConfig {
+  double ramp_velocity_rad_s = 1.5;  // setpoints move towards goals no faster than this
+  double heartbeat_timeout_periods = 3.0;
+  int estop_category = 1;            // IEC 60204-1 category sent on e-stop
+  double estop_repeat_s = 0.01;
+};
+
+class CanMaster {
+ public:
+  // `channels[i]` is the channel of robot.buses[i]; not owned.
+  CanMaster(const robot::RobotDescription& robot, SafetySupervisor& safety, std::vector<bus::Channel*> channels,
+            MasterConfig config = {});
+
+  void on_frame(size_t bus, const bus::Frame& frame, int64_t now_ns);
+  void tick(int64_t now_ns);
+
+  // Sets a goal the supervisor has approved. Returns false when the joint
+  // has no valid setpoint yet (not operational).
+  bool set_goal(int joint_index, double position_rad);
+  // Sends NMT RESET_NODE to every node and forgets setpoints.
+  void reset_all(int64_t now_ns);
+
+  bool all_operational() const;
+  const std::vector<JointView>& joints() const { return joints_; }
+  // Messages for the operator (heartbeat lost, e-stop sent, ...).
+  std::function<void(const std::string&)> on_event;
+  uint32_t tx_errors() const { return tx_errors_; }
+
+ private:
+  void send(size_t bus, const bus::Frame& f);
+  void handle_state(JointView& j, const bus::Frame& f, int64_t now_ns);
+  void stream_command(size_t index, JointView& j);
+  void event(const std::string& msg);
+
+  const robot::RobotDescription& robot_;
+  SafetySupervisor& safety_;
+  std::vector<bus::Channel*> channels_;
+  MasterConfig config_;
+  std::vector<JointView> joints_;
+  // (bus, node) -> joint index
+  std::vector<std::vector<int>> by_node_;
+  int64_t last_estop_tx_ns_ = -1'000'000'000;
+  uint8_t estop_counter_ = 0;
+  uint64_t tick_count_ = 0;
+  uint32_t command_ticks_ = 2;
+  uint32_t tx_errors_ = 0;
+  bool estop_announced_ = false;
+};
+
+}  // namespace vcanoid::host

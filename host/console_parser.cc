@@ -1,0 +1,143 @@
+#include "host/console_parser.h"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <sstream>
+
+namespace vcanoid::host {
+namespace {
+
+std::vector<std::string> split(std::string_view line) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char ch : line) {
+    if (std::isspace(static_cast<unsigned char>(ch))) {
+      if (!cur.empty()) out.push_back(std::move(cur)), cur.clear();
+    } else {
+      cur.push_back(ch);
+    }
+  }
+  if (!cur.empty()) out.push_back(std::move(cur));
+  return out;
+}
+
+// Parses a finite decimal number; the whole token must be used.
+bool parse_number(const std::string& s, double& out) {
+  const char* b = s.data();
+  const char* e = b + s.size();
+  auto [p, ec] = std::from_chars(b, e, out);
+  return ec == std::errc() && p == e && std::isfinite(out);
+}
+
+ParseResult fail(std::string msg) { return {CmdNone{}, std::move(msg)}; }
+
+}  // namespace
+
+ParseResult parse_console_line(std::string_view line) {
+  for (char ch : line) {
+    if (static_cast<unsigned char>(ch) < 0x20 && ch != '\t' && ch != '\r' && ch != '\n') {
+      return fail("control character in the line (byte 0x" +
+                  std::to_string(static_cast<unsigned char>(ch)) + ")");
+    }
+  }
+  auto w = split(line);
+  if (w.empty() || w[0][0] == '#') return {CmdNone{}, ""};
+  const std::string& verb = w[0];
+  auto arity = [&](size_t n, const char* usage) -> std::string {
+    return w.size() == n ? "" : std::string("expected: ") + usage;
+  };
+  if (verb == "status") {
+    if (auto e = arity(1, "status"); !e.empty()) return fail(e);
+    return {CmdStatus{}, ""};
+  }
+  if (verb == "joint") {
+    if (w.size() != 4 || w[2] != "pos") return fail("expected: joint NAME pos RAD");
+    double v;
+    if (!parse_number(w[3], v)) return fail("joint " + w[1] + " pos: '" + w[3] + "' is not a number (radians)");
+    return {CmdJoint{w[1], v}, ""};
+  }
+  if (verb == "pose") {
+    if (auto e = arity(2, "pose NAME (for example: pose stand)"); !e.empty()) return fail(e);
+    return {CmdPose{w[1]}, ""};
+  }
+  if (verb == "estop") {
+    if (auto e = arity(1, "estop"); !e.empty()) return fail(e);
+    return {CmdEstop{}, ""};
+  }
+  if (verb == "reset") {
+    if (auto e = arity(1, "reset"); !e.empty()) return fail(e);
+    return {CmdReset{}, ""};
+  }
+  if (verb == "record") {
+    if (w.size() == 3 && w[1] == "start") return {CmdRecordStart{w[2]}, ""};
+    if (w.size() == 2 && w[1] == "stop") return {CmdRecordStop{}, ""};
+    return fail("expected: record start FILE | record stop");
+  }
+  if (verb == "wait") {
+    if (w.size() >= 2 && w[1] == "operational") {
+      if (w.size() > 3) return fail("expected: wait operational [TIMEOUT_SECONDS]");
+      CmdWaitOperational c;
+      if (w.size() == 3 && (!parse_number(w[2], c.timeout_s) || c.timeout_s <= 0)) {
+        return fail("wait operational: '" + w[2] + "' is not a positive number of seconds");
+      }
+      return {c, ""};
+    }
+    double s;
+    if (w.size() != 2 || !parse_number(w[1], s) || s < 0 || s > 1e6) {
+      return fail("expected: wait SECONDS (0..1e6) | wait operational [TIMEOUT_SECONDS]");
+    }
+    return {CmdWait{s}, ""};
+  }
+  if (verb == "help") return {CmdHelp{}, ""};
+  if (verb == "quit" || verb == "exit") return {CmdQuit{}, ""};
+  std::string hint = closest_match(verb, console_words());
+  return fail("unknown command '" + verb + "'" + (hint.empty() ? "" : "; did you mean '" + hint + "'?") +
+              " (type help)");
+}
+
+const std::vector<std::string>& console_words() {
+  static const std::vector<std::string> words = {"status", "joint", "pose", "estop", "reset", "record",
+                                                 "wait", "help", "quit"};
+  return words;
+}
+
+const char* console_help() {
+  return "commands:\n"
+         "  status                      state, position, target and torque of every joint\n"
+         "  joint NAME pos RAD          move one joint (limits are checked first)\n"
+         "  pose NAME                   move every joint to a named pose (stand, zero)\n"
+         "  estop                       emergency stop on every bus (latched)\n"
+         "  reset                       clear the e-stop and reset every node\n"
+         "  record start FILE           record every bus to FILE (candump log)\n"
+         "  record stop                 stop recording\n"
+         "  wait SECONDS                let virtual time pass (scripts)\n"
+         "  wait operational [SECONDS]  wait until every joint is operational\n"
+         "  help                        this text\n"
+         "  quit                        leave (vcanoid up shuts the robot down)\n";
+}
+
+std::string closest_match(std::string_view word, const std::vector<std::string>& candidates) {
+  auto distance = [](std::string_view a, std::string_view b) {
+    std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);
+    for (size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+    for (size_t i = 1; i <= a.size(); ++i) {
+      cur[0] = i;
+      for (size_t j = 1; j <= b.size(); ++j) {
+        cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      }
+      std::swap(prev, cur);
+    }
+    return prev[b.size()];
+  };
+  std::string best;
+  size_t best_d = std::max<size_t>(2, word.size() / 3) + 1;
+  for (const auto& c : candidates) {
+    size_t d = distance(word, c);
+    if (d < best_d) best_d = d, best = c;
+  }
+  return best;
+}
+
+}  // namespace vcanoid::host

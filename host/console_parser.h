@@ -1,0 +1,59 @@
+// The host console's command language, parsed without side effects.
+//
+//   status                       every joint's state, position, target, torque
+//   joint NAME pos RAD           move one joint (checked by the safety supervisor)
+//   pose NAME                    move every joint to a named pose (stand, zero, ...)
+//   estop                        emergency stop on every bus (latched)
+//   reset                        clear the e-stop and reset every node
+//   record start FILE            record every bus to FILE (candump log, virtual time)
+//   record stop
+//   wait SECONDS                 scripts: let virtual time pass
+//   wait operational [SECONDS]   scripts: wait until every joint is operational
+//                                (default timeout 5 s; failing it fails the script)
+//   help, quit
+//
+// Blank lines and lines starting with '#' are ignored.
+#pragma once
+
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+namespace vcanoid::host {
+
+struct CmdNone {};
+struct CmdStatus {};
+struct CmdJoint { std::string joint; double position_rad = 0; };
+struct CmdPose { std::string pose; };
+struct CmdEstop {};
+struct CmdReset {};
+struct CmdRecordStart { std::string path; };
+struct CmdRecordStop {};
+struct CmdWait { double seconds = 0; };
+struct CmdWaitOperational { double timeout_s = 5.0; };
+struct CmdHelp {};
+struct CmdQuit {};
+
+using ConsoleCommand = std::variant<CmdNone, CmdStatus, CmdJoint, CmdPose, CmdEstop, CmdReset, CmdRecordStart,
+                                    CmdRecordStop, CmdWait, CmdWaitOperational, CmdHelp, CmdQuit>;
+
+struct ParseResult {
+  ConsoleCommand command;
+  std::string error;  // empty on success; else says what was expected
+  bool ok() const { return error.empty(); }
+};
+
+// Parses one console line. Names are not checked here (the host does that
+// against the robot), only the shape of the line and the numbers.
+ParseResult parse_console_line(std::string_view line);
+
+// The command words, for completion and help.
+const std::vector<std::string>& console_words();
+const char* console_help();
+
+// "did you mean X?" helper: the candidate closest to `word` by edit
+// distance, or "" when none is close.
+std::string closest_match(std::string_view word, const std::vector<std::string>& candidates);
+
+}  // namespace vcanoid::host

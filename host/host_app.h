@@ -1,0 +1,24 @@
+// vcanoid-host as a library: the CAN master, the safety supervisor, the
+// console and the recorder, driven by the lockstep clock.
+#pragma once
+
+#include <map>
+#include <string>
+
+namespace vcanoid::host {
+
+struct HostOptions {
+  std::string robot_path;                          // robot.json
+  std::string clock_path;                          // lockstep clock socket
+  std::map<std::string, std::string> bus_specs;    // robot bus name -> channel spec (default embedded:NAME)
+  std::string script_path;                         // "" reads stdin (a terminal gets readline)
+  std::string record_path;                         // record from the first tick when set
+  std::string name = "host";                       // clock participant name
+};
+
+// Runs the host until the script ends, `quit`, or the clock stops. Returns
+// the exit status: 0 every line succeeded; 1 a check failed at run time (for
+// example `wait operational` timed out); 2 a line was rejected as bad input.
+int run_host(const HostOptions& options);
+
+}  // namespace vcanoid::host

@@ -1,0 +1,46 @@
+// vcanoid-host: the CAN master, safety supervisor and operator console.
+#include <csignal>
+#include <cstdio>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+
+#include "host/host_app.h"
+#include "sim/clock/clock.h"
+#include "sim/robot/robot_description.h"
+
+int main(int argc, char** argv) {
+  std::signal(SIGPIPE, SIG_IGN);
+  CLI::App app{"vcanoid-host: CAN master, safety supervisor and console of the robot.\n"
+               "Reads console commands from a terminal (readline), from stdin, or from --script.\n"
+               "Exit status: 0 ok, 1 a script check failed, 2 bad input."};
+  vcanoid::host::HostOptions o;
+  o.robot_path = vcanoid::robot::default_robot_path();
+  o.clock_path = vcanoid::clock::default_clock_path();
+  std::vector<std::string> buses;
+  app.add_option("--robot", o.robot_path, "robot description (robot.json)")->capture_default_str();
+  app.add_option("--clock", o.clock_path, "lockstep clock socket (default $VCANOID_RUN_DIR/clock.sock)");
+  app.add_option("--bus", buses, "NAME=SPEC: channel for a robot bus (default embedded:NAME), repeatable");
+  app.add_option("--script", o.script_path, "run console commands from FILE, then exit");
+  app.add_option("--record", o.record_path, "record every bus from the first tick (candump log)");
+  app.add_option("--name", o.name, "clock participant name")->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  for (const auto& b : buses) {
+    auto eq = b.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == b.size()) {
+      std::fprintf(stderr, "vcanoid-host: --bus %s: expected NAME=SPEC, e.g. leg_l=socketcan:vcan0\n", b.c_str());
+      return 2;
+    }
+    o.bus_specs[b.substr(0, eq)] = b.substr(eq + 1);
+  }
+  try {
+    return vcanoid::host::run_host(o);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vcanoid-host: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,126 @@
+// The lockstep clock: tick/done round trips, phase order, failures.
+#include "sim/clock/clock.h"
+
+#include <gtest/gtest.h>
+#include <memory>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace vcanoid::clock {
+namespace {
+
+std::string temp_socket(const char* tag) {
+  return "/tmp/vcanoid-clock-test-" + std::to_string(::getpid()) + "-" + tag + ".sock";
+}
+
+TEST(ClockTest, ClientFailsClearlyWithoutServer) {
+  try {
+    ClockClient c(temp_socket("none"), Role::kJoint, "j");
+    FAIL() << "connected to nothing";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot connect"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ClockTest, WaitForNamesTheMissingParticipants) {
+  ClockServer server(temp_socket("missing"), 1'000'000);
+  try {
+    server.wait_for({"left_knee", "host"}, 100);
+    FAIL() << "wait_for returned with nobody connected";
+  } catch (const std::runtime_error& e) {
+    std::string msg = e.what();
+    EXPECT_NE(msg.find("left_knee"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("host"), std::string::npos) << msg;
+  }
+}
+
+TEST(ClockTest, DuplicateNameIsRefused) {
+  const std::string path = temp_socket("dup");
+  auto server = std::make_unique<ClockServer>(path, 1'000'000);
+  std::thread t1([&] { ClockClient a(path, Role::kJoint, "knee"); Tick tk; while (a.wait_tick(tk)) a.done(); });
+  server->wait_for({"knee"}, 5000);
+  std::string error;
+  std::thread t2([&] {
+    try {
+      ClockClient b(path, Role::kJoint, "knee");
+    } catch (const std::runtime_error& e) {
+      error = e.what();
+    }
+  });
+  while (error.empty()) {
+    server->accept_pending();
+    usleep(1000);
+  }
+  t2.join();
+  EXPECT_NE(error.find("already connected"), std::string::npos) << error;
+  server.reset();  // closing the server ends t1's loop
+  t1.join();
+}
+
+TEST(ClockTest, TicksCarryPlantDataAndBusesRunAfterEveryoneElse) {
+  const std::string path = temp_socket("ticks");
+  auto server = std::make_unique<ClockServer>(path, 1'000'000);
+  std::atomic<int> sequence{0};
+  std::vector<int> joint_seen, bus_seen;
+  std::thread joint([&] {
+    ClockClient c(path, Role::kJoint, "joint");
+    Tick t;
+    while (c.wait_tick(t)) {
+      joint_seen.push_back(sequence++);
+      c.done({t.plant.position_rad * 2.0});
+    }
+  });
+  std::thread bus([&] {
+    ClockClient c(path, Role::kBus, "bus");
+    Tick t;
+    while (c.wait_tick(t)) {
+      EXPECT_EQ(t.next_time_ns - t.time_ns, 1'000'000);
+      bus_seen.push_back(sequence++);
+      c.done();
+    }
+  });
+  server->wait_for({"joint", "bus"}, 5000);
+  const int j = server->find("joint");
+  ASSERT_GE(j, 0);
+  auto& p = server->participants()[static_cast<size_t>(j)];
+  for (uint64_t k = 0; k < 10; ++k) {
+    p.in.position_rad = static_cast<double>(k);
+    server->tick(k, static_cast<int64_t>(k) * 1'000'000, static_cast<int64_t>(k + 1) * 1'000'000);
+    EXPECT_DOUBLE_EQ(p.out.torque_Nm, 2.0 * static_cast<double>(k));
+  }
+  server.reset();
+  joint.join();
+  bus.join();
+  ASSERT_EQ(joint_seen.size(), 10u);
+  ASSERT_EQ(bus_seen.size(), 10u);
+  for (size_t k = 0; k < 10; ++k) EXPECT_LT(joint_seen[k], bus_seen[k]) << "tick " << k;
+}
+
+TEST(ClockTest, ParticipantThatLeavesIsDroppedAndReported) {
+  const std::string path = temp_socket("leave");
+  ClockServer server(path, 1'000'000);
+  std::thread quitter([&] {
+    ClockClient c(path, Role::kHost, "host");
+    Tick t;
+    c.wait_tick(t);
+    c.done();
+    // leaves after one tick
+  });
+  server.wait_for({"host"}, 5000);
+  server.tick(0, 0, 1'000'000);
+  quitter.join();
+  server.tick(1, 1'000'000, 2'000'000);
+  EXPECT_EQ(server.find("host"), -1);
+  auto gone = server.take_departures();
+  ASSERT_EQ(gone.size(), 1u);
+  EXPECT_NE(gone[0].find("host"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vcanoid::clock

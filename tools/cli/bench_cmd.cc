@@ -1,0 +1,100 @@
+// vcanoid bench: benchmarks that print figures. Never a pass/fail on time.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "sim/robot/robot_description.h"
+#include "tools/cli/commands.h"
+#include "tools/launcher.h"
+
+namespace vcanoid::cli {
+namespace {
+
+// Runs `vcanoid up` unpaced with a script that waits `virtual_s` seconds and
+// returns the wall time it took.
+double timed_run(const std::string& robot, double virtual_s) {
+  char tmpl[] = "/tmp/vcanoid-bench-XXXXXX";
+  if (::mkdtemp(tmpl) == nullptr) throw std::runtime_error("mkdtemp failed");
+  std::string dir = tmpl;
+  std::string script = dir + "/bench.vcs";
+  std::ofstream(script) << "wait operational 5\npose stand\nwait " << virtual_s << "\nquit\n";
+  std::string self = tools::binary_dir() + "/vcanoid";
+  std::vector<std::string> args = {self,   "up",        "--robot",   robot,   "--script", script,
+                                   "--pace", "unpaced", "--run-dir", dir + "/run", "--quiet"};
+  auto t0 = std::chrono::steady_clock::now();
+  pid_t pid = ::fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  auto t1 = std::chrono::steady_clock::now();
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    throw std::runtime_error("bench run of " + std::to_string(virtual_s) + " s failed; logs in " + dir + "/run/logs");
+  }
+  return std::chrono::duration<double>(t1 - t0).count();
+}
+
+int bench_robot(const std::string& robot_path, double duration_s, bool json) {
+  robot::RobotDescription robot = robot::load_robot(robot_path);
+  // Two runs of different length: their difference cancels the start-up
+  // (process spawn, model build, bring-up), leaving the lockstep loop.
+  const double short_s = 0.5;
+  const double long_s = short_s + duration_s;
+  std::fprintf(stderr, "bench robot: %zu joint processes, run 1/2 (%.1f s virtual)...\n", robot.joints.size(), short_s);
+  double w_short = timed_run(robot_path, short_s);
+  std::fprintf(stderr, "bench robot: run 2/2 (%.1f s virtual)...\n", long_s);
+  double w_long = timed_run(robot_path, long_s);
+  double rtf = (long_s - short_s) / (w_long - w_short);
+  if (json) {
+    nlohmann::json j = {{"real_time_factor", rtf},
+                        {"joints", robot.joints.size()},
+                        {"buses", robot.buses.size()},
+                        {"virtual_s", duration_s},
+                        {"wall_s", w_long - w_short},
+                        {"startup_wall_s", w_short - short_s / rtf}};
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    std::printf("robot %s: %zu joint processes on %zu buses\n", robot.name.c_str(), robot.joints.size(),
+                robot.buses.size());
+    std::printf("lockstep real-time factor: %.3f (virtual s per wall s, %.1f virtual s in %.2f wall s)\n", rtf,
+                duration_s, w_long - w_short);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int cmd_bench(int argc, char** argv) {
+  CLI::App app{"vcanoid bench: benchmarks that print figures (ratios measured in the same run).", "vcanoid bench"};
+  app.require_subcommand(1);
+  auto* robot_cmd = app.add_subcommand("robot", "lockstep real-time factor of the whole robot");
+  std::string robot_path = robot::default_robot_path();
+  double duration_s = 3.0;
+  bool json = false;
+  robot_cmd->add_option("--robot", robot_path, "robot description")->capture_default_str();
+  robot_cmd->add_option("--duration", duration_s, "virtual seconds to measure")->capture_default_str()->check(CLI::PositiveNumber);
+  robot_cmd->add_flag("--json", json, "print one JSON object");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (robot_cmd->parsed()) return bench_robot(robot_path, duration_s, json);
+  return 2;
+}
+
+}  // namespace vcanoid::cli

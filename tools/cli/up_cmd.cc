@@ -1,0 +1,55 @@
+#include <CLI/CLI.hpp>
+
+#include "sim/robot/robot_description.h"
+#include "tools/cli/commands.h"
+#include "tools/launcher.h"
+
+namespace vcanoid::cli {
+
+int cmd_up(int argc, char** argv) {
+  CLI::App app{"vcanoid up: start the bus, the sim, every joint process and the host console.\n"
+               "Ctrl-C or 'quit' shuts everything down. With --script, runs the script and exits\n"
+               "with its status (0 ok, 1 a check failed, 2 bad input).",
+               "vcanoid up"};
+  tools::UpOptions o;
+  o.robot_path = robot::default_robot_path();
+  std::vector<std::string> buses;
+  app.add_option("--robot", o.robot_path, "robot description (robot.json)")->capture_default_str();
+  app.add_option("--script", o.script_path, "console script to run; exit when it ends");
+  app.add_option("--pace", o.pace, "lockstep pacing: paced (wall-clock speed) or unpaced (as fast as possible); "
+                                   "default paced, unpaced with --script")
+      ->check(CLI::IsMember({"paced", "unpaced"}));
+  app.add_option("--bus", buses, "NAME=SPEC: channel for a robot bus, e.g. leg_l=socketcan:vcan0 (repeatable)");
+  app.add_flag("--vcan", o.vcan, "put the robot's buses on vcan0, vcan1, ... in order (needs kernel CAN)");
+  app.add_option("--run-dir", o.run_dir, "folder for sockets and logs (default: a new /tmp/vcanoid-run-*)");
+  app.add_option("--record", o.record_path, "record every bus into FILE (candump log, virtual time)");
+  app.add_option("--state-log", o.state_log_path, "the sim's state log (CSV)");
+  app.add_option("--kill", o.kills, "NAME@T: SIGKILL process NAME (host, a joint) at virtual time T (repeatable)");
+  app.add_option("--duration", o.duration_s, "stop after this many virtual seconds");
+  app.add_flag("--fixed-base", o.fixed_base, "bolt the pelvis to the world (robot on a stand)");
+  app.add_option("--initial-pose", o.initial_pose, "pose the sim starts in");
+  app.add_flag("--quiet", o.quiet, "do not print the process table");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  for (const auto& b : buses) {
+    auto eq = b.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == b.size()) {
+      std::fprintf(stderr, "vcanoid up: --bus %s: expected NAME=SPEC, e.g. leg_l=socketcan:vcan0\n", b.c_str());
+      return 2;
+    }
+    o.bus_specs[b.substr(0, eq)] = b.substr(eq + 1);
+  }
+  for (const auto& k : o.kills) {
+    auto at = k.find('@');
+    if (at == std::string::npos || at == 0) {
+      std::fprintf(stderr, "vcanoid up: --kill %s: expected NAME@SECONDS, e.g. host@2.0\n", k.c_str());
+      return 2;
+    }
+  }
+  return tools::run_up(o);
+}
+
+}  // namespace vcanoid::cli

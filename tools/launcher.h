@@ -1,0 +1,41 @@
+// `vcanoid up`: starts the bus daemon, the sim, every joint process, the
+// host and (optionally) a recorder, supervises them and shuts them down.
+//
+// Start order follows the sockets: the sim creates the clock socket, the bus
+// daemon joins the clock and creates the bus socket, then joints, host and
+// recorder connect to both. The sim starts ticking once everyone has joined.
+// Children other than the host get their own process group and die with the
+// launcher (PR_SET_PDEATHSIG), so no orphan survives a crash of `vcanoid up`.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace vcanoid::tools {
+
+struct UpOptions {
+  std::string robot_path;                        // robot.json
+  std::string script_path;                       // run a console script, then exit with its status
+  std::string pace;                              // "paced" or "unpaced"; "" = paced unless a script is given
+  std::string run_dir;                           // sockets and logs; "" = a new /tmp/vcanoid-run-XXXXXX
+  std::map<std::string, std::string> bus_specs;  // robot bus -> channel spec (default embedded:NAME)
+  bool vcan = false;                             // map the robot's buses to vcan0.. in order
+  std::string record_path;                       // standalone recorder of every bus (candump log)
+  std::string state_log_path;                    // the sim's state log (CSV)
+  std::vector<std::string> kills;                // NAME@T: SIGKILL a participant at virtual time T
+  double duration_s = -1;                        // stop after this much virtual time
+  bool fixed_base = false;
+  std::string initial_pose;                      // sim's initial pose ("" = its default)
+  bool quiet = false;                            // do not print the process table
+};
+
+// Runs the robot. Returns the exit status: the host's status when it ends
+// normally (script end or quit), 0 at --duration, 1 when a process that the
+// robot cannot run without failed, 2 on bad options.
+int run_up(const UpOptions& options);
+
+// Directory holding the vcanoid executables (the one this binary is in).
+std::string binary_dir();
+
+}  // namespace vcanoid::tools
