@@ -4,3 +4,25 @@ target_include_directories(vcanoid_frame PUBLIC ${PROJECT_SOURCE_DIR})
 
 add_library(vcanoid_bit_timing STATIC bit_timing.cc)
 target_link_libraries(vcanoid_bit_timing PUBLIC vcanoid_frame)
+
+# The only target that includes the kernel CAN headers.
+add_library(vcanoid_socketcan STATIC socketcan_channel.cc)
+target_link_libraries(vcanoid_socketcan PUBLIC vcanoid_frame)
+
+# Wire protocol shared by the embedded channel and the daemon.
+add_library(vcanoid_embedded_protocol STATIC embedded_protocol.cc)
+target_link_libraries(vcanoid_embedded_protocol PUBLIC vcanoid_frame)
+
+add_library(vcanoid_embedded_channel STATIC embedded_channel.cc)
+target_link_libraries(vcanoid_embedded_channel PUBLIC vcanoid_embedded_protocol vcanoid_bit_timing)
+
+# open_channel(): the spec factory over every backend.
+add_library(vcanoid_channel STATIC channel.cc)
+target_link_libraries(vcanoid_channel PUBLIC vcanoid_socketcan vcanoid_embedded_channel)
+
+# The embedded bus daemon library and its executable.
+add_library(vcanoid_bus_daemon STATIC embedded_bus.cc)
+target_link_libraries(vcanoid_bus_daemon PUBLIC vcanoid_embedded_protocol vcanoid_bit_timing vcanoid_clock)
+
+add_executable(vcanoid-bus bus_main.cc)
+target_link_libraries(vcanoid-bus PRIVATE vcanoid_bus_daemon CLI11::CLI11)

@@ -1,0 +1,250 @@
+#include "bus/embedded_channel.h"
+
+#include <poll.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+#include <vector>
+
+namespace vcanoid::bus {
+
+namespace {
+
+std::string errno_text(int err) { return std::strerror(err); }
+
+int64_t monotonic_ns() {
+  struct timespec ts {};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+bool filter_matches(const Filter& f, uint32_t can_id) {
+  const bool match = (can_id & f.mask) == (f.id & f.mask);
+  return f.inverted ? !match : match;
+}
+
+}  // namespace
+
+EmbeddedChannel::EmbeddedChannel(const std::string& bus, const std::string& socket_path,
+                                 const ChannelOptions& options)
+    : options_(options) {
+  const std::string path = socket_path.empty() ? wire::default_socket_path() : socket_path;
+  spec_ = "embedded:" + bus + (socket_path.empty() ? "" : "@" + socket_path);
+  if (bus.empty() || bus.size() >= wire::kNameBytes) {
+    throw std::runtime_error(spec_ + ": bus name must be 1.." + std::to_string(wire::kNameBytes - 1) +
+                             " characters");
+  }
+  if (options_.node_name.empty() || options_.node_name.size() >= wire::kNameBytes) {
+    throw std::runtime_error(spec_ + ": node name must be 1.." +
+                             std::to_string(wire::kNameBytes - 1) + " characters: '" +
+                             options_.node_name + "'");
+  }
+  struct sockaddr_un addr {};
+  addr.sun_family = AF_UNIX;
+  if (path.size() >= sizeof(addr.sun_path)) {
+    throw std::runtime_error(spec_ + ": socket path too long (" + std::to_string(path.size()) +
+                             " bytes, max " + std::to_string(sizeof(addr.sun_path) - 1) + "): " + path);
+  }
+  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+  fd_ = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);
+  if (fd_ < 0) throw std::runtime_error(spec_ + ": socket(AF_UNIX) failed: " + errno_text(errno));
+  if (::connect(fd_, reinterpret_cast<struct sockaddr*>(&addr), sizeof(addr)) != 0) {
+    const int err = errno;
+    ::close(fd_);
+    fd_ = -1;
+    throw std::runtime_error(spec_ + ": no bus daemon listening on " + path + " (connect: " +
+                             errno_text(err) + "). Start one with 'vcanoid-bus --socket " + path +
+                             "' (vcanoid up starts it for you)");
+  }
+  wire::HelloMsg hello;
+  hello.header.type = wire::MsgType::kHello;
+  std::memcpy(hello.bus, bus.c_str(), bus.size());
+  std::memcpy(hello.node, options_.node_name.c_str(), options_.node_name.size());
+  auto fail = [this](const std::string& why) {
+    ::close(fd_);
+    fd_ = -1;
+    throw std::runtime_error(spec_ + ": " + why);
+  };
+  if (::send(fd_, &hello, sizeof(hello), MSG_NOSIGNAL) != static_cast<ssize_t>(sizeof(hello))) {
+    fail("sending hello to the bus daemon failed: " + errno_text(errno));
+  }
+  std::vector<char> buf(sizeof(wire::MsgHeader) + wire::kMaxRejectText + sizeof(wire::WelcomeMsg));
+  ssize_t n;
+  do {
+    n = ::recv(fd_, buf.data(), buf.size(), 0);
+  } while (n < 0 && errno == EINTR);
+  if (n < 0) fail("no answer from the bus daemon: " + errno_text(errno));
+  if (n == 0) fail("the bus daemon closed the connection during the handshake");
+  wire::MsgHeader h;
+  if (static_cast<size_t>(n) < sizeof(h)) fail("short handshake answer from the bus daemon");
+  std::memcpy(&h, buf.data(), sizeof(h));
+  if (h.magic != wire::kMagic || h.version != wire::kVersion) {
+    fail("the bus daemon speaks another protocol (magic " + std::to_string(h.magic) + ", version " +
+         std::to_string(h.version) + ", expected version " + std::to_string(wire::kVersion) + ")");
+  }
+  if (h.type == wire::MsgType::kReject) {
+    const size_t len = std::min<size_t>(h.count, static_cast<size_t>(n) - sizeof(h));
+    fail(std::string(buf.data() + sizeof(h), len));
+  }
+  if (h.type != wire::MsgType::kWelcome || static_cast<size_t>(n) != sizeof(wire::WelcomeMsg)) {
+    fail("unexpected handshake answer from the bus daemon");
+  }
+  wire::WelcomeMsg welcome;
+  std::memcpy(&welcome, buf.data(), sizeof(welcome));
+  bitrate_ = BusBitrate{welcome.nominal_bps, welcome.data_bps};
+  time_mode_ = welcome.time_mode;
+  tx_capacity_ = welcome.tx_queue_frames;
+}
+
+EmbeddedChannel::~EmbeddedChannel() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+uint64_t EmbeddedChannel::tx_in_flight() const {
+  return (sent_total_ - drained_total_) + tx_queued_;
+}
+
+ChannelError EmbeddedChannel::send(const Frame& frame) {
+  if (validate(frame) != FrameError::kOk) return ChannelError::kInvalidFrame;
+  if (frame.is_fd() && (!options_.fd || bitrate_.data_bps == 0)) return ChannelError::kNotSupported;
+  if (disconnected_) return ChannelError::kDisconnected;
+  if (tx_capacity_ > 0 && tx_in_flight() >= tx_capacity_) {
+    // Refresh the accounting from batches already waiting, then decide.
+    while (read_message(0) == ChannelError::kOk) {
+    }
+    if (tx_in_flight() >= tx_capacity_) return ChannelError::kNoBufferSpace;
+  }
+  wire::FrameMsg msg;
+  msg.header.type = wire::MsgType::kFrame;
+  msg.header.count = 1;
+  msg.frame = frame;
+  msg.frame.timestamp_ns = 0;
+  for (;;) {
+    const ssize_t n = ::send(fd_, &msg, sizeof(msg), MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (n == static_cast<ssize_t>(sizeof(msg))) break;
+    if (n < 0 && errno == EINTR) continue;
+    last_errno_ = n < 0 ? errno : EIO;
+    if (last_errno_ == EAGAIN || last_errno_ == ENOBUFS) return ChannelError::kNoBufferSpace;
+    if (last_errno_ == EPIPE || last_errno_ == ECONNRESET || last_errno_ == ENOTCONN) {
+      disconnected_ = true;
+      return ChannelError::kDisconnected;
+    }
+    return ChannelError::kIo;
+  }
+  ++sent_total_;
+  return ChannelError::kOk;
+}
+
+bool EmbeddedChannel::passes(const wire::WireFrame& w) const {
+  const Frame& f = w.frame;
+  if ((w.flags & wire::WireFrame::kOwn) != 0 && !options_.receive_own) return false;
+  if (f.is_fd() && !options_.fd) return false;
+  if (f.is_error()) return (f.can_id & options_.error_mask & kErrMask) != 0;
+  if (options_.filters.empty()) return true;
+  for (const Filter& filter : options_.filters) {
+    if (filter_matches(filter, f.can_id)) return true;
+  }
+  return false;
+}
+
+ChannelError EmbeddedChannel::read_message(int64_t timeout_ns) {
+  if (disconnected_) return ChannelError::kDisconnected;
+  struct pollfd pfd {fd_, POLLIN, 0};
+  struct timespec ts {};
+  struct timespec* tsp = nullptr;
+  if (timeout_ns >= 0) {
+    ts.tv_sec = static_cast<time_t>(timeout_ns / 1'000'000'000);
+    ts.tv_nsec = static_cast<long>(timeout_ns % 1'000'000'000);
+    tsp = &ts;
+  }
+  int rc;
+  do {
+    rc = ::ppoll(&pfd, 1, tsp, nullptr);
+  } while (rc < 0 && errno == EINTR);
+  if (rc < 0) {
+    last_errno_ = errno;
+    return ChannelError::kIo;
+  }
+  if (rc == 0) return ChannelError::kTimeout;
+  alignas(8) static thread_local unsigned char buf[wire::kMaxBatchBytes];
+  ssize_t n;
+  do {
+    n = ::recv(fd_, buf, sizeof(buf), MSG_DONTWAIT);
+  } while (n < 0 && errno == EINTR);
+  if (n < 0) {
+    if (errno == EAGAIN) return ChannelError::kTimeout;
+    last_errno_ = errno;
+    if (errno == ECONNRESET) {
+      disconnected_ = true;
+      return ChannelError::kDisconnected;
+    }
+    return ChannelError::kIo;
+  }
+  if (n == 0) {
+    disconnected_ = true;
+    return ChannelError::kDisconnected;
+  }
+  wire::MsgHeader h;
+  if (static_cast<size_t>(n) < sizeof(h) + sizeof(wire::BatchInfo)) {
+    last_errno_ = EPROTO;
+    return ChannelError::kIo;
+  }
+  std::memcpy(&h, buf, sizeof(h));
+  const size_t expected = sizeof(h) + sizeof(wire::BatchInfo) + size_t{h.count} * sizeof(wire::WireFrame);
+  if (h.magic != wire::kMagic || h.version != wire::kVersion || h.type != wire::MsgType::kBatch ||
+      h.count > wire::kMaxBatchFrames || static_cast<size_t>(n) != expected) {
+    last_errno_ = EPROTO;
+    return ChannelError::kIo;
+  }
+  wire::BatchInfo info;
+  std::memcpy(&info, buf + sizeof(h), sizeof(info));
+  drained_total_ = info.drained_total;
+  tx_queued_ = info.tx_queued;
+  tx_overflows_ = info.tx_overflows;
+  const unsigned char* p = buf + sizeof(h) + sizeof(info);
+  for (uint32_t i = 0; i < h.count; ++i, p += sizeof(wire::WireFrame)) {
+    wire::WireFrame w;
+    std::memcpy(&w, p, sizeof(w));
+    if (passes(w)) rx_.push_back(w);
+  }
+  return ChannelError::kOk;
+}
+
+ChannelError EmbeddedChannel::receive(Frame& out, int64_t timeout_ns) {
+  const int64_t deadline = timeout_ns > 0 ? monotonic_ns() + timeout_ns : 0;
+  for (;;) {
+    while (!rx_.empty()) {
+      const wire::WireFrame w = rx_.front();
+      rx_.pop_front();
+      if (!passes(w)) continue;  // filters may have changed since it arrived
+      out = w.frame;
+      if (options_.time_source && time_mode_ == wire::TimeMode::kFreeRunning) {
+        out.timestamp_ns = options_.time_source();
+      }
+      return ChannelError::kOk;
+    }
+    int64_t wait_ns = timeout_ns;
+    if (timeout_ns > 0) {
+      wait_ns = deadline - monotonic_ns();
+      if (wait_ns < 0) wait_ns = 0;
+    }
+    const ChannelError e = read_message(wait_ns);
+    if (e == ChannelError::kTimeout) {
+      if (timeout_ns > 0 && monotonic_ns() < deadline) continue;
+      return ChannelError::kTimeout;
+    }
+    if (e != ChannelError::kOk) return e;
+  }
+}
+
+ChannelError EmbeddedChannel::set_filters(std::span<const Filter> filters) {
+  options_.filters.assign(filters.begin(), filters.end());
+  return ChannelError::kOk;
+}
+
+}  // namespace vcanoid::bus

@@ -1,0 +1,112 @@
+// Wire protocol between embedded-bus clients (EmbeddedChannel) and the bus
+// daemon (BusDaemon, the `vcanoid-bus` executable). Version 1.
+//
+// Transport: one Unix SOCK_SEQPACKET connection per channel; every message is
+// exactly one packet, starting with a MsgHeader. Integers are host-endian
+// (both ends run on the same machine). A packet whose magic, version, type or
+// size does not match is garbage: the daemon logs it and drops that client.
+//
+//   client -> daemon   kHello   HelloMsg, once, first. Names the bus and node.
+//   daemon -> client   kWelcome WelcomeMsg: accepted, with the bus's bitrates,
+//                               the time mode and the TX queue capacity; or
+//                      kReject  header + `count` bytes of reason text, then the
+//                               daemon closes the connection.
+//   client -> daemon   kFrame   header (count = 1) + one Frame (80 bytes).
+//                               The client has already validated it.
+//   daemon -> client   kBatch   header (count = N <= kMaxBatchFrames) +
+//                               BatchInfo + N WireFrame. Frames delivered on
+//                               the bus, oldest first, each stamped with the end
+//                               of its transmission (lockstep: virtual time;
+//                               free-running: CLOCK_REALTIME at the daemon).
+//
+// Every frame on a bus goes to every client on it, the sender included with
+// WireFrame::kOwn set. Filtering (receive_own, ID/mask filters, error mask,
+// FD frames on non-FD channels) happens at the client, so set_filters() takes
+// effect at once and needs no round trip.
+//
+// TX queue accounting (lockstep): the daemon keeps a bounded FIFO per node.
+// BatchInfo reports how many kFrame packets it has taken from this client in
+// total and how many of them are still queued, so the client knows exactly how
+// many of its frames are in flight (sent - drained + queued) and can answer
+// kNoBufferSpace instead of overflowing the daemon's queue.
+//
+// Socket path: $VCANOID_BUS_SOCKET, else $VCANOID_RUN_DIR/bus.sock, else
+// /tmp/vcanoid-$UID/bus.sock (directory created with mode 0700).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "bus/frame.h"
+
+namespace vcanoid::bus::wire {
+
+inline constexpr uint32_t kMagic = 0x4243564EU;  // "NVCB"
+inline constexpr uint16_t kVersion = 1;
+inline constexpr size_t kNameBytes = 64;  // bus and node names, NUL-terminated
+inline constexpr uint32_t kMaxBatchFrames = 128;
+inline constexpr uint32_t kMaxRejectText = 1024;
+
+enum class MsgType : uint16_t {
+  kHello = 1,
+  kWelcome = 2,
+  kReject = 3,
+  kFrame = 4,
+  kBatch = 5,
+};
+
+struct MsgHeader {
+  uint32_t magic = kMagic;
+  uint16_t version = kVersion;
+  MsgType type = MsgType::kHello;
+  uint32_t count = 0;
+  uint32_t reserved = 0;
+};
+static_assert(sizeof(MsgHeader) == 16);
+static_assert(sizeof(Frame) == 80);
+
+struct HelloMsg {
+  MsgHeader header;
+  char bus[kNameBytes] = {};
+  char node[kNameBytes] = {};
+};
+
+enum class TimeMode : uint32_t { kFreeRunning = 0, kLockstep = 1 };
+
+struct WelcomeMsg {
+  MsgHeader header;
+  int64_t nominal_bps = 0;
+  int64_t data_bps = 0;  // 0: classic bus, FD frames are not supported
+  TimeMode time_mode = TimeMode::kFreeRunning;
+  uint32_t tx_queue_frames = 0;  // 0: not bounded by the daemon (free-running)
+  uint64_t connection_id = 0;
+};
+
+struct FrameMsg {
+  MsgHeader header;
+  Frame frame;
+};
+
+struct BatchInfo {
+  uint64_t drained_total = 0;  // kFrame packets taken from this client so far
+  uint32_t tx_queued = 0;      // of those, still waiting in the daemon's TX queue
+  uint32_t tx_overflows = 0;   // frames dropped because the queue was full (total)
+};
+
+struct WireFrame {
+  static constexpr uint32_t kOwn = 1;  // sent by the receiving client itself
+  Frame frame;
+  uint32_t flags = 0;
+  uint32_t reserved = 0;
+};
+
+inline constexpr size_t kMaxBatchBytes =
+    sizeof(MsgHeader) + sizeof(BatchInfo) + kMaxBatchFrames * sizeof(WireFrame);
+
+// The default daemon socket path (see top of file). Creates
+// /tmp/vcanoid-$UID with mode 0700 when it falls back to it; throws
+// std::runtime_error when that directory cannot be created or is not ours.
+std::string default_socket_path();
+
+}  // namespace vcanoid::bus::wire

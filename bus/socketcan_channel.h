@@ -1,0 +1,45 @@
+// SocketCAN backend: CAN_RAW on a kernel interface (vcan0, can0, ...).
+//
+// This is the only file pair in vcanoid that includes the kernel CAN headers.
+// The socket is non-blocking; receive() waits with poll().
+#pragma once
+
+#include <string>
+
+#include "bus/channel.h"
+
+namespace vcanoid::bus {
+
+class SocketCanChannel final : public Channel {
+ public:
+  // Opens CAN_RAW on `iface` with every option applied (FD, filters,
+  // receive_own, error mask, SO_TIMESTAMPNS). Throws std::runtime_error
+  // naming the spec and what to do (no CAN in the kernel, no such interface,
+  // a failed setsockopt with its errno).
+  SocketCanChannel(const std::string& iface, const ChannelOptions& options);
+  ~SocketCanChannel() override;
+
+  // kInvalidFrame (validate() failed), kNotSupported (FD frame on a non-FD
+  // channel or an interface with classic MTU), kNoBufferSpace (ENOBUFS/EAGAIN:
+  // the interface queue is full), kDisconnected (ENETDOWN/ENODEV), kIo.
+  ChannelError send(const Frame& frame) override;
+  // kTimeout, kDisconnected (interface went down/away), kIo. Timestamps come
+  // from SO_TIMESTAMPNS (wall clock) unless options.time_source is set.
+  ChannelError receive(Frame& out, int64_t timeout_ns) override;
+  // Replaces the kernel filters (CAN_RAW_FILTER, CAN_INV_FILTER for inverted);
+  // an empty list passes everything. kIo on setsockopt failure.
+  ChannelError set_filters(std::span<const Filter> filters) override;
+  int fd() const override { return fd_; }
+  const std::string& spec() const override { return spec_; }
+  int last_errno() const override { return last_errno_; }
+
+ private:
+  ChannelError fail(int err);
+
+  std::string spec_;
+  ChannelOptions options_;
+  int fd_ = -1;
+  int last_errno_ = 0;
+};
+
+}  // namespace vcanoid::bus
