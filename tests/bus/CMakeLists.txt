@@ -3,3 +3,5 @@ vcanoid_add_test(frame_test SOURCES frame_test.cc LIBS vcanoid_frame LABELS unit
 vcanoid_add_test(bit_timing_test SOURCES bit_timing_test.cc LIBS vcanoid_bit_timing LABELS unit)
 vcanoid_add_test(bus_contract_test SOURCES bus_contract_test.cc
   LIBS vcanoid_channel vcanoid_bus_daemon Threads::Threads LABELS integration)
+vcanoid_add_test(lockstep_bus_test SOURCES lockstep_bus_test.cc
+  LIBS vcanoid_channel vcanoid_bus_daemon vcanoid_clock Threads::Threads LABELS integration)
