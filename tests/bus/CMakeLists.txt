@@ -5,3 +5,4 @@ vcanoid_add_test(bus_contract_test SOURCES bus_contract_test.cc
   LIBS vcanoid_channel vcanoid_bus_daemon Threads::Threads LABELS integration)
 vcanoid_add_test(lockstep_bus_test SOURCES lockstep_bus_test.cc
   LIBS vcanoid_channel vcanoid_bus_daemon vcanoid_clock Threads::Threads LABELS integration)
+vcanoid_add_test(candump_log_test SOURCES candump_log_test.cc LIBS vcanoid_candump_log LABELS unit)
