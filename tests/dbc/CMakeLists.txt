@@ -2,3 +2,34 @@
 vcanoid_add_test(dbc_test SOURCES dbc_test.cc LIBS vcanoid_dbc LABELS unit)
 vcanoid_add_test(e2e_test SOURCES e2e_test.cc LIBS vcanoid_e2e LABELS unit)
 vcanoid_add_test(protocol_test SOURCES protocol_test.cc LIBS vcanoid_protocol vcanoid_dbc LABELS unit)
+
+# The generator must also produce working code for real-world DBCs: generate
+# header-only codecs for two shared test files (Motorola signals, value
+# tables; multiplexing, an unflagged 29-bit id) and compile them into the
+# test. Skipped when the shared test data is absent.
+set(_testdbc "${VCANOID_SHARED_DIR}/testdata/dbc")
+set(_testgen_dir "${CMAKE_CURRENT_BINARY_DIR}/generated")
+set(_testgen_headers "")
+if(EXISTS "${_testdbc}/ESR.dbc" AND EXISTS "${_testdbc}/fca_giorgio.dbc")
+  foreach(_name esr:ESR fca_giorgio:fca_giorgio)
+    string(REPLACE ":" ";" _pair "${_name}")
+    list(GET _pair 0 _ns)
+    list(GET _pair 1 _file)
+    set(_out "${_testgen_dir}/testgen/${_ns}.h")
+    add_custom_command(
+      OUTPUT "${_out}"
+      COMMAND ${CMAKE_COMMAND} -E make_directory "${_testgen_dir}/testgen"
+      COMMAND vcanoid-dbcgen "${_testdbc}/${_file}.dbc" --quiet
+              --namespace vcanoid::testgen::${_ns} --out-header "${_out}"
+      DEPENDS vcanoid-dbcgen "${_testdbc}/${_file}.dbc"
+      COMMENT "Generating test codec ${_ns}.h from ${_file}.dbc"
+      VERBATIM)
+    list(APPEND _testgen_headers "${_out}")
+  endforeach()
+endif()
+vcanoid_add_test(dbcgen_test SOURCES dbcgen_test.cc ${_testgen_headers}
+                 LIBS vcanoid_dbcgen vcanoid_e2e LABELS unit)
+if(_testgen_headers)
+  target_include_directories(dbcgen_test PRIVATE "${_testgen_dir}")
+  target_compile_definitions(dbcgen_test PRIVATE VCANOID_HAVE_TESTGEN=1)
+endif()
