@@ -62,8 +62,8 @@ struct Client {
   std::string dead_reason;
   std::deque<Frame> txq;
   uint64_t drained_total = 0;
-  uint64_t reported_drained = std::numeric_limits<uint64_t>::max();
-  uint32_t reported_queued = std::numeric_limits<uint32_t>::max();
+  uint64_t reported_drained = 0;  // what the last batch told the client
+  uint32_t reported_queued = 0;
   uint64_t overflow_this_tick = 0;
   NodeStats stats;
   std::vector<wire::WireFrame> out;

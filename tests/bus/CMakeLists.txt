@@ -6,3 +6,6 @@ vcanoid_add_test(bus_contract_test SOURCES bus_contract_test.cc
 vcanoid_add_test(lockstep_bus_test SOURCES lockstep_bus_test.cc
   LIBS vcanoid_channel vcanoid_bus_daemon vcanoid_clock Threads::Threads LABELS integration)
 vcanoid_add_test(candump_log_test SOURCES candump_log_test.cc LIBS vcanoid_candump_log LABELS unit)
+vcanoid_add_test(embedded_bus_test SOURCES embedded_bus_test.cc
+  LIBS vcanoid_channel vcanoid_bus_daemon Threads::Threads LABELS integration)
+add_dependencies(embedded_bus_test vcanoid-bus)
