@@ -11,3 +11,16 @@ target_link_libraries(vcanoid_robot
   PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(vcanoid_robot PRIVATE VCANOID_SOURCE_DIR="${VCANOID_SOURCE_DIR}")
 install(DIRECTORY models/ DESTINATION share/vcanoid/models FILES_MATCHING PATTERN "*.urdf" PATTERN "*.json")
+
+# The simulated body: URDF -> Simbody, contact, fixed-step integration.
+add_library(vcanoid_plant urdf_model.cc plant.cc)
+target_include_directories(vcanoid_plant PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vcanoid_plant PUBLIC vcanoid_robot PRIVATE SimTKsimbody SimTKmath SimTKcommon)
+# Simbody 3.7's headers do not compile as C++20: ContactGeometry.h's
+# TypeId operator== becomes ambiguous with C++20's rewritten comparisons.
+# The sources that include Simbody are C++17; their headers stay Simbody-free.
+set_target_properties(vcanoid_plant PROPERTIES CXX_STANDARD 17)
+# GCC 12 reports -Warray-bounds inside Simbody's inlined Vec/Rotation code
+# (a false positive on its strided Vec views; system-header status does not
+# cover middle-end warnings). Off for the file that includes Simbody only.
+set_source_files_properties(plant.cc PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds")

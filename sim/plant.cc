@@ -1,0 +1,470 @@
+#include "sim/plant.h"
+
+#include <Simbody.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <stdexcept>
+
+namespace vcanoid::sim {
+namespace {
+
+using namespace SimTK;
+
+Vec3 to_simtk(const Vec3d& v) { return Vec3(v[0], v[1], v[2]); }
+
+Rotation rotation_from_rpy(const Vec3d& rpy) {
+  Rotation R;
+  // URDF rpy: fixed-axis rotations about X, then Y, then Z: R = Rz Ry Rx.
+  R.setRotationFromThreeAnglesThreeAxes(SpaceRotationSequence, rpy[0], XAxis, rpy[1], YAxis, rpy[2], ZAxis);
+  return R;
+}
+
+Transform to_transform(const Pose3d& p) { return Transform(rotation_from_rpy(p.rpy), to_simtk(p.xyz)); }
+
+// Ground contact against the plane z = 0, O(points) per evaluation.
+//
+// Simbody's CompliantContactSubsystem would also do this, but it tests every
+// pair of contact surfaces; a humanoid has a hundred contact points and only
+// the ground to touch, so one pass over the points is enough. Normal force:
+// Hunt-Crossley. Friction: a stick-slip "bristle" per point: a tangential
+// spring to an anchor where the point first touched, limited to mu * Fn; the
+// anchor slides when the limit is hit. Unlike regularised Coulomb friction
+// it holds a standing robot without creep, and its stiffness is bounded per
+// link so that an explicit 1 ms step stays stable (Plant::update_anchors).
+class GroundContact : public Force::Custom::Implementation {
+ public:
+  struct Point {
+    MobilizedBodyIndex body;
+    Vec3 p_B;
+    Real radius;
+    Real kt_N_m;   // tangential spring
+    Real ct_N_s_m; // tangential damper
+    Real kn_max_N_m;     // the Hertz law turns linear at this slope
+    Real cn_max_N_s_m;   // cap on the Hunt-Crossley damping coefficient
+    bool anchored = false;
+    Vec2 anchor_G{0, 0};
+  };
+  GroundContact(const SimbodyMatterSubsystem& matter, std::vector<Point> points, ContactParams params)
+      : matter_(matter), points_(std::move(points)), params_(params) {}
+
+  struct Eval {
+    bool touching = false;
+    Vec3 station_B;
+    Vec3 c_G;
+    Real fn = 0;
+    Vec2 ft{0, 0};
+  };
+
+  Eval evaluate(const State& s, const Point& pt) const {
+    Eval e;
+    const MobilizedBody& mb = matter_.getMobilizedBody(pt.body);
+    const Vec3 c_G = mb.findStationLocationInGround(s, pt.p_B);
+    const Real depth = pt.radius - c_G[2];
+    if (depth <= 0) return e;
+    // The contact point is the lowest point of the sphere.
+    e.station_B = pt.p_B + ~mb.getBodyRotation(s) * Vec3(0, 0, -pt.radius);
+    e.c_G = c_G - Vec3(0, 0, pt.radius);
+    const Vec3 v_G = mb.findStationVelocityInGround(s, e.station_B);
+    const Real approach = -v_G[2];
+    const Real fe = elastic(pt, depth);
+    e.fn = fe + std::min(1.5 * params_.dissipation_s_m * fe, pt.cn_max_N_s_m) * approach;
+    if (e.fn <= 0) return e;
+    e.touching = true;
+    const Vec2 p(e.c_G[0], e.c_G[1]);
+    const Vec2 anchor = pt.anchored ? pt.anchor_G : p;
+    Vec2 ft = -pt.kt_N_m * (p - anchor) - pt.ct_N_s_m * Vec2(v_G[0], v_G[1]);
+    const Real limit = params_.friction * e.fn;
+    const Real mag = ft.norm();
+    if (mag > limit) ft *= limit / mag;
+    e.ft = ft;
+    return e;
+  }
+
+  void calcForce(const State& s, Vector_<SpatialVec>& bodyForces, Vector_<Vec3>&, Vector&) const override {
+    for (const Point& pt : points_) {
+      const Eval e = evaluate(s, pt);
+      if (!e.touching) continue;
+      matter_.getMobilizedBody(pt.body).applyForceToBodyPoint(s, e.station_B, Vec3(e.ft[0], e.ft[1], e.fn), bodyForces);
+    }
+  }
+
+  // After a step: anchor new contacts, drop lifted ones, and drag the anchor
+  // of a sliding point so that its spring sits at the friction limit.
+  void update_anchors(const State& s) {
+    for (Point& pt : points_) {
+      const MobilizedBody& mb = matter_.getMobilizedBody(pt.body);
+      const Vec3 c_G = mb.findStationLocationInGround(s, pt.p_B) - Vec3(0, 0, pt.radius);
+      if (c_G[2] >= 0) {
+        pt.anchored = false;
+        continue;
+      }
+      const Vec2 p(c_G[0], c_G[1]);
+      if (!pt.anchored) {
+        pt.anchored = true;
+        pt.anchor_G = p;
+        continue;
+      }
+      const Real limit = params_.friction * elastic(pt, -c_G[2]);
+      const Vec2 stretch = p - pt.anchor_G;
+      const Real len = stretch.norm();
+      if (pt.kt_N_m * len > limit && len > 0) pt.anchor_G = p - stretch * (limit / (pt.kt_N_m * len));
+    }
+  }
+
+  Real calcPotentialEnergy(const State& s) const override {
+    Real e = 0;
+    for (const Point& pt : points_) {
+      const Real depth = pt.radius - matter_.getMobilizedBody(pt.body).findStationLocationInGround(s, pt.p_B)[2];
+      if (depth > 0) e += elastic_energy(pt, depth);
+    }
+    return e;
+  }
+
+  // Hertz k d^1.5 up to the depth where its slope reaches kn_max, linear
+  // beyond: a deep, fast impact must not outrun the explicit step.
+  Real linear_depth(const Point& pt) const {
+    const Real r = pt.kn_max_N_m / (1.5 * params_.stiffness_N_m1_5);
+    return r * r;
+  }
+  Real elastic(const Point& pt, Real d) const {
+    const Real k = params_.stiffness_N_m1_5, dl = linear_depth(pt);
+    if (d <= dl) return k * d * std::sqrt(d);
+    return k * dl * std::sqrt(dl) + pt.kn_max_N_m * (d - dl);
+  }
+  Real elastic_energy(const Point& pt, Real d) const {
+    const Real k = params_.stiffness_N_m1_5, dl = linear_depth(pt);
+    if (d <= dl) return 0.4 * k * d * d * std::sqrt(d);
+    const Real x = d - dl;
+    return 0.4 * k * dl * dl * std::sqrt(dl) + k * dl * std::sqrt(dl) * x + 0.5 * pt.kn_max_N_m * x * x;
+  }
+
+  Real lowest_z(const State& s) const {
+    Real z = std::numeric_limits<Real>::infinity();
+    for (const Point& pt : points_) {
+      z = std::min(z, matter_.getMobilizedBody(pt.body).findStationLocationInGround(s, pt.p_B)[2] - pt.radius);
+    }
+    return z;
+  }
+
+ private:
+  const SimbodyMatterSubsystem& matter_;
+  std::vector<Point> points_;
+  ContactParams params_;
+};
+
+Inertia inertia_about_origin(const UrdfLink& l, std::vector<std::string>& warnings) {
+  const auto& I = l.inertia_com_L;
+  const SymMat33 S(I[0][0], I[1][0], I[1][1], I[2][0], I[2][1], I[2][2]);
+  const Vec3 com = to_simtk(l.com_L);
+  Inertia Ic;
+  try {
+    Ic = Inertia(S);
+  } catch (const std::exception&) {
+    // Real URDFs carry rounded inertias that can break the triangle
+    // inequality; keep the mass and use the isotropic inertia of the trace.
+    const Real i = std::max(1e-9, (I[0][0] + I[1][1] + I[2][2]) / 3);
+    warnings.push_back("link \"" + l.name + "\": inertia is not physical; using isotropic " + std::to_string(i) +
+                       " kg m^2");
+    Ic = Inertia(i);
+  }
+  return Ic.shiftFromMassCenter(com, l.mass_kg);
+}
+
+}  // namespace
+
+struct Plant::Impl {
+  MultibodySystem system;
+  SimbodyMatterSubsystem matter{system};
+  GeneralForceSubsystem forces{system};
+  Force::DiscreteForces discrete{forces, matter};
+  std::vector<MobilizedBody> bodies;  // per UrdfModel link
+  std::vector<MobilizedBody> joints;  // per plant joint
+  std::vector<std::string> joint_names;
+  std::vector<double> torque_Nm;
+  bool torque_dirty = false;
+  GroundContact* contact = nullptr;
+  struct Stop {
+    Force::MobilityLinearStop force;
+    MobilizedBody body;
+    Real wanted_stiffness;  // 20 x effort: holds the joint's own effort within 0.05 rad
+  };
+  std::vector<Stop> stops;
+  std::unique_ptr<SemiExplicitEulerIntegrator> integ;
+
+  const State& state() const { return integ->getState(); }
+};
+
+Plant::Plant(const robot::RobotDescription& robot, PlantOptions options)
+    : model_(load_urdf_model(robot.urdf_path)), options_(std::move(options)) {
+  std::vector<std::string> names;
+  std::map<std::string, double> q0;
+  for (const auto& j : robot.joints) {
+    names.push_back(j.name);
+    if (options_.initial_pose != "zero" || robot.poses.count("zero")) {
+      q0[j.name] = robot.pose_angle_rad(options_.initial_pose, j.name);
+    }
+  }
+  build(names, q0);
+}
+
+Plant::Plant(const std::string& urdf_path, PlantOptions options)
+    : model_(load_urdf_model(urdf_path)), options_(std::move(options)) {
+  if (options_.initial_pose != "zero" && options_.initial_pose != "stand" && !options_.initial_pose.empty()) {
+    throw std::runtime_error(urdf_path + ": unknown pose \"" + options_.initial_pose +
+                             "\" (a bare URDF has only \"zero\")");
+  }
+  build(model_.actuated_joints(), {});
+}
+
+Plant::~Plant() = default;
+
+void Plant::build(const std::vector<std::string>& joint_names, const std::map<std::string, double>& q0) {
+  if (!(options_.step_s > 0)) throw std::runtime_error(model_.path + ": plant step must be > 0");
+  const bool weld_root = options_.fixed_base || model_.root_fixed;
+  std::vector<std::string> build_warnings;
+
+  // Built twice when the root is welded: once free to find the height at
+  // which the feet touch the ground, then welded there (plus clearance).
+  Transform X_GR;  // root placement for a welded root
+  for (int pass = weld_root ? 0 : 1; pass < 2; ++pass) {
+    build_warnings.clear();
+    impl_ = std::make_unique<Impl>();
+    Impl& im = *impl_;
+    im.system.setUseUniformBackground(true);
+    Force::Gravity(im.forces, im.matter, -ZAxis, options_.gravity_m_s2);
+
+    std::vector<GroundContact::Point> points;
+    for (size_t i = 0; i < model_.links.size(); ++i) {
+      const UrdfLink& l = model_.links[i];
+      Body::Rigid body(l.mass_kg > 0 ? MassProperties(l.mass_kg, to_simtk(l.com_L), inertia_about_origin(l, build_warnings))
+                                     : MassProperties(0, Vec3(0), Inertia(0)));
+      MobilizedBody mb;
+      if (l.parent < 0) {
+        if (pass == 1 && weld_root) {
+          mb = MobilizedBody::Weld(im.matter.Ground(), X_GR, body, Transform());
+        } else {
+          mb = MobilizedBody::Free(im.matter.Ground(), Transform(), body, Transform());
+        }
+      } else {
+        MobilizedBody& parent = im.bodies[l.parent];
+        const Transform X_PJ = to_transform(l.X_PJ);
+        switch (l.joint_type) {
+          case JointType::kRevolute:
+          case JointType::kContinuous: {
+            const Transform X_JF(Rotation(UnitVec3(to_simtk(l.axis_J)), ZAxis), Vec3(0));
+            mb = MobilizedBody::Pin(parent, X_PJ * X_JF, body, X_JF);
+            break;
+          }
+          case JointType::kPrismatic: {
+            const Transform X_JF(Rotation(UnitVec3(to_simtk(l.axis_J)), XAxis), Vec3(0));
+            mb = MobilizedBody::Slider(parent, X_PJ * X_JF, body, X_JF);
+            break;
+          }
+          case JointType::kFloating:
+            mb = MobilizedBody::Free(parent, X_PJ, body, Transform());
+            break;
+          case JointType::kFixed:
+          case JointType::kRoot:
+            mb = MobilizedBody::Weld(parent, X_PJ, body, Transform());
+            break;
+        }
+        if (l.has_limits) {
+          // Material set per joint below, once the joint's inertia is known.
+          im.stops.push_back({Force::MobilityLinearStop(im.forces, mb, MobilizerQIndex(0), 1.0, 0.0, l.lower, l.upper),
+                              mb, std::clamp(20.0 * l.effort, 100.0, 1e4)});
+        }
+        if (l.damping > 0) Force::MobilityLinearDamper(im.forces, mb, MobilizerUIndex(0), l.damping);
+      }
+      im.bodies.push_back(mb);
+      // Light links (hands, sensor mounts) get no ground contact: their
+      // regularised friction would be too stiff for an explicit 1 ms step.
+      if ((l.mass_kg >= options_.contact.min_link_mass_kg || l.parent < 0) && !l.contacts.empty()) {
+        // Per-point tangential stiffness and damping, bounded so that the
+        // link's own mass on its springs stays well inside the stable range
+        // of an explicit step (omega dt < ~0.6).
+        const Real m_pt = std::max(l.mass_kg, 0.1) / static_cast<Real>(l.contacts.size());
+        const Real dt = options_.step_s;
+        const Real kt = std::min(options_.contact.tangential_stiffness_N_m, 0.35 * m_pt / (dt * dt));
+        const Real ct = std::min(options_.contact.tangential_damping_N_s_m, 0.35 * m_pt / dt);
+        for (const ContactPoint& c : l.contacts) {
+          GroundContact::Point pt;
+          pt.body = mb.getMobilizedBodyIndex();
+          pt.p_B = to_simtk(c.p_L);
+          pt.radius = c.radius_m;
+          pt.kt_N_m = kt;
+          pt.ct_N_s_m = ct;
+          pt.kn_max_N_m = 0.35 * m_pt / (dt * dt);
+          pt.cn_max_N_s_m = 0.35 * m_pt / dt;
+          points.push_back(pt);
+        }
+      }
+    }
+
+    for (const auto& name : joint_names) {
+      int li = model_.find_joint(name);
+      if (li < 0) throw std::runtime_error(model_.path + ": joint \"" + name + "\" is not in the URDF");
+      const JointType t = model_.links[li].joint_type;
+      if (t != JointType::kRevolute && t != JointType::kContinuous && t != JointType::kPrismatic) {
+        throw std::runtime_error(model_.path + ": joint \"" + name + "\" is " + to_string(t) + ", not actuated");
+      }
+      im.joints.push_back(im.bodies[li]);
+      im.joint_names.push_back(name);
+    }
+    im.torque_Nm.assign(im.joints.size(), 0.0);
+
+    auto* contact = new GroundContact(im.matter, points, options_.contact);
+    im.contact = contact;
+    if (options_.ground_contact) {
+      Force::Custom(im.forces, contact);  // takes ownership
+    }
+
+    State s = im.system.realizeTopology();
+    for (size_t j = 0; j < im.joints.size(); ++j) {
+      auto it = q0.find(im.joint_names[j]);
+      if (it != q0.end()) im.joints[j].setOneQ(s, 0, it->second);
+    }
+    im.system.realize(s, Stage::Position);
+    // A joint stop is as stiff as wanted, but no stiffer than what the
+    // lightest configuration of its joint (every other joint free, so the
+    // inertia 1 / (M^-1)_uu) can take at an explicit step.
+    for (const auto& st : im.stops) {
+      Vector e(s.getNU(), 0.0), minv_e;
+      const UIndex u = st.body.getFirstUIndex(s);
+      e[u] = 1.0;
+      im.matter.multiplyByMInv(s, e, minv_e);
+      const Real inertia = 1.0 / std::max(minv_e[u], 1e-12);
+      const Real dt = options_.step_s;
+      const Real k = std::min(st.wanted_stiffness, 0.3 * inertia / (dt * dt));
+      const Real d = std::min(1.0, 0.3 * inertia / (k * dt));  // damping k d <= 0.3 I / dt
+      st.force.setMaterialProperties(s, k, d);
+    }
+    im.system.realize(s, Stage::Position);
+    const Real z_min = points.empty() ? 0.0 : contact->lowest_z(s);
+    if (pass == 0) {
+      X_GR = Transform(Vec3(0, 0, -z_min + options_.fixed_base_clearance_m));
+      if (!options_.ground_contact) delete contact;
+      continue;
+    }
+    if (!weld_root && std::isfinite(z_min)) im.bodies[0].setQToFitTranslation(s, Vec3(0, 0, -z_min));
+    im.system.realize(s, Stage::Acceleration);
+    im.integ = std::make_unique<SemiExplicitEulerIntegrator>(im.system, options_.step_s);
+    // Land every step exactly on a step boundary; never hand out an
+    // interpolated state that the next step does not start from.
+    im.integ->setAllowInterpolation(false);
+    im.integ->initialize(s);
+    if (!options_.ground_contact) delete contact;
+    im.contact = options_.ground_contact ? contact : nullptr;
+  }
+  for (auto& w : build_warnings) model_.warnings.push_back(std::move(w));
+  steps_ = 0;
+}
+
+size_t Plant::joint_count() const { return impl_->joints.size(); }
+const std::string& Plant::joint_name(size_t i) const { return impl_->joint_names.at(i); }
+
+int Plant::joint_index(std::string_view name) const {
+  for (size_t i = 0; i < impl_->joint_names.size(); ++i) {
+    if (impl_->joint_names[i] == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+double Plant::joint_position_rad(size_t i) const { return impl_->joints.at(i).getOneQ(impl_->state(), 0); }
+double Plant::joint_velocity_rad_s(size_t i) const { return impl_->joints.at(i).getOneU(impl_->state(), 0); }
+double Plant::joint_torque_Nm(size_t i) const { return impl_->torque_Nm.at(i); }
+
+void Plant::set_joint_torque_Nm(size_t i, double torque_Nm) {
+  if (!std::isfinite(torque_Nm)) {
+    throw std::runtime_error("Plant::set_joint_torque_Nm: non-finite torque for joint \"" + joint_name(i) + "\"");
+  }
+  double& t = impl_->torque_Nm.at(i);
+  if (t != torque_Nm) {
+    t = torque_Nm;
+    impl_->torque_dirty = true;
+  }
+}
+
+void Plant::step_to(double t_s) {
+  Impl& im = *impl_;
+  const uint64_t target = static_cast<uint64_t>(std::max(0.0, std::floor(t_s / options_.step_s + 1e-9)));
+  while (steps_ < target) {
+    if (im.torque_dirty) {
+      State& s = im.integ->updAdvancedState();
+      for (size_t j = 0; j < im.joints.size(); ++j) {
+        im.discrete.setOneMobilityForce(s, im.joints[j], MobilizerUIndex(0), im.torque_Nm[j]);
+      }
+      im.integ->reinitialize(Stage::Dynamics, false);
+      im.torque_dirty = false;
+    }
+    ++steps_;
+    const double t_next = static_cast<double>(steps_) * options_.step_s;
+    // After (re)initialisation stepTo() first returns StartOfContinuousInterval
+    // without advancing; call it until the step is done.
+    for (int tries = 0; im.integ->getAdvancedTime() < t_next - 1e-3 * options_.step_s; ++tries) {
+      if (tries > 3) throw std::runtime_error(model_.path + ": integrator made no progress at t = " + std::to_string(t_next));
+      im.integ->stepTo(t_next);
+    }
+    if (im.contact) {
+      im.contact->update_anchors(im.integ->getAdvancedState());
+      im.integ->reinitialize(Stage::Dynamics, false);
+    }
+  }
+}
+
+double Plant::time_s() const { return impl_->state().getTime(); }
+
+uint64_t Plant::integrator_steps() const { return static_cast<uint64_t>(impl_->integ->getNumStepsTaken()); }
+
+double Plant::pelvis_height_m() const { return base_position_m()[2]; }
+
+std::array<double, 3> Plant::base_position_m() const {
+  const Vec3 p = impl_->bodies[0].getBodyOriginLocation(impl_->state());
+  return {p[0], p[1], p[2]};
+}
+
+std::array<double, 4> Plant::base_orientation_wxyz() const {
+  const Quaternion q = impl_->bodies[0].getBodyRotation(impl_->state()).convertRotationToQuaternion();
+  return {q[0], q[1], q[2], q[3]};
+}
+
+double Plant::total_energy_J() const {
+  const State& s = impl_->state();
+  impl_->system.realize(s, Stage::Dynamics);
+  return impl_->system.calcEnergy(s);
+}
+
+double Plant::total_mass_kg() const { return model_.total_mass_kg(); }
+
+std::array<double, 3> Plant::center_of_mass_m() const {
+  const Vec3 c = impl_->matter.calcSystemMassCenterLocationInGround(impl_->state());
+  return {c[0], c[1], c[2]};
+}
+
+double Plant::lowest_contact_z_m() const {
+  if (!impl_->contact) return std::numeric_limits<double>::infinity();
+  return impl_->contact->lowest_z(impl_->state());
+}
+
+namespace {
+int link_or_throw(const UrdfModel& m, std::string_view link) {
+  int i = m.find_link(std::string(link));
+  if (i < 0) throw std::runtime_error(m.path + ": unknown link \"" + std::string(link) + "\"");
+  return i;
+}
+}  // namespace
+
+std::array<double, 3> Plant::link_position_m(std::string_view link) const {
+  const Vec3 p = impl_->bodies[link_or_throw(model_, link)].getBodyOriginLocation(impl_->state());
+  return {p[0], p[1], p[2]};
+}
+
+std::array<double, 4> Plant::link_orientation_wxyz(std::string_view link) const {
+  const Quaternion q =
+      impl_->bodies[link_or_throw(model_, link)].getBodyRotation(impl_->state()).convertRotationToQuaternion();
+  return {q[0], q[1], q[2], q[3]};
+}
+
+}  // namespace vcanoid::sim

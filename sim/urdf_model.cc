@@ -1,0 +1,293 @@
+#include "sim/urdf_model.h"
+
+#include <urdf_model/model.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "sim/robot/robot_description.h"
+
+namespace vcanoid::sim {
+namespace {
+
+[[noreturn]] void fail(const std::string& file, const std::string& what) {
+  throw std::runtime_error(file + ": " + what);
+}
+
+Mat3d rot_from_quat(const urdf::Rotation& q) {
+  const double w = q.w, x = q.x, y = q.y, z = q.z;
+  return Mat3d{{{1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)},
+                {2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)},
+                {2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)}}};
+}
+
+Vec3d apply(const Mat3d& R, const Vec3d& v) {
+  Vec3d r{};
+  for (int i = 0; i < 3; ++i) r[i] = R[i][0] * v[0] + R[i][1] * v[1] + R[i][2] * v[2];
+  return r;
+}
+
+Vec3d to_vec(const urdf::Vector3& v) { return {v.x, v.y, v.z}; }
+
+Pose3d to_pose(const urdf::Pose& p) {
+  Pose3d out;
+  out.xyz = to_vec(p.position);
+  p.rotation.getRPY(out.rpy[0], out.rpy[1], out.rpy[2]);
+  return out;
+}
+
+// Points of a box of half sizes h centred at c, rotated by R, in the link frame.
+void add_box(std::vector<ContactPoint>& out, const Mat3d& R, const Vec3d& c, const Vec3d& h) {
+  for (int sx : {-1, 1}) {
+    for (int sy : {-1, 1}) {
+      for (int sz : {-1, 1}) {
+        Vec3d p = apply(R, {sx * h[0], sy * h[1], sz * h[2]});
+        out.push_back({{c[0] + p[0], c[1] + p[1], c[2] + p[2]}, 0.0});
+      }
+    }
+  }
+}
+
+std::string fmt_m(double v) {
+  std::ostringstream ss;
+  ss.precision(3);
+  ss << v;
+  return ss.str();
+}
+
+void add_contacts(UrdfLink& link, const urdf::Link& ul, std::vector<std::string>& warnings) {
+  bool fell_back = false;
+  for (const auto& col : ul.collision_array) {
+    if (!col || !col->geometry) continue;
+    const Mat3d R = rot_from_quat(col->origin.rotation);
+    const Vec3d c = to_vec(col->origin.position);
+    switch (col->geometry->type) {
+      case urdf::Geometry::BOX: {
+        auto b = std::dynamic_pointer_cast<urdf::Box>(col->geometry);
+        add_box(link.contacts, R, c, {b->dim.x / 2, b->dim.y / 2, b->dim.z / 2});
+        break;
+      }
+      case urdf::Geometry::SPHERE: {
+        auto s = std::dynamic_pointer_cast<urdf::Sphere>(col->geometry);
+        link.contacts.push_back({c, s->radius});
+        break;
+      }
+      case urdf::Geometry::CYLINDER: {
+        // The two rims, four points each, along the cylinder's z axis.
+        auto cy = std::dynamic_pointer_cast<urdf::Cylinder>(col->geometry);
+        for (double z : {-cy->length / 2, cy->length / 2}) {
+          for (int k = 0; k < 4; ++k) {
+            double a = k * M_PI / 2;
+            Vec3d p = apply(R, {cy->radius * std::cos(a), cy->radius * std::sin(a), z});
+            link.contacts.push_back({{c[0] + p[0], c[1] + p[1], c[2] + p[2]}, 0.0});
+          }
+        }
+        break;
+      }
+      default:
+        fell_back = true;
+        break;
+    }
+  }
+  if (!fell_back) return;
+  std::string mesh;
+  for (const auto& col : ul.collision_array) {
+    if (col && col->geometry && col->geometry->type == urdf::Geometry::MESH) {
+      mesh = std::dynamic_pointer_cast<urdf::Mesh>(col->geometry)->filename;
+      break;
+    }
+  }
+  if (link.mass_kg <= 0) {
+    warnings.push_back("link \"" + link.name + "\": collision mesh \"" + mesh +
+                       "\" is not loaded and the link has no mass; it gets no ground contact");
+    return;
+  }
+  // The box with the same principal moments (off-diagonal terms ignored).
+  const Mat3d& I = link.inertia_com_L;
+  const double m = link.mass_kg;
+  auto half = [&](int i, int j, int k) {
+    double sq = 6.0 * (I[j][j] + I[k][k] - I[i][i]) / m;
+    return std::max(0.005, std::sqrt(std::max(0.0, sq)) / 2);
+  };
+  Vec3d h{half(0, 1, 2), half(1, 2, 0), half(2, 0, 1)};
+  add_box(link.contacts, Mat3d{{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}, link.com_L, h);
+  warnings.push_back("link \"" + link.name + "\": collision mesh \"" + mesh +
+                     "\" is not loaded; ground contact uses its inertia-equivalent box " + fmt_m(2 * h[0]) + " x " +
+                     fmt_m(2 * h[1]) + " x " + fmt_m(2 * h[2]) + " m");
+}
+
+JointType joint_type(const urdf::Joint& j, const std::string& file) {
+  switch (j.type) {
+    case urdf::Joint::REVOLUTE: return JointType::kRevolute;
+    case urdf::Joint::CONTINUOUS: return JointType::kContinuous;
+    case urdf::Joint::PRISMATIC: return JointType::kPrismatic;
+    case urdf::Joint::FIXED: return JointType::kFixed;
+    case urdf::Joint::FLOATING: return JointType::kFloating;
+    case urdf::Joint::PLANAR: fail(file, "joint \"" + j.name + "\": planar joints are not supported");
+    default: fail(file, "joint \"" + j.name + "\": unknown joint type");
+  }
+}
+
+}  // namespace
+
+const char* to_string(JointType t) {
+  switch (t) {
+    case JointType::kRoot: return "root";
+    case JointType::kRevolute: return "revolute";
+    case JointType::kContinuous: return "continuous";
+    case JointType::kPrismatic: return "prismatic";
+    case JointType::kFixed: return "fixed";
+    case JointType::kFloating: return "floating";
+  }
+  return "?";
+}
+
+int UrdfModel::find_link(const std::string& n) const {
+  for (size_t i = 0; i < links.size(); ++i) {
+    if (links[i].name == n) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+int UrdfModel::find_joint(const std::string& n) const {
+  for (size_t i = 0; i < links.size(); ++i) {
+    if (links[i].parent >= 0 && links[i].joint_name == n) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+std::vector<std::string> UrdfModel::actuated_joints() const {
+  std::vector<std::string> out;
+  for (const auto& l : links) {
+    if (l.joint_type == JointType::kRevolute || l.joint_type == JointType::kContinuous ||
+        l.joint_type == JointType::kPrismatic) {
+      out.push_back(l.joint_name);
+    }
+  }
+  return out;
+}
+
+double UrdfModel::total_mass_kg() const {
+  double m = 0;
+  for (const auto& l : links) m += l.mass_kg;
+  return m;
+}
+
+UrdfModel load_urdf_model(const std::string& path) {
+  auto model = robot::parse_urdf_file(path);
+  UrdfModel out;
+  out.name = model->getName();
+  out.path = path;
+
+  urdf::LinkConstSharedPtr root = model->getRoot();
+  if (!root) fail(path, "URDF has no root link");
+  size_t expected_links = model->links_.size();
+
+  // A massless "world" root with one floating or fixed child joint only says
+  // how the robot is attached; drop it.
+  if (!root->inertial && root->child_joints.size() == 1 &&
+      (root->child_joints[0]->type == urdf::Joint::FLOATING || root->child_joints[0]->type == urdf::Joint::FIXED)) {
+    out.root_fixed = root->child_joints[0]->type == urdf::Joint::FIXED;
+    root = root->child_links[0];
+    --expected_links;
+  }
+
+  size_t visual_meshes = 0;
+  // Depth-first from the root, parents before children. Child order follows
+  // urdfdom's (the file's joint order) so the result is deterministic.
+  struct Item {
+    urdf::LinkConstSharedPtr link;
+    int parent;
+  };
+  std::vector<Item> stack{{root, -1}};
+  while (!stack.empty()) {
+    Item it = stack.back();
+    stack.pop_back();
+    const urdf::Link& ul = *it.link;
+    UrdfLink l;
+    l.name = ul.name;
+    l.parent = it.parent;
+    if (it.parent >= 0) {
+      const urdf::Joint& j = *ul.parent_joint;
+      l.joint_name = j.name;
+      l.joint_type = joint_type(j, path);
+      l.X_PJ = to_pose(j.parent_to_joint_origin_transform);
+      if (l.joint_type == JointType::kRevolute || l.joint_type == JointType::kContinuous ||
+          l.joint_type == JointType::kPrismatic) {
+        Vec3d a = to_vec(j.axis);
+        double n = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+        if (!(n > 1e-9)) fail(path, "joint \"" + j.name + "\": axis is zero");
+        l.axis_J = {a[0] / n, a[1] / n, a[2] / n};
+      }
+      if (j.limits && l.joint_type != JointType::kContinuous) {
+        l.has_limits = l.joint_type == JointType::kRevolute || l.joint_type == JointType::kPrismatic;
+        l.lower = j.limits->lower;
+        l.upper = j.limits->upper;
+        l.effort = j.limits->effort;
+        l.velocity = j.limits->velocity;
+        if (l.has_limits && !(l.lower <= l.upper)) fail(path, "joint \"" + j.name + "\": limit lower > upper");
+      }
+      if (j.dynamics) l.damping = std::max(0.0, j.dynamics->damping);
+    }
+    if (ul.inertial) {
+      const urdf::Inertial& in = *ul.inertial;
+      if (!(in.mass >= 0) || !std::isfinite(in.mass)) fail(path, "link \"" + ul.name + "\": mass must be >= 0");
+      l.mass_kg = in.mass;
+      l.com_L = to_vec(in.origin.position);
+      const Mat3d R = rot_from_quat(in.origin.rotation);
+      const Mat3d I{{{in.ixx, in.ixy, in.ixz}, {in.ixy, in.iyy, in.iyz}, {in.ixz, in.iyz, in.izz}}};
+      // inertia_com_L = R I R^T
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) {
+          double s = 0;
+          for (int k = 0; k < 3; ++k) {
+            for (int m = 0; m < 3; ++m) s += R[a][k] * I[k][m] * R[b][m];
+          }
+          l.inertia_com_L[a][b] = s;
+        }
+      }
+    }
+    for (const auto& v : ul.visual_array) {
+      if (v && v->geometry && v->geometry->type == urdf::Geometry::MESH) ++visual_meshes;
+    }
+    add_contacts(l, ul, out.warnings);
+    int self = static_cast<int>(out.links.size());
+    out.links.push_back(std::move(l));
+    for (auto c = ul.child_links.rbegin(); c != ul.child_links.rend(); ++c) stack.push_back({*c, self});
+    if (out.links.size() > expected_links) fail(path, "the link graph has a cycle");
+  }
+
+  if (out.links.size() != expected_links) {
+    std::string missing;
+    for (const auto& [name, link] : model->links_) {
+      if (out.find_link(name) < 0 && name != model->getRoot()->name) missing += (missing.empty() ? "" : ", ") + name;
+    }
+    fail(path, "links not connected to the root \"" + root->name + "\" (a cycle or a missing parent joint): " + missing);
+  }
+
+  // A moved link needs mass, its own or welded to it; else the mass matrix
+  // is singular.
+  for (size_t i = 0; i < out.links.size(); ++i) {
+    const UrdfLink& l = out.links[i];
+    if (l.joint_type == JointType::kFixed || l.joint_type == JointType::kRoot) continue;
+    double m = l.mass_kg;
+    for (size_t k = i + 1; k < out.links.size() && m <= 0; ++k) {
+      // welded descendant: every joint on the way up to i is fixed
+      int p = static_cast<int>(k);
+      while (p > static_cast<int>(i) && out.links[p].joint_type == JointType::kFixed) p = out.links[p].parent;
+      if (p == static_cast<int>(i)) m += out.links[k].mass_kg;
+    }
+    if (!(m > 0)) {
+      fail(path, "link \"" + l.name + "\" is moved by " + to_string(l.joint_type) + " joint \"" + l.joint_name +
+                     "\" but has no <inertial> (nor anything with mass welded to it)");
+    }
+  }
+  if (visual_meshes > 0) {
+    out.warnings.push_back(std::to_string(visual_meshes) + " visual mesh(es) ignored (no renderer for meshes)");
+  }
+  return out;
+}
+
+}  // namespace vcanoid::sim

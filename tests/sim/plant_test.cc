@@ -1,0 +1,152 @@
+#include "sim/plant.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstring>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace vcanoid::sim {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string humanoid_json() { return std::string(VCANOID_SOURCE_DIR) + "/sim/models/vcanoid_humanoid/robot.json"; }
+
+// The firmware's control law, in process: tau = kp (q_ref - q) - kd qdot,
+// clamped to the URDF effort.
+void apply_pd(Plant& p, const robot::RobotDescription& r, const std::string& pose) {
+  for (size_t i = 0; i < p.joint_count(); ++i) {
+    const auto& j = r.joints[i];
+    double tau = j.kp_Nm_rad * (r.pose_angle_rad(pose, j.name) - p.joint_position_rad(i)) -
+                 j.kd_Nm_s_rad * p.joint_velocity_rad_s(i);
+    p.set_joint_torque_Nm(i, std::clamp(tau, -j.effort_limit_Nm, j.effort_limit_Nm));
+  }
+}
+
+TEST(Plant, UnknownPoseIsAnError) {
+  auto r = robot::load_robot(humanoid_json());
+  PlantOptions o;
+  o.initial_pose = "handstand";
+  EXPECT_THROW(Plant(r, o), std::runtime_error);
+}
+
+TEST(Plant, NonFiniteTorqueIsRejected) {
+  auto r = robot::load_robot(humanoid_json());
+  Plant p(r);
+  EXPECT_THROW(p.set_joint_torque_Nm(0, std::nan("")), std::runtime_error);
+}
+
+TEST(Plant, StartsInThePoseWithFeetOnTheGround) {
+  auto r = robot::load_robot(humanoid_json());
+  Plant p(r);
+  ASSERT_EQ(p.joint_count(), 23u);
+  EXPECT_EQ(p.joint_name(0), r.joints[0].name);
+  EXPECT_EQ(p.joint_index("left_knee"), r.joint_index("left_knee"));
+  EXPECT_EQ(p.joint_index("nope"), -1);
+  EXPECT_NEAR(p.joint_position_rad(p.joint_index("left_knee")), 0.5, 1e-12);
+  EXPECT_NEAR(p.lowest_contact_z_m(), 0.0, 1e-9);
+  EXPECT_GT(p.pelvis_height_m(), 0.7);
+  EXPECT_NEAR(p.total_mass_kg(), 54.3, 0.5);
+  auto q = p.link_orientation_wxyz("left_foot");
+  EXPECT_NEAR(q[0], 1.0, 1e-9) << "feet must start flat";
+}
+
+TEST(Plant, StandsUnderJointPdForFiveSeconds) {
+  auto r = robot::load_robot(humanoid_json());
+  Plant p(r);
+  const double h0 = p.pelvis_height_m();
+  double h_min = h0;
+  for (int k = 1; k <= 5000; ++k) {
+    apply_pd(p, r, "stand");
+    p.step_to(k * 0.001);
+    h_min = std::min(h_min, p.pelvis_height_m());
+    for (size_t i = 0; i < p.joint_count(); ++i) ASSERT_TRUE(std::isfinite(p.joint_position_rad(i))) << k;
+  }
+  EXPECT_EQ(p.step_count(), 5000u);
+  EXPECT_NEAR(p.time_s(), 5.0, 1e-9);
+  EXPECT_GT(h_min, 0.9 * h0);
+  auto b = p.base_position_m();
+  EXPECT_LT(std::hypot(b[0], b[1]), 0.1) << "drifted " << b[0] << ", " << b[1];
+}
+
+TEST(Plant, UnpoweredFallsWithoutGainingEnergy) {
+  auto r = robot::load_robot(humanoid_json());
+  Plant p(r);
+  const double h0 = p.pelvis_height_m();
+  const double e0 = p.total_energy_J();
+  double e_max = e0;
+  for (int k = 1; k <= 3000; ++k) {
+    p.step_to(k * 0.001);
+    e_max = std::max(e_max, p.total_energy_J());
+  }
+  EXPECT_LT(p.pelvis_height_m(), 0.5 * h0) << "an unpowered robot must collapse";
+  EXPECT_LE(e_max, e0 + 0.5) << "energy grew by " << e_max - e0 << " J";
+  EXPECT_LT(p.total_energy_J(), e0);
+}
+
+TEST(Plant, TwoRunsAreBitIdentical) {
+  auto r = robot::load_robot(humanoid_json());
+  auto run = [&] {
+    Plant p(r);
+    std::vector<double> trace;
+    for (int k = 1; k <= 500; ++k) {
+      apply_pd(p, r, k < 250 ? "stand" : "zero");
+      p.step_to(k * 0.001);
+      for (size_t i = 0; i < p.joint_count(); ++i) trace.push_back(p.joint_position_rad(i));
+    }
+    return trace;
+  };
+  std::vector<double> a = run(), b = run();
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(double)));
+}
+
+TEST(Plant, FixedBaseHangsInTheAir) {
+  auto r = robot::load_robot(humanoid_json());
+  PlantOptions o;
+  o.fixed_base = true;
+  Plant p(r, o);
+  const auto b0 = p.base_position_m();
+  EXPECT_GT(p.lowest_contact_z_m(), 0.05);
+  p.step_to(0.5);
+  const auto b1 = p.base_position_m();
+  EXPECT_EQ(b0, b1);
+  EXPECT_NE(p.joint_position_rad(p.joint_index("left_knee")), 0.5) << "an unpowered hanging knee swings";
+}
+
+TEST(Plant, JointTorqueMovesTheJoint) {
+  auto r = robot::load_robot(humanoid_json());
+  PlantOptions o;
+  o.fixed_base = true;
+  o.initial_pose = "zero";
+  Plant p(r, o);
+  const size_t wrist = p.joint_index("left_wrist");  // vertical axis: gravity does not turn it
+  p.set_joint_torque_Nm(wrist, 0.01);
+  p.step_to(0.1);
+  EXPECT_GT(p.joint_position_rad(wrist), 0.01);
+  EXPECT_DOUBLE_EQ(p.joint_torque_Nm(wrist), 0.01);
+}
+
+class RealUrdf : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(RealUrdf, LoadsWithWarningsAndSimulates) {
+  const std::string path = std::string(VCANOID_SHARED_DIR) + "/testdata/robots/" + GetParam();
+  if (!fs::exists(path)) GTEST_SKIP() << "test data missing: " << path;
+  Plant p(path);
+  EXPECT_GT(p.joint_count(), 10u);
+  EXPECT_FALSE(p.warnings().empty()) << "package:// meshes cannot resolve here";
+  p.step_to(0.2);
+  for (size_t i = 0; i < p.joint_count(); ++i) EXPECT_TRUE(std::isfinite(p.joint_position_rad(i)));
+  EXPECT_TRUE(std::isfinite(p.total_energy_J()));
+}
+
+INSTANTIATE_TEST_SUITE_P(Unitree, RealUrdf, ::testing::Values("unitree_h1/h1.urdf", "unitree_g1/g1_29dof.urdf"));
+
+}  // namespace
+}  // namespace vcanoid::sim
