@@ -86,7 +86,7 @@ double ceil_double(long double x) {
 }
 
 [[noreturn]] void fail(const Database& db, int line, const std::string& what) {
-  throw std::runtime_error(db.file + ":" + std::to_string(line) + ": vcanoid-dbcgen: " + what);
+  throw std::runtime_error(db.file + ":" + std::to_string(line) + ": " + what);
 }
 
 struct Field {

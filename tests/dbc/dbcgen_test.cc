@@ -32,26 +32,26 @@ std::string generation_error(const std::string& text) {
 
 TEST(DbcGenRefuses, SignalPastItsPayload) {
   EXPECT_EQ(generation_error("BO_ 1 M: 1 A\n SG_ S : 4|8@1+ (1,0) [0|0] \"\" B\n"),
-            "g.dbc:2: vcanoid-dbcgen: signal M.S reaches past the 1-byte payload");
+            "g.dbc:2: signal M.S reaches past the 1-byte payload");
 }
 
 TEST(DbcGenRefuses, ExtendedMultiplexing) {
   EXPECT_EQ(generation_error("BO_ 1 M: 8 A\n SG_ X M : 0|8@1+ (1,0) [0|0] \"\" B\n"
                              " SG_ Y m1M : 8|8@1+ (1,0) [0|0] \"\" B\n"),
-            "g.dbc:3: vcanoid-dbcgen: signal M.Y: extended multiplexing (mNM) is not supported");
+            "g.dbc:3: signal M.Y: extended multiplexing (mNM) is not supported");
 }
 
 TEST(DbcGenRefuses, ScaledMultiplexor) {
   EXPECT_EQ(generation_error("BO_ 1 M: 8 A\n SG_ X M : 0|8@1+ (2,0) [0|0] \"\" B\n"
                              " SG_ Y m1 : 8|8@1+ (1,0) [0|0] \"\" B\n"),
-            "g.dbc:2: vcanoid-dbcgen: multiplexor M.X must be a plain integer");
+            "g.dbc:2: multiplexor M.X must be a plain integer");
 }
 
 TEST(DbcGenRefuses, E2EMessageWithoutTheCrcInByteZero) {
   EXPECT_EQ(generation_error("BO_ 1 M: 8 A\n SG_ E2E_CRC : 8|8@1+ (1,0) [0|0] \"\" B\n"
                              " SG_ E2E_COUNTER : 0|4@1+ (1,0) [0|0] \"\" B\n"
                              "BA_DEF_ BO_ \"VcanoidE2E\" INT 0 1;\nBA_ \"VcanoidE2E\" BO_ 1 1;\n"),
-            "g.dbc:1: vcanoid-dbcgen: message M has VcanoidE2E = 1 but no E2E_CRC : 0|8@1+ and 4-bit E2E_COUNTER");
+            "g.dbc:1: message M has VcanoidE2E = 1 but no E2E_CRC : 0|8@1+ and 4-bit E2E_COUNTER");
 }
 
 TEST(DbcGenNaming, MessagesBecomeCamelCase) {
