@@ -24,3 +24,11 @@ set_target_properties(vcanoid_plant PROPERTIES CXX_STANDARD 17)
 # (a false positive on its strided Vec views; system-header status does not
 # cover middle-end warnings). Off for the file that includes Simbody only.
 set_source_files_properties(plant.cc PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds")
+
+# The vcanoid-sim loop (library, so tests drive it without the CLI) and its CLI.
+add_library(vcanoid_sim_runner sim_runner.cc)
+target_include_directories(vcanoid_sim_runner PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vcanoid_sim_runner PUBLIC vcanoid_plant vcanoid_clock)
+add_executable(vcanoid-sim sim_main.cc)
+target_link_libraries(vcanoid-sim PRIVATE vcanoid_sim_runner CLI11::CLI11)
+install(TARGETS vcanoid-sim RUNTIME DESTINATION bin)

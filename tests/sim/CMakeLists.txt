@@ -12,3 +12,8 @@ vcanoid_add_test(plant_test
   SOURCES plant_test.cc
   LIBS vcanoid_plant
   LABELS integration)
+
+vcanoid_add_test(sim_runner_test
+  SOURCES sim_runner_test.cc
+  LIBS vcanoid_sim_runner Threads::Threads
+  LABELS integration)

@@ -1,0 +1,54 @@
+// vcanoid-sim: the simulated body and the lockstep clock.
+#include <csignal>
+#include <cstdlib>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "sim/clock/clock.h"
+#include "sim/robot/robot_description.h"
+#include "sim/sim_runner.h"
+
+namespace {
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop.store(true); }
+}  // namespace
+
+int main(int argc, char** argv) {
+  vcanoid::sim::SimConfig cfg;
+  cfg.robot_path = vcanoid::robot::default_robot_path();
+  cfg.clock_path = vcanoid::clock::default_clock_path();
+  std::vector<std::string> expect, kills;
+
+  CLI::App app{"vcanoid-sim: simulates the robot's body (Simbody) and owns the lockstep clock"};
+  app.add_option("--robot", cfg.robot_path, "robot.json (default: $VCANOID_ROBOT or the humanoid)");
+  app.add_option("--clock", cfg.clock_path, "clock socket (default: $VCANOID_CLOCK or $VCANOID_RUN_DIR/clock.sock)");
+  app.add_flag("--paced", cfg.paced, "hold virtual time to wall-clock speed (default: as fast as possible)");
+  app.add_option("--duration", cfg.duration_s, "virtual seconds to run (default: until SIGTERM)");
+  app.add_option("--expect", expect, "participants to wait for besides the joints, e.g. host,bus,recorder")
+      ->delimiter(',');
+  app.add_option("--kill", kills, "SIGKILL participant NAME at virtual time T (NAME@T; repeatable)");
+  app.add_option("--state-log", cfg.state_log_path, "CSV: time_s, base x y z, q_/qd_/tau_ per joint");
+  app.add_option("--state-log-every", cfg.state_log_every, "log every Nth tick (default 1)")->check(CLI::PositiveNumber);
+  app.add_flag("--fixed-base", cfg.fixed_base, "weld the pelvis in the air instead of standing on the ground");
+  app.add_option("--initial-pose", cfg.initial_pose, "pose from robot.json to start in (default stand)");
+  app.add_option("--join-timeout", cfg.join_timeout_s, "wall seconds to wait for participants (default 30)");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    cfg.expect = expect;
+    for (const auto& k : kills) cfg.kills.push_back(vcanoid::sim::parse_kill(k));
+    struct sigaction sa {};
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    if (::sigaction(SIGTERM, &sa, nullptr) != 0 || ::sigaction(SIGINT, &sa, nullptr) != 0) {
+      throw std::runtime_error("sigaction failed");
+    }
+    uint64_t ticks = vcanoid::sim::run_sim(cfg, &g_stop);
+    std::cerr << "vcanoid-sim: stopped after " << ticks << " ticks\n";
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "vcanoid-sim: " << e.what() << "\n";
+    return 1;
+  }
+}

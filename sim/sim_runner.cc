@@ -1,0 +1,161 @@
+#include "sim/sim_runner.h"
+
+#include <time.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <stdexcept>
+
+#include "sim/clock/clock.h"
+#include "sim/plant.h"
+#include "sim/robot/robot_description.h"
+
+namespace vcanoid::sim {
+namespace {
+
+// The one place this process reads the wall clock (only when paced).
+int64_t wall_now_ns() {
+  timespec ts{};
+  if (::clock_gettime(CLOCK_MONOTONIC, &ts) != 0) {
+    throw std::runtime_error(std::string("clock_gettime(CLOCK_MONOTONIC): ") + std::strerror(errno));
+  }
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+void sleep_until_ns(int64_t deadline_ns) {
+  timespec ts{};
+  ts.tv_sec = deadline_ns / 1000000000;
+  ts.tv_nsec = deadline_ns % 1000000000;
+  int r;
+  do {
+    r = ::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+  } while (r == EINTR);
+  if (r != 0) throw std::runtime_error(std::string("clock_nanosleep: ") + std::strerror(r));
+}
+
+class StateLog {
+ public:
+  StateLog(const std::string& path, const Plant& plant) : path_(path) {
+    if (path.empty()) return;
+    f_ = std::fopen(path.c_str(), "w");
+    if (!f_) throw std::runtime_error("state log " + path + ": cannot open: " + std::strerror(errno));
+    std::string header = "time_s,base_x_m,base_y_m,base_z_m";
+    for (size_t i = 0; i < plant.joint_count(); ++i) {
+      const std::string& n = plant.joint_name(i);
+      header += ",q_" + n + ",qd_" + n + ",tau_" + n;
+    }
+    header += "\n";
+    write(header.c_str());
+  }
+  ~StateLog() {
+    if (f_) std::fclose(f_);
+  }
+  void row(const Plant& p) {
+    if (!f_) return;
+    auto b = p.base_position_m();
+    char buf[64];
+    std::string line;
+    std::snprintf(buf, sizeof(buf), "%.6f,%.9g,%.9g,%.9g", p.time_s(), b[0], b[1], b[2]);
+    line += buf;
+    for (size_t i = 0; i < p.joint_count(); ++i) {
+      std::snprintf(buf, sizeof(buf), ",%.9g,%.9g,%.9g", p.joint_position_rad(i), p.joint_velocity_rad_s(i),
+                    p.joint_torque_Nm(i));
+      line += buf;
+    }
+    line += "\n";
+    write(line.c_str());
+  }
+  void flush() {
+    if (f_ && std::fflush(f_) != 0) throw std::runtime_error("state log " + path_ + ": " + std::strerror(errno));
+  }
+
+ private:
+  void write(const char* s) {
+    if (std::fputs(s, f_) < 0) throw std::runtime_error("state log " + path_ + ": write failed: " + std::strerror(errno));
+  }
+  std::string path_;
+  std::FILE* f_ = nullptr;
+};
+
+}  // namespace
+
+std::pair<std::string, double> parse_kill(const std::string& spec) {
+  const size_t at = spec.rfind('@');
+  if (at == std::string::npos || at == 0 || at + 1 == spec.size()) {
+    throw std::runtime_error("--kill \"" + spec + "\": expected NAME@SECONDS");
+  }
+  size_t used = 0;
+  double t = 0;
+  try {
+    t = std::stod(spec.substr(at + 1), &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != spec.size() - at - 1 || !(t >= 0) || !std::isfinite(t)) {
+    throw std::runtime_error("--kill \"" + spec + "\": time must be a number of seconds >= 0");
+  }
+  return {spec.substr(0, at), t};
+}
+
+uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
+  const robot::RobotDescription robot = robot::load_robot(cfg.robot_path);
+  PlantOptions po;
+  po.fixed_base = cfg.fixed_base;
+  po.initial_pose = cfg.initial_pose;
+  po.step_s = 1.0 / robot.control_rate_hz;
+  Plant plant(robot, po);
+  for (const auto& w : plant.warnings()) std::cerr << "vcanoid-sim: warning: " << w << "\n";
+  if (cfg.state_log_every == 0) throw std::runtime_error("--state-log-every must be >= 1");
+
+  const int64_t period_ns = static_cast<int64_t>(std::llround(1e9 / robot.control_rate_hz));
+  if (cfg.clock_path.empty()) throw std::runtime_error("no clock socket: pass --clock PATH or set VCANOID_RUN_DIR");
+  clock::ClockServer server(cfg.clock_path, period_ns);
+
+  std::vector<std::string> names;
+  for (const auto& j : robot.joints) names.push_back(j.name);
+  for (const auto& e : cfg.expect) names.push_back(e);
+  server.wait_for(names, static_cast<int>(cfg.join_timeout_s * 1000));
+
+  StateLog log(cfg.state_log_path, plant);
+  std::vector<bool> killed(cfg.kills.size(), false);
+  const int64_t start_ns = cfg.paced ? wall_now_ns() : 0;
+  const int64_t end_ns = cfg.duration_s < 0 ? INT64_MAX : static_cast<int64_t>(std::llround(cfg.duration_s * 1e9));
+
+  uint64_t k = 0;
+  for (; !(stop && stop->load()); ++k) {
+    const int64_t t_ns = static_cast<int64_t>(k) * period_ns;
+    if (t_ns >= end_ns) break;
+    for (size_t i = 0; i < cfg.kills.size(); ++i) {
+      if (!killed[i] && t_ns >= static_cast<int64_t>(std::llround(cfg.kills[i].second * 1e9))) {
+        killed[i] = true;
+        if (!server.kill(cfg.kills[i].first)) {
+          std::cerr << "vcanoid-sim: --kill " << cfg.kills[i].first << ": no live participant of that name\n";
+        }
+      }
+    }
+    server.accept_pending();
+    auto& parts = server.participants();
+    std::vector<int> slot(plant.joint_count(), -1);
+    for (size_t j = 0; j < plant.joint_count(); ++j) {
+      slot[j] = server.find(plant.joint_name(j));
+      if (slot[j] >= 0) parts[slot[j]].in.position_rad = plant.joint_position_rad(j);
+    }
+    server.tick(k, t_ns, t_ns + period_ns);
+    for (size_t j = 0; j < plant.joint_count(); ++j) {
+      const bool alive = slot[j] >= 0 && server.participants()[slot[j]].alive;
+      const double tau = alive ? server.participants()[slot[j]].out.torque_Nm : 0.0;
+      plant.set_joint_torque_Nm(j, std::isfinite(tau) ? tau : 0.0);
+    }
+    plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
+    if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
+    for (const auto& d : server.take_departures()) std::cerr << "vcanoid-sim: participant left: " << d << "\n";
+    if (cfg.paced) sleep_until_ns(start_ns + t_ns + period_ns);
+  }
+  log.flush();
+  return k;
+}
+
+}  // namespace vcanoid::sim

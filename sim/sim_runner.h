@@ -1,0 +1,39 @@
+// The vcanoid-sim loop: owns the lockstep clock and the plant.
+//
+// Per tick k (t = k / control_rate): accept late joiners; hand every joint
+// participant its encoder angle; run the clock tick (joints, host, observers,
+// then buses); apply each joint's torque (0 once its process is gone); step
+// the plant to t + dt; log; when paced, sleep until start + t.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace vcanoid::sim {
+
+struct SimConfig {
+  std::string robot_path;
+  std::string clock_path;
+  bool paced = false;
+  double duration_s = -1;  // < 0: until stop is requested
+  std::vector<std::string> expect;                     // participants besides the joints
+  std::vector<std::pair<std::string, double>> kills;   // SIGKILL name at virtual time
+  std::string state_log_path;
+  uint32_t state_log_every = 1;
+  bool fixed_base = false;
+  std::string initial_pose = "stand";
+  double join_timeout_s = 30;
+};
+
+// Parses "NAME@T" (T in virtual seconds). Throws std::runtime_error on bad input.
+std::pair<std::string, double> parse_kill(const std::string& spec);
+
+// Runs until duration or until *stop becomes true. Returns the number of ticks
+// run. Throws std::runtime_error with context on errors (bad robot file,
+// participants that never joined, unwritable log).
+uint64_t run_sim(const SimConfig& config, const std::atomic<bool>* stop);
+
+}  // namespace vcanoid::sim

@@ -1,0 +1,142 @@
+#include "sim/sim_runner.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <string>
+#include <thread>
+
+#include "sim/clock/clock.h"
+
+namespace vcanoid::sim {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(ParseKill, RejectsMalformedSpecs) {
+  for (const char* bad : {"", "host", "@1", "host@", "host@x", "host@-1", "host@1s"}) {
+    EXPECT_THROW(parse_kill(bad), std::runtime_error) << bad;
+  }
+  auto k = parse_kill("left_knee@1.5");
+  EXPECT_EQ(k.first, "left_knee");
+  EXPECT_DOUBLE_EQ(k.second, 1.5);
+}
+
+class SimRunnerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char tmpl[] = "/tmp/vcanoid_sim_test.XXXXXX";
+    ASSERT_NE(::mkdtemp(tmpl), nullptr);
+    dir_ = tmpl;
+    // A pendulum hung from a welded base: one joint, "swing".
+    std::ofstream(dir_ + "/p.urdf") << R"(<?xml version="1.0"?>
+<robot name="p">
+  <link name="base"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="arm"><inertial><origin xyz="0 0 -0.2"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="swing" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="20" velocity="10"/></joint>
+</robot>)";
+    std::ofstream(dir_ + "/robot.json") << R"({"name": "p", "urdf": "p.urdf",
+  "control_rate_hz": 1000, "command_rate_hz": 500, "state_rate_hz": 500, "heartbeat_rate_hz": 20,
+  "buses": [{"name": "b", "bitrate": 1000000}],
+  "joints": [{"name": "swing", "bus": "b", "node": 1, "kp": 20, "kd": 1}],
+  "poses": {"stand": {}}})";
+    cfg_.robot_path = dir_ + "/robot.json";
+    cfg_.clock_path = dir_ + "/clock.sock";
+    cfg_.fixed_base = true;
+    cfg_.join_timeout_s = 10;
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  std::string dir_;
+  SimConfig cfg_;
+};
+
+TEST_F(SimRunnerTest, BadRobotFileIsAnError) {
+  cfg_.robot_path = dir_ + "/missing.json";
+  EXPECT_THROW(run_sim(cfg_, nullptr), std::runtime_error);
+}
+
+TEST_F(SimRunnerTest, ParticipantsThatNeverJoinAreNamed) {
+  cfg_.join_timeout_s = 0.2;
+  cfg_.expect = {"host"};
+  try {
+    run_sim(cfg_, nullptr);
+    FAIL() << "ran without its joints";
+  } catch (const std::runtime_error& e) {
+    std::string msg = e.what();
+    EXPECT_NE(msg.find("swing"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("host"), std::string::npos) << msg;
+  }
+}
+
+// A joint participant that holds q = 0.5 with PD, in a thread.
+void pd_joint(const std::string& clock, int max_ticks, std::vector<double>* seen) {
+  for (int tries = 0; tries < 200 && !fs::exists(clock); ++tries) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  clock::ClockClient c(clock, clock::Role::kJoint, "swing");
+  clock::Tick t;
+  double q_prev = 0;
+  for (int n = 0; n < max_ticks && c.wait_tick(t); ++n) {
+    const double q = t.plant.position_rad;
+    const double qd = n == 0 ? 0.0 : (q - q_prev) / 1e-3;
+    q_prev = q;
+    seen->push_back(q);
+    c.done({20.0 * (0.5 - q) - 1.0 * qd});
+  }
+}
+
+TEST_F(SimRunnerTest, LockstepRunDrivesThePlantAndLogsEveryTick) {
+  cfg_.duration_s = 1.0;
+  cfg_.state_log_path = dir_ + "/state.csv";
+  std::vector<double> seen;
+  std::thread joint(pd_joint, cfg_.clock_path, 1000000, &seen);
+  const uint64_t ticks = run_sim(cfg_, nullptr);
+  joint.join();
+  EXPECT_EQ(ticks, 1000u);
+  ASSERT_EQ(seen.size(), 1000u);
+  EXPECT_DOUBLE_EQ(seen[0], 0.0);
+  EXPECT_NEAR(seen.back(), 0.5 - 1.0 * 9.81 * 0.2 * std::sin(0.5) / 20.0, 0.05) << "PD against gravity";
+  std::ifstream log(cfg_.state_log_path);
+  std::string header, line;
+  std::getline(log, header);
+  EXPECT_EQ(header, "time_s,base_x_m,base_y_m,base_z_m,q_swing,qd_swing,tau_swing");
+  size_t rows = 0;
+  std::string last;
+  while (std::getline(log, line)) {
+    ++rows;
+    last = line;
+  }
+  EXPECT_EQ(rows, 1000u);
+  EXPECT_EQ(last.rfind("1.000000,", 0), 0u) << last;
+}
+
+TEST_F(SimRunnerTest, AJointThatLeavesGetsZeroTorqueAndTheRunGoesOn) {
+  cfg_.duration_s = 0.5;
+  cfg_.state_log_path = dir_ + "/state.csv";
+  std::vector<double> seen;
+  std::thread joint(pd_joint, cfg_.clock_path, 100, &seen);  // leaves after 100 ticks
+  const uint64_t ticks = run_sim(cfg_, nullptr);
+  joint.join();
+  EXPECT_EQ(ticks, 500u);
+  std::ifstream log(cfg_.state_log_path);
+  std::string line, last;
+  while (std::getline(log, line)) last = line;
+  EXPECT_EQ(last.substr(last.rfind(',') + 1), "0") << "torque after departure: " << last;
+}
+
+TEST_F(SimRunnerTest, StopFlagEndsTheRun) {
+  std::atomic<bool> stop{true};
+  std::vector<double> seen;
+  std::thread joint(pd_joint, cfg_.clock_path, 1000000, &seen);
+  EXPECT_EQ(run_sim(cfg_, &stop), 0u);
+  joint.join();
+}
+
+}  // namespace
+}  // namespace vcanoid::sim
