@@ -32,7 +32,7 @@ vcanoid_add_vcan_test(vcan_smoke COMMAND vcan_smoke_test IFACES vcan0,vcan1 TIME
 # uml-run's own contract: status propagation, timeout, env and cwd.
 add_test(NAME uml_run_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/uml_run_test.sh
   ${VCANOID_SOURCE_DIR}/tools/uml-run)
-set_tests_properties(uml_run_test PROPERTIES LABELS "vcan" TIMEOUT 300 SKIP_RETURN_CODE 77)
+set_tests_properties(uml_run_test PROPERTIES LABELS "vcan" TIMEOUT 600 SKIP_RETURN_CODE 77)
 
 # The real `vcanoid` executable, once tools/CMakeLists.txt builds it.
 if(TARGET vcanoid)

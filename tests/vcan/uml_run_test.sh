@@ -3,7 +3,7 @@
 # (about 5 s), so checks share boots where they can.
 set -uo pipefail
 
-uml_run="$1"
+uml_run="$(realpath -- "${1:?usage: uml_run_test.sh path/to/uml-run}")"
 if ! command -v "${VCANOID_UML_LINUX:-linux.uml}" >/dev/null 2>&1; then
   echo "skipped: no linux.uml (install user-mode-linux kmod iproute2 can-utils)" >&2
   exit 77
@@ -85,6 +85,17 @@ check "timeout -> 124" 124 $?
 check "timeout is reported" 1 "$(grep -c 'timed out after 3 s' "$scratch/err")"
 check "no UML of that run left" "" "$(pgrep -f "$scratch/tmp" || true)"
 check "its temp dir removed" "" "$(ls -A "$scratch/tmp")"
+
+# --- SIGKILL of the runner (no trap runs): its watchdog still kills UML ------
+mkdir "$scratch/tmp2"
+TMPDIR="$scratch/tmp2" "$uml_run" -- sleep 120 & runner=$!
+for _ in $(seq 100); do [[ -e "$(echo "$scratch"/tmp2/uml-run.*/uml)" ]] && break; sleep 0.1; done
+sleep 2
+kill -KILL "$runner"
+wait "$runner" 2>/dev/null
+for _ in $(seq 50); do [[ -z "$(pgrep -f "$scratch/tmp2" || true)" && -z "$(ls -A "$scratch/tmp2")" ]] && break; sleep 0.2; done
+check "runner SIGKILLed: no UML of that run left" "" "$(pgrep -f "$scratch/tmp2" || true)"
+check "runner SIGKILLed: its temp dir removed" "" "$(ls -A "$scratch/tmp2")"
 
 if ((failures > 0)); then
   echo "$failures check(s) failed"
