@@ -264,7 +264,7 @@ class Host {
     bus::Frame f;
     for (size_t b = 0; b < channels_.size(); ++b) {
       while (channels_[b]->receive(f, 0) == bus::ChannelError::kOk) {
-        if (recorder_) recorder_->write(f, robot_.buses[b].name);
+        if (recorder_) recorder_->write(f.timestamp_ns, robot_.buses[b].name, f);
         master_->on_frame(b, f, now_);
       }
     }

@@ -1,7 +1,7 @@
 # The vcanoid command: a short main per subcommand over library code.
 add_library(vcanoid_tools STATIC launcher.cc recorder.cc)
 target_include_directories(vcanoid_tools PUBLIC ${VCANOID_SOURCE_DIR})
-target_link_libraries(vcanoid_tools PUBLIC vcanoid_robot vcanoid_channel vcanoid_candump vcanoid_clock)
+target_link_libraries(vcanoid_tools PUBLIC vcanoid_robot vcanoid_channel vcanoid_candump_log vcanoid_clock)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vcan.cc)
   target_sources(vcanoid_tools PRIVATE vcan.cc)
 endif()

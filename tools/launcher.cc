@@ -23,6 +23,8 @@ namespace vcanoid::tools {
 namespace {
 
 struct Child {
+  Child(std::string n, std::string k, std::vector<std::string> a)
+      : name(std::move(n)), kind(std::move(k)), argv(std::move(a)) {}
   std::string name;   // "sim", "bus", "host", "recorder" or the joint name
   std::string kind;   // the executable's role, for messages
   std::vector<std::string> argv;
@@ -280,6 +282,9 @@ class Launcher {
         const bool clean = WIFEXITED(status);
         if (c->name == "host" && clean) return WEXITSTATUS(status);  // script end or quit
         if (c->name == "sim" && clean && WEXITSTATUS(status) == 0) return host_status_or(0);
+        // Participants exit 0 when the clock ends: the sim is stopping (its
+        // --duration is over). Wait for it rather than report a death.
+        if (clean && WEXITSTATUS(status) == 0 && sim_ended_cleanly()) return host_status_or(0);
         if (c->kill_expected && WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) {
           std::fprintf(stderr, "vcanoid up: %s (pid %d) killed by fault injection, as scheduled\n", c->name.c_str(), pid);
           continue;
@@ -290,6 +295,23 @@ class Launcher {
         if (c->essential) return 1;
       }
     }
+  }
+
+  // Waits up to 10 s for the sim to exit; true when it exited with status 0.
+  bool sim_ended_cleanly() {
+    for (auto& c : children_) {
+      if (c.name != "sim") continue;
+      for (int i = 0; i < 1000 && !c.exited; ++i) {
+        if (::waitpid(c.pid, &c.status, WNOHANG) == c.pid) {
+          c.exited = true;
+          break;
+        }
+        timespec ts{0, 10'000'000};
+        ::nanosleep(&ts, nullptr);
+      }
+      return c.exited && WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0;
+    }
+    return false;
   }
 
   int host_status_or(int fallback) {

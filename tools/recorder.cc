@@ -44,7 +44,7 @@ int run_record(const RecordOptions& o) {
   auto drain = [&] {
     bus::Frame f;
     for (size_t i = 0; i < channels.size(); ++i) {
-      while (channels[i]->receive(f, 0) == bus::ChannelError::kOk) writer.write(f, names[i]);
+      while (channels[i]->receive(f, 0) == bus::ChannelError::kOk) writer.write(f.timestamp_ns, names[i], f);
     }
   };
   if (clk) {

@@ -1,0 +1,108 @@
+#include "tests/hil/hil_support.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace vcanoid::hil {
+
+bool on_vcan() {
+  const char* b = std::getenv("VCANOID_HIL_BACKEND");
+  return b != nullptr && std::string(b) == "vcan";
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+UpRun run_up(const std::string& name, const std::string& script, const std::vector<std::string>& extra) {
+  UpRun r;
+  const char* tmp = std::getenv("TMPDIR");
+  std::string tmpl = std::string(tmp && *tmp ? tmp : "/tmp") + "/vcanoid-hil-" + name + "-XXXXXX";
+  std::vector<char> buf(tmpl.begin(), tmpl.end());
+  buf.push_back('\0');
+  if (::mkdtemp(buf.data()) == nullptr) throw std::runtime_error("mkdtemp " + tmpl + ": " + std::strerror(errno));
+  r.dir = buf.data();
+  std::ofstream(r.dir + "/script.vcs") << script;
+
+  std::vector<std::string> args = {std::string(VCANOID_BIN_DIR) + "/vcanoid", "up", "--script", "script.vcs",
+                                   "--pace", "unpaced", "--run-dir", r.dir + "/run"};
+  if (on_vcan()) args.push_back("--vcan");
+  args.insert(args.end(), extra.begin(), extra.end());
+  const std::string out_path = r.dir + "/output.txt";
+  pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error("fork failed");
+  if (pid == 0) {
+    if (::chdir(r.dir.c_str()) != 0) ::_exit(126);
+    int in = ::open("/dev/null", O_RDONLY);
+    int out = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (in < 0 || out < 0) ::_exit(126);
+    ::dup2(in, 0);
+    ::dup2(out, 1);
+    ::dup2(out, 2);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.output = read_file(out_path);
+  return r;
+}
+
+std::vector<bus::CandumpEntry> read_candump(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot open " + path);
+  std::vector<bus::CandumpEntry> out;
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    bus::CandumpEntry e;
+    bus::CandumpError err = bus::parse_candump_line(line, e);
+    if (!err.ok()) throw std::runtime_error(path + ":" + std::to_string(n) + ":" + std::to_string(err.column) + ": " + err.message);
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+size_t Csv::column(const std::string& name) const {
+  for (size_t i = 0; i < header.size(); ++i) {
+    if (header[i] == name) return i;
+  }
+  throw std::runtime_error("CSV has no column " + name);
+}
+
+Csv read_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot open " + path);
+  Csv csv;
+  std::string line;
+  if (!std::getline(in, line)) throw std::runtime_error(path + ": empty");
+  std::stringstream hs(line);
+  std::string cell;
+  while (std::getline(hs, cell, ',')) csv.header.push_back(cell);
+  while (std::getline(in, line)) {
+    std::vector<double> row;
+    std::stringstream rs(line);
+    while (std::getline(rs, cell, ',')) row.push_back(std::strtod(cell.c_str(), nullptr));
+    if (row.size() != csv.header.size()) throw std::runtime_error(path + ": short row");
+    csv.rows.push_back(std::move(row));
+  }
+  return csv;
+}
+
+}  // namespace vcanoid::hil

@@ -1,0 +1,202 @@
+// Hardware-in-the-loop tests of the whole robot: `vcanoid up` with every
+// joint process, the sim, the bus and the host, as an engineer runs it.
+// Each test checks what the robot did from the outside: the recorded CAN
+// trace (decoded with the generated codecs) and the sim's state log.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "dbc/vcanoid_protocol.h"
+#include "sim/robot/robot_description.h"
+#include "tests/hil/hil_support.h"
+
+namespace vcanoid::hil {
+namespace {
+
+namespace p = vcanoid::protocol;
+
+constexpr uint8_t kOperational = static_cast<uint8_t>(p::JointStateState::kOperational);
+constexpr uint8_t kSafe = static_cast<uint8_t>(p::JointStateState::kSafe);
+
+robot::RobotDescription robot_desc() { return robot::load_robot(robot::default_robot_path()); }
+
+double seconds(const bus::CandumpEntry& e) { return e.timestamp_ns * 1e-9; }
+
+// The node a frame of a per-node message comes from, or -1.
+int node_of(const bus::CandumpEntry& e, uint32_t base) {
+  uint32_t id = e.frame.id();
+  return (id > base && id <= base + 63) ? static_cast<int>(id - base) : -1;
+}
+
+std::string where(const UpRun& r) { return "run folder " + r.dir + "; output:\n" + r.output; }
+
+TEST(RobotHil, AllJointsReachOperationalWithinOneSecond) {
+  auto robot = robot_desc();
+  UpRun r = run_up("operational", "wait operational 1.0\nquit\n", {"--record", "rec.log"});
+  ASSERT_EQ(r.exit_code, 0) << where(r);
+  auto log = read_candump(r.dir + "/rec.log");
+  std::map<std::pair<std::string, int>, double> first_operational;
+  for (const auto& e : log) {
+    int node = node_of(e, p::JointState::kId);
+    if (node < 0) continue;
+    p::JointState s;
+    if (p::decode(e.frame.data, e.frame.len, s) != p::CodecStatus::kOk) continue;
+    auto key = std::make_pair(e.iface, node);
+    if (s.state == kOperational && !first_operational.count(key)) first_operational[key] = seconds(e);
+  }
+  for (const auto& j : robot.joints) {
+    auto it = first_operational.find({j.bus, j.node});
+    ASSERT_NE(it, first_operational.end()) << j.name << " never reported operational; " << where(r);
+    EXPECT_LE(it->second, 1.0) << j.name;
+  }
+}
+
+TEST(RobotHil, KneeReachesItsTargetWithinOneSecond) {
+  auto robot = robot_desc();
+  const auto* knee = robot.find_joint("left_knee");
+  ASSERT_NE(knee, nullptr);
+  UpRun r = run_up("knee", "wait operational 1\njoint left_knee pos 0.5\nwait 1.5\nquit\n",
+                   {"--record", "rec.log", "--state-log", "state.csv", "--fixed-base", "--initial-pose", "zero"});
+  ASSERT_EQ(r.exit_code, 0) << where(r);
+  // When did the host start moving the knee? The first command whose
+  // setpoint differs from the one it took over with.
+  double t_move = -1, first_pos = NAN;
+  for (const auto& e : read_candump(r.dir + "/rec.log")) {
+    if (e.iface != knee->bus || node_of(e, p::JointCmd::kId) != knee->node) continue;
+    p::JointCmd c;
+    ASSERT_EQ(p::decode(e.frame.data, e.frame.len, c), p::CodecStatus::kOk);
+    if (std::isnan(first_pos)) first_pos = c.position_rad;
+    if (std::fabs(c.position_rad - first_pos) > 1e-3) {
+      t_move = seconds(e);
+      break;
+    }
+  }
+  ASSERT_GE(t_move, 0) << "the host never moved the knee; " << where(r);
+  Csv s = read_csv(r.dir + "/state.csv");
+  const size_t t = s.column("time_s"), q = s.column("q_left_knee");
+  size_t checked = 0;
+  for (const auto& row : s.rows) {
+    if (row[t] < t_move + 1.0) continue;
+    EXPECT_NEAR(row[q], 0.5, 0.02) << "at t=" << row[t];
+    ++checked;
+  }
+  EXPECT_GT(checked, 100u) << "the run ended too soon after the move";
+}
+
+TEST(RobotHil, StandsUprightForFiveSecondsAfterPoseStand) {
+  if (on_vcan()) GTEST_SKIP() << "physics test: covered on the embedded bus";
+  auto robot = robot_desc();
+  UpRun r = run_up("stand", "wait operational 1\npose stand\nwait 5.2\nquit\n", {"--state-log", "state.csv"});
+  ASSERT_EQ(r.exit_code, 0) << where(r);
+  Csv s = read_csv(r.dir + "/state.csv");
+  ASSERT_FALSE(s.rows.empty());
+  const size_t t = s.column("time_s"), z = s.column("base_z_m");
+  const double nominal = s.rows.front()[z];  // the sim starts standing in the stand pose
+  ASSERT_GT(nominal, 0.5);
+  double t_end = 0, min_z = nominal;
+  for (const auto& row : s.rows) {
+    min_z = std::min(min_z, row[z]);
+    t_end = row[t];
+    for (const auto& j : robot.joints) {
+      const double qj = row[s.column("q_" + j.name)];
+      ASSERT_GE(qj, j.lower_rad) << j.name << " below its limit at t=" << row[t];
+      ASSERT_LE(qj, j.upper_rad) << j.name << " above its limit at t=" << row[t];
+    }
+  }
+  EXPECT_GT(min_z, 0.9 * nominal) << "the pelvis dropped below 90% of " << nominal << " m";
+  EXPECT_GE(t_end, 5.0);
+}
+
+TEST(RobotHil, KillingTheHostMakesEveryJointSafeWithin50ms) {
+  auto robot = robot_desc();
+  const double t_kill = 1.0;
+  UpRun r = run_up("kill-host", "wait operational 1\npose stand\nwait 30\n",
+                   {"--record", "rec.log", "--state-log", "state.csv", "--kill", "host@1.0", "--duration", "1.25"});
+  ASSERT_EQ(r.exit_code, 0) << where(r);
+  EXPECT_NE(r.output.find("killed by fault injection"), std::string::npos) << where(r);
+  auto log = read_candump(r.dir + "/rec.log");
+  double last_host_frame = 0;
+  std::map<std::pair<std::string, int>, double> first_safe;
+  for (const auto& e : log) {
+    if (node_of(e, p::JointCmd::kId) >= 0) last_host_frame = std::max(last_host_frame, seconds(e));
+    int node = node_of(e, p::JointState::kId);
+    if (node < 0 || seconds(e) < t_kill) continue;
+    p::JointState s;
+    if (p::decode(e.frame.data, e.frame.len, s) != p::CodecStatus::kOk) continue;
+    auto key = std::make_pair(e.iface, node);
+    if (s.state == kSafe && !first_safe.count(key)) first_safe[key] = seconds(e);
+  }
+  ASSERT_GT(last_host_frame, 0.5) << "the host never commanded; " << where(r);
+  EXPECT_LE(last_host_frame, t_kill + 0.001) << "host frames after its death";
+  for (const auto& j : robot.joints) {
+    auto it = first_safe.find({j.bus, j.node});
+    ASSERT_NE(it, first_safe.end()) << j.name << " never reported safe; " << where(r);
+    EXPECT_LE(it->second - t_kill, 0.050) << j.name;
+  }
+  // No joint torque exceeds its limit at any time.
+  Csv s = read_csv(r.dir + "/state.csv");
+  for (const auto& j : robot.joints) {
+    const size_t c = s.column("tau_" + j.name);
+    for (const auto& row : s.rows) ASSERT_LE(std::fabs(row[c]), j.effort_limit_Nm + 1e-9) << j.name;
+  }
+}
+
+TEST(RobotHil, TwoRunsOfTheSameScriptGiveByteIdenticalLogs) {
+  if (on_vcan()) GTEST_SKIP() << "determinism is a property of the embedded bus";
+  const std::string script = "record start trace.log\nwait operational 1\npose stand\nwait 1\nrecord stop\nquit\n";
+  UpRun a = run_up("determinism-a", script, {});
+  UpRun b = run_up("determinism-b", script, {});
+  ASSERT_EQ(a.exit_code, 0) << where(a);
+  ASSERT_EQ(b.exit_code, 0) << where(b);
+  std::string la = read_file(a.dir + "/trace.log"), lb = read_file(b.dir + "/trace.log");
+  EXPECT_GT(std::count(la.begin(), la.end(), '\n'), 10000);
+  EXPECT_TRUE(la == lb) << "traces differ: " << a.dir << "/trace.log vs " << b.dir << "/trace.log";
+}
+
+TEST(RobotHil, BadConsoleInputIsRefusedAndNothingIsSent) {
+  auto robot = robot_desc();
+  const auto* knee = robot.find_joint("left_knee");
+  UpRun r = run_up("bad-input",
+                   "wait operational 1\n"
+                   "joint left_kne pos 0.3\n"
+                   "joint left_knee pos 9\n"
+                   "joint left_knee pos abc\n"
+                   "joint left_knee\n"
+                   "frobnicate\n"
+                   "pose flying\n"
+                   "wait 0.3\nquit\n",
+                   {"--record", "rec.log"});
+  EXPECT_EQ(r.exit_code, 2) << where(r);
+  for (const char* msg : {"unknown joint 'left_kne'; did you mean 'left_knee'?", "outside the joint's limits",
+                          "'abc' is not a number", "expected: joint NAME pos RAD", "unknown command 'frobnicate'",
+                          "unknown pose 'flying'"}) {
+    EXPECT_NE(r.output.find(msg), std::string::npos) << "missing error: " << msg << "\n" << where(r);
+  }
+  // Every command the knee got holds the position the host took over with.
+  std::set<double> positions;
+  for (const auto& e : read_candump(r.dir + "/rec.log")) {
+    if (e.iface != knee->bus || node_of(e, p::JointCmd::kId) != knee->node) continue;
+    p::JointCmd c;
+    ASSERT_EQ(p::decode(e.frame.data, e.frame.len, c), p::CodecStatus::kOk);
+    positions.insert(c.position_rad);
+  }
+  EXPECT_EQ(positions.size(), 1u) << "the knee's setpoint changed";
+}
+
+TEST(RobotHil, MissingSocketCanInterfaceSaysWhatToDo) {
+  UpRun r = run_up("vcan9", "quit\n", {"--bus", "leg_l=socketcan:vcan9"});
+  EXPECT_EQ(r.exit_code, 1) << where(r);
+  EXPECT_NE(r.output.find("socketcan:vcan9"), std::string::npos) << where(r);
+  EXPECT_NE(r.output.find("embedded"), std::string::npos) << where(r);
+}
+
+TEST(RobotHil, MissingRobotFileIsNamed) {
+  UpRun r = run_up("no-robot", "quit\n", {"--robot", "/nonexistent/robot.json"});
+  EXPECT_EQ(r.exit_code, 1) << where(r);
+  EXPECT_NE(r.output.find("/nonexistent/robot.json"), std::string::npos) << where(r);
+}
+
+}  // namespace
+}  // namespace vcanoid::hil
