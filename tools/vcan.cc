@@ -322,9 +322,9 @@ void require_kernel_can() {
                   ack.err);
 }
 
-[[noreturn]] void throw_not_vcan(std::string_view op, const Link& link) {
+[[noreturn]] void throw_not_vcan(const Link& link) {
   throw VcanError(VcanErrc::kNotVcan,
-                  std::string(op) + " " + link.name + ": the interface exists and is not a vcan (" +
+                  link.name + ": the interface exists and is not a vcan (" +
                       (link.is_can() ? "CAN kind '" + link.kind + "'"
                                      : "link type " + std::to_string(link.arphrd_type)) +
                       "); vcanoid leaves it alone");
@@ -470,7 +470,7 @@ bool vcan_up(std::string_view name) {
                       "created vcan " + std::string(name) + " but it vanished before set-up");
     }
   }
-  if (!link->is_vcan()) throw_not_vcan("vcan up", *link);
+  if (!link->is_vcan()) throw_not_vcan(*link);
   if (!link->up) set_up(rtnl, *link);
   return created;
 }
@@ -482,9 +482,9 @@ void vcan_down(std::string_view name) {
   std::optional<Link> link = rtnl.get(name);
   if (!link) {
     throw VcanError(VcanErrc::kNoSuchInterface,
-                    "vcan down " + std::string(name) + ": no such interface", ENODEV);
+                    std::string(name) + ": no such interface", ENODEV);
   }
-  if (!link->is_vcan()) throw_not_vcan("vcan down", *link);
+  if (!link->is_vcan()) throw_not_vcan(*link);
   ifinfomsg ifi{};
   ifi.ifi_family = AF_UNSPEC;
   ifi.ifi_index = link->index;
@@ -493,7 +493,7 @@ void vcan_down(std::string_view name) {
   if (ack.err == EPERM || ack.err == EACCES) throw_permission("removing", name, ack);
   if (ack.err == ENODEV) {
     throw VcanError(VcanErrc::kNoSuchInterface,
-                    "vcan down " + std::string(name) + ": no such interface", ENODEV);
+                    std::string(name) + ": no such interface", ENODEV);
   }
   if (ack.err != 0) {
     throw VcanError(VcanErrc::kSystem,

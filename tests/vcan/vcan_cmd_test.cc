@@ -139,7 +139,7 @@ TEST(VcanCmdOnVcanTest, UpStatusDownOfVcan5) {
 
   CmdResult gone = vcan({"down", "vcan5"});
   EXPECT_EQ(gone.rc, 1);
-  EXPECT_EQ(gone.err, "vcanoid vcan down: vcan down vcan5: no such interface\n");
+  EXPECT_EQ(gone.err, "vcanoid vcan down: vcan5: no such interface\n");
 }
 
 TEST(VcanCmdOnVcanTest, UpOfSeveralAndDownRefusesLoopback) {
