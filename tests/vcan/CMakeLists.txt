@@ -34,6 +34,10 @@ add_test(NAME uml_run_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/uml_run_test.sh
   ${VCANOID_SOURCE_DIR}/tools/uml-run)
 set_tests_properties(uml_run_test PROPERTIES LABELS "vcan" TIMEOUT 600 SKIP_RETURN_CODE 77)
 
+# vcan-exec's choice of path (direct, UML, skipped), which every vcan test relies on.
+add_test(NAME vcan_exec_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan_exec_test.sh ${VCANOID_SOURCE_DIR})
+set_tests_properties(vcan_exec_test PROPERTIES LABELS "vcan" TIMEOUT 300 SKIP_RETURN_CODE 77)
+
 # The real `vcanoid` executable, once tools/CMakeLists.txt builds it.
 if(TARGET vcanoid)
   vcanoid_add_vcan_test(vcanoid_vcan_cli_on_vcan

@@ -1,11 +1,12 @@
 # vcanoid_add_vcan_test(NAME COMMAND cmd [args...]
-#                       [IFACES vcan0,vcan1] [TIMEOUT seconds]
+#                       [IFACES vcan0,vcan1] [TIMEOUT seconds] [MEM 512M]
 #                       [ENV VAR=value...] [LABELS extra...] [WORKING_DIRECTORY dir])
 #
 # Registers a ctest labelled "vcan" that runs COMMAND on real vcan
 # interfaces through tools/uml/vcan-exec: directly when every interface in
 # IFACES (default vcan0) already exists here as an up CAN interface,
-# otherwise inside user-mode Linux (tools/uml-run), which creates them. When
+# otherwise inside user-mode Linux (tools/uml-run), which creates them
+# (MEM is UML's memory there, default 512M). When
 # neither is possible the test is reported as skipped (exit 77), or fails
 # when VCANOID_VCAN_REQUIRED=1 is set in the environment.
 #
@@ -25,7 +26,7 @@
 include_guard(GLOBAL)
 
 function(vcanoid_add_vcan_test name)
-  cmake_parse_arguments(V "" "IFACES;TIMEOUT;WORKING_DIRECTORY" "COMMAND;ENV;LABELS" ${ARGN})
+  cmake_parse_arguments(V "" "IFACES;TIMEOUT;MEM;WORKING_DIRECTORY" "COMMAND;ENV;LABELS" ${ARGN})
   if(V_UNPARSED_ARGUMENTS)
     message(FATAL_ERROR "vcanoid_add_vcan_test(${name}): unknown arguments: ${V_UNPARSED_ARGUMENTS}")
   endif()
@@ -44,6 +45,12 @@ function(vcanoid_add_vcan_test name)
   if(NOT V_TIMEOUT MATCHES "^[0-9]+$")
     message(FATAL_ERROR "vcanoid_add_vcan_test(${name}): TIMEOUT '${V_TIMEOUT}' is not a whole number of seconds")
   endif()
+  if(NOT V_MEM)
+    set(V_MEM 512M)
+  endif()
+  if(NOT V_MEM MATCHES "^[0-9]+[KMG]?$")
+    message(FATAL_ERROR "vcanoid_add_vcan_test(${name}): MEM '${V_MEM}' is not a size like 512M or 1G")
+  endif()
   list(POP_FRONT V_COMMAND first)
   if(TARGET ${first})
     set(first "$<TARGET_FILE:${first}>")
@@ -53,7 +60,7 @@ function(vcanoid_add_vcan_test name)
   endif()
   add_test(NAME ${name}
     COMMAND "${VCANOID_SOURCE_DIR}/tools/uml/vcan-exec" --ifaces "${V_IFACES}" --timeout "${V_TIMEOUT}"
-            -- "${first}" ${V_COMMAND}
+            --mem "${V_MEM}" -- "${first}" ${V_COMMAND}
     WORKING_DIRECTORY "${V_WORKING_DIRECTORY}")
   # ctest's own timeout is a back-stop above uml-run's, which kills UML cleanly.
   math(EXPR ctest_timeout "${V_TIMEOUT} + 30")
