@@ -241,10 +241,24 @@ struct BusDaemon::Impl {
   int read_frame(Client& c, Frame& f) {
     wire::FrameMsg msg;
     ssize_t n;
-    do {
+    // A peer that closes while frames we sent it are still unread makes the
+    // kernel report ECONNRESET once, ahead of the frames it had already sent
+    // us. Those frames are real: keep reading until the queue is empty.
+    bool reset = false;
+    for (;;) {
       n = ::recv(c.fd, &msg, sizeof(msg), MSG_DONTWAIT);
-    } while (n < 0 && errno == EINTR);
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0 && errno == ECONNRESET && !reset) {
+        reset = true;
+        continue;
+      }
+      break;
+    }
     if (n < 0) {
+      if (errno == EAGAIN && reset) {
+        kill_client(c, "disconnected (connection reset)");
+        return -1;
+      }
       if (errno == EAGAIN) return 0;
       kill_client(c, "recv failed: " + errno_text(errno));
       return -1;
