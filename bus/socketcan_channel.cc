@@ -99,6 +99,14 @@ SocketCanChannel::SocketCanChannel(const std::string& iface, const ChannelOption
   if (::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof(on)) != 0) {
     fail_setup("setsockopt(SO_TIMESTAMPNS)");
   }
+  // The kernel drops frames when a socket's receive queue is full; the
+  // default (~200 FD frames) overflows on a loaded bus between two reads.
+  // Ask for more, beyond rmem_max when allowed (as candump -r does); a
+  // refusal leaves the default, which is not an error.
+  const int rcvbuf = 4 << 20;
+  if (::setsockopt(fd_, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof(rcvbuf)) != 0) {
+    (void)::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));
+  }
   struct sockaddr_can addr {};
   addr.can_family = AF_CAN;
   addr.can_ifindex = static_cast<int>(ifindex);

@@ -9,3 +9,12 @@ vcanoid_add_test(candump_log_test SOURCES candump_log_test.cc LIBS vcanoid_candu
 vcanoid_add_test(embedded_bus_test SOURCES embedded_bus_test.cc
   LIBS vcanoid_channel vcanoid_bus_daemon Threads::Threads LABELS integration)
 add_dependencies(embedded_bus_test vcanoid-bus)
+
+# The same contract suite on real SocketCAN (vcan0 inside user-mode Linux
+# when this kernel has no CAN).
+include(${VCANOID_SOURCE_DIR}/tests/vcan/vcan_test.cmake)
+vcanoid_add_vcan_test(bus_contract_socketcan
+  COMMAND bus_contract_test
+  ENV VCANOID_CONTRACT_SPEC=socketcan:vcan0
+  IFACES vcan0
+  TIMEOUT 300)

@@ -7,3 +7,14 @@ vcanoid_add_test(robot_hil_test SOURCES robot_hil_test.cc LIBS vcanoid_hil_suppo
 # The robot's processes must be built before the test runs them.
 add_dependencies(robot_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
 set_tests_properties(robot_hil_test PROPERTIES TIMEOUT 900)
+
+# Tests 1, 2 and 4 of the walking skeleton on real vcan: every robot bus on
+# its own vcan interface (inside user-mode Linux when this kernel has no CAN).
+include(${VCANOID_SOURCE_DIR}/tests/vcan/vcan_test.cmake)
+vcanoid_add_vcan_test(robot_hil_on_vcan
+  COMMAND robot_hil_test
+    --gtest_filter=RobotHil.AllJointsReachOperationalWithinOneSecond:RobotHil.KneeReachesItsTargetWithinOneSecond:RobotHil.KillingTheHostMakesEveryJointSafeWithin50ms
+  ENV VCANOID_HIL_BACKEND=vcan
+  IFACES vcan0,vcan1,vcan2,vcan3
+  MEM 2G
+  TIMEOUT 1500)
