@@ -283,7 +283,7 @@ class Host {
         wait_operational_deadline_ns_ = -1;
       } else if (now_ >= wait_operational_deadline_ns_) {
         say("error: " + wait_where_ + ": wait operational: timed out; not operational: " + not_operational());
-        status_ = std::max(status_, 1);
+        if (readline_ == nullptr) status_ = std::max(status_, 1);
         wait_operational_deadline_ns_ = -1;
       } else {
         return;
@@ -299,9 +299,11 @@ class Host {
     }
   }
 
+  // An operator at a terminal sees the error and types again; only scripts
+  // and pipes turn bad input into the exit status.
   void fail_input(const std::string& msg) {
     say("error: " + source_->where() + ": " + msg + "; nothing sent");
-    status_ = 2;
+    if (readline_ == nullptr) status_ = 2;
   }
 
   void execute(const std::string& line) {

@@ -124,6 +124,9 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
   const int64_t start_ns = cfg.paced ? wall_now_ns() : 0;
   const int64_t end_ns = cfg.duration_s < 0 ? INT64_MAX : static_cast<int64_t>(std::llround(cfg.duration_s * 1e9));
 
+  std::vector<int> slot(plant.joint_count(), -1);
+  uint64_t slot_generation = UINT64_MAX;
+  int64_t next_lag_report_ns = 1'000'000'000;
   uint64_t k = 0;
   for (; !(stop && stop->load()); ++k) {
     const int64_t t_ns = static_cast<int64_t>(k) * period_ns;
@@ -137,22 +140,42 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
       }
     }
     server.accept_pending();
+    if (server.generation() != slot_generation) {
+      for (size_t j = 0; j < plant.joint_count(); ++j) slot[j] = server.find(plant.joint_name(j));
+      slot_generation = server.generation();
+    }
     auto& parts = server.participants();
-    std::vector<int> slot(plant.joint_count(), -1);
     for (size_t j = 0; j < plant.joint_count(); ++j) {
-      slot[j] = server.find(plant.joint_name(j));
       if (slot[j] >= 0) parts[slot[j]].in.position_rad = plant.joint_position_rad(j);
     }
-    server.tick(k, t_ns, t_ns + period_ns);
+    server.run_participants(k, t_ns, t_ns + period_ns);
     for (size_t j = 0; j < plant.joint_count(); ++j) {
-      const bool alive = slot[j] >= 0 && server.participants()[slot[j]].alive;
-      const double tau = alive ? server.participants()[slot[j]].out.torque_Nm : 0.0;
+      const bool alive = slot[j] >= 0 && parts[slot[j]].alive;
+      const double tau = alive ? parts[slot[j]].out.torque_Nm : 0.0;
       plant.set_joint_torque_Nm(j, std::isfinite(tau) ? tau : 0.0);
     }
+    // The bus daemons simulate [t, t + period) while the body integrates
+    // over the same interval: neither needs the other's result.
+    server.start_buses(k, t_ns, t_ns + period_ns);
     plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
+    server.finish_buses(k);
     if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
     for (const auto& d : server.take_departures()) std::cerr << "vcanoid-sim: participant left: " << d << "\n";
-    if (cfg.paced) sleep_until_ns(start_ns + t_ns + period_ns);
+    if (cfg.paced) {
+      const int64_t deadline = start_ns + t_ns + period_ns;
+      const int64_t late_ns = wall_now_ns() - deadline;
+      if (late_ns > 0) {
+        // Paced but behind: say so once a 10 s of virtual time, with the
+        // speed actually reached, rather than silently run slow.
+        if (t_ns >= next_lag_report_ns) {
+          std::fprintf(stderr, "vcanoid-sim: paced mode is %.0f ms behind the wall clock (%.2fx real time)\n",
+                       late_ns * 1e-6, static_cast<double>(t_ns + period_ns) / static_cast<double>(late_ns + t_ns + period_ns));
+          next_lag_report_ns = t_ns + 10'000'000'000;
+        }
+      } else {
+        sleep_until_ns(deadline);
+      }
+    }
   }
   log.flush();
   return k;

@@ -235,6 +235,10 @@ void ClockServer::accept_one(int fd) {
     ::close(fd);
     return;
   }
+  // Answers are read with a blocking recv bounded by this timeout, which
+  // costs one system call per participant and tick instead of poll + recv.
+  timeval tv{answer_timeout_ms / 1000, (answer_timeout_ms % 1000) * 1000};
+  if (::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv)) != 0) return refuse("setsockopt SO_RCVTIMEO failed");
   Participant p;
   p.name = name;
   p.role = hello.role;
@@ -245,6 +249,7 @@ void ClockServer::accept_one(int fd) {
   auto it = std::lower_bound(participants_.begin(), participants_.end(), p,
                              [](const Participant& a, const Participant& b) { return a.name < b.name; });
   participants_.insert(it, std::move(p));
+  ++generation_;
 }
 
 void ClockServer::accept_pending() {
@@ -289,9 +294,10 @@ void ClockServer::drop(Participant& p, const std::string& reason) {
   if (p.fd >= 0) ::close(p.fd);
   p.fd = -1;
   departures_.push_back(p.name + ": " + reason);
+  ++generation_;
 }
 
-void ClockServer::run_phase(uint64_t index, int64_t time_ns, int64_t next_time_ns, bool bus_phase) {
+void ClockServer::send_phase(uint64_t index, int64_t time_ns, int64_t next_time_ns, bool bus_phase) {
   TickMsg msg;
   msg.tick.index = index;
   msg.tick.time_ns = time_ns;
@@ -301,23 +307,22 @@ void ClockServer::run_phase(uint64_t index, int64_t time_ns, int64_t next_time_n
     msg.tick.plant = p.in;
     if (!send_record(p.fd, &msg, sizeof(msg))) drop(p, "connection closed");
   }
+}
+
+void ClockServer::collect_phase(uint64_t index, bool bus_phase) {
   for (auto& p : participants_) {
     if (!p.alive || (p.role == Role::kBus) != bus_phase) continue;
-    pollfd pfd{p.fd, POLLIN, 0};
-    int r;
-    do {
-      r = ::poll(&pfd, 1, answer_timeout_ms);
-    } while (r < 0 && errno == EINTR);
-    if (r == 0) {
-      drop(p, "did not answer tick " + std::to_string(index) + " within " +
-                  std::to_string(answer_timeout_ms) + " ms");
-      continue;
-    }
     DoneMsg done;
-    int got = recv_record(p.fd, &done, sizeof(done));
-    if (got == 0) {
+    ssize_t n;
+    do {
+      n = ::recv(p.fd, &done, sizeof(done), 0);
+    } while (n < 0 && errno == EINTR);
+    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
+      drop(p, "did not answer tick " + std::to_string(index) + " within " + std::to_string(answer_timeout_ms) +
+                  " ms");
+    } else if (n == 0 || (n < 0 && errno == ECONNRESET)) {
       drop(p, "connection closed");
-    } else if (got < 0 || done.type != MsgType::kDone || done.index != index) {
+    } else if (n != static_cast<ssize_t>(sizeof(done)) || done.type != MsgType::kDone || done.index != index) {
       drop(p, "protocol error (bad done message at tick " + std::to_string(index) + ")");
     } else {
       p.out = done.plant;
@@ -325,9 +330,21 @@ void ClockServer::run_phase(uint64_t index, int64_t time_ns, int64_t next_time_n
   }
 }
 
+void ClockServer::run_participants(uint64_t index, int64_t time_ns, int64_t next_time_ns) {
+  send_phase(index, time_ns, next_time_ns, false);
+  collect_phase(index, false);
+}
+
+void ClockServer::start_buses(uint64_t index, int64_t time_ns, int64_t next_time_ns) {
+  send_phase(index, time_ns, next_time_ns, true);
+}
+
+void ClockServer::finish_buses(uint64_t index) { collect_phase(index, true); }
+
 void ClockServer::tick(uint64_t index, int64_t time_ns, int64_t next_time_ns) {
-  run_phase(index, time_ns, next_time_ns, false);
-  run_phase(index, time_ns, next_time_ns, true);
+  run_participants(index, time_ns, next_time_ns);
+  start_buses(index, time_ns, next_time_ns);
+  finish_buses(index);
 }
 
 bool ClockServer::kill(const std::string& name) {

@@ -109,6 +109,16 @@ class ClockServer {
   // does not answer within `answer_timeout_ms` is dropped and reported
   // through participants()[i].alive / left_reason.
   void tick(uint64_t index, int64_t time_ns, int64_t next_time_ns);
+  // The same tick in its three steps, so that the sim can integrate the
+  // body while the bus daemons work: phase 1 (send, collect), then phase 2
+  // sent, then phase 2 collected.
+  void run_participants(uint64_t index, int64_t time_ns, int64_t next_time_ns);
+  void start_buses(uint64_t index, int64_t time_ns, int64_t next_time_ns);
+  void finish_buses(uint64_t index);
+
+  // Changes whenever a participant joins or leaves, so callers can cache
+  // indices into participants().
+  uint64_t generation() const { return generation_; }
 
   // Sends SIGKILL to a participant's process (fault injection) and drops it.
   // Returns false when no live participant has that name.
@@ -125,13 +135,15 @@ class ClockServer {
  private:
   void accept_one(int fd);
   void drop(Participant& p, const std::string& reason);
-  void run_phase(uint64_t index, int64_t time_ns, int64_t next_time_ns, bool bus_phase);
+  void send_phase(uint64_t index, int64_t time_ns, int64_t next_time_ns, bool bus_phase);
+  void collect_phase(uint64_t index, bool bus_phase);
 
   std::string path_;
   int listen_fd_ = -1;
   int64_t period_ns_;
   std::vector<Participant> participants_;
   std::vector<std::string> departures_;
+  uint64_t generation_ = 0;
 };
 
 }  // namespace vcanoid::clock

@@ -3,9 +3,11 @@
 
 #include <gtest/gtest.h>
 #include <memory>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <csignal>
 #include <cstdlib>
 #include <stdexcept>
 #include <string>
@@ -120,6 +122,31 @@ TEST(ClockTest, ParticipantThatLeavesIsDroppedAndReported) {
   auto gone = server.take_departures();
   ASSERT_EQ(gone.size(), 1u);
   EXPECT_NE(gone[0].find("host"), std::string::npos);
+}
+
+TEST(ClockTest, KillSendsSigkillToTheParticipantsProcess) {
+  const std::string path = temp_socket("kill");
+  ClockServer server(path, 1'000'000);
+  EXPECT_FALSE(server.kill("victim"));  // nobody of that name yet
+  pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ClockClient c(path, Role::kHost, "victim");
+    Tick t;
+    while (c.wait_tick(t)) c.done();
+    ::_exit(0);  // a clean exit would mean the kill did not happen
+  }
+  server.wait_for({"victim"}, 5000);
+  server.tick(0, 0, 1'000'000);
+  ASSERT_TRUE(server.kill("victim"));
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  EXPECT_EQ(WTERMSIG(status), SIGKILL);
+  EXPECT_EQ(server.find("victim"), -1);
+  auto gone = server.take_departures();
+  ASSERT_EQ(gone.size(), 1u);
+  EXPECT_NE(gone[0].find("fault injection"), std::string::npos);
 }
 
 }  // namespace
