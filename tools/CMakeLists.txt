@@ -8,5 +8,7 @@ target_include_directories(vcanoid_tools PUBLIC ${VCANOID_SOURCE_DIR})
 target_link_libraries(vcanoid_tools PUBLIC vcanoid_robot vcanoid_channel vcanoid_candump_log vcanoid_clock
   vcanoid_vcan)
 
-add_executable(vcanoid cli/main.cc cli/up_cmd.cc cli/trace_cmd.cc cli/bench_cmd.cc cli/vcan_cmd.cc)
+# Every tools/cli/*_cmd.cc registers its own subcommand (cli/registry.h).
+file(GLOB VCANOID_CLI_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_cmd.cc)
+add_executable(vcanoid cli/main.cc cli/registry.cc ${VCANOID_CLI_COMMANDS})
 target_link_libraries(vcanoid PRIVATE vcanoid_tools CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -18,7 +18,7 @@ vcanoid_add_test(vcan_test
 vcanoid_add_vcan_test(vcan_test_on_vcan COMMAND vcan_test IFACES vcan0 TIMEOUT 120)
 
 vcanoid_add_test(vcan_cmd_test
-  SOURCES vcan_cmd_test.cc ${VCANOID_SOURCE_DIR}/tools/cli/vcan_cmd.cc
+  SOURCES vcan_cmd_test.cc ${VCANOID_SOURCE_DIR}/tools/cli/vcan_cmd.cc ${VCANOID_SOURCE_DIR}/tools/cli/registry.cc
   LIBS vcanoid_vcan CLI11::CLI11
   LABELS unit)
 vcanoid_add_vcan_test(vcan_cmd_test_on_vcan COMMAND vcan_cmd_test IFACES vcan0 TIMEOUT 120)

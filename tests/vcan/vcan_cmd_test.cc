@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "tools/cli/commands.h"
+#include "tools/cli/vcan_cmd.h"
 #include "tools/vcan.h"
 
 namespace vcanoid::cli {

@@ -1,7 +1,7 @@
 #include <CLI/CLI.hpp>
 
 #include "sim/clock/clock.h"
-#include "tools/cli/commands.h"
+#include "tools/cli/registry.h"
 #include "tools/recorder.h"
 
 namespace vcanoid::cli {
@@ -31,5 +31,7 @@ int cmd_trace(int argc, char** argv) {
   }
   return tools::run_record(o);
 }
+
+VCANOID_COMMAND(trace, "record CAN traces", cmd_trace);
 
 }  // namespace vcanoid::cli

@@ -1,7 +1,7 @@
 #include <CLI/CLI.hpp>
 
 #include "sim/robot/robot_description.h"
-#include "tools/cli/commands.h"
+#include "tools/cli/registry.h"
 #include "tools/launcher.h"
 
 namespace vcanoid::cli {
@@ -51,5 +51,7 @@ int cmd_up(int argc, char** argv) {
   }
   return tools::run_up(o);
 }
+
+VCANOID_COMMAND(up, "bring the whole robot up (bus, sim, joints, host console)", cmd_up);
 
 }  // namespace vcanoid::cli

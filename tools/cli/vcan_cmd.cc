@@ -6,7 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "tools/cli/commands.h"
+#include "tools/cli/vcan_cmd.h"
+#include "tools/cli/registry.h"
 #include "tools/vcan.h"
 
 namespace vcanoid::cli {
@@ -85,5 +86,7 @@ int cmd_vcan(int argc, char** argv) {
   }
   return 2;  // unreachable: require_subcommand(1, 1)
 }
+
+VCANOID_COMMAND(vcan, "create or remove kernel vcan interfaces", cmd_vcan);
 
 }  // namespace vcanoid::cli

@@ -1,4 +1,5 @@
 // vcanoid bench: benchmarks that print figures. Never a pass/fail on time.
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -13,7 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/robot/robot_description.h"
-#include "tools/cli/commands.h"
+#include "tools/cli/registry.h"
 #include "tools/launcher.h"
 
 namespace vcanoid::cli {
@@ -33,6 +34,10 @@ double timed_run(const std::string& robot, double virtual_s) {
   auto t0 = std::chrono::steady_clock::now();
   pid_t pid = ::fork();
   if (pid == 0) {
+    // The robot's own output goes to a file: stdout carries only the figures.
+    int out = ::open((dir + "/up.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    int in = ::open("/dev/null", O_RDONLY);
+    if (out < 0 || in < 0 || ::dup2(in, 0) < 0 || ::dup2(out, 1) < 0 || ::dup2(out, 2) < 0) ::_exit(126);
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
@@ -43,7 +48,7 @@ double timed_run(const std::string& robot, double virtual_s) {
   ::waitpid(pid, &status, 0);
   auto t1 = std::chrono::steady_clock::now();
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    throw std::runtime_error("bench run of " + std::to_string(virtual_s) + " s failed; logs in " + dir + "/run/logs");
+    throw std::runtime_error("bench run of " + std::to_string(virtual_s) + " s failed; see " + dir + "/up.log and " + dir + "/run/logs");
   }
   return std::chrono::duration<double>(t1 - t0).count();
 }
@@ -76,25 +81,26 @@ int bench_robot(const std::string& robot_path, double duration_s, bool json) {
   return 0;
 }
 
-}  // namespace
-
-int cmd_bench(int argc, char** argv) {
-  CLI::App app{"vcanoid bench: benchmarks that print figures (ratios measured in the same run).", "vcanoid bench"};
-  app.require_subcommand(1);
-  auto* robot_cmd = app.add_subcommand("robot", "lockstep real-time factor of the whole robot");
+int run_bench_robot(int argc, char** argv) {
+  CLI::App app{"vcanoid bench robot: the whole robot's lockstep real-time factor (virtual s per wall s),\n"
+               "from two unpaced runs of different length so that start-up cancels out.",
+               "vcanoid bench robot"};
   std::string robot_path = robot::default_robot_path();
   double duration_s = 3.0;
   bool json = false;
-  robot_cmd->add_option("--robot", robot_path, "robot description")->capture_default_str();
-  robot_cmd->add_option("--duration", duration_s, "virtual seconds to measure")->capture_default_str()->check(CLI::PositiveNumber);
-  robot_cmd->add_flag("--json", json, "print one JSON object");
+  app.add_option("--robot", robot_path, "robot description")->capture_default_str();
+  app.add_option("--duration", duration_s, "virtual seconds to measure")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_flag("--json", json, "print one JSON object");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  if (robot_cmd->parsed()) return bench_robot(robot_path, duration_s, json);
-  return 2;
+  return bench_robot(robot_path, duration_s, json);
 }
+
+}  // namespace
+
+VCANOID_BENCH(robot, "lockstep real-time factor of the whole robot", run_bench_robot);
 
 }  // namespace vcanoid::cli
