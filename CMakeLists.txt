@@ -13,6 +13,13 @@ endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O2")
 
 option(VCANOID_WERROR "Treat warnings as errors" OFF)
+# A clang build of the libFuzzer targets only (tools/test makes it in
+# build-fuzz): every library is instrumented so that fuzzing is coverage-guided.
+option(VCANOID_FUZZ "Build libFuzzer targets (clang)" OFF)
+if(VCANOID_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(VCANOID_WERROR)
   add_compile_options(-Werror)

@@ -16,7 +16,43 @@ function(vcanoid_add_test name)
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABELS}")
 endfunction()
 
-foreach(component bus clock dbc firmware sim host hil vcan tools)
+# vcanoid_add_fuzzer(NAME SOURCES ... LIBS ...): a libFuzzer target whose
+# source defines LLVMFuzzerTestOneInput. With the project compiler (gcc) it
+# is linked with tests/fuzz/replay_main.cc and registered as the ctest
+# NAME_replay (label unit), which feeds it its seed corpus
+# (tests/fuzz/corpus/NAME/, if present) and a fixed set of generated inputs,
+# so every harness builds and runs in every test run. With
+# -DVCANOID_FUZZ=ON and clang, it is built with -fsanitize=fuzzer,address
+# and registered as NAME_fuzz (label fuzz), which fuzzes for
+# VCANOID_FUZZ_SECONDS (default 20) seconds; tools/test runs those.
+set(VCANOID_FUZZ_SECONDS 20 CACHE STRING "seconds each fuzzer runs in the fuzz label")
+function(vcanoid_add_fuzzer name)
+  cmake_parse_arguments(F "" "" "SOURCES;LIBS" ${ARGN})
+  set(corpus "${VCANOID_SOURCE_DIR}/tests/fuzz/corpus/${name}")
+  if(VCANOID_FUZZ)
+    add_executable(${name} ${F_SOURCES})
+    target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_libraries(${name} PRIVATE ${F_LIBS})
+    file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/${name}_corpus")
+    set(dirs "${CMAKE_CURRENT_BINARY_DIR}/${name}_corpus")
+    if(EXISTS "${corpus}")
+      list(APPEND dirs "${corpus}")
+    endif()
+    add_test(NAME ${name}_fuzz COMMAND ${name} -max_total_time=${VCANOID_FUZZ_SECONDS} -timeout=10 -rss_limit_mb=2048 ${dirs})
+    set_tests_properties(${name}_fuzz PROPERTIES LABELS "fuzz" TIMEOUT 600)
+  else()
+    add_executable(${name} ${F_SOURCES} ${VCANOID_SOURCE_DIR}/tests/fuzz/replay_main.cc)
+    target_link_libraries(${name} PRIVATE ${F_LIBS})
+    add_test(NAME ${name}_replay COMMAND ${name} ${corpus})
+    set_tests_properties(${name}_replay PROPERTIES LABELS "unit")
+  endif()
+endfunction()
+
+# Every component folder with a CMakeLists.txt.
+file(GLOB vcanoid_test_dirs LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
+list(SORT vcanoid_test_dirs)
+foreach(component ${vcanoid_test_dirs})
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt")
     add_subdirectory(${component})
   endif()
