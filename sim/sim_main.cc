@@ -33,6 +33,10 @@ int main(int argc, char** argv) {
   app.add_flag("--fixed-base", cfg.fixed_base, "weld the pelvis in the air instead of standing on the ground");
   app.add_option("--initial-pose", cfg.initial_pose, "pose from robot.json to start in (default stand)");
   app.add_option("--join-timeout", cfg.join_timeout_s, "wall seconds to wait for participants (default 30)");
+  app.add_flag("--no-joint-processes", cfg.no_joint_processes,
+               "run without joint participants (sim-only baseline): zero motor torque, or --pd-hold");
+  app.add_flag("--pd-hold", cfg.pd_hold,
+               "with --no-joint-processes: hold the initial pose with an in-sim PD (robot.json kp/kd)");
   CLI11_PARSE(app, argc, argv);
 
   try {

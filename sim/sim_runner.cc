@@ -2,7 +2,9 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <memory>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -110,14 +112,35 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
   for (const auto& w : plant.warnings()) std::cerr << "vcanoid-sim: warning: " << w << "\n";
   if (cfg.state_log_every == 0) throw std::runtime_error("--state-log-every must be >= 1");
 
+  if (cfg.pd_hold && !cfg.no_joint_processes) throw std::runtime_error("--pd-hold needs --no-joint-processes");
   const int64_t period_ns = static_cast<int64_t>(std::llround(1e9 / robot.control_rate_hz));
-  if (cfg.clock_path.empty()) throw std::runtime_error("no clock socket: pass --clock PATH or set VCANOID_RUN_DIR");
-  clock::ClockServer server(cfg.clock_path, period_ns);
+  const bool clockless = cfg.no_joint_processes && cfg.expect.empty() && cfg.clock_path.empty();
+  if (cfg.clock_path.empty() && !clockless) {
+    throw std::runtime_error("no clock socket: pass --clock PATH or set VCANOID_RUN_DIR");
+  }
+  std::unique_ptr<clock::ClockServer> server_owner;
+  if (!clockless) server_owner = std::make_unique<clock::ClockServer>(cfg.clock_path, period_ns);
 
   std::vector<std::string> names;
-  for (const auto& j : robot.joints) names.push_back(j.name);
+  if (!cfg.no_joint_processes) {
+    for (const auto& j : robot.joints) names.push_back(j.name);
+  }
   for (const auto& e : cfg.expect) names.push_back(e);
-  server.wait_for(names, static_cast<int>(cfg.join_timeout_s * 1000));
+  if (server_owner) server_owner->wait_for(names, static_cast<int>(cfg.join_timeout_s * 1000));
+
+  // In-sim PD hold (no_joint_processes + pd_hold): target, gains, limit per plant joint.
+  struct Hold {
+    double q_rad = 0, kp = 0, kd = 0, effort_Nm = 0;
+  };
+  std::vector<Hold> hold(plant.joint_count());
+  for (size_t j = 0; j < plant.joint_count(); ++j) {
+    const robot::JointConfig* jc = robot.find_joint(plant.joint_name(j));
+    if (!jc) continue;
+    hold[j].q_rad = plant.joint_position_rad(j);
+    hold[j].kp = jc->kp_Nm_rad;
+    hold[j].kd = jc->kd_Nm_s_rad;
+    hold[j].effort_Nm = jc->effort_limit_Nm;
+  }
 
   StateLog log(cfg.state_log_path, plant);
   std::vector<bool> killed(cfg.kills.size(), false);
@@ -134,33 +157,55 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
     for (size_t i = 0; i < cfg.kills.size(); ++i) {
       if (!killed[i] && t_ns >= static_cast<int64_t>(std::llround(cfg.kills[i].second * 1e9))) {
         killed[i] = true;
-        if (!server.kill(cfg.kills[i].first)) {
+        if (!server_owner || !server_owner->kill(cfg.kills[i].first)) {
           std::cerr << "vcanoid-sim: --kill " << cfg.kills[i].first << ": no live participant of that name\n";
         }
       }
     }
-    server.accept_pending();
-    if (server.generation() != slot_generation) {
-      for (size_t j = 0; j < plant.joint_count(); ++j) slot[j] = server.find(plant.joint_name(j));
-      slot_generation = server.generation();
+    if (!server_owner) {
+      for (size_t j = 0; j < plant.joint_count(); ++j) {
+        double tau = 0.0;
+        if (cfg.pd_hold) {
+          const Hold& h = hold[j];
+          tau = h.kp * (h.q_rad - plant.joint_position_rad(j)) - h.kd * plant.joint_velocity_rad_s(j);
+          if (h.effort_Nm > 0) tau = std::clamp(tau, -h.effort_Nm, h.effort_Nm);
+        }
+        plant.set_joint_torque_Nm(j, std::isfinite(tau) ? tau : 0.0);
+      }
+      plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
+      if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
+    } else {
+      clock::ClockServer& server = *server_owner;
+      server.accept_pending();
+      if (server.generation() != slot_generation) {
+        for (size_t j = 0; j < plant.joint_count(); ++j) {
+          slot[j] = cfg.no_joint_processes ? -1 : server.find(plant.joint_name(j));
+        }
+        slot_generation = server.generation();
+      }
+      auto& parts = server.participants();
+      for (size_t j = 0; j < plant.joint_count(); ++j) {
+        if (slot[j] >= 0) parts[slot[j]].in.position_rad = plant.joint_position_rad(j);
+      }
+      server.run_participants(k, t_ns, t_ns + period_ns);
+      for (size_t j = 0; j < plant.joint_count(); ++j) {
+        const bool alive = slot[j] >= 0 && parts[slot[j]].alive;
+        double tau = alive ? parts[slot[j]].out.torque_Nm : 0.0;
+        if (cfg.pd_hold) {
+          const Hold& h = hold[j];
+          tau = h.kp * (h.q_rad - plant.joint_position_rad(j)) - h.kd * plant.joint_velocity_rad_s(j);
+          if (h.effort_Nm > 0) tau = std::clamp(tau, -h.effort_Nm, h.effort_Nm);
+        }
+        plant.set_joint_torque_Nm(j, std::isfinite(tau) ? tau : 0.0);
+      }
+      // The bus daemons simulate [t, t + period) while the body integrates
+      // over the same interval: neither needs the other's result.
+      server.start_buses(k, t_ns, t_ns + period_ns);
+      plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
+      server.finish_buses(k);
+      if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
+      for (const auto& d : server.take_departures()) std::cerr << "vcanoid-sim: participant left: " << d << "\n";
     }
-    auto& parts = server.participants();
-    for (size_t j = 0; j < plant.joint_count(); ++j) {
-      if (slot[j] >= 0) parts[slot[j]].in.position_rad = plant.joint_position_rad(j);
-    }
-    server.run_participants(k, t_ns, t_ns + period_ns);
-    for (size_t j = 0; j < plant.joint_count(); ++j) {
-      const bool alive = slot[j] >= 0 && parts[slot[j]].alive;
-      const double tau = alive ? parts[slot[j]].out.torque_Nm : 0.0;
-      plant.set_joint_torque_Nm(j, std::isfinite(tau) ? tau : 0.0);
-    }
-    // The bus daemons simulate [t, t + period) while the body integrates
-    // over the same interval: neither needs the other's result.
-    server.start_buses(k, t_ns, t_ns + period_ns);
-    plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
-    server.finish_buses(k);
-    if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
-    for (const auto& d : server.take_departures()) std::cerr << "vcanoid-sim: participant left: " << d << "\n";
     if (cfg.paced) {
       const int64_t deadline = start_ns + t_ns + period_ns;
       const int64_t late_ns = wall_now_ns() - deadline;

@@ -26,6 +26,13 @@ struct SimConfig {
   bool fixed_base = false;
   std::string initial_pose = "stand";
   double join_timeout_s = 30;
+  // Run the body without joint participants (a sim-only baseline for
+  // benchmarks): every joint gets zero motor torque, or with pd_hold an
+  // in-sim PD (robot.json kp/kd, clamped to the effort limit) holding the
+  // initial pose. Joint processes that join anyway are ignored. Without
+  // expected participants the clock socket is optional.
+  bool no_joint_processes = false;
+  bool pd_hold = false;
 };
 
 // Parses "NAME@T" (T in virtual seconds). Throws std::runtime_error on bad input.

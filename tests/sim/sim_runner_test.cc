@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -44,7 +45,7 @@ class SimRunnerTest : public ::testing::Test {
   "control_rate_hz": 1000, "command_rate_hz": 500, "state_rate_hz": 500, "heartbeat_rate_hz": 20,
   "buses": [{"name": "b", "bitrate": 1000000}],
   "joints": [{"name": "swing", "bus": "b", "node": 1, "kp": 20, "kd": 1}],
-  "poses": {"stand": {}}})";
+  "poses": {"stand": {}, "tilt": {"swing": 0.5}}})";
     cfg_.robot_path = dir_ + "/robot.json";
     cfg_.clock_path = dir_ + "/clock.sock";
     cfg_.fixed_base = true;
@@ -136,6 +137,48 @@ TEST_F(SimRunnerTest, StopFlagEndsTheRun) {
   std::thread joint(pd_joint, cfg_.clock_path, 1000000, &seen);
   EXPECT_EQ(run_sim(cfg_, &stop), 0u);
   joint.join();
+}
+
+// Last q_swing and tau_swing of a state log.
+std::pair<double, double> last_q_tau(const std::string& path) {
+  std::ifstream log(path);
+  std::string line, last;
+  while (std::getline(log, line)) last = line;
+  std::vector<double> v;
+  std::stringstream ss(last);
+  for (std::string cell; std::getline(ss, cell, ',');) v.push_back(std::stod(cell));
+  if (v.size() != 7) return {NAN, NAN};
+  return {v[4], v[6]};
+}
+
+TEST_F(SimRunnerTest, NoJointProcessesRunsWithoutAClockAndZeroTorque) {
+  cfg_.no_joint_processes = true;
+  cfg_.clock_path.clear();
+  cfg_.join_timeout_s = 0.1;  // nobody joins; must not wait
+  cfg_.initial_pose = "tilt";
+  cfg_.duration_s = 0.3;
+  cfg_.state_log_path = dir_ + "/state.csv";
+  EXPECT_EQ(run_sim(cfg_, nullptr), 300u);
+  auto [q, tau] = last_q_tau(cfg_.state_log_path);
+  EXPECT_EQ(tau, 0.0);
+  EXPECT_LT(q, 0.3) << "unpowered, the arm swings down from 0.5 rad";
+}
+
+TEST_F(SimRunnerTest, PdHoldKeepsTheInitialPoseWithoutJointProcesses) {
+  cfg_.no_joint_processes = true;
+  cfg_.pd_hold = true;
+  cfg_.initial_pose = "tilt";
+  cfg_.duration_s = 1.0;
+  cfg_.state_log_path = dir_ + "/state.csv";
+  EXPECT_EQ(run_sim(cfg_, nullptr), 1000u);  // with a clock socket but no joint joining
+  auto [q, tau] = last_q_tau(cfg_.state_log_path);
+  EXPECT_NEAR(q, 0.5 - 9.81 * 0.2 * std::sin(0.5) / 20.0, 0.03) << "PD against gravity";
+  EXPECT_GT(tau, 0.5) << "holds against gravity (which pulls towards q = 0)";
+}
+
+TEST_F(SimRunnerTest, PdHoldNeedsNoJointProcesses) {
+  cfg_.pd_hold = true;
+  EXPECT_THROW(run_sim(cfg_, nullptr), std::runtime_error);
 }
 
 }  // namespace
