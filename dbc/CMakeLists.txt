@@ -2,7 +2,7 @@
 # and the generated vcanoid protocol library. See docs/dbc.md.
 
 # Runtime DBC parser and signal codec (host and tools; may throw).
-add_library(vcanoid_dbc STATIC dbc.cc)
+add_library(vcanoid_dbc STATIC dbc.cc dbc_writer.cc)
 target_include_directories(vcanoid_dbc PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/..")
 
 # E2E CRC and receiver (firmware core: no exceptions, no heap, no OS headers).

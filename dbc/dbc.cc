@@ -105,7 +105,7 @@ constexpr std::string_view kTolerated[] = {
     "BA_DEF_SGTYPE_", "BA_SGTYPE_",  "SIG_TYPE_REF_", "SIG_GROUP_",
     "SIGTYPE_VALTYPE_", "CAT_DEF_",  "CAT_",          "FILTER",
     "BA_DEF_REL_",  "BA_REL_",       "BA_DEF_DEF_REL_", "BU_SG_REL_",
-    "BU_EV_REL_",   "BU_BO_REL_",    "SG_MUL_VAL_",   "NS_DESC_"};
+    "BU_EV_REL_",   "BU_BO_REL_",    "NS_DESC_"};
 
 class Parser {
  public:
@@ -390,6 +390,8 @@ class Parser {
       signal_value_type();
     } else if (kw == "BO_TX_BU_") {
       message_transmitters();
+    } else if (kw == "SG_MUL_VAL_") {
+      extended_multiplexing();
     } else if (std::find(std::begin(kTolerated), std::end(kTolerated), kw) !=
                std::end(kTolerated)) {
       skip_statement(at);
@@ -793,6 +795,48 @@ class Parser {
       fail_at(t_at, "a signal of 32 bits (float) or 64 bits (double)",
               "'" + s.name + "' of " + std::to_string(s.length) + " bits");
     expect(';', "';' after SIG_VALTYPE_");
+  }
+
+  // SG_MUL_VAL_ id signal multiplexor lo-hi, lo-hi ;
+  void extended_multiplexing() {
+    const size_t id_at = (skip_ws(), pos_);
+    Message& m = message_ref(id_at, unsigned32("a message id"));
+    const size_t s_at = (skip_ws(), pos_);
+    Signal& s = signal_ref(s_at, m, ident("a signal name"));
+    const size_t x_at = (skip_ws(), pos_);
+    const std::string mux = ident("the multiplexor signal name");
+    const Signal& x = signal_ref(x_at, m, mux);
+    if (x.mux_role != MuxRole::kMultiplexor && !x.also_multiplexor)
+      fail_at(x_at, "a multiplexor signal (M or mNM) of message " + m.name, "'" + mux + "'");
+    if (mux == s.name) fail_at(x_at, "a multiplexor other than the signal itself", "'" + mux + "'");
+    s.mux_switch = mux;
+    s.mux_ranges.clear();
+    while (true) {
+      skip_ws();
+      const size_t lo_at = pos_;
+      if (!is_digit(peek())) fail(pos_, "a value range lo-hi");
+      const uint64_t lo = range_bound();
+      expect('-', "'-' between the range bounds");
+      skip_ws();
+      if (!is_digit(peek())) fail(pos_, "the upper bound of the range");
+      const uint64_t hi = range_bound();
+      if (hi < lo) fail_at(lo_at, "a range with lo <= hi", std::to_string(lo) + "-" + std::to_string(hi));
+      s.mux_ranges.push_back({lo, hi});
+      if (accept(';')) return;
+      expect(',', "',' or ';' after the range");
+    }
+  }
+  // An unsigned decimal without sign (a '-' after it is the range separator).
+  uint64_t range_bound() {
+    const size_t start = pos_;
+    uint64_t v = 0;
+    while (!eof() && is_digit(peek())) {
+      const auto d = static_cast<uint64_t>(peek() - '0');
+      if (v > (UINT64_MAX - d) / 10) fail_at(start, "a value that fits 64 bits", describe(start));
+      v = v * 10 + d;
+      ++pos_;
+    }
+    return v;
   }
 
   void message_transmitters() {

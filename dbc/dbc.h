@@ -8,10 +8,10 @@
 //
 // Grammar handled (what real files use): VERSION, NS_ block, BS_, BU_, BO_ and
 // SG_ (including multiplexing `M`, `mN` and extended `mNM`), VAL_TABLE_, VAL_,
-// SIG_VALTYPE_, CM_ on the network / BU_ / BO_ / SG_ / EV_ (strings may span
+// SIG_VALTYPE_, SG_MUL_VAL_, CM_ on the network / BU_ / BO_ / SG_ / EV_ (strings may span
 // lines), BA_DEF_ / BA_DEF_DEF_ / BA_ for network, BU_, BO_, SG_ and EV_ with
 // INT, HEX, FLOAT, STRING and ENUM types, BO_TX_BU_. SIG_GROUP_, EV_,
-// ENVVAR_DATA_, SGTYPE_, CAT_DEF_, FILTER, SG_MUL_VAL_, the *_REL_ attribute
+// ENVVAR_DATA_, SGTYPE_, CAT_DEF_, FILTER, the *_REL_ attribute
 // statements and the other rarely used statements are tolerated: read up to
 // their terminating ';' and dropped.
 //
@@ -100,6 +100,16 @@ struct Signal {
   MuxRole mux_role = MuxRole::kNone;
   uint32_t mux_value = 0;         // kMultiplexed: the selecting value
   bool also_multiplexor = false;  // extended multiplexing `mNM`
+  // Extended multiplexing (SG_MUL_VAL_): the signal is present when the
+  // multiplexor signal `mux_switch` holds a value in one of the ranges.
+  // Empty when the file has no SG_MUL_VAL_ for this signal.
+  struct MuxRange {
+    uint64_t lo = 0;
+    uint64_t hi = 0;
+    bool operator==(const MuxRange&) const = default;
+  };
+  std::string mux_switch;
+  std::vector<MuxRange> mux_ranges;
   ValueDescriptions value_descriptions;
   std::string comment;
   Attributes attributes;

@@ -313,7 +313,9 @@ TEST(DbcVcanoid, TheProductDbcParsesWithItsAttributes) {
   const Database db = load(kVcanoidDbc);
   EXPECT_TRUE(db.warnings.empty());
   EXPECT_EQ(db.version, "vcanoid-protocol 0.1");
-  ASSERT_EQ(db.messages.size(), 7U);
+  // The protocol grows (docs/protocol.md); the skeleton's seven messages stay.
+  for (const char* name : {"ESTOP", "TIME_SYNC", "JOINT_CMD", "JOINT_STATE", "EMCY", "NMT", "HEARTBEAT"})
+    EXPECT_NE(db.find_message(name), nullptr) << name;
   const Message* cmd = db.find_message("JOINT_CMD");
   ASSERT_NE(cmd, nullptr);
   EXPECT_EQ(cmd->id, 0x100U);
