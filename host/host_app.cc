@@ -365,9 +365,11 @@ class Host {
                   "pos_rad", "goal_rad", "vel_rad_s", "tau_Nm", "fault");
     out += buf;
     for (const auto& j : master_->joints()) {
-      std::snprintf(buf, sizeof(buf), "%-20s %-6s %4u %-12s %9.4f %9.4f %9.3f %8.2f %6u\n", j.name.c_str(),
-                    robot_.buses[j.bus].name.c_str(), j.node, state_name(j.state), j.position_rad,
-                    j.setpoint_valid ? j.goal_rad : NAN, j.velocity_rad_s, j.torque_Nm, j.fault_code);
+      char goal[16] = "-";  // no goal until the master has taken the joint over
+      if (j.setpoint_valid) std::snprintf(goal, sizeof(goal), "%.4f", j.goal_rad);
+      std::snprintf(buf, sizeof(buf), "%-20s %-6s %4u %-12s %9.4f %9s %9.3f %8.2f %6u\n", j.name.c_str(),
+                    robot_.buses[j.bus].name.c_str(), j.node, state_name(j.state), j.position_rad, goal,
+                    j.velocity_rad_s, j.torque_Nm, j.fault_code);
       out += buf;
     }
     say(out);

@@ -13,7 +13,7 @@ set_tests_properties(robot_hil_test PROPERTIES TIMEOUT 900)
 include(${VCANOID_SOURCE_DIR}/tests/vcan/vcan_test.cmake)
 vcanoid_add_vcan_test(robot_hil_on_vcan
   COMMAND robot_hil_test
-    --gtest_filter=RobotHil.AllJointsReachOperationalWithinOneSecond:RobotHil.KneeReachesItsTargetWithinOneSecond:RobotHil.KillingTheHostMakesEveryJointSafeWithin50ms
+    --gtest_filter=RobotHil.AllJointsReachOperationalWithinOneSecond:RobotHil.KneeReachesItsTargetWithinOneSecond:RobotHil.KillingTheHostMakesEveryJointSafeWithin50ms:RobotHil.MissingSocketCanInterfaceSaysWhatToDo
   ENV VCANOID_HIL_BACKEND=vcan
   IFACES vcan0,vcan1,vcan2,vcan3
   MEM 2G

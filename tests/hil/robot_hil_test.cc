@@ -190,6 +190,11 @@ TEST(RobotHil, MissingSocketCanInterfaceSaysWhatToDo) {
   EXPECT_EQ(r.exit_code, 1) << where(r);
   EXPECT_NE(r.output.find("socketcan:vcan9"), std::string::npos) << where(r);
   EXPECT_NE(r.output.find("embedded"), std::string::npos) << where(r);
+  // On a kernel with CAN (real vcan, e.g. inside user-mode Linux) the error
+  // is that the interface does not exist, and it says how to create it.
+  if (on_vcan()) {
+    EXPECT_NE(r.output.find("vcanoid vcan up vcan9"), std::string::npos) << where(r);
+  }
 }
 
 TEST(RobotHil, MissingRobotFileIsNamed) {
