@@ -141,6 +141,15 @@ class GroundContact : public Force::Custom::Implementation {
     return 0.4 * k * dl * dl * std::sqrt(dl) + k * dl * std::sqrt(dl) * x + 0.5 * pt.kn_max_N_m * x * x;
   }
 
+  // Per point: body, force (ground frame). Only touching points.
+  template <class F>
+  void for_each_force(const State& s, F&& f) const {
+    for (const Point& pt : points_) {
+      const Eval e = evaluate(s, pt);
+      if (e.touching) f(pt.body, Vec3(e.ft[0], e.ft[1], e.fn));
+    }
+  }
+
   Real lowest_z(const State& s) const {
     Real z = std::numeric_limits<Real>::infinity();
     for (const Point& pt : points_) {
@@ -446,6 +455,29 @@ std::array<double, 3> Plant::center_of_mass_m() const {
 double Plant::lowest_contact_z_m() const {
   if (!impl_->contact) return std::numeric_limits<double>::infinity();
   return impl_->contact->lowest_z(impl_->state());
+}
+
+Plant::ContactForces Plant::contact_forces() const {
+  ContactForces out;
+  if (!impl_->contact) return out;
+  const State& s = impl_->state();
+  impl_->system.realize(s, Stage::Velocity);
+  std::map<int, Vec3> per_body;
+  impl_->contact->for_each_force(s, [&](MobilizedBodyIndex b, const Vec3& f) {
+    for (int i = 0; i < 3; ++i) out.total_N[i] += f[i];
+    out.max_point_N = std::max(out.max_point_N, static_cast<double>(f.norm()));
+    auto it = per_body.find(int(b));
+    if (it == per_body.end()) {
+      per_body[int(b)] = f;
+    } else {
+      it->second += f;
+    }
+  });
+  for (size_t i = 0; i < impl_->bodies.size(); ++i) {
+    auto it = per_body.find(int(impl_->bodies[i].getMobilizedBodyIndex()));
+    if (it != per_body.end()) out.per_link_N.push_back({model_.links[i].name, {it->second[0], it->second[1], it->second[2]}});
+  }
+  return out;
 }
 
 namespace {

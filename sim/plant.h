@@ -86,6 +86,15 @@ class Plant {
   std::array<double, 3> center_of_mass_m() const;
   // Lowest point of the contact geometry (m, ground frame); < 0 means penetration.
   double lowest_contact_z_m() const;
+  // Ground reaction forces (N, ground frame) now: the sum over every
+  // contact point, per link (links with no touching point omitted), and
+  // the largest magnitude at one point (0 when nothing touches).
+  struct ContactForces {
+    std::array<double, 3> total_N{0, 0, 0};
+    std::vector<std::pair<std::string, std::array<double, 3>>> per_link_N;
+    double max_point_N = 0;
+  };
+  ContactForces contact_forces() const;
   // Position (m) and orientation (w, x, y, z) of a link frame in the ground frame.
   // Throws for an unknown link.
   std::array<double, 3> link_position_m(std::string_view link) const;

@@ -49,7 +49,7 @@ class StateLog {
       const std::string& n = plant.joint_name(i);
       header += ",q_" + n + ",qd_" + n + ",tau_" + n;
     }
-    header += "\n";
+    header += ",contact_fx_N,contact_fy_N,contact_fz_N\n";
     write(header.c_str());
   }
   ~StateLog() {
@@ -67,7 +67,9 @@ class StateLog {
                     p.joint_torque_Nm(i));
       line += buf;
     }
-    line += "\n";
+    const auto c = p.contact_forces().total_N;
+    std::snprintf(buf, sizeof(buf), ",%.9g,%.9g,%.9g\n", c[0], c[1], c[2]);
+    line += buf;
     write(line.c_str());
   }
   void flush() {

@@ -6,6 +6,7 @@
 #include <urdf_model/model.h>
 #include <urdf_parser/urdf_parser.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <climits>
 #include <cmath>
@@ -166,8 +167,65 @@ std::shared_ptr<urdf::ModelInterface> parse_urdf_file(const std::string& path) {
   return model;
 }
 
+RobotDescription robot_from_urdf(const std::string& urdf_path, int joints_per_bus) {
+  if (joints_per_bus < 1 || joints_per_bus > 63) fail(urdf_path, "joints per bus must be 1..63");
+  auto model = parse_urdf_file(urdf_path);
+  RobotDescription r;
+  r.name = model->getName();
+  r.path = urdf_path;
+  r.urdf_path = urdf_path;
+  r.control_rate_hz = 1000;
+  r.command_rate_hz = 500;
+  r.state_rate_hz = 500;
+  r.heartbeat_rate_hz = 20;
+  auto& stand = r.poses["stand"];
+  r.poses["zero"];
+  // Depth-first, children in the file's joint order (urdfdom keeps it).
+  std::vector<urdf::LinkConstSharedPtr> stack{model->getRoot()};
+  std::set<std::string> seen;
+  while (!stack.empty()) {
+    urdf::LinkConstSharedPtr l = stack.back();
+    stack.pop_back();
+    if (!l || !seen.insert(l->name).second) continue;
+    if (l->parent_joint && l->parent_joint->type == urdf::Joint::REVOLUTE && l->parent_joint->limits) {
+      const urdf::Joint& uj = *l->parent_joint;
+      JointConfig jc;
+      jc.name = uj.name;
+      jc.lower_rad = uj.limits->lower;
+      jc.upper_rad = uj.limits->upper;
+      jc.velocity_limit_rad_s = uj.limits->velocity;
+      jc.effort_limit_Nm = uj.limits->effort;
+      if (!(jc.lower_rad < jc.upper_rad)) fail(urdf_path, "joint \"" + jc.name + "\": <limit> lower must be below upper");
+      if (!(jc.effort_limit_Nm > 0) || !(jc.velocity_limit_rad_s > 0)) {
+        fail(urdf_path, "joint \"" + jc.name + "\": <limit> effort and velocity must be > 0");
+      }
+      jc.kp_Nm_rad = 4.0 * jc.effort_limit_Nm;
+      jc.kd_Nm_s_rad = jc.kp_Nm_rad / 100.0;
+      const size_t i = r.joints.size();
+      jc.bus = "bus" + std::to_string(i / static_cast<size_t>(joints_per_bus));
+      jc.node = static_cast<uint8_t>(i % static_cast<size_t>(joints_per_bus) + 1);
+      if (!r.find_bus(jc.bus)) {
+        BusConfig bc;
+        bc.name = jc.bus;
+        bc.bitrate = 1000000;
+        bc.data_bitrate = 5000000;
+        bc.fd = true;
+        r.buses.push_back(bc);
+      }
+      const double q0 = std::clamp(0.0, jc.lower_rad, jc.upper_rad);
+      if (q0 != 0.0) stand[jc.name] = q0;
+      r.joints.push_back(jc);
+    }
+    for (auto c = l->child_links.rbegin(); c != l->child_links.rend(); ++c) stack.push_back(*c);
+  }
+  if (r.joints.empty()) fail(urdf_path, "no revolute joint with a <limit>: nothing to drive");
+  r.poses["zero"] = stand;
+  return r;
+}
+
 RobotDescription load_robot(const std::string& json_path) {
   const std::string& file = json_path;
+  if (fs::path(json_path).extension() == ".urdf") return robot_from_urdf(json_path);
   std::string text = read_file(file, "robot description");
   json doc;
   try {

@@ -70,7 +70,21 @@ struct RobotDescription {
 // URDF, a node id outside 1..63 or used twice on one bus, an unknown bus, a
 // pose naming an unknown joint or an angle outside the joint's limits, or an
 // invalid URDF (urdfdom's message plus the file).
+//
+// A path ending in .urdf is a bare URDF: see robot_from_urdf().
 RobotDescription load_robot(const std::string& json_path);
+
+// A robot description for a URDF that has no robot.json: every revolute
+// joint with a <limit> becomes a joint process, in the URDF's tree order
+// (parents first, children in file order), on CAN FD buses "bus0", "bus1",
+// ... (1 Mbit/s arbitration, 5 Mbit/s data) at most `joints_per_bus` per
+// bus, nodes 1..n. Gains come from the effort limit: kp = 4 effort
+// (full effort at 0.25 rad error), kd = kp / 100. Rates: 1 kHz control,
+// 500 Hz command and state, 20 Hz heartbeat. Poses "zero" and "stand"
+// (every joint at 0, clamped into its limits). Continuous, prismatic and
+// unlimited joints stay passive (no process, zero torque). Throws like
+// load_robot, and when the URDF has no revolute joint with limits.
+RobotDescription robot_from_urdf(const std::string& urdf_path, int joints_per_bus = 6);
 
 // $VCANOID_ROBOT if set, else the installed humanoid robot.json if present,
 // else the one in the source tree.

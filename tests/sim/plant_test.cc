@@ -146,6 +146,56 @@ TEST_P(RealUrdf, LoadsWithWarningsAndSimulates) {
   EXPECT_TRUE(std::isfinite(p.total_energy_J()));
 }
 
+// Runs `seconds` of 1 ms steps; checks on every step that nothing is NaN,
+// the energy never exceeds the start by more than 1% (no input does work
+// when `pd` is null) and every contact force is finite.
+void run_sane(Plant& p, double seconds, const robot::RobotDescription* pd, const char* what) {
+  const double e0 = p.total_energy_J();
+  ASSERT_TRUE(std::isfinite(e0)) << what;
+  const int steps = static_cast<int>(std::lround(seconds * 1000));
+  for (int k = 1; k <= steps; ++k) {
+    if (pd) apply_pd(p, *pd, "stand");
+    p.step_to(k * 0.001);
+    for (size_t i = 0; i < p.joint_count(); ++i) {
+      ASSERT_TRUE(std::isfinite(p.joint_position_rad(i)) && std::isfinite(p.joint_velocity_rad_s(i)))
+          << what << ": joint " << p.joint_name(i) << " at step " << k;
+    }
+    const auto c = p.contact_forces();
+    ASSERT_TRUE(std::isfinite(c.max_point_N) && std::isfinite(c.total_N[2])) << what << ": step " << k;
+    if (!pd) {
+      const double e = p.total_energy_J();
+      ASSERT_LE(e, e0 + 0.01 * std::abs(e0)) << what << ": energy rose from " << e0 << " J at step " << k;
+    }
+  }
+}
+
+TEST_P(RealUrdf, FloatingStandsOnTheGroundAndFallsSanelyUnpowered) {
+  const std::string path = std::string(VCANOID_SHARED_DIR) + "/testdata/robots/" + GetParam();
+  if (!fs::exists(path)) GTEST_SKIP() << "test data missing: " << path;
+  Plant p(path);
+  EXPECT_NEAR(p.lowest_contact_z_m(), 0.0, 1e-9) << "starts with its lowest point on the ground";
+  const double h0 = p.pelvis_height_m();
+  EXPECT_GT(h0, 0.5);
+  run_sane(p, 3.0, nullptr, GetParam());
+  EXPECT_LT(p.pelvis_height_m(), 0.8 * h0) << "an unpowered robot must sink or fall";
+  EXPECT_GT(p.lowest_contact_z_m(), -0.02) << "does not sink through the floor";
+  const auto c = p.contact_forces();
+  EXPECT_NEAR(c.total_N[2], p.total_mass_kg() * 9.81, 0.2 * p.total_mass_kg() * 9.81) << "lies at rest on the floor";
+}
+
+TEST_P(RealUrdf, FixedBaseHangsOnTheStand) {
+  const std::string path = std::string(VCANOID_SHARED_DIR) + "/testdata/robots/" + GetParam();
+  if (!fs::exists(path)) GTEST_SKIP() << "test data missing: " << path;
+  PlantOptions o;
+  o.fixed_base = true;
+  Plant p(path, o);
+  const auto b0 = p.base_position_m();
+  EXPECT_GT(p.lowest_contact_z_m(), 0.05);
+  run_sane(p, 1.0, nullptr, GetParam());
+  EXPECT_EQ(b0, p.base_position_m());
+  EXPECT_EQ(p.contact_forces().max_point_N, 0.0) << "hangs clear of the floor";
+}
+
 INSTANTIATE_TEST_SUITE_P(Unitree, RealUrdf, ::testing::Values("unitree_h1/h1.urdf", "unitree_g1/g1_29dof.urdf"));
 
 }  // namespace

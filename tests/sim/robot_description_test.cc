@@ -232,6 +232,75 @@ TEST(Humanoid, LoadsWith23JointsOn4Buses) {
   }
 }
 
+TEST_F(TempDir, BareUrdfBecomesARobotWithAutomaticBusesAndGains) {
+  // Eight revolute joints in a chain, one continuous and one fixed joint:
+  // the revolute ones become processes, 6 on bus0 and 2 on bus1.
+  std::string x = R"(<?xml version="1.0"?><robot name="chain">
+  <link name="l0"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>)";
+  for (int i = 1; i <= 10; ++i) {
+    const std::string type = i == 4 ? "continuous" : i == 9 ? "fixed" : "revolute";
+    const std::string lower = i == 2 ? "0.1" : "-1";
+    x += "<link name=\"l" + std::to_string(i) +
+         "\"><inertial><mass value=\"1\"/><inertia ixx=\"0.01\" ixy=\"0\" ixz=\"0\" iyy=\"0.01\" iyz=\"0\" izz=\"0.01\"/></inertial></link>";
+    x += "<joint name=\"j" + std::to_string(i) + "\" type=\"" + type + "\"><parent link=\"l" + std::to_string(i - 1) +
+         "\"/><child link=\"l" + std::to_string(i) + "\"/><axis xyz=\"0 1 0\"/><limit lower=\"" + lower +
+         "\" upper=\"1\" effort=\"" + std::to_string(10 * i) + "\" velocity=\"5\"/></joint>";
+  }
+  x += "</robot>";
+  const std::string path = write("chain.urdf", x);
+  RobotDescription r = load_robot(path);
+  EXPECT_EQ(r.name, "chain");
+  EXPECT_EQ(r.urdf_path, path);
+  ASSERT_EQ(r.joints.size(), 8u);
+  ASSERT_EQ(r.buses.size(), 2u);
+  EXPECT_EQ(r.buses[0].name, "bus0");
+  EXPECT_TRUE(r.buses[0].fd);
+  EXPECT_EQ(r.buses[0].data_bitrate, 5000000u);
+  const char* order[] = {"j1", "j2", "j3", "j5", "j6", "j7", "j8", "j10"};
+  for (size_t i = 0; i < 8; ++i) {
+    EXPECT_EQ(r.joints[i].name, order[i]);
+    EXPECT_EQ(r.joints[i].bus, i < 6 ? "bus0" : "bus1") << i;
+    EXPECT_EQ(r.joints[i].node, i < 6 ? i + 1 : i - 5) << i;
+  }
+  const JointConfig* j3 = r.find_joint("j3");
+  EXPECT_DOUBLE_EQ(j3->effort_limit_Nm, 30);
+  EXPECT_DOUBLE_EQ(j3->kp_Nm_rad, 120);
+  EXPECT_DOUBLE_EQ(j3->kd_Nm_s_rad, 1.2);
+  EXPECT_EQ(r.find_joint("j4"), nullptr) << "continuous joints stay passive";
+  EXPECT_DOUBLE_EQ(r.pose_angle_rad("stand", "j2"), 0.1) << "0 clamped into [0.1, 1]";
+  EXPECT_DOUBLE_EQ(r.pose_angle_rad("stand", "j3"), 0.0);
+  EXPECT_DOUBLE_EQ(r.pose_angle_rad("zero", "j2"), 0.1);
+  EXPECT_EQ(robot_from_urdf(path, 3).buses.size(), 3u);
+}
+
+TEST_F(TempDir, BareUrdfWithoutDrivableJointsIsAnError) {
+  const std::string path = write("lump.urdf", R"(<?xml version="1.0"?><robot name="lump">
+  <link name="l0"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link></robot>)");
+  try {
+    load_robot(path);
+    FAIL() << "loaded";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no revolute joint"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(load_robot(dir_ + "/missing.urdf"), std::runtime_error);
+}
+
+TEST(Unitree, BareUrdfsLoadAsRobots) {
+  for (const char* f : {"unitree_h1/h1.urdf", "unitree_g1/g1_29dof.urdf"}) {
+    const std::string path = std::string(VCANOID_SHARED_DIR) + "/testdata/robots/" + f;
+    if (!std::filesystem::exists(path)) GTEST_SKIP() << "test data missing: " << path;
+    RobotDescription r = load_robot(path);
+    EXPECT_GE(r.joints.size(), 19u) << f;
+    for (const auto& b : r.buses) {
+      int n = 0;
+      for (const auto& j : r.joints) n += j.bus == b.name;
+      EXPECT_LE(n, 6) << f << " " << b.name;
+      EXPECT_GE(n, 1) << f << " " << b.name;
+    }
+  }
+}
+
 TEST(Humanoid, DefaultPathHonoursEnvironment) {
   ::setenv("VCANOID_ROBOT", "/some/where/robot.json", 1);
   EXPECT_EQ(default_robot_path(), "/some/where/robot.json");

@@ -77,6 +77,18 @@ TEST_F(SimRunnerTest, ParticipantsThatNeverJoinAreNamed) {
   }
 }
 
+// Last q_swing and tau_swing of a state log.
+std::pair<double, double> last_q_tau(const std::string& path) {
+  std::ifstream log(path);
+  std::string line, last;
+  while (std::getline(log, line)) last = line;
+  std::vector<double> v;
+  std::stringstream ss(last);
+  for (std::string cell; std::getline(ss, cell, ',');) v.push_back(std::stod(cell));
+  if (v.size() != 10) return {NAN, NAN};
+  return {v[4], v[6]};
+}
+
 // A joint participant that holds q = 0.5 with PD, in a thread.
 void pd_joint(const std::string& clock, int max_ticks, std::vector<double>* seen) {
   for (int tries = 0; tries < 200 && !fs::exists(clock); ++tries) std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -106,7 +118,7 @@ TEST_F(SimRunnerTest, LockstepRunDrivesThePlantAndLogsEveryTick) {
   std::ifstream log(cfg_.state_log_path);
   std::string header, line;
   std::getline(log, header);
-  EXPECT_EQ(header, "time_s,base_x_m,base_y_m,base_z_m,q_swing,qd_swing,tau_swing");
+  EXPECT_EQ(header, "time_s,base_x_m,base_y_m,base_z_m,q_swing,qd_swing,tau_swing,contact_fx_N,contact_fy_N,contact_fz_N");
   size_t rows = 0;
   std::string last;
   while (std::getline(log, line)) {
@@ -125,10 +137,8 @@ TEST_F(SimRunnerTest, AJointThatLeavesGetsZeroTorqueAndTheRunGoesOn) {
   const uint64_t ticks = run_sim(cfg_, nullptr);
   joint.join();
   EXPECT_EQ(ticks, 500u);
-  std::ifstream log(cfg_.state_log_path);
-  std::string line, last;
-  while (std::getline(log, line)) last = line;
-  EXPECT_EQ(last.substr(last.rfind(',') + 1), "0") << "torque after departure: " << last;
+  auto [q, tau] = last_q_tau(cfg_.state_log_path);
+  EXPECT_EQ(tau, 0.0) << "torque after departure";
 }
 
 TEST_F(SimRunnerTest, StopFlagEndsTheRun) {
@@ -137,18 +147,6 @@ TEST_F(SimRunnerTest, StopFlagEndsTheRun) {
   std::thread joint(pd_joint, cfg_.clock_path, 1000000, &seen);
   EXPECT_EQ(run_sim(cfg_, &stop), 0u);
   joint.join();
-}
-
-// Last q_swing and tau_swing of a state log.
-std::pair<double, double> last_q_tau(const std::string& path) {
-  std::ifstream log(path);
-  std::string line, last;
-  while (std::getline(log, line)) last = line;
-  std::vector<double> v;
-  std::stringstream ss(last);
-  for (std::string cell; std::getline(ss, cell, ',');) v.push_back(std::stod(cell));
-  if (v.size() != 7) return {NAN, NAN};
-  return {v[4], v[6]};
 }
 
 TEST_F(SimRunnerTest, NoJointProcessesRunsWithoutAClockAndZeroTorque) {
