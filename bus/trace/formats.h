@@ -1,0 +1,86 @@
+// Internal: one reader and writer factory per format, and small helpers they share.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "bus/trace/trace.h"
+
+namespace vcanoid::bus::trace::detail {
+
+std::unique_ptr<Reader> make_candump_reader(std::string bytes, std::string name);
+std::unique_ptr<Reader> make_csv_reader(std::string bytes, std::string name);
+std::unique_ptr<Reader> make_asc_reader(std::string bytes, std::string name);
+std::unique_ptr<Reader> make_blf_reader(std::string bytes, std::string name);
+std::unique_ptr<Reader> make_pcap_reader(std::string bytes, std::string name);
+std::unique_ptr<Reader> make_pcapng_reader(std::string bytes, std::string name);
+
+std::unique_ptr<Writer> make_candump_writer(const std::string& path, WriterOptions o);
+std::unique_ptr<Writer> make_csv_writer(const std::string& path, WriterOptions o);
+std::unique_ptr<Writer> make_asc_writer(const std::string& path, WriterOptions o);
+std::unique_ptr<Writer> make_blf_writer(const std::string& path, WriterOptions o);
+std::unique_ptr<Writer> make_pcap_writer(const std::string& path, WriterOptions o);
+std::unique_ptr<Writer> make_pcapng_writer(const std::string& path, WriterOptions o);
+
+// Splits bytes into lines, counting them from 1.
+class LineCursor {
+ public:
+  explicit LineCursor(std::string_view text) : text_(text) {}
+  bool next(std::string_view& line) {
+    if (pos_ >= text_.size()) return false;
+    size_t end = text_.find('\n', pos_);
+    if (end == std::string_view::npos) end = text_.size();
+    line = text_.substr(pos_, end - pos_);
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    pos_ = end + 1;
+    ++line_;
+    return true;
+  }
+  size_t line_number() const { return line_; }
+
+ private:
+  std::string_view text_;
+  size_t pos_ = 0;
+  size_t line_ = 0;
+};
+
+inline int hex_digit(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+inline void append_hex_byte(std::string& s, uint8_t b) {
+  static constexpr char kHex[] = "0123456789ABCDEF";
+  s.push_back(kHex[(b >> 4) & 0xF]);
+  s.push_back(kHex[b & 0xF]);
+}
+
+inline void put_le16(std::string& s, uint16_t v) {
+  s.push_back(static_cast<char>(v & 0xFF));
+  s.push_back(static_cast<char>(v >> 8));
+}
+inline void put_le32(std::string& s, uint32_t v) {
+  for (int i = 0; i < 4; ++i) s.push_back(static_cast<char>((v >> (8 * i)) & 0xFF));
+}
+inline void put_le64(std::string& s, uint64_t v) {
+  for (int i = 0; i < 8; ++i) s.push_back(static_cast<char>((v >> (8 * i)) & 0xFF));
+}
+inline uint16_t get_le16(const unsigned char* p) { return static_cast<uint16_t>(p[0] | (p[1] << 8)); }
+inline uint32_t get_le32(const unsigned char* p) {
+  return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) | (static_cast<uint32_t>(p[2]) << 16) |
+         (static_cast<uint32_t>(p[3]) << 24);
+}
+inline uint64_t get_le64(const unsigned char* p) {
+  return static_cast<uint64_t>(get_le32(p)) | (static_cast<uint64_t>(get_le32(p + 4)) << 32);
+}
+
+// The 8-byte LINKTYPE_CAN_SOCKETCAN header plus data, shared by pcap and pcapng.
+std::string encode_socketcan_packet(const Frame& f);
+// Decodes a packet; returns an error message or "" on success.
+std::string decode_socketcan_packet(const unsigned char* p, size_t n, Frame& out);
+
+}  // namespace vcanoid::bus::trace::detail
