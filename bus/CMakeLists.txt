@@ -29,3 +29,4 @@ target_link_libraries(vcanoid-bus PRIVATE vcanoid_bus_daemon CLI11::CLI11)
 
 add_library(vcanoid_candump_log STATIC candump_log.cc)
 target_link_libraries(vcanoid_candump_log PUBLIC vcanoid_frame)
+add_subdirectory(trace)
