@@ -2,7 +2,7 @@
 # and the generated vcanoid protocol library. See docs/dbc.md.
 
 # Runtime DBC parser and signal codec (host and tools; may throw).
-add_library(vcanoid_dbc STATIC dbc.cc dbc_writer.cc)
+add_library(vcanoid_dbc STATIC dbc.cc dbc_writer.cc dbc_check.cc)
 target_include_directories(vcanoid_dbc PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/..")
 
 # E2E CRC and receiver (firmware core: no exceptions, no heap, no OS headers).
@@ -36,3 +36,8 @@ add_library(vcanoid_protocol STATIC "${VCANOID_PROTOCOL_CC}" "${VCANOID_PROTOCOL
 target_include_directories(vcanoid_protocol PUBLIC "${VCANOID_GENERATED_DIR}")
 target_link_libraries(vcanoid_protocol PUBLIC vcanoid_e2e)
 target_compile_options(vcanoid_protocol PRIVATE -fno-exceptions)
+
+# Worst-case bus load from the DBC and the robot's topology (vcanoid dbc load).
+add_library(vcanoid_dbc_load STATIC bus_load.cc)
+target_link_libraries(vcanoid_dbc_load PUBLIC vcanoid_dbc vcanoid_robot vcanoid_bit_timing)
+target_compile_definitions(vcanoid_dbc_load PRIVATE VCANOID_SOURCE_DIR="${VCANOID_SOURCE_DIR}")

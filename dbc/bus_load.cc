@@ -1,0 +1,111 @@
+#include "dbc/bus_load.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "bus/bit_timing.h"
+#include "bus/frame.h"
+
+namespace vcanoid::dbc {
+namespace {
+
+uint32_t fd_length(uint32_t len) {
+  if (len <= 8) return len;
+  for (uint32_t l : {12U, 16U, 20U, 24U, 32U, 48U, 64U})
+    if (len <= l) return l;
+  return 64;
+}
+
+std::string rate_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+// A robot rate must match the message's cycle time.
+void check_rate(const Database& db, const char* message, const char* field, double rate_hz,
+                std::vector<std::string>& problems) {
+  const Message* m = db.find_message(message);
+  if (m == nullptr) {
+    problems.push_back(db.file + ": no message " + message + " to carry " + field);
+    return;
+  }
+  const auto cycle = as_int(db.message_attribute(*m, "GenMsgCycleTime"));
+  if (!cycle || *cycle <= 0) {
+    problems.push_back(db.file + ":" + std::to_string(m->line) + ": " + message +
+                       " has no GenMsgCycleTime, the robot's " + field + " is " +
+                       rate_text(rate_hz) + " Hz");
+    return;
+  }
+  const double dbc_hz = 1000.0 / static_cast<double>(*cycle);
+  if (std::fabs(dbc_hz - rate_hz) > 1e-9 * rate_hz)
+    problems.push_back("robot " + std::string(field) + " " + rate_text(rate_hz) + " Hz disagrees with " +
+                       message + " GenMsgCycleTime " + std::to_string(*cycle) + " ms (" +
+                       rate_text(dbc_hz) + " Hz) in " + db.file);
+}
+
+}  // namespace
+
+LoadReport bus_load(const Database& db, const robot::RobotDescription& robot) {
+  LoadReport report;
+  check_rate(db, "JOINT_CMD", "command_rate_hz", robot.command_rate_hz, report.problems);
+  check_rate(db, "JOINT_STATE", "state_rate_hz", robot.state_rate_hz, report.problems);
+  check_rate(db, "HEARTBEAT", "heartbeat_rate_hz", robot.heartbeat_rate_hz, report.problems);
+
+  for (const auto& b : robot.buses) {
+    BusLoad bl;
+    bl.bus = b.name;
+    bl.fd = b.fd;
+    bl.nominal_bps = b.bitrate;
+    bl.data_bps = b.fd ? b.data_bitrate : 0;
+    for (const auto& j : robot.joints)
+      if (j.bus == b.name) ++bl.joints;
+    bus::BusBitrate rate;
+    rate.nominal_bps = b.bitrate;
+    rate.data_bps = bl.data_bps;
+    for (const auto& m : db.messages) {
+      FrameLoad f;
+      f.message = m.name;
+      const auto per_node = as_int(db.message_attribute(m, "VcanoidPerNode"));
+      f.copies = (per_node && *per_node == 1) ? bl.joints : 1;
+      const auto cycle = as_int(db.message_attribute(m, "GenMsgCycleTime"));
+      f.cycle_ms = cycle && *cycle > 0 ? *cycle : 0;
+      const auto format_value = db.message_attribute(m, "VFrameFormat");
+      const auto format = format_value ? db.enum_name("VFrameFormat", *format_value) : std::nullopt;
+      f.fd = format && format->size() >= 3 && format->substr(format->size() - 3) == "_FD";
+      f.extended = m.extended || (format && format->rfind("Extended", 0) == 0);
+      if (f.fd && !b.fd) {
+        report.problems.push_back("bus " + b.name + " is classic CAN but " + m.name +
+                                  " is an FD frame (VFrameFormat " + *format + ")");
+      }
+      const auto brs = as_int(db.message_attribute(m, "CANFD_BRS"));
+      f.brs = f.fd && b.fd && b.data_bitrate > b.bitrate && (!brs || *brs != 0);
+      f.length = f.fd ? fd_length(m.length) : std::min<uint32_t>(m.length, 8);
+      if (!f.fd && m.length > 8)
+        report.problems.push_back(m.name + " has " + std::to_string(m.length) +
+                                  " bytes but is not an FD frame");
+      bus::Frame frame;
+      frame.can_id = f.extended ? (m.id | bus::kEffFlag) : m.id;
+      frame.len = static_cast<uint8_t>(f.length);
+      frame.flags = static_cast<uint8_t>((f.fd ? bus::kFdf : 0) | (f.brs ? bus::kBrs : 0));
+      f.frame_ns = bus::frame_duration_ns(frame, rate, bus::Stuffing::kWorstCase);
+      if (f.cycle_ms > 0 && f.copies > 0) {
+        const double per_s = 1000.0 / static_cast<double>(f.cycle_ms) * f.copies;
+        f.load = per_s * static_cast<double>(f.frame_ns) * 1e-9;
+        bl.frames_per_s += per_s;
+        bl.worst_case_load += f.load;
+      }
+      bl.frames.push_back(f);
+    }
+    report.buses.push_back(std::move(bl));
+  }
+  return report;
+}
+
+std::string default_dbc_path() {
+  if (const char* env = std::getenv("VCANOID_DBC"); env != nullptr && *env != '\0') return env;
+  return std::string(VCANOID_SOURCE_DIR) + "/dbc/vcanoid.dbc";
+}
+
+}  // namespace vcanoid::dbc
