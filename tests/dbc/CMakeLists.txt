@@ -36,3 +36,8 @@ endif()
 vcanoid_add_test(dbc_writer_test SOURCES dbc_writer_test.cc LIBS vcanoid_dbc LABELS unit)
 vcanoid_add_test(dbc_check_test SOURCES dbc_check_test.cc LIBS vcanoid_dbc LABELS unit)
 vcanoid_add_test(bus_load_test SOURCES bus_load_test.cc LIBS vcanoid_dbc_load LABELS unit)
+
+# Fuzz targets (tests/CMakeLists.txt: NAME_replay with gcc, NAME_fuzz with clang).
+vcanoid_add_fuzzer(dbc_parser_fuzz SOURCES dbc_parser_fuzz.cc LIBS vcanoid_dbc)
+vcanoid_add_fuzzer(dbc_decoder_fuzz SOURCES dbc_decoder_fuzz.cc LIBS vcanoid_dbc)
+target_compile_definitions(dbc_decoder_fuzz PRIVATE VCANOID_SOURCE_DIR="${VCANOID_SOURCE_DIR}")
