@@ -26,7 +26,7 @@ set_target_properties(vcanoid_plant PROPERTIES CXX_STANDARD 17)
 set_source_files_properties(plant.cc PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds")
 
 # The vcanoid-sim loop (library, so tests drive it without the CLI) and its CLI.
-add_library(vcanoid_sim_runner sim_runner.cc)
+add_library(vcanoid_sim_runner sim_runner.cc control_socket.cc)
 target_include_directories(vcanoid_sim_runner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vcanoid_sim_runner PUBLIC vcanoid_plant vcanoid_clock)
 add_executable(vcanoid-sim sim_main.cc)

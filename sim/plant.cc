@@ -202,6 +202,13 @@ struct Plant::Impl {
   };
   std::vector<Stop> stops;
   std::unique_ptr<SemiExplicitEulerIntegrator> integ;
+  struct Push {
+    int link;
+    Vec3 force_G;
+    uint64_t end_step;  // applied on steps [start, end_step)
+  };
+  std::vector<Push> pushes;
+  bool push_forces_set = false;  // DiscreteForces holds body forces
 
   const State& state() const { return integ->getState(); }
 };
@@ -396,10 +403,39 @@ void Plant::set_joint_torque_Nm(size_t i, double torque_Nm) {
   }
 }
 
+void Plant::push(std::string_view link, const std::array<double, 3>& force_N, double duration_s) {
+  const int li = model_.find_link(std::string(link));
+  if (li < 0) throw std::runtime_error("push: unknown body \"" + std::string(link) + "\" (a link of " + model_.path + ")");
+  for (double f : force_N) {
+    if (!std::isfinite(f)) throw std::runtime_error("push on \"" + std::string(link) + "\": force must be finite");
+  }
+  if (!(duration_s > 0) || !std::isfinite(duration_s)) {
+    throw std::runtime_error("push on \"" + std::string(link) + "\": duration must be > 0 s");
+  }
+  const uint64_t n = std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(duration_s / options_.step_s)));
+  impl_->pushes.push_back({li, Vec3(force_N[0], force_N[1], force_N[2]), steps_ + n});
+}
+
+size_t Plant::active_pushes() const { return impl_->pushes.size(); }
+
 void Plant::step_to(double t_s) {
   Impl& im = *impl_;
   const uint64_t target = static_cast<uint64_t>(std::max(0.0, std::floor(t_s / options_.step_s + 1e-9)));
   while (steps_ < target) {
+    im.pushes.erase(std::remove_if(im.pushes.begin(), im.pushes.end(),
+                                   [&](const Impl::Push& p) { return p.end_step <= steps_; }),
+                    im.pushes.end());
+    if (!im.pushes.empty() || im.push_forces_set) {
+      State& s = im.integ->updAdvancedState();
+      im.discrete.clearAllBodyForces(s);
+      im.system.realize(s, Stage::Position);
+      for (const auto& p : im.pushes) {
+        const MobilizedBody& b = im.bodies[p.link];
+        im.discrete.addForceToBodyPoint(s, b, to_simtk(model_.links[p.link].com_L), p.force_G);
+      }
+      im.push_forces_set = !im.pushes.empty();
+      im.torque_dirty = true;  // reinitialise below
+    }
     if (im.torque_dirty) {
       State& s = im.integ->updAdvancedState();
       for (size_t j = 0; j < im.joints.size(); ++j) {

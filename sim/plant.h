@@ -68,6 +68,13 @@ class Plant {
   // Held until changed. Not clamped here: the firmware clamps to its limits.
   void set_joint_torque_Nm(size_t i, double torque_Nm);
 
+  // A push: `force_N` (ground frame) on `link`'s centre of mass from the
+  // current time for `duration_s` (rounded to whole steps, at least one).
+  // Pushes add up. Throws for an unknown link, a non-finite force or a
+  // duration <= 0.
+  void push(std::string_view link, const std::array<double, 3>& force_N, double duration_s);
+  size_t active_pushes() const;
+
   // Advances in fixed steps to the last step boundary at or before t_s.
   void step_to(double t_s);
   double time_s() const;

@@ -18,7 +18,8 @@ int main(int argc, char** argv) {
   vcanoid::sim::SimConfig cfg;
   cfg.robot_path = vcanoid::robot::default_robot_path();
   cfg.clock_path = vcanoid::clock::default_clock_path();
-  std::vector<std::string> expect, kills;
+  std::vector<std::string> expect, kills, pushes;
+  if (const char* rd = std::getenv("VCANOID_RUN_DIR"); rd && *rd) cfg.control_socket_path = std::string(rd) + "/sim.sock";
 
   CLI::App app{"vcanoid-sim: simulates the robot's body (Simbody) and owns the lockstep clock"};
   app.add_option("--robot", cfg.robot_path, "robot.json (default: $VCANOID_ROBOT or the humanoid)");
@@ -37,11 +38,26 @@ int main(int argc, char** argv) {
                "run without joint participants (sim-only baseline): zero motor torque, or --pd-hold");
   app.add_flag("--pd-hold", cfg.pd_hold,
                "with --no-joint-processes: hold the initial pose with an in-sim PD (robot.json kp/kd)");
+  app.add_option("--push", pushes,
+                 "BODY:FX,FY,FZ@T+DUR: push BODY's centre of mass with (FX,FY,FZ) N at virtual time T for DUR s "
+                 "(repeatable; also from $VCANOID_SIM_PUSH, ';'-separated)");
+  app.add_option("--control", cfg.control_socket_path,
+                 "control socket for vcanoid sim push (default $VCANOID_RUN_DIR/sim.sock; empty: none)");
   CLI11_PARSE(app, argc, argv);
 
   try {
     cfg.expect = expect;
     for (const auto& k : kills) cfg.kills.push_back(vcanoid::sim::parse_kill(k));
+    if (const char* env = std::getenv("VCANOID_SIM_PUSH"); env && *env) {
+      std::string all = env;
+      for (size_t b = 0; b <= all.size();) {
+        size_t e = all.find(';', b);
+        if (e == std::string::npos) e = all.size();
+        if (e > b) pushes.push_back(all.substr(b, e - b));
+        b = e + 1;
+      }
+    }
+    for (const auto& p : pushes) cfg.pushes.push_back(vcanoid::sim::parse_push(p));
     struct sigaction sa {};
     sa.sa_handler = on_signal;
     sigemptyset(&sa.sa_mask);

@@ -9,9 +9,11 @@
 #include <cstdio>
 #include <cstring>
 #include <iostream>
+#include <sstream>
 #include <stdexcept>
 
 #include "sim/clock/clock.h"
+#include "sim/control_socket.h"
 #include "sim/plant.h"
 #include "sim/robot/robot_description.h"
 
@@ -104,6 +106,67 @@ std::pair<std::string, double> parse_kill(const std::string& spec) {
   return {spec.substr(0, at), t};
 }
 
+ScheduledPush parse_push(const std::string& spec) {
+  auto bad = [&](const std::string& why) {
+    return std::runtime_error("--push \"" + spec + "\": " + why + " (expected BODY:FX,FY,FZ@T+DURATION)");
+  };
+  const size_t colon = spec.find(':'), at = spec.rfind('@'), plus = spec.rfind('+');
+  if (colon == std::string::npos || colon == 0 || at == std::string::npos || at < colon || plus == std::string::npos ||
+      plus < at) {
+    throw bad("malformed");
+  }
+  ScheduledPush p;
+  p.body = spec.substr(0, colon);
+  auto num = [&](const std::string& text, const char* what) {
+    size_t used = 0;
+    double v = 0;
+    try {
+      v = std::stod(text, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (text.empty() || used != text.size() || !std::isfinite(v)) throw bad(std::string(what) + " is not a number");
+    return v;
+  };
+  std::stringstream fs(spec.substr(colon + 1, at - colon - 1));
+  std::string cell;
+  for (int i = 0; i < 3; ++i) {
+    if (!std::getline(fs, cell, ',')) throw bad("needs three force components");
+    p.force_N[i] = num(cell, "a force component");
+  }
+  if (std::getline(fs, cell, ',')) throw bad("more than three force components");
+  p.at_s = num(spec.substr(at + 1, plus - at - 1), "the start time");
+  p.duration_s = num(spec.substr(plus + 1), "the duration");
+  if (p.at_s < 0) throw bad("start time must be >= 0");
+  if (!(p.duration_s > 0)) throw bad("duration must be > 0");
+  return p;
+}
+
+std::string handle_control_request(Plant& plant, const std::string& line) {
+  std::istringstream in(line);
+  std::string verb;
+  in >> verb;
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "ok %.6f", plant.time_s());
+  if (verb == "ping") return buf;
+  if (verb == "push") {
+    std::string body;
+    std::array<double, 3> f{};
+    double dur = 0;
+    std::string extra;
+    if (!(in >> body >> f[0] >> f[1] >> f[2] >> dur) || (in >> extra)) {
+      return "error: usage: push BODY FX FY FZ DURATION";
+    }
+    try {
+      plant.push(body, f, dur);
+    } catch (const std::exception& e) {
+      return std::string("error: ") + e.what();
+    }
+    return buf;
+  }
+  return "error: unknown request \"" + verb + "\" (known: push, ping)";
+}
+
 uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
   const robot::RobotDescription robot = robot::load_robot(cfg.robot_path);
   PlantOptions po;
@@ -144,6 +207,12 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
     hold[j].effort_Nm = jc->effort_limit_Nm;
   }
 
+  for (const auto& p : cfg.pushes) {
+    if (plant.model().find_link(p.body) < 0) throw std::runtime_error("--push: unknown body \"" + p.body + "\"");
+  }
+  std::vector<bool> pushed(cfg.pushes.size(), false);
+  std::unique_ptr<ControlSocket> control;
+  if (!cfg.control_socket_path.empty()) control = std::make_unique<ControlSocket>(cfg.control_socket_path);
   StateLog log(cfg.state_log_path, plant);
   std::vector<bool> killed(cfg.kills.size(), false);
   const int64_t start_ns = cfg.paced ? wall_now_ns() : 0;
@@ -164,6 +233,14 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
         }
       }
     }
+    for (size_t i = 0; i < cfg.pushes.size(); ++i) {
+      const auto& p = cfg.pushes[i];
+      if (!pushed[i] && t_ns >= static_cast<int64_t>(std::llround(p.at_s * 1e9))) {
+        pushed[i] = true;
+        plant.push(p.body, p.force_N, p.duration_s);
+      }
+    }
+    if (control && k % 10 == 0) control->poll([&](const std::string& line) { return handle_control_request(plant, line); });
     if (!server_owner) {
       for (size_t j = 0; j < plant.joint_count(); ++j) {
         double tau = 0.0;

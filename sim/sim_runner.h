@@ -6,6 +6,7 @@
 // the plant to t + dt; log; when paced, sleep until start + t.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <string>
@@ -13,6 +14,15 @@
 #include <vector>
 
 namespace vcanoid::sim {
+
+// A push planned in virtual time (tests, --push): force_N on body's centre
+// of mass from at_s for duration_s.
+struct ScheduledPush {
+  std::string body;
+  std::array<double, 3> force_N{0, 0, 0};
+  double at_s = 0;
+  double duration_s = 0;
+};
 
 struct SimConfig {
   std::string robot_path;
@@ -33,7 +43,18 @@ struct SimConfig {
   // expected participants the clock socket is optional.
   bool no_joint_processes = false;
   bool pd_hold = false;
+  std::vector<ScheduledPush> pushes;
+  // Control socket (sim/control_socket.h); empty: none.
+  std::string control_socket_path;
 };
+
+// Parses "BODY:FX,FY,FZ@T+DURATION" (N, virtual s). Throws std::runtime_error.
+ScheduledPush parse_push(const std::string& spec);
+
+// Answers one control socket request line against a running plant (see
+// sim/control_socket.h for the protocol). Exposed for tests.
+class Plant;
+std::string handle_control_request(Plant& plant, const std::string& line);
 
 // Parses "NAME@T" (T in virtual seconds). Throws std::runtime_error on bad input.
 std::pair<std::string, double> parse_kill(const std::string& spec);

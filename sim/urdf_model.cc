@@ -175,8 +175,18 @@ double UrdfModel::total_mass_kg() const {
   return m;
 }
 
-UrdfModel load_urdf_model(const std::string& path) {
-  auto model = robot::parse_urdf_file(path);
+namespace {
+UrdfModel build_model(const std::shared_ptr<urdf::ModelInterface>& model, const std::string& path);
+}  // namespace
+
+UrdfModel load_urdf_model(const std::string& path) { return build_model(robot::parse_urdf_file(path), path); }
+
+UrdfModel load_urdf_model_from_string(const std::string& xml, const std::string& label) {
+  return build_model(robot::parse_urdf_string(xml, label), label);
+}
+
+namespace {
+UrdfModel build_model(const std::shared_ptr<urdf::ModelInterface>& model, const std::string& path) {
   UrdfModel out;
   out.name = model->getName();
   out.path = path;
@@ -289,5 +299,6 @@ UrdfModel load_urdf_model(const std::string& path) {
   }
   return out;
 }
+}  // namespace
 
 }  // namespace vcanoid::sim

@@ -76,5 +76,7 @@ struct UrdfModel {
 // Reads and checks a URDF. Throws std::runtime_error naming the file and the
 // problem. Warnings (unresolved meshes, fallbacks) go into `warnings`.
 UrdfModel load_urdf_model(const std::string& path);
+// The same for URDF text; `label` stands for the file in messages and path.
+UrdfModel load_urdf_model_from_string(const std::string& xml, const std::string& label);
 
 }  // namespace vcanoid::sim

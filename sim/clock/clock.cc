@@ -1,24 +1,58 @@
 #include "sim/clock/clock.h"
 
+#include <linux/futex.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/mman.h>
 #include <sys/socket.h>
+#include <sys/syscall.h>
 #include <sys/un.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
+#include <climits>
 #include <cstdlib>
 #include <cstring>
 #include <stdexcept>
 
 namespace vcanoid::clock {
+
+// ------------------------------------------------------------ shared area
+
+inline constexpr uint32_t kMaxSlots = 256;
+
+// The tick area, one per clock, mapped by every futex participant.
+// seq[p] is bumped to start phase p (0 participants, 1 buses); pending counts
+// the answers still due in the running phase.
+struct SharedSlot {
+  PlantIn in;
+  PlantOut out;
+  std::atomic<uint32_t> answered{0};  // seq of the phase it last answered
+  std::atomic<uint32_t> evicted{0};   // set when the server dropped it
+};
+
+struct Shared {
+  std::atomic<uint32_t> seq[2];
+  std::atomic<uint32_t> pending;
+  std::atomic<uint32_t> stopped;
+  uint64_t index;
+  int64_t time_ns;
+  int64_t next_time_ns;
+  SharedSlot slots[kMaxSlots];
+};
+
+static_assert(std::atomic<uint32_t>::is_always_lock_free);
+static_assert(sizeof(std::atomic<uint32_t>) == sizeof(uint32_t), "futex words must be plain 32-bit words");
+
 namespace {
 
-// Wire format. Every message is one SEQPACKET record of a fixed struct;
-// version mismatches are refused at hello time.
+// Wire format of the socket. Every message is one SEQPACKET record of a
+// fixed struct; version mismatches are refused at hello time.
 constexpr uint32_t kMagic = 0x4B4C4356;  // "VCLK"
-constexpr uint32_t kVersion = 1;
+constexpr uint32_t kVersion = 2;
 
 enum class MsgType : uint32_t { kHello = 1, kWelcome = 2, kTick = 3, kDone = 4 };
 
@@ -27,6 +61,7 @@ struct HelloMsg {
   uint32_t version = kVersion;
   MsgType type = MsgType::kHello;
   Role role = Role::kObserver;
+  Wake wake = Wake::kFutex;
   char name[64] = {};
 };
 
@@ -36,6 +71,8 @@ struct WelcomeMsg {
   MsgType type = MsgType::kWelcome;
   int32_t status = 0;  // 0 accepted, else refused with `error`
   int64_t period_ns = 0;
+  uint32_t slot = 0;   // futex participants: its slot; the memfd rides along
+  uint32_t seq[2] = {0, 0};  // the phase counters when it joined
   char error[128] = {};
 };
 
@@ -54,39 +91,84 @@ struct DoneMsg {
 
 std::string errno_text() { return std::strerror(errno); }
 
+long futex(std::atomic<uint32_t>* word, int op, uint32_t val, const timespec* timeout) {
+  return ::syscall(SYS_futex, reinterpret_cast<uint32_t*>(word), op, val, timeout, nullptr, 0);
+}
+
+// Waits while *word == expected, at most timeout_ms. Returns false on timeout.
+bool futex_wait(std::atomic<uint32_t>* word, uint32_t expected, int timeout_ms) {
+  timespec ts{timeout_ms / 1000, (timeout_ms % 1000) * 1'000'000L};
+  long r = futex(word, FUTEX_WAIT, expected, &ts);
+  return !(r < 0 && errno == ETIMEDOUT);
+}
+
+void futex_wake(std::atomic<uint32_t>* word, int count) { futex(word, FUTEX_WAKE, static_cast<uint32_t>(count), nullptr); }
+
 sockaddr_un make_addr(const std::string& path) {
   sockaddr_un addr{};
   addr.sun_family = AF_UNIX;
   if (path.size() >= sizeof(addr.sun_path)) {
-    throw std::runtime_error("clock socket path too long (" + std::to_string(path.size()) +
-                             " bytes, max " + std::to_string(sizeof(addr.sun_path) - 1) +
-                             "): " + path);
+    throw std::runtime_error("clock socket path too long (" + std::to_string(path.size()) + " bytes, max " +
+                             std::to_string(sizeof(addr.sun_path) - 1) + "): " + path);
   }
   std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
   return addr;
 }
 
-// Sends one record; returns false when the peer is gone.
-bool send_record(int fd, const void* data, size_t len) {
+// Sends one record, optionally with a file descriptor; false when the peer is gone.
+bool send_record(int fd, const void* data, size_t len, int pass_fd = -1) {
+  iovec iov{const_cast<void*>(data), len};
+  msghdr msg{};
+  msg.msg_iov = &iov;
+  msg.msg_iovlen = 1;
+  alignas(cmsghdr) char control[CMSG_SPACE(sizeof(int))];
+  if (pass_fd >= 0) {
+    msg.msg_control = control;
+    msg.msg_controllen = sizeof(control);
+    cmsghdr* c = CMSG_FIRSTHDR(&msg);
+    c->cmsg_level = SOL_SOCKET;
+    c->cmsg_type = SCM_RIGHTS;
+    c->cmsg_len = CMSG_LEN(sizeof(int));
+    std::memcpy(CMSG_DATA(c), &pass_fd, sizeof(int));
+  }
   for (;;) {
-    ssize_t n = ::send(fd, data, len, MSG_NOSIGNAL);
+    ssize_t n = ::sendmsg(fd, &msg, MSG_NOSIGNAL);
     if (n == static_cast<ssize_t>(len)) return true;
     if (n < 0 && errno == EINTR) continue;
     return false;
   }
 }
 
-// Receives one record of exactly `len` bytes. Returns 1 ok, 0 peer closed,
-// -1 error or wrong size.
-int recv_record(int fd, void* data, size_t len) {
+// Receives one record of exactly `len` bytes (and a passed descriptor, if
+// any). Returns 1 ok, 0 peer closed, -1 error or wrong size.
+int recv_record(int fd, void* data, size_t len, int* passed_fd = nullptr) {
+  iovec iov{data, len};
+  msghdr msg{};
+  msg.msg_iov = &iov;
+  msg.msg_iovlen = 1;
+  alignas(cmsghdr) char control[CMSG_SPACE(sizeof(int))];
+  msg.msg_control = control;
+  msg.msg_controllen = sizeof(control);
   for (;;) {
-    ssize_t n = ::recv(fd, data, len, 0);
+    ssize_t n = ::recvmsg(fd, &msg, MSG_CMSG_CLOEXEC);
+    if (n < 0 && errno == EINTR) continue;
+    if (n > 0 && passed_fd != nullptr) {
+      for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+        if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_RIGHTS) std::memcpy(passed_fd, CMSG_DATA(c), sizeof(int));
+      }
+    }
     if (n == static_cast<ssize_t>(len)) return 1;
     if (n == 0) return 0;
-    if (n < 0 && errno == EINTR) continue;
     return -1;
   }
 }
+
+bool socket_hung_up(int fd) {
+  pollfd pfd{fd, POLLIN, 0};
+  return ::poll(&pfd, 1, 0) == 1 && (pfd.revents & (POLLIN | POLLHUP | POLLERR));
+}
+
+uint32_t phase_of(Role r) { return r == Role::kBus ? 1 : 0; }
 
 }  // namespace
 
@@ -108,75 +190,123 @@ std::string default_clock_path() {
 
 // ---------------------------------------------------------------- client
 
-ClockClient::ClockClient(const std::string& path, Role role, const std::string& name) {
+ClockClient::ClockClient(const std::string& path, Role role, const std::string& name, Wake wake) : wake_(wake) {
   if (path.empty()) {
     throw std::runtime_error("no clock socket: pass --clock PATH or set VCANOID_RUN_DIR");
   }
   if (name.empty() || name.size() >= sizeof(HelloMsg::name)) {
-    throw std::runtime_error("clock participant name must be 1.." +
-                             std::to_string(sizeof(HelloMsg::name) - 1) + " characters: '" + name + "'");
+    throw std::runtime_error("clock participant name must be 1.." + std::to_string(sizeof(HelloMsg::name) - 1) +
+                             " characters: '" + name + "'");
   }
   sockaddr_un addr = make_addr(path);
   fd_ = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);
   if (fd_ < 0) throw std::runtime_error("clock " + path + ": socket: " + errno_text());
-  if (::connect(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
-    std::string why = errno_text();
+  auto fail = [&](const std::string& why) {
     ::close(fd_);
     fd_ = -1;
-    throw std::runtime_error("clock " + path + ": cannot connect (" + why +
-                             "); is vcanoid-sim running with this --clock?");
+    throw std::runtime_error("clock " + path + ": " + why);
+  };
+  if (::connect(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
+    fail("cannot connect (" + errno_text() + "); is vcanoid-sim running with this --clock?");
   }
   HelloMsg hello;
   hello.role = role;
+  hello.wake = wake;
   std::memcpy(hello.name, name.c_str(), name.size());
   WelcomeMsg welcome;
-  if (!send_record(fd_, &hello, sizeof(hello)) || recv_record(fd_, &welcome, sizeof(welcome)) != 1 ||
+  int shm_fd = -1;
+  if (!send_record(fd_, &hello, sizeof(hello)) || recv_record(fd_, &welcome, sizeof(welcome), &shm_fd) != 1 ||
       welcome.magic != kMagic || welcome.type != MsgType::kWelcome) {
-    ::close(fd_);
-    fd_ = -1;
-    throw std::runtime_error("clock " + path + ": handshake failed for '" + name + "'");
+    if (shm_fd >= 0) ::close(shm_fd);
+    fail("handshake failed for '" + name + "'");
   }
   if (welcome.status != 0) {
     welcome.error[sizeof(welcome.error) - 1] = '\0';
-    ::close(fd_);
-    fd_ = -1;
-    throw std::runtime_error("clock " + path + ": refused '" + name + "': " + welcome.error);
+    if (shm_fd >= 0) ::close(shm_fd);
+    fail("refused '" + name + "': " + welcome.error);
   }
   period_ns_ = welcome.period_ns;
+  if (wake_ == Wake::kFutex) {
+    if (shm_fd < 0) fail("the welcome carried no tick area for '" + name + "'");
+    void* p = ::mmap(nullptr, sizeof(Shared), PROT_READ | PROT_WRITE, MAP_SHARED, shm_fd, 0);
+    ::close(shm_fd);
+    if (p == MAP_FAILED) fail("mmap of the tick area: " + errno_text());
+    shared_ = static_cast<Shared*>(p);
+    slot_ = welcome.slot;
+    phase_ = phase_of(role);
+    // The phase counter as the server saw it when it let us in: any later
+    // bump is a tick for us, even one made before we got here.
+    seen_seq_ = welcome.seq[phase_];
+  } else if (shm_fd >= 0) {
+    ::close(shm_fd);
+  }
 }
 
 ClockClient::~ClockClient() {
+  if (shared_ != nullptr) ::munmap(shared_, sizeof(Shared));
   if (fd_ >= 0) ::close(fd_);
 }
 
 bool ClockClient::wait_tick(Tick& tick) {
-  TickMsg msg;
-  if (recv_record(fd_, &msg, sizeof(msg)) != 1 || msg.type != MsgType::kTick) return false;
-  tick = msg.tick;
+  if (wake_ == Wake::kSocket) {
+    TickMsg msg;
+    if (recv_record(fd_, &msg, sizeof(msg)) != 1 || msg.type != MsgType::kTick) return false;
+    tick = msg.tick;
+  } else {
+    std::atomic<uint32_t>& seq = shared_->seq[phase_];
+    SharedSlot& slot = shared_->slots[slot_];
+    for (;;) {
+      if (shared_->stopped.load() || slot.evicted.load()) return false;
+      const uint32_t s = seq.load();
+      if (s != seen_seq_) {
+        seen_seq_ = s;
+        break;
+      }
+      // Bounded waits so that a server that died (SIGKILL) is noticed.
+      if (!futex_wait(&seq, s, 200) && socket_hung_up(fd_)) return false;
+    }
+    tick.index = shared_->index;
+    tick.time_ns = shared_->time_ns;
+    tick.next_time_ns = shared_->next_time_ns;
+    tick.plant = slot.in;
+  }
   now_ns_ = tick.time_ns;
   index_ = tick.index;
   return true;
 }
 
 void ClockClient::done(const PlantOut& out) {
-  DoneMsg msg;
-  msg.index = index_;
-  msg.plant = out;
-  // A failed send means the clock is gone; the next wait_tick() reports it.
-  send_record(fd_, &msg, sizeof(msg));
+  if (wake_ == Wake::kSocket) {
+    DoneMsg msg;
+    msg.index = index_;
+    msg.plant = out;
+    // A failed send means the clock is gone; the next wait_tick() reports it.
+    send_record(fd_, &msg, sizeof(msg));
+    return;
+  }
+  SharedSlot& slot = shared_->slots[slot_];
+  if (slot.evicted.load()) return;
+  slot.out = out;
+  slot.answered.store(seen_seq_);
+  if (shared_->pending.fetch_sub(1) == 1) futex_wake(&shared_->pending, 1);
 }
 
 // ---------------------------------------------------------------- server
 
-ClockServer::ClockServer(const std::string& path, int64_t period_ns)
-    : path_(path), period_ns_(period_ns) {
+ClockServer::ClockServer(const std::string& path, int64_t period_ns) : path_(path), period_ns_(period_ns) {
   if (period_ns <= 0) throw std::runtime_error("clock period must be positive");
   sockaddr_un addr = make_addr(path);
+  shm_fd_ = ::memfd_create("vcanoid-clock", MFD_CLOEXEC);
+  if (shm_fd_ < 0) throw std::runtime_error("clock: memfd_create: " + errno_text());
+  if (::ftruncate(shm_fd_, sizeof(Shared)) != 0) throw std::runtime_error("clock: ftruncate: " + errno_text());
+  void* p = ::mmap(nullptr, sizeof(Shared), PROT_READ | PROT_WRITE, MAP_SHARED, shm_fd_, 0);
+  if (p == MAP_FAILED) throw std::runtime_error("clock: mmap: " + errno_text());
+  shared_ = new (p) Shared{};  // zero-filled by ftruncate; construct the atomics in place
+  slot_used_.assign(kMaxSlots, false);
   listen_fd_ = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
   if (listen_fd_ < 0) throw std::runtime_error("clock " + path + ": socket: " + errno_text());
   ::unlink(path.c_str());
-  if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 ||
-      ::listen(listen_fd_, 128) != 0) {
+  if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 || ::listen(listen_fd_, 128) != 0) {
     std::string why = errno_text();
     ::close(listen_fd_);
     throw std::runtime_error("clock " + path + ": cannot listen: " + why);
@@ -184,11 +314,18 @@ ClockServer::ClockServer(const std::string& path, int64_t period_ns)
 }
 
 ClockServer::~ClockServer() {
+  // Tell every futex participant the clock has ended, then hang up.
+  shared_->stopped.store(1);
+  for (auto& s : shared_->seq) s.fetch_add(1);
+  futex_wake(&shared_->seq[0], INT_MAX);
+  futex_wake(&shared_->seq[1], INT_MAX);
   for (auto& p : participants_) {
     if (p.fd >= 0) ::close(p.fd);
   }
   if (listen_fd_ >= 0) ::close(listen_fd_);
   ::unlink(path_.c_str());
+  ::munmap(shared_, sizeof(Shared));
+  ::close(shm_fd_);
 }
 
 int ClockServer::find(const std::string& name) const {
@@ -227,25 +364,38 @@ void ClockServer::accept_one(int fd) {
     case Role::kJoint: case Role::kHost: case Role::kBus: case Role::kObserver: break;
     default: return refuse("unknown role " + std::to_string(static_cast<uint32_t>(hello.role)));
   }
+  if (hello.wake != Wake::kFutex && hello.wake != Wake::kSocket) return refuse("unknown wake mode");
+  auto free_slot = std::find(slot_used_.begin(), slot_used_.end(), false);
+  if (free_slot == slot_used_.end()) return refuse("no free slot (at most " + std::to_string(kMaxSlots) + " participants)");
+  const uint32_t slot = static_cast<uint32_t>(free_slot - slot_used_.begin());
+  // Answers on the socket are read with a blocking recv bounded by this.
+  timeval tv{answer_timeout_ms / 1000, (answer_timeout_ms % 1000) * 1000};
+  if (::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv)) != 0) return refuse("setsockopt SO_RCVTIMEO failed");
   ucred cred{};
   socklen_t cred_len = sizeof(cred);
   pid_t pid = -1;
   if (::getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &cred, &cred_len) == 0) pid = cred.pid;
-  if (!send_record(fd, &welcome, sizeof(welcome))) {
+  SharedSlot& s = shared_->slots[slot];
+  s.evicted.store(0);
+  s.answered.store(0);
+  s.in = PlantIn{};
+  s.out = PlantOut{};
+  welcome.slot = slot;
+  welcome.seq[0] = shared_->seq[0].load();
+  welcome.seq[1] = shared_->seq[1].load();
+  if (!send_record(fd, &welcome, sizeof(welcome), hello.wake == Wake::kFutex ? shm_fd_ : -1)) {
     ::close(fd);
     return;
   }
-  // Answers are read with a blocking recv bounded by this timeout, which
-  // costs one system call per participant and tick instead of poll + recv.
-  timeval tv{answer_timeout_ms / 1000, (answer_timeout_ms % 1000) * 1000};
-  if (::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv)) != 0) return refuse("setsockopt SO_RCVTIMEO failed");
+  *free_slot = true;
   Participant p;
   p.name = name;
   p.role = hello.role;
+  p.wake = hello.wake;
+  p.slot = slot;
   p.pid = pid;
   p.fd = fd;
-  // Keep participants sorted by name so that tick order never depends on
-  // connection order.
+  // Keep participants sorted by name so that nothing depends on connection order.
   auto it = std::lower_bound(participants_.begin(), participants_.end(), p,
                              [](const Participant& a, const Participant& b) { return a.name < b.name; });
   participants_.insert(it, std::move(p));
@@ -275,9 +425,8 @@ void ClockServer::wait_for(const std::vector<std::string>& names, int timeout_ms
     if (waited_ms >= timeout_ms) {
       std::string list;
       for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
-      throw std::runtime_error("clock: " + std::to_string(missing.size()) +
-                               " participant(s) never joined within " + std::to_string(timeout_ms) +
-                               " ms: " + list);
+      throw std::runtime_error("clock: " + std::to_string(missing.size()) + " participant(s) never joined within " +
+                               std::to_string(timeout_ms) + " ms: " + list);
     }
     pollfd pfd{listen_fd_, POLLIN, 0};
     int r = ::poll(&pfd, 1, 50);
@@ -291,35 +440,92 @@ void ClockServer::drop(Participant& p, const std::string& reason) {
   p.alive = false;
   p.left_reason = reason;
   p.out = PlantOut{};
+  shared_->slots[p.slot].evicted.store(1);
+  slot_used_[p.slot] = false;
   if (p.fd >= 0) ::close(p.fd);
   p.fd = -1;
   departures_.push_back(p.name + ": " + reason);
   ++generation_;
 }
 
+// Participants never write to the socket after their hello: readability
+// means it hung up (or sent garbage). One poll() for all of them.
+void ClockServer::drop_dead_sockets() {
+  std::vector<pollfd> fds;
+  std::vector<size_t> who;
+  for (size_t i = 0; i < participants_.size(); ++i) {
+    if (participants_[i].alive && participants_[i].wake == Wake::kFutex) {
+      fds.push_back({participants_[i].fd, POLLIN, 0});
+      who.push_back(i);
+    }
+  }
+  if (fds.empty() || ::poll(fds.data(), fds.size(), 0) <= 0) return;
+  for (size_t k = 0; k < fds.size(); ++k) {
+    if (fds[k].revents & (POLLIN | POLLHUP | POLLERR)) drop(participants_[who[k]], "connection closed");
+  }
+}
+
 void ClockServer::send_phase(uint64_t index, int64_t time_ns, int64_t next_time_ns, bool bus_phase) {
+  const uint32_t phase = bus_phase ? 1 : 0;
+  uint32_t futex_count = 0;
+  for (auto& p : participants_) {
+    if (!p.alive || (p.role == Role::kBus) != bus_phase || p.wake != Wake::kFutex) continue;
+    shared_->slots[p.slot].in = p.in;
+    ++futex_count;
+  }
+  shared_->index = index;
+  shared_->time_ns = time_ns;
+  shared_->next_time_ns = next_time_ns;
+  shared_->pending.store(futex_count);
+  phase_seq_[phase] = shared_->seq[phase].fetch_add(1) + 1;
+  if (futex_count > 0) futex_wake(&shared_->seq[phase], INT_MAX);
+
   TickMsg msg;
   msg.tick.index = index;
   msg.tick.time_ns = time_ns;
   msg.tick.next_time_ns = next_time_ns;
   for (auto& p : participants_) {
-    if (!p.alive || (p.role == Role::kBus) != bus_phase) continue;
+    if (!p.alive || (p.role == Role::kBus) != bus_phase || p.wake != Wake::kSocket) continue;
     msg.tick.plant = p.in;
     if (!send_record(p.fd, &msg, sizeof(msg))) drop(p, "connection closed");
   }
 }
 
 void ClockServer::collect_phase(uint64_t index, bool bus_phase) {
+  const uint32_t phase = bus_phase ? 1 : 0;
+  const uint32_t seq = phase_seq_[phase];
+  // Futex participants: wait for the counter, checking liveness whenever a
+  // wait times out, so that a participant that died mid-tick is dropped and
+  // its missing answer no longer awaited.
+  int waited_ms = 0;
+  for (;;) {
+    const uint32_t left = shared_->pending.load();
+    if (left == 0) break;
+    if (futex_wait(&shared_->pending, left, 50)) continue;
+    waited_ms += 50;
+    for (auto& p : participants_) {
+      if (!p.alive || (p.role == Role::kBus) != bus_phase || p.wake != Wake::kFutex) continue;
+      if (shared_->slots[p.slot].answered.load() == seq) continue;
+      const bool dead = socket_hung_up(p.fd);
+      if (!dead && waited_ms < answer_timeout_ms) continue;
+      drop(p, dead ? "connection closed" : "did not answer tick " + std::to_string(index) + " within " +
+                                               std::to_string(answer_timeout_ms) + " ms");
+      shared_->pending.fetch_sub(1);
+    }
+  }
   for (auto& p : participants_) {
     if (!p.alive || (p.role == Role::kBus) != bus_phase) continue;
+    if (p.wake == Wake::kFutex) {
+      p.out = shared_->slots[p.slot].out;
+      continue;
+    }
     DoneMsg done;
     ssize_t n;
     do {
       n = ::recv(p.fd, &done, sizeof(done), 0);
     } while (n < 0 && errno == EINTR);
     if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
-      drop(p, "did not answer tick " + std::to_string(index) + " within " + std::to_string(answer_timeout_ms) +
-                  " ms");
+      drop(p, "did not answer tick " + std::to_string(index) + " within " + std::to_string(answer_timeout_ms) + " ms");
     } else if (n == 0 || (n < 0 && errno == ECONNRESET)) {
       drop(p, "connection closed");
     } else if (n != static_cast<ssize_t>(sizeof(done)) || done.type != MsgType::kDone || done.index != index) {
@@ -331,6 +537,7 @@ void ClockServer::collect_phase(uint64_t index, bool bus_phase) {
 }
 
 void ClockServer::run_participants(uint64_t index, int64_t time_ns, int64_t next_time_ns) {
+  drop_dead_sockets();
   send_phase(index, time_ns, next_time_ns, false);
   collect_phase(index, false);
 }

@@ -2,9 +2,20 @@
 //
 // Every process that takes part in lockstep (joints, host, bus daemon,
 // recorders) connects to the clock socket, a Unix SOCK_SEQPACKET socket, and
-// then loops: wait_tick() -> do one tick of work -> done(). The server sends a
-// tick to every participant and waits for all their replies before it sends
-// the next one, so each participant costs one wake-up per tick.
+// then loops: wait_tick() -> do one tick of work -> done(). The server starts
+// a tick for every participant and waits for all their answers before it
+// starts the next one.
+//
+// The socket carries the hello, the welcome and liveness (a participant that
+// dies closes it). Ticks travel through shared memory (a memfd the welcome
+// passes over the socket) and futexes: the server wakes every participant of
+// a phase with one FUTEX_WAKE, each participant answers by writing its slot
+// and decrementing a shared counter, and the last one wakes the server. Per
+// tick that is one wake-up per participant and a handful of system calls for
+// the server, whatever the number of participants (the socket round trips it
+// replaces cost the server two system calls per participant). A participant
+// that needs a pollable descriptor (the interactive console) can ask for
+// Wake::kSocket and gets its ticks as socket messages instead.
 //
 // A tick has two phases, run by the server in order:
 //   1. joints, host and observers get Tick{index, time_ns}. Joints also get
@@ -51,12 +62,18 @@ struct Tick {
 // Returns "" when neither is set.
 std::string default_clock_path();
 
+// How a participant is woken for its ticks.
+enum class Wake : uint32_t {
+  kFutex = 1,   // shared memory + futex (default, cheapest)
+  kSocket = 2,  // a message on the clock socket: fd() becomes readable
+};
+
 // Participant side. Not thread-safe; one per process is the usual case.
 class ClockClient {
  public:
   // Connects and registers `name` with `role`. Throws std::runtime_error that
   // names the socket path and the reason (refused, duplicate name, ...).
-  ClockClient(const std::string& path, Role role, const std::string& name);
+  ClockClient(const std::string& path, Role role, const std::string& name, Wake wake = Wake::kFutex);
   ~ClockClient();
   ClockClient(const ClockClient&) = delete;
   ClockClient& operator=(const ClockClient&) = delete;
@@ -69,13 +86,20 @@ class ClockClient {
 
   int64_t now_ns() const { return now_ns_; }
   int64_t period_ns() const { return period_ns_; }
+  // The clock socket. With Wake::kSocket it becomes readable when a tick is
+  // due; with Wake::kFutex it only reports the clock's end (hang-up).
   int fd() const { return fd_; }
 
  private:
   int fd_ = -1;
+  Wake wake_;
   int64_t now_ns_ = 0;
   int64_t period_ns_ = 0;
   uint64_t index_ = 0;
+  struct Shared* shared_ = nullptr;  // the mapped tick area (kFutex)
+  uint32_t slot_ = 0;
+  uint32_t phase_ = 0;
+  uint32_t seen_seq_ = 0;
 };
 
 // Server side, used by vcanoid-sim.
@@ -84,6 +108,8 @@ class ClockServer {
   struct Participant {
     std::string name;
     Role role = Role::kObserver;
+    Wake wake = Wake::kFutex;
+    uint32_t slot = 0;        // its slot in the shared tick area
     pid_t pid = -1;
     int fd = -1;
     bool alive = true;
@@ -137,6 +163,7 @@ class ClockServer {
   void drop(Participant& p, const std::string& reason);
   void send_phase(uint64_t index, int64_t time_ns, int64_t next_time_ns, bool bus_phase);
   void collect_phase(uint64_t index, bool bus_phase);
+  void drop_dead_sockets();
 
   std::string path_;
   int listen_fd_ = -1;
@@ -144,6 +171,10 @@ class ClockServer {
   std::vector<Participant> participants_;
   std::vector<std::string> departures_;
   uint64_t generation_ = 0;
+  int shm_fd_ = -1;
+  struct Shared* shared_ = nullptr;
+  std::vector<bool> slot_used_;
+  uint32_t phase_seq_[2] = {0, 0};  // the seq value of the running/last phase
 };
 
 }  // namespace vcanoid::clock

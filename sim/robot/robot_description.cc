@@ -147,7 +147,10 @@ double RobotDescription::pose_angle_rad(std::string_view pose, std::string_view 
 }
 
 std::shared_ptr<urdf::ModelInterface> parse_urdf_file(const std::string& path) {
-  std::string xml = read_file(path, "URDF");
+  return parse_urdf_string(read_file(path, "URDF"), path);
+}
+
+std::shared_ptr<urdf::ModelInterface> parse_urdf_string(const std::string& xml, const std::string& path) {
   // console_bridge's handler is process-global.
   static std::mutex mutex;
   std::lock_guard<std::mutex> lock(mutex);

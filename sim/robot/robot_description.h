@@ -93,5 +93,7 @@ std::string default_robot_path();
 // Parses a URDF file with urdfdom. Throws std::runtime_error naming the file
 // and carrying urdfdom's own error messages (which it would otherwise print).
 std::shared_ptr<urdf::ModelInterface> parse_urdf_file(const std::string& path);
+// The same for URDF text; `label` (a file name) starts every error message.
+std::shared_ptr<urdf::ModelInterface> parse_urdf_string(const std::string& xml, const std::string& label);
 
 }  // namespace vcanoid::robot

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "sim/clock/clock.h"
+#include "sim/control_socket.h"
 
 namespace vcanoid::sim {
 namespace {
@@ -25,6 +26,18 @@ TEST(ParseKill, RejectsMalformedSpecs) {
   auto k = parse_kill("left_knee@1.5");
   EXPECT_EQ(k.first, "left_knee");
   EXPECT_DOUBLE_EQ(k.second, 1.5);
+}
+
+TEST(ParsePush, ReadsBodyForceTimeAndDuration) {
+  auto p = parse_push("pelvis:40,0,-1.5@3+0.1");
+  EXPECT_EQ(p.body, "pelvis");
+  EXPECT_EQ(p.force_N, (std::array<double, 3>{40, 0, -1.5}));
+  EXPECT_DOUBLE_EQ(p.at_s, 3);
+  EXPECT_DOUBLE_EQ(p.duration_s, 0.1);
+  for (const char* bad : {"", "pelvis", ":1,2,3@1+1", "pelvis:1,2@1+1", "pelvis:1,2,3,4@1+1", "pelvis:1,2,x@1+1",
+                          "pelvis:1,2,3@-1+1", "pelvis:1,2,3@1+0", "pelvis:1,2,3@1", "pelvis:1,2,3+1"}) {
+    EXPECT_THROW(parse_push(bad), std::runtime_error) << bad;
+  }
 }
 
 class SimRunnerTest : public ::testing::Test {
@@ -172,6 +185,40 @@ TEST_F(SimRunnerTest, PdHoldKeepsTheInitialPoseWithoutJointProcesses) {
   auto [q, tau] = last_q_tau(cfg_.state_log_path);
   EXPECT_NEAR(q, 0.5 - 9.81 * 0.2 * std::sin(0.5) / 20.0, 0.03) << "PD against gravity";
   EXPECT_GT(tau, 0.5) << "holds against gravity (which pulls towards q = 0)";
+}
+
+TEST_F(SimRunnerTest, ScheduledPushSwingsTheArmAndUnknownBodyIsAnError) {
+  cfg_.no_joint_processes = true;  // zero torque: the arm hangs at rest at q = 0
+  cfg_.clock_path.clear();
+  cfg_.duration_s = 0.3;
+  cfg_.state_log_path = dir_ + "/state.csv";
+  run_sim(cfg_, nullptr);
+  const double q_still = last_q_tau(cfg_.state_log_path).first;
+  EXPECT_NEAR(q_still, 0.0, 1e-9);
+  cfg_.pushes = {parse_push("arm:20,0,0@0.1+0.05")};  // sideways on the arm's centre of mass
+  run_sim(cfg_, nullptr);
+  EXPECT_GT(std::abs(last_q_tau(cfg_.state_log_path).first), 0.01) << "the push moved the arm";
+  cfg_.pushes = {parse_push("nope:1,0,0@0+1")};
+  EXPECT_THROW(run_sim(cfg_, nullptr), std::runtime_error);
+}
+
+TEST_F(SimRunnerTest, ControlSocketAcceptsPushesWhileRunning) {
+  cfg_.no_joint_processes = true;
+  cfg_.clock_path.clear();
+  cfg_.control_socket_path = dir_ + "/sim.sock";
+  std::atomic<bool> stop{false};
+  auto run = std::async(std::launch::async, [&] { return run_sim(cfg_, &stop); });
+  for (int i = 0; i < 200 && !fs::exists(cfg_.control_socket_path); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_EQ(control_request(cfg_.control_socket_path, "ping").rfind("ok ", 0), 0u);
+  EXPECT_EQ(control_request(cfg_.control_socket_path, "push arm 1 0 0 0.1").rfind("ok ", 0), 0u);
+  const std::string unknown = control_request(cfg_.control_socket_path, "push hand 1 0 0 0.1");
+  EXPECT_NE(unknown.find("unknown body \"hand\""), std::string::npos) << unknown;
+  EXPECT_EQ(control_request(cfg_.control_socket_path, "push arm 1 0").rfind("error: usage", 0), 0u);
+  EXPECT_EQ(control_request(cfg_.control_socket_path, "dance").rfind("error: unknown request", 0), 0u);
+  stop.store(true);
+  run.get();
+  EXPECT_FALSE(fs::exists(cfg_.control_socket_path)) << "removed on exit";
+  EXPECT_THROW(control_request(cfg_.control_socket_path, "ping", 100), std::runtime_error);
 }
 
 TEST_F(SimRunnerTest, PdHoldNeedsNoJointProcesses) {
