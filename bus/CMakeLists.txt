@@ -20,9 +20,22 @@ target_link_libraries(vcanoid_embedded_channel PUBLIC vcanoid_embedded_protocol 
 add_library(vcanoid_channel STATIC channel.cc)
 target_link_libraries(vcanoid_channel PUBLIC vcanoid_socketcan vcanoid_embedded_channel)
 
+# CAN fault confinement (TEC/REC, states) and its SocketCAN error frames.
+add_library(vcanoid_fault_confinement STATIC fault_confinement.cc)
+target_link_libraries(vcanoid_fault_confinement PUBLIC vcanoid_frame)
+
 # The embedded bus daemon library and its executable.
 add_library(vcanoid_bus_daemon STATIC embedded_bus.cc)
-target_link_libraries(vcanoid_bus_daemon PUBLIC vcanoid_embedded_protocol vcanoid_bit_timing vcanoid_clock)
+target_link_libraries(vcanoid_bus_daemon PUBLIC vcanoid_embedded_protocol vcanoid_bit_timing vcanoid_clock
+  vcanoid_fault_confinement PRIVATE nlohmann_json::nlohmann_json)
+
+# Client of the daemon's control messages (vcanoid bus stats / fault).
+add_library(vcanoid_bus_control STATIC bus_control.cc)
+target_link_libraries(vcanoid_bus_control PUBLIC vcanoid_embedded_protocol)
+
+# vcanoid bench bus.
+add_library(vcanoid_bus_bench STATIC bus_bench.cc)
+target_link_libraries(vcanoid_bus_bench PUBLIC vcanoid_bus_daemon vcanoid_embedded_channel Threads::Threads)
 
 add_executable(vcanoid-bus bus_main.cc)
 target_link_libraries(vcanoid-bus PRIVATE vcanoid_bus_daemon CLI11::CLI11)

@@ -13,7 +13,12 @@
 #include <cstring>
 #include <deque>
 #include <limits>
+#include <map>
+#include <sstream>
 #include <stdexcept>
+#include <type_traits>
+
+#include <nlohmann/json.hpp>
 
 #include "bus/embedded_protocol.h"
 #include "sim/clock/clock.h"
@@ -54,6 +59,28 @@ std::string c_name(const char (&raw)[wire::kNameBytes]) {
   return std::string(raw, strnlen(raw, wire::kNameBytes - 1));
 }
 
+// The daemon polls the clock socket together with its clients, so it asks
+// the clock for socket wake-ups (clock::Wake::kSocket == 2) when the clock
+// offers wake modes; with a clock that only has socket wake-ups the
+// three-argument constructor is the same thing. (Opaque redeclaration: valid
+// whether or not clock.h declares Wake.)
+}  // namespace
+}  // namespace vcanoid::bus
+namespace vcanoid::clock {
+enum class Wake : uint32_t;
+}  // namespace vcanoid::clock
+namespace vcanoid::bus {
+namespace {
+
+template <typename C>
+std::unique_ptr<C> make_clock_client(const std::string& path, const std::string& name) {
+  if constexpr (std::is_constructible_v<C, const std::string&, clock::Role, const std::string&, clock::Wake>) {
+    return std::make_unique<C>(path, clock::Role::kBus, name, static_cast<clock::Wake>(2));
+  } else {
+    return std::make_unique<C>(path, clock::Role::kBus, name);
+  }
+}
+
 struct Client {
   int fd = -1;
   uint64_t conn_id = 0;
@@ -67,22 +94,76 @@ struct Client {
   uint64_t overflow_this_tick = 0;
   NodeStats stats;
   std::vector<wire::WireFrame> out;
+  bool control = false;  // a control connection: closed after its reply, not logged
+  // Fault confinement and injected faults.
+  FaultConfinement fc;
+  FaultSettings faults;  // the node faults for its name
+  bool recovering = false;
+  int64_t recover_at_ns = 0;
+  bool pending_bus_off = false;
+  bool pending_restart = false;
+  int64_t next_babble_ns = -1;
 };
 
-struct InFlight {
+struct Pending {
+  int64_t t_ns = 0;
   Frame frame;
   uint64_t sender = 0;
-  int64_t eof_ns = 0;
 };
 
 struct Bus {
   BusConfig config;
   int64_t busy_until_ns = 0;
-  bool has_in_flight = false;
-  InFlight in_flight;
+  std::vector<Pending> pending;  // to deliver, by time (stable)
   std::vector<std::pair<Frame, uint64_t>> error_frames;  // this tick's, with sender
   BusStats totals;
+  FaultSettings faults;
+  std::map<std::string, FaultSettings> node_faults;
+  std::map<uint32_t, IdStats> ids;
+  bool window_started = false;
+  int64_t window_start_ns = 0;
+  int64_t window_busy_ns = 0;
 };
+
+constexpr int64_t kWindowNs = 1'000'000'000;
+
+int64_t bit_ns(const Bus& b) { return (1'000'000'000 + b.config.bitrate.nominal_bps - 1) / b.config.bitrate.nominal_bps; }
+
+double combine(double a, double b) { return 1.0 - (1.0 - a) * (1.0 - b); }
+
+double parse_probability(const std::string& key, const std::string& v) {
+  size_t pos = 0;
+  double p = -1;
+  try {
+    p = std::stod(v, &pos);
+  } catch (const std::exception&) {
+    pos = 0;
+  }
+  if (pos != v.size() || v.empty() || !(p >= 0.0 && p <= 1.0)) {
+    throw std::runtime_error("fault setting " + key + "=" + v + ": expected a probability in 0..1");
+  }
+  return p;
+}
+
+int64_t parse_us(const std::string& key, const std::string& v) {
+  size_t pos = 0;
+  long long n = -1;
+  try {
+    n = std::stoll(v, &pos);
+  } catch (const std::exception&) {
+    pos = 0;
+  }
+  if (pos != v.size() || v.empty() || n < 0 || n > 60'000'000) {
+    throw std::runtime_error("fault setting " + key + "=" + v + ": expected microseconds in 0..60000000");
+  }
+  return n * 1000;
+}
+
+bool parse_bool(const std::string& key, const std::string& v) {
+  if (v == "1" || v == "on" || v == "true") return true;
+  if (v == "0" || v == "off" || v == "false") return false;
+  throw std::runtime_error("fault setting " + key + "=" + v + ": expected 0 or 1");
+}
 
 }  // namespace
 
@@ -122,6 +203,7 @@ struct BusDaemon::Impl {
   uint64_t next_conn = 1;
   mutable std::mutex mu;
   std::unique_ptr<clock::ClockClient> clock;
+  uint64_t rng = 0;
 
   bool lockstep() const { return !config.clock_path.empty(); }
 
@@ -172,8 +254,19 @@ struct BusDaemon::Impl {
   }
 
   void handle_hello(Client& c) {
+    alignas(8) unsigned char buf[sizeof(wire::MsgHeader) + wire::kMaxControlText];
     wire::HelloMsg hello;
-    const ssize_t n = ::recv(c.fd, &hello, sizeof(hello), MSG_DONTWAIT);
+    const ssize_t n = ::recv(c.fd, buf, sizeof(buf), MSG_DONTWAIT);
+    if (n >= static_cast<ssize_t>(sizeof(wire::MsgHeader))) {
+      wire::MsgHeader h;
+      std::memcpy(&h, buf, sizeof(h));
+      if (h.magic == wire::kMagic && h.version == wire::kVersion && h.type == wire::MsgType::kControl &&
+          h.count == static_cast<size_t>(n) - sizeof(h)) {
+        handle_control(c, buf + sizeof(h), h.count);
+        return;
+      }
+    }
+    if (n == static_cast<ssize_t>(sizeof(hello))) std::memcpy(&hello, buf, sizeof(hello));
     if (n < 0) {
       if (errno != EAGAIN && errno != EINTR) kill_client(c, "recv failed: " + errno_text(errno));
       return;
@@ -226,6 +319,8 @@ struct BusDaemon::Impl {
       return;
     }
     c.bus = bus;
+    c.faults = node_faults_for(buses[bus], c.stats.name);
+    c.stats.faults = to_string(c.faults);
     log("node " + who(c) + " joined");
   }
 
@@ -291,19 +386,141 @@ struct BusDaemon::Impl {
     wire::WireFrame w;
     w.frame = f;
     w.frame.timestamp_ns = timestamp_ns;
+    const bool error = f.is_error();
     for (auto& c : clients) {
-      if (c->dead || c->bus != bus) continue;
+      if (c->dead || c->bus != bus || c->faults.disconnected) continue;
+      if (!error && c->fc.bus_off()) continue;  // a bus-off controller hears nothing
       w.flags = c->conn_id == sender ? wire::WireFrame::kOwn : 0U;
       c->out.push_back(w);
     }
   }
 
-  void count_on_wire(Bus& b, Client* sender, const Frame& f) {
+  // Queues a delivery at t_ns, after every delivery already queued for <= t_ns.
+  void schedule(Bus& b, int64_t t_ns, const Frame& f, uint64_t sender) {
+    if (f.is_error()) ++b.totals.error_frames;
+    const auto pos = std::upper_bound(b.pending.begin(), b.pending.end(), t_ns,
+                                      [](int64_t t, const Pending& p) { return t < p.t_ns; });
+    b.pending.insert(pos, Pending{t_ns, f, sender});
+  }
+
+  void close_window(Bus& b) {
+    BusStats& s = b.totals;
+    const double load = std::min(100.0, 100.0 * static_cast<double>(b.window_busy_ns) / kWindowNs);
+    s.load_last_pct = load;
+    if (s.load_windows == 0) {
+      s.load_min_pct = s.load_max_pct = s.load_mean_pct = s.load_ema10_pct = s.load_ema60_pct = load;
+    } else {
+      s.load_min_pct = std::min(s.load_min_pct, load);
+      s.load_max_pct = std::max(s.load_max_pct, load);
+      s.load_mean_pct += (load - s.load_mean_pct) / static_cast<double>(s.load_windows + 1);
+      s.load_ema10_pct += (load - s.load_ema10_pct) / 10.0;
+      s.load_ema60_pct += (load - s.load_ema60_pct) / 60.0;
+    }
+    ++s.load_windows;
+    for (auto& [id, st] : b.ids) {
+      st.rate_fps = st.window_frames;
+      st.window_frames = 0;
+    }
+    b.window_busy_ns = 0;
+    b.window_start_ns += kWindowNs;
+  }
+
+  // Closes every 1 s window that ends at or before t_ns.
+  void advance_windows(Bus& b, int64_t t_ns) {
+    if (!b.window_started) {
+      b.window_started = true;
+      b.window_start_ns = t_ns - t_ns % kWindowNs;
+    }
+    int closed = 0;
+    while (t_ns >= b.window_start_ns + kWindowNs) {
+      if (++closed > 120) {  // a long idle gap: skip ahead
+        b.window_start_ns = t_ns - t_ns % kWindowNs;
+        break;
+      }
+      close_window(b);
+    }
+  }
+
+  void count_on_wire(Bus& b, Client* sender, const Frame& f, int64_t start_ns) {
     const int64_t dur = frame_duration_ns(f, b.config.bitrate, config.stuffing);
+    advance_windows(b, start_ns);
     b.totals.frames += 1;
     b.totals.bits += frame_bits(f, config.stuffing).total();
     b.totals.busy_ns += dur;
+    b.window_busy_ns += dur;
+    IdStats& id = b.ids[f.can_id];
+    id.can_id = f.can_id;
+    ++id.frames;
+    ++id.window_frames;
+    if (id.last_ns >= 0) id.max_gap_ns = std::max(id.max_gap_ns, start_ns - id.last_ns);
+    id.last_ns = start_ns;
     if (sender != nullptr) ++sender->stats.tx_frames;
+  }
+
+  // Busy time of a destroyed transmission: up to the CRC delimiter, then a
+  // 6-bit error flag, 8-bit delimiter and the interframe space (+ 8 bits of
+  // suspend transmission for an error-passive sender).
+  int64_t error_at_ns(const Bus& b, const Frame& f) const {
+    return frame_eof_ns(f, b.config.bitrate, config.stuffing) - 9 * bit_ns(b);
+  }
+
+  void report_change(Bus& b, Client& c, StateChange change, int64_t t_ns) {
+    if (!change.changed()) return;
+    c.stats.state = change.to;
+    schedule(b, t_ns, state_error_frame(c.fc, change), c.conn_id);
+    if (change.to == NodeState::kBusOff) {
+      ++c.stats.bus_off_count;
+      ++b.totals.bus_off_events;
+      c.recovering = c.faults.auto_recovery;
+      c.recover_at_ns = t_ns + kRecoveryBits * bit_ns(b);
+      log("node " + who(c) + " is bus-off (TEC " + std::to_string(c.fc.tec()) + "), recovery " +
+          (c.recovering ? "automatic" : "manual (vcanoid bus fault ... restart)"));
+    } else if (change.from == NodeState::kBusOff) {
+      log("node " + who(c) + " recovered from bus-off");
+    }
+  }
+
+  void recover_due(Bus& b, size_t bus_index, const std::vector<Client*>& order, int64_t t_ns) {
+    for (Client* c : order) {
+      if (c->dead || c->bus != bus_index || !c->fc.bus_off() || !c->recovering) continue;
+      if (c->recover_at_ns > t_ns) continue;
+      c->recovering = false;
+      report_change(b, *c, c->fc.recover(), c->recover_at_ns);
+    }
+  }
+
+  // One draw in [0, 1) from the seeded generator (splitmix64).
+  double uniform() {
+    rng += 0x9E3779B97F4A7C15ULL;
+    uint64_t z = rng;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    z ^= z >> 31;
+    return static_cast<double>(z >> 11) * 0x1.0p-53;
+  }
+  bool roll(double p) { return p > 0 && uniform() < p; }
+
+  // A destroyed transmission: counters, error frames. Returns the bus-off change.
+  void corrupt(Bus& b, size_t bus_index, Client& sender, int64_t error_at) {
+    ++b.totals.injected_corruptions;
+    ++sender.stats.tx_errors;
+    const StateChange tx = sender.fc.on_tx_error();
+    schedule(b, error_at, bus_error_frame(sender.fc, true), sender.conn_id);
+    report_change(b, sender, tx, error_at);
+    for (auto& cp : clients) {
+      Client& r = *cp;
+      if (r.dead || r.bus != bus_index || r.conn_id == sender.conn_id || r.faults.disconnected) continue;
+      report_change(b, r, r.fc.on_rx_error(), error_at);
+    }
+  }
+
+  void transmitted(Bus& b, size_t bus_index, Client& sender, int64_t eof) {
+    report_change(b, sender, sender.fc.on_tx_success(), eof);
+    for (auto& cp : clients) {
+      Client& r = *cp;
+      if (r.dead || r.bus != bus_index || r.conn_id == sender.conn_id || r.fc.rec() == 0) continue;
+      report_change(b, r, r.fc.on_rx_success(), eof);
+    }
   }
 
   void flush() {
@@ -358,7 +575,7 @@ struct BusDaemon::Impl {
         ++it;
         continue;
       }
-      log("dropping node " + who(c) + ": " + c.dead_reason);
+      if (!c.control) log("dropping node " + who(c) + ": " + c.dead_reason);
       if (!c.txq.empty()) {
         log("node " + who(c) + " left with " + std::to_string(c.txq.size()) + " frames unsent");
       }
@@ -374,8 +591,44 @@ struct BusDaemon::Impl {
       Frame f;
       if (read_frame(c, f) <= 0) return;
       Bus& b = buses[c.bus];
-      count_on_wire(b, &c, f);
-      deliver(c.bus, f, c.conn_id, realtime_ns());
+      const int64_t now = realtime_ns();
+      if (c.fc.bus_off() && c.recovering && c.recover_at_ns <= now) {
+        c.recovering = false;
+        report_change(b, c, c.fc.recover(), now);
+      }
+      if (c.pending_bus_off) {
+        c.pending_bus_off = false;
+        report_change(b, c, c.fc.force_bus_off(), now);
+      }
+      if (f.is_error()) {
+        schedule(b, now, f, c.conn_id);
+        continue;
+      }
+      const double p_corrupt = combine(b.faults.corrupt_probability, c.faults.corrupt_probability);
+      while (!c.fc.bus_off() && !c.faults.disconnected && roll(p_corrupt)) {
+        corrupt(b, c.bus, c, now);
+      }
+      if (c.faults.disconnected || c.fc.bus_off()) {
+        ++c.stats.discarded;
+        ++b.totals.discarded;
+        continue;
+      }
+      count_on_wire(b, &c, f, now);
+      transmitted(b, c.bus, c, now);
+      if (roll(combine(b.faults.drop_probability, c.faults.drop_probability))) {
+        ++b.totals.injected_drops;
+        continue;
+      }
+      schedule(b, now, f, c.conn_id);
+    }
+  }
+
+  void deliver_free() {
+    for (size_t i = 0; i < buses.size(); ++i) {
+      Bus& b = buses[i];
+      for (const Pending& p : b.pending) deliver(i, p.frame, p.sender, p.t_ns);
+      b.pending.clear();
+      advance_windows(b, realtime_ns());
     }
   }
 
@@ -393,6 +646,17 @@ struct BusDaemon::Impl {
     return order;
   }
 
+  bool enqueue(Client& c, Bus& b, const Frame& f) {
+    if (c.txq.size() < config.tx_queue_frames) {
+      c.txq.push_back(f);
+      return true;
+    }
+    ++c.overflow_this_tick;
+    ++c.stats.tx_overflows;
+    ++b.totals.tx_overflows;
+    return false;
+  }
+
   void drain(Client& c) {
     c.overflow_this_tick = 0;
     for (;;) {
@@ -400,72 +664,375 @@ struct BusDaemon::Impl {
       const int r = read_frame(c, f);
       if (r <= 0) break;
       Bus& b = buses[c.bus];
-      if (f.is_error()) {
+      if (c.faults.disconnected) {
+        ++c.stats.discarded;
+        ++b.totals.discarded;
+      } else if (f.is_error()) {
         b.error_frames.emplace_back(f, c.conn_id);
-      } else if (c.txq.size() < config.tx_queue_frames) {
-        c.txq.push_back(f);
       } else {
-        ++c.overflow_this_tick;
-        ++c.stats.tx_overflows;
-        ++b.totals.tx_overflows;
+        enqueue(c, b, f);
       }
     }
-    if (c.overflow_this_tick > 0) {
-      log("node " + who(c) + ": TX queue full (" + std::to_string(config.tx_queue_frames) +
-          " frames), dropped " + std::to_string(c.overflow_this_tick) + " this tick, " +
-          std::to_string(c.stats.tx_overflows) + " in total");
+  }
+
+  void log_overflows(const std::vector<Client*>& order) {
+    for (Client* c : order) {
+      if (c->overflow_this_tick == 0) continue;
+      log("node " + who(*c) + ": TX queue full (" + std::to_string(config.tx_queue_frames) +
+          " frames), dropped " + std::to_string(c->overflow_this_tick) + " this tick, " +
+          std::to_string(c->stats.tx_overflows) + " in total");
+    }
+  }
+
+  void start_of_tick(Bus& b, size_t bus_index, const std::vector<Client*>& order, int64_t t0, int64_t t1) {
+    for (Client* c : order) {
+      if (c->bus != bus_index) continue;
+      if (c->pending_bus_off) {
+        c->pending_bus_off = false;
+        report_change(b, *c, c->fc.force_bus_off(), t0);
+      }
+      if (c->pending_restart) {
+        c->pending_restart = false;
+        if (c->fc.bus_off() && !c->recovering) {
+          c->recovering = true;
+          c->recover_at_ns = t0 + kRecoveryBits * bit_ns(b);
+        }
+      }
+      if (c->faults.babble_period_ns <= 0 || c->faults.disconnected) {
+        c->next_babble_ns = -1;
+        continue;
+      }
+      if (c->next_babble_ns < t0) c->next_babble_ns = t0;
+      Frame f;
+      f.can_id = c->faults.babble_can_id;
+      f.len = 8;
+      std::memset(f.data, 0xBB, 8);
+      while (c->next_babble_ns < t1) {
+        if (enqueue(*c, b, f)) {
+          ++c->stats.babble_frames;
+          ++b.totals.babble_frames;
+        }
+        c->next_babble_ns += c->faults.babble_period_ns;
+      }
     }
   }
 
   void simulate(size_t bus_index, const std::vector<Client*>& order, int64_t t0, int64_t t1) {
     Bus& b = buses[bus_index];
-    for (const auto& [f, sender] : b.error_frames) deliver(bus_index, f, sender, t0);
+    for (const auto& [f, sender] : b.error_frames) schedule(b, t0, f, sender);
     b.error_frames.clear();
-    if (b.has_in_flight) {
-      if (b.in_flight.eof_ns > t1) return;  // still on the wire for the whole tick
-      deliver(bus_index, b.in_flight.frame, b.in_flight.sender, b.in_flight.eof_ns);
-      b.has_in_flight = false;
-    }
+    start_of_tick(b, bus_index, order, t0, t1);
+    const int64_t bit = bit_ns(b);
     for (;;) {
       const int64_t now = std::max(t0, b.busy_until_ns);
-      if (now >= t1) return;
+      if (now >= t1) break;
+      recover_due(b, bus_index, order, now);
       Client* winner = nullptr;
       uint32_t best = 0;
       for (Client* c : order) {
-        if (c->dead || c->bus != bus_index || c->txq.empty()) continue;
+        if (c->dead || c->bus != bus_index || c->txq.empty() || c->fc.bus_off() || c->faults.disconnected) continue;
         const uint32_t key = arbitration_key(c->txq.front());
         if (winner == nullptr || key < best) {
           winner = c;
           best = key;
         }
       }
-      if (winner == nullptr) return;
+      if (winner == nullptr) {
+        // Idle until a bus-off node comes back within this tick, if one does.
+        int64_t next = t1;
+        for (Client* c : order) {
+          if (!c->dead && c->bus == bus_index && c->fc.bus_off() && c->recovering) next = std::min(next, c->recover_at_ns);
+        }
+        if (next >= t1) break;
+        b.busy_until_ns = std::max(next, now);
+        recover_due(b, bus_index, order, b.busy_until_ns);
+        continue;
+      }
       const Frame f = winner->txq.front();
+      if (roll(combine(b.faults.corrupt_probability, winner->faults.corrupt_probability))) {
+        const int64_t error_at = now + error_at_ns(b, f);
+        const bool passive = winner->fc.state() == NodeState::kErrorPassive;
+        const int64_t end = error_at + (17 + (passive ? 8 : 0)) * bit;
+        advance_windows(b, now);
+        b.totals.busy_ns += end - now;
+        b.window_busy_ns += end - now;
+        corrupt(b, bus_index, *winner, error_at);
+        b.busy_until_ns = end;
+        continue;  // the frame stays queued: retransmission
+      }
       winner->txq.pop_front();
-      count_on_wire(b, winner, f);
+      count_on_wire(b, winner, f, now);
       b.busy_until_ns = now + frame_duration_ns(f, b.config.bitrate, config.stuffing);
       const int64_t eof = now + frame_eof_ns(f, b.config.bitrate, config.stuffing);
-      if (eof <= t1) {
-        deliver(bus_index, f, winner->conn_id, eof);
-      } else {
-        b.in_flight = InFlight{f, winner->conn_id, eof};
-        b.has_in_flight = true;
-        return;
+      transmitted(b, bus_index, *winner, eof);
+      if (roll(combine(b.faults.drop_probability, winner->faults.drop_probability))) {
+        ++b.totals.injected_drops;
+        continue;
       }
+      int64_t delay = b.faults.delay_ns + winner->faults.delay_ns;
+      const int64_t jitter = b.faults.jitter_ns + winner->faults.jitter_ns;
+      if (jitter > 0) delay += static_cast<int64_t>(uniform() * static_cast<double>(jitter));
+      schedule(b, eof + delay, f, winner->conn_id);
     }
+    recover_due(b, bus_index, order, t1 - 1);
+    size_t n = 0;
+    while (n < b.pending.size() && b.pending[n].t_ns <= t1) {
+      deliver(bus_index, b.pending[n].frame, b.pending[n].sender, b.pending[n].t_ns);
+      ++n;
+    }
+    b.pending.erase(b.pending.begin(), b.pending.begin() + static_cast<std::ptrdiff_t>(n));
+    advance_windows(b, t1);
   }
 
   void on_tick(const clock::Tick& tick) {
     const std::vector<Client*> order = ordered_clients();
     for (Client* c : order) drain(*c);
     for (size_t i = 0; i < buses.size(); ++i) simulate(i, order, tick.time_ns, tick.next_time_ns);
+    log_overflows(order);
     flush();
   }
+
+  // ---- faults and control
+
+  FaultSettings node_faults_for(const Bus& b, const std::string& name) const {
+    const auto it = b.node_faults.find(name);
+    return it == b.node_faults.end() ? FaultSettings{} : it->second;
+  }
+
+  std::string set_fault(const std::string& bus_name, const std::string& node, const std::string& settings) {
+    size_t bi = kNoBus;
+    for (size_t i = 0; i < buses.size(); ++i) {
+      if (buses[i].config.name == bus_name) bi = i;
+    }
+    if (bi == kNoBus) {
+      std::string names;
+      for (const Bus& b : buses) names += (names.empty() ? "" : ", ") + b.config.name;
+      throw std::runtime_error("no bus named '" + bus_name + "'; the buses are: " + (names.empty() ? "(none)" : names));
+    }
+    Bus& b = buses[bi];
+    FaultSettings f = node.empty() ? b.faults : node_faults_for(b, node);
+    bool bus_off = false;
+    bool restart = false;
+    std::istringstream in(settings);
+    std::string word;
+    bool any = false;
+    while (in >> word) {
+      any = true;
+      const size_t eq = word.find('=');
+      const std::string key = word.substr(0, eq);
+      const std::string v = eq == std::string::npos ? "" : word.substr(eq + 1);
+      const bool node_only = key == "disconnect" || key == "babble" || key == "recovery" ||
+                             key == "bus_off" || key == "restart";
+      if (node_only && node.empty()) {
+        throw std::runtime_error("fault setting '" + word + "' needs a node (not the whole bus)");
+      }
+      if (key == "clear" && eq == std::string::npos) {
+        f = FaultSettings{};
+      } else if (key == "bus_off" && eq == std::string::npos) {
+        bus_off = true;
+      } else if (key == "restart" && eq == std::string::npos) {
+        restart = true;
+      } else if (eq == std::string::npos) {
+        throw std::runtime_error("unknown fault setting '" + word +
+                                 "'; expected drop=P corrupt=P delay_us=N jitter_us=N disconnect=0|1 "
+                                 "babble=ID@HZ|off recovery=auto|manual bus_off restart clear");
+      } else if (key == "drop") {
+        f.drop_probability = parse_probability(key, v);
+      } else if (key == "corrupt") {
+        f.corrupt_probability = parse_probability(key, v);
+      } else if (key == "delay_us") {
+        f.delay_ns = parse_us(key, v);
+      } else if (key == "jitter_us") {
+        f.jitter_ns = parse_us(key, v);
+      } else if (key == "disconnect") {
+        f.disconnected = parse_bool(key, v);
+      } else if (key == "recovery") {
+        if (v != "auto" && v != "manual") throw std::runtime_error("fault setting " + word + ": expected auto or manual");
+        f.auto_recovery = v == "auto";
+      } else if (key == "babble") {
+        if (v == "off") {
+          f.babble_period_ns = 0;
+        } else {
+          const size_t at = v.find('@');
+          size_t p1 = 0;
+          size_t p2 = 0;
+          unsigned long id = 0;
+          double hz = 0;
+          try {
+            id = std::stoul(v.substr(0, at), &p1, 16);
+            if (at != std::string::npos) hz = std::stod(v.substr(at + 1), &p2);
+          } catch (const std::exception&) {
+            p1 = 0;
+          }
+          if (at == std::string::npos || p1 != at || p2 != v.size() - at - 1 || id > kEffMask || !(hz > 0 && hz <= 1e6)) {
+            throw std::runtime_error("fault setting " + word + ": expected babble=HEXID@HZ (HZ in 0..1000000) or babble=off");
+          }
+          f.babble_can_id = static_cast<uint32_t>(id) | ((id > kSffMask || at > 3) ? kEffFlag : 0U);
+          f.babble_period_ns = static_cast<int64_t>(1e9 / hz);
+        }
+      } else {
+        throw std::runtime_error("unknown fault setting '" + word +
+                                 "'; expected drop=P corrupt=P delay_us=N jitter_us=N disconnect=0|1 "
+                                 "babble=ID@HZ|off recovery=auto|manual bus_off restart clear");
+      }
+    }
+    if (!any) throw std::runtime_error("no fault settings given");
+    if (node.empty()) {
+      b.faults = f;
+      b.totals.faults = to_string(f);
+      log("bus '" + bus_name + "' faults: " + (b.totals.faults.empty() ? "none" : b.totals.faults));
+      return "bus " + bus_name + ": " + (b.totals.faults.empty() ? "no faults" : b.totals.faults);
+    }
+    b.node_faults[node] = f;
+    int matched = 0;
+    for (auto& c : clients) {
+      if (c->dead || c->bus != bi || c->stats.name != node) continue;
+      ++matched;
+      c->faults = f;
+      c->stats.faults = to_string(f);
+      if (bus_off) c->pending_bus_off = true;
+      if (restart) c->pending_restart = true;
+      if (!lockstep() && restart && c->fc.bus_off()) {
+        c->recovering = true;
+        c->recover_at_ns = realtime_ns() + kRecoveryBits * bit_ns(b);
+      }
+    }
+    const std::string text = to_string(f);
+    log("node '" + node + "' on bus '" + bus_name + "' faults: " + (text.empty() ? "none" : text) +
+        (bus_off ? ", forced bus-off" : "") + (restart ? ", restart" : ""));
+    return "node " + node + " on bus " + bus_name + " (" + std::to_string(matched) + " connected): " +
+           (text.empty() ? "no faults" : text) + (bus_off ? " bus_off" : "") + (restart ? " restart" : "");
+  }
+
+  std::vector<BusStats> snapshot() const {
+    std::vector<BusStats> out;
+    for (size_t i = 0; i < buses.size(); ++i) {
+      BusStats s = buses[i].totals;
+      for (const auto& [id, st] : buses[i].ids) s.ids.push_back(st);
+      for (const auto& c : clients) {
+        if (c->dead || c->bus != i) continue;
+        NodeStats n = c->stats;
+        n.tx_queued = static_cast<uint32_t>(c->txq.size());
+        n.tec = c->fc.tec();
+        n.rec = c->fc.rec();
+        n.state = c->fc.state();
+        s.nodes.push_back(n);
+      }
+      std::sort(s.nodes.begin(), s.nodes.end(), [](const NodeStats& a, const NodeStats& b) {
+        if (a.name != b.name) return a.name < b.name;
+        return a.connection_id < b.connection_id;
+      });
+      out.push_back(std::move(s));
+    }
+    return out;
+  }
+
+  std::string control(const std::string& text) {
+    std::istringstream in(text);
+    std::string verb;
+    in >> verb;
+    if (verb == "stats") return stats_to_json(snapshot());
+    if (verb == "fault") {
+      std::string bus;
+      std::string node;
+      in >> bus >> node;
+      std::string rest;
+      std::getline(in, rest);
+      if (bus.empty() || node.empty()) return "error: usage: fault BUS NODE|* SETTING...";
+      try {
+        return "ok: " + set_fault(bus, node == "*" ? "" : node, rest);
+      } catch (const std::exception& e) {
+        return std::string("error: ") + e.what();
+      }
+    }
+    return "error: unknown control request '" + verb + "' (expected stats or fault)";
+  }
+
+  void handle_control(Client& c, const unsigned char* text, size_t n) {
+    c.control = true;
+    std::string reply = control(std::string(reinterpret_cast<const char*>(text), n));
+    if (reply.size() > wire::kMaxControlReply) reply = "error: reply too large";
+    std::vector<char> msg(sizeof(wire::MsgHeader) + reply.size());
+    wire::MsgHeader h;
+    h.type = wire::MsgType::kControlReply;
+    h.count = static_cast<uint32_t>(reply.size());
+    std::memcpy(msg.data(), &h, sizeof(h));
+    std::memcpy(msg.data() + sizeof(h), reply.data(), reply.size());
+    if (::send(c.fd, msg.data(), msg.size(), MSG_NOSIGNAL | MSG_DONTWAIT) < 0) {
+      log("could not answer a control request: " + errno_text(errno));
+    }
+    kill_client(c, "control request answered");
+  }
 };
+
+std::string to_string(const FaultSettings& f) {
+  std::ostringstream o;
+  const FaultSettings d;
+  if (f.drop_probability != d.drop_probability) o << " drop=" << f.drop_probability;
+  if (f.corrupt_probability != d.corrupt_probability) o << " corrupt=" << f.corrupt_probability;
+  if (f.delay_ns != d.delay_ns) o << " delay_us=" << f.delay_ns / 1000;
+  if (f.jitter_ns != d.jitter_ns) o << " jitter_us=" << f.jitter_ns / 1000;
+  if (f.disconnected) o << " disconnect=1";
+  if (f.babble_period_ns > 0) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), " babble=%X@%g", f.babble_can_id & kEffMask, 1e9 / static_cast<double>(f.babble_period_ns));
+    o << buf;
+  }
+  if (!f.auto_recovery) o << " recovery=manual";
+  const std::string s = o.str();
+  return s.empty() ? s : s.substr(1);
+}
+
+std::string stats_to_json(const std::vector<BusStats>& stats) {
+  nlohmann::json j;
+  j["buses"] = nlohmann::json::array();
+  for (const BusStats& s : stats) {
+    nlohmann::json b;
+    b["name"] = s.name;
+    b["nominal_bps"] = s.bitrate.nominal_bps;
+    b["data_bps"] = s.bitrate.data_bps;
+    b["frames"] = s.frames;
+    b["bits"] = s.bits;
+    b["busy_ns"] = s.busy_ns;
+    b["tx_overflows"] = s.tx_overflows;
+    b["rx_drops"] = s.rx_drops;
+    b["error_frames"] = s.error_frames;
+    b["injected_drops"] = s.injected_drops;
+    b["injected_corruptions"] = s.injected_corruptions;
+    b["discarded"] = s.discarded;
+    b["babble_frames"] = s.babble_frames;
+    b["bus_off_events"] = s.bus_off_events;
+    b["faults"] = s.faults;
+    b["load_windows"] = s.load_windows;
+    b["load_last_pct"] = s.load_last_pct;
+    b["load_min_pct"] = s.load_min_pct;
+    b["load_max_pct"] = s.load_max_pct;
+    b["load_mean_pct"] = s.load_mean_pct;
+    b["load_ema10_pct"] = s.load_ema10_pct;
+    b["load_ema60_pct"] = s.load_ema60_pct;
+    b["ids"] = nlohmann::json::array();
+    for (const IdStats& id : s.ids) {
+      b["ids"].push_back({{"can_id", id.can_id}, {"frames", id.frames}, {"rate_fps", id.rate_fps},
+                          {"max_gap_ns", id.max_gap_ns}});
+    }
+    b["nodes"] = nlohmann::json::array();
+    for (const NodeStats& n : s.nodes) {
+      b["nodes"].push_back({{"name", n.name}, {"connection_id", n.connection_id}, {"tx_frames", n.tx_frames},
+                            {"tx_overflows", n.tx_overflows}, {"rx_drops", n.rx_drops},
+                            {"tx_queued", n.tx_queued}, {"tec", n.tec}, {"rec", n.rec},
+                            {"state", to_string(n.state)}, {"tx_errors", n.tx_errors},
+                            {"bus_off_count", n.bus_off_count}, {"discarded", n.discarded},
+                            {"babble_frames", n.babble_frames}, {"faults", n.faults}});
+    }
+    j["buses"].push_back(std::move(b));
+  }
+  return j.dump();
+}
 
 BusDaemon::BusDaemon(BusDaemonConfig config) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.config = std::move(config);
+  m.rng = m.config.fault_seed;
   if (m.config.tx_queue_frames == 0) throw std::runtime_error("vcanoid-bus: --tx-queue must be at least 1");
   for (const BusConfig& bc : m.config.buses) {
     for (const Bus& b : m.buses) {
@@ -532,7 +1099,7 @@ void BusDaemon::request_stop() {
 void BusDaemon::run() {
   Impl& m = *impl_;
   if (m.lockstep()) {
-    m.clock = std::make_unique<clock::ClockClient>(m.config.clock_path, clock::Role::kBus, m.config.clock_name);
+    m.clock = make_clock_client<clock::ClockClient>(m.config.clock_path, m.config.clock_name);
     m.log("lockstep on clock " + m.config.clock_path + " as '" + m.config.clock_name + "'");
   }
   m.log("listening on " + m.path + (m.lockstep() ? " (lockstep)" : " (free-running)"));
@@ -554,7 +1121,7 @@ void BusDaemon::run() {
     }
     int rc;
     do {
-      rc = ::poll(pfds.data(), pfds.size(), -1);
+      rc = ::poll(pfds.data(), pfds.size(), m.lockstep() ? -1 : 250);
     } while (rc < 0 && errno == EINTR);
     if (rc < 0) throw std::runtime_error("vcanoid-bus: poll failed: " + errno_text(errno));
     if (pfds[0].revents != 0) {
@@ -585,30 +1152,20 @@ void BusDaemon::run() {
       m.clock->done();
       continue;
     }
+    if (!m.lockstep()) m.deliver_free();
     m.flush();
     m.reap();
   }
 }
 
 std::vector<BusStats> BusDaemon::stats() const {
-  const Impl& m = *impl_;
-  std::lock_guard<std::mutex> lock(m.mu);
-  std::vector<BusStats> out;
-  for (size_t i = 0; i < m.buses.size(); ++i) {
-    BusStats s = m.buses[i].totals;
-    for (const auto& c : m.clients) {
-      if (c->dead || c->bus != i) continue;
-      NodeStats n = c->stats;
-      n.tx_queued = static_cast<uint32_t>(c->txq.size());
-      s.nodes.push_back(n);
-    }
-    std::sort(s.nodes.begin(), s.nodes.end(), [](const NodeStats& a, const NodeStats& b) {
-      if (a.name != b.name) return a.name < b.name;
-      return a.connection_id < b.connection_id;
-    });
-    out.push_back(std::move(s));
-  }
-  return out;
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  return impl_->snapshot();
+}
+
+std::string BusDaemon::set_fault(const std::string& bus, const std::string& node, const std::string& settings) {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  return impl_->set_fault(bus, node, settings);
 }
 
 }  // namespace vcanoid::bus

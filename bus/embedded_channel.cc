@@ -142,9 +142,10 @@ ChannelError EmbeddedChannel::send(const Frame& frame) {
 
 bool EmbeddedChannel::passes(const wire::WireFrame& w) const {
   const Frame& f = w.frame;
+  // Error frames are not echoes: they reach every channel whose mask asks.
+  if (f.is_error()) return (f.can_id & options_.error_mask & kErrMask) != 0;
   if ((w.flags & wire::WireFrame::kOwn) != 0 && !options_.receive_own) return false;
   if (f.is_fd() && !options_.fd) return false;
-  if (f.is_error()) return (f.can_id & options_.error_mask & kErrMask) != 0;
   if (options_.filters.empty()) return true;
   for (const Filter& filter : options_.filters) {
     if (filter_matches(filter, f.can_id)) return true;

@@ -30,6 +30,9 @@
 // many of its frames are in flight (sent - drained + queued) and can answer
 // kNoBufferSpace instead of overflowing the daemon's queue.
 //
+// Control (e.g. `vcanoid bus stats`): a connection whose first message is
+// kControl gets one kControlReply and is closed; it never joins a bus.
+//
 // Socket path: $VCANOID_BUS_SOCKET, else $VCANOID_RUN_DIR/bus.sock, else
 // /tmp/vcanoid-$UID/bus.sock (directory created with mode 0700).
 #pragma once
@@ -54,7 +57,11 @@ enum class MsgType : uint16_t {
   kReject = 3,
   kFrame = 4,
   kBatch = 5,
+  kControl = 6,       // first message instead of kHello: header (count = text bytes) + text
+  kControlReply = 7,  // header (count = text bytes) + text; then the daemon closes
 };
+inline constexpr uint32_t kMaxControlText = 4096;
+inline constexpr uint32_t kMaxControlReply = 65000;
 
 struct MsgHeader {
   uint32_t magic = kMagic;

@@ -18,3 +18,9 @@ vcanoid_add_vcan_test(bus_contract_socketcan
   ENV VCANOID_CONTRACT_SPEC=socketcan:vcan0
   IFACES vcan0
   TIMEOUT 300)
+
+vcanoid_add_test(fault_confinement_test SOURCES fault_confinement_test.cc
+  LIBS vcanoid_fault_confinement LABELS unit)
+vcanoid_add_test(bus_faults_test SOURCES bus_faults_test.cc
+  LIBS vcanoid_channel vcanoid_bus_daemon vcanoid_bus_control vcanoid_clock nlohmann_json::nlohmann_json
+  Threads::Threads LABELS integration)

@@ -1,0 +1,191 @@
+#include "bus/bus_bench.h"
+
+#include <sched.h>
+#include <sys/socket.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "bus/embedded_bus.h"
+#include "bus/embedded_channel.h"
+#include "bus/embedded_protocol.h"
+
+namespace vcanoid::bus {
+
+namespace {
+
+int64_t now_ns() {
+  struct timespec ts {};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+double percentile(std::vector<int64_t> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())));
+  return static_cast<double>(v[i]);
+}
+
+struct Pair {
+  int fd[2] = {-1, -1};
+  Pair() {
+    if (::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0, fd) != 0) {
+      throw std::runtime_error(std::string("bench bus: socketpair failed: ") + std::strerror(errno));
+    }
+  }
+  ~Pair() {
+    ::close(fd[0]);
+    ::close(fd[1]);
+  }
+};
+
+void must_send(int fd, const void* p, size_t n) {
+  for (;;) {
+    const ssize_t r = ::send(fd, p, n, MSG_NOSIGNAL);
+    if (r == static_cast<ssize_t>(n)) return;
+    if (r < 0 && errno == EINTR) continue;
+    throw std::runtime_error(std::string("bench bus: baseline send failed: ") + std::strerror(errno));
+  }
+}
+
+void must_recv(int fd, void* p, size_t n) {
+  for (;;) {
+    const ssize_t r = ::recv(fd, p, n, 0);
+    if (r > 0) return;
+    if (r < 0 && errno == EINTR) continue;
+    throw std::runtime_error(std::string("bench bus: baseline recv failed: ") + std::strerror(errno));
+  }
+}
+
+double baseline_throughput(uint64_t frames) {
+  Pair p;
+  wire::FrameMsg msg;
+  std::thread rx([&] {
+    wire::FrameMsg in;
+    for (uint64_t i = 0; i < frames; ++i) must_recv(p.fd[1], &in, sizeof(in));
+  });
+  const int64_t t0 = now_ns();
+  for (uint64_t i = 0; i < frames; ++i) must_send(p.fd[0], &msg, sizeof(msg));
+  rx.join();
+  return static_cast<double>(frames) * 1e9 / static_cast<double>(now_ns() - t0);
+}
+
+std::vector<int64_t> baseline_pings(uint32_t pings) {
+  Pair p;
+  std::thread echo([&] {
+    wire::FrameMsg in;
+    for (uint32_t i = 0; i < pings; ++i) {
+      must_recv(p.fd[1], &in, sizeof(in));
+      must_send(p.fd[1], &in, sizeof(in));
+    }
+  });
+  std::vector<int64_t> one_way;
+  one_way.reserve(pings);
+  wire::FrameMsg msg;
+  for (uint32_t i = 0; i < pings; ++i) {
+    const int64_t t0 = now_ns();
+    must_send(p.fd[0], &msg, sizeof(msg));
+    must_recv(p.fd[0], &msg, sizeof(msg));
+    one_way.push_back((now_ns() - t0) / 2);
+  }
+  echo.join();
+  return one_way;
+}
+
+std::string temp_socket(const char* what) {
+  return "/tmp/vcanoid-bench-bus-" + std::to_string(::getpid()) + "-" + what + ".sock";
+}
+
+}  // namespace
+
+BusBenchResult run_bus_bench(const BusBenchOptions& options) {
+  BusBenchResult r;
+  r.baseline_fps = baseline_throughput(options.frames);
+  const std::vector<int64_t> base = baseline_pings(options.pings);
+  r.baseline_p50_ns = percentile(base, 0.50);
+  r.baseline_p99_ns = percentile(base, 0.99);
+
+  BusDaemonConfig config;
+  config.socket_path = temp_socket("daemon");
+  config.log = false;
+  BusDaemon daemon(config);
+  std::thread serve([&] { daemon.run(); });
+  struct Stop {
+    BusDaemon& d;
+    std::thread& t;
+    ~Stop() {
+      d.request_stop();
+      t.join();
+    }
+  } stop{daemon, serve};
+
+  ChannelOptions o;
+  o.node_name = "bench_tx";
+  EmbeddedChannel tx("bench", config.socket_path, o);
+  o.node_name = "bench_rx";
+  EmbeddedChannel rx("bench", config.socket_path, o);
+
+  // Throughput.
+  const Frame f = make_frame(0x100, "12345678");
+  uint64_t received = 0;
+  int64_t t_last = 0;
+  std::thread listener([&] {
+    Frame in;
+    while (received < options.frames) {
+      const ChannelError e = rx.receive(in, 2'000'000'000);
+      if (e != ChannelError::kOk) break;  // timeout: frames were lost (counted below)
+      ++received;
+    }
+    t_last = now_ns();
+  });
+  const int64_t t0 = now_ns();
+  for (uint64_t i = 0; i < options.frames; ++i) {
+    for (;;) {
+      const ChannelError e = tx.send(f);
+      if (e == ChannelError::kOk) break;
+      if (e != ChannelError::kNoBufferSpace) {
+        listener.join();
+        throw std::runtime_error(std::string("bench bus: send failed: ") + to_string(e));
+      }
+      ++r.send_retries;
+      ::sched_yield();
+    }
+    ++r.frames_sent;
+  }
+  listener.join();
+  r.frames_received = received;
+  r.throughput_fps = static_cast<double>(received) * 1e9 / static_cast<double>(t_last - t0);
+
+  // Latency: tx pings, rx answers.
+  std::thread echo([&] {
+    Frame in;
+    for (uint32_t i = 0; i < options.pings; ++i) {
+      if (rx.receive(in, 2'000'000'000) != ChannelError::kOk) return;
+      while (rx.send(in) == ChannelError::kNoBufferSpace) ::sched_yield();
+    }
+  });
+  std::vector<int64_t> one_way;
+  one_way.reserve(options.pings);
+  for (uint32_t i = 0; i < options.pings; ++i) {
+    const int64_t s = now_ns();
+    if (tx.send(f) != ChannelError::kOk) break;
+    Frame in;
+    if (tx.receive(in, 2'000'000'000) != ChannelError::kOk) break;
+    one_way.push_back((now_ns() - s) / 2);
+  }
+  echo.join();
+  if (one_way.size() != options.pings) throw std::runtime_error("bench bus: ping-pong lost a frame");
+  r.latency_p50_ns = percentile(one_way, 0.50);
+  r.latency_p99_ns = percentile(one_way, 0.99);
+  return r;
+}
+
+}  // namespace vcanoid::bus
