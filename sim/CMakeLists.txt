@@ -13,9 +13,10 @@ target_compile_definitions(vcanoid_robot PRIVATE VCANOID_SOURCE_DIR="${VCANOID_S
 install(DIRECTORY models/ DESTINATION share/vcanoid/models FILES_MATCHING PATTERN "*.urdf" PATTERN "*.json")
 
 # The simulated body: URDF -> Simbody, contact, fixed-step integration.
-add_library(vcanoid_plant urdf_model.cc plant.cc)
+add_library(vcanoid_plant urdf_model.cc plant.cc scene.cc)
 target_include_directories(vcanoid_plant PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(vcanoid_plant PUBLIC vcanoid_robot PRIVATE SimTKsimbody SimTKmath SimTKcommon)
+target_link_libraries(vcanoid_plant PUBLIC vcanoid_robot PRIVATE SimTKsimbody SimTKmath SimTKcommon nlohmann_json::nlohmann_json)
+target_compile_definitions(vcanoid_plant PRIVATE VCANOID_SOURCE_DIR="${VCANOID_SOURCE_DIR}")
 # Simbody 3.7's headers do not compile as C++20: ContactGeometry.h's
 # TypeId operator== becomes ambiguous with C++20's rewritten comparisons.
 # The sources that include Simbody are C++17; their headers stay Simbody-free.
@@ -24,6 +25,11 @@ set_target_properties(vcanoid_plant PROPERTIES CXX_STANDARD 17)
 # (a false positive on its strided Vec views; system-header status does not
 # cover middle-end warnings). Off for the file that includes Simbody only.
 set_source_files_properties(plant.cc PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds")
+
+# Pinhole camera (ray cast into OpenCV images): head camera, snapshots.
+add_library(vcanoid_camera camera.cc)
+target_include_directories(vcanoid_camera PUBLIC ${PROJECT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(vcanoid_camera PUBLIC vcanoid_plant ${OpenCV_LIBS})
 
 # The vcanoid-sim loop (library, so tests drive it without the CLI) and its CLI.
 add_library(vcanoid_sim_runner sim_runner.cc control_socket.cc)

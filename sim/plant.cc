@@ -47,8 +47,26 @@ class GroundContact : public Force::Custom::Implementation {
     bool anchored = false;
     Vec2 anchor_G{0, 0};
   };
-  GroundContact(const SimbodyMatterSubsystem& matter, std::vector<Point> points, ContactParams params)
-      : matter_(matter), points_(std::move(points)), params_(params) {}
+  // The top of a static box: a raised floor for points above it.
+  struct Patch {
+    Real x0, x1, y0, y1, top;
+  };
+  GroundContact(const SimbodyMatterSubsystem& matter, std::vector<Point> points, ContactParams params,
+                std::vector<Patch> patches, size_t robot_points)
+      : matter_(matter), points_(std::move(points)), params_(params), patches_(std::move(patches)),
+        robot_points_(robot_points) {}
+
+  // Height of the floor under a point at c_G (a point more than 3 cm below a
+  // patch's top is beside or under it, not on it).
+  Real floor_z(const Vec3& c_G) const {
+    Real h = 0;
+    for (const Patch& p : patches_) {
+      if (c_G[0] >= p.x0 && c_G[0] <= p.x1 && c_G[1] >= p.y0 && c_G[1] <= p.y1 && c_G[2] >= p.top - 0.03) {
+        h = std::max(h, p.top);
+      }
+    }
+    return h;
+  }
 
   struct Eval {
     bool touching = false;
@@ -62,11 +80,12 @@ class GroundContact : public Force::Custom::Implementation {
     Eval e;
     const MobilizedBody& mb = matter_.getMobilizedBody(pt.body);
     const Vec3 c_G = mb.findStationLocationInGround(s, pt.p_B);
-    const Real depth = pt.radius - c_G[2];
+    const Real floor = floor_z(c_G - Vec3(0, 0, pt.radius));
+    const Real depth = pt.radius - (c_G[2] - floor);
     if (depth <= 0) return e;
     // The contact point is the lowest point of the sphere.
     e.station_B = pt.p_B + ~mb.getBodyRotation(s) * Vec3(0, 0, -pt.radius);
-    e.c_G = c_G - Vec3(0, 0, pt.radius);
+    e.c_G = c_G - Vec3(0, 0, pt.radius + floor);
     const Vec3 v_G = mb.findStationVelocityInGround(s, e.station_B);
     const Real approach = -v_G[2];
     const Real fe = elastic(pt, depth);
@@ -96,7 +115,8 @@ class GroundContact : public Force::Custom::Implementation {
   void update_anchors(const State& s) {
     for (Point& pt : points_) {
       const MobilizedBody& mb = matter_.getMobilizedBody(pt.body);
-      const Vec3 c_G = mb.findStationLocationInGround(s, pt.p_B) - Vec3(0, 0, pt.radius);
+      Vec3 c_G = mb.findStationLocationInGround(s, pt.p_B) - Vec3(0, 0, pt.radius);
+      c_G[2] -= floor_z(c_G);
       if (c_G[2] >= 0) {
         pt.anchored = false;
         continue;
@@ -117,7 +137,8 @@ class GroundContact : public Force::Custom::Implementation {
   Real calcPotentialEnergy(const State& s) const override {
     Real e = 0;
     for (const Point& pt : points_) {
-      const Real depth = pt.radius - matter_.getMobilizedBody(pt.body).findStationLocationInGround(s, pt.p_B)[2];
+      const Vec3 c_G = matter_.getMobilizedBody(pt.body).findStationLocationInGround(s, pt.p_B);
+      const Real depth = pt.radius - (c_G[2] - floor_z(c_G - Vec3(0, 0, pt.radius)));
       if (depth > 0) e += elastic_energy(pt, depth);
     }
     return e;
@@ -150,9 +171,11 @@ class GroundContact : public Force::Custom::Implementation {
     }
   }
 
+  // Lowest point of the robot's contact geometry (scene objects excluded).
   Real lowest_z(const State& s) const {
     Real z = std::numeric_limits<Real>::infinity();
-    for (const Point& pt : points_) {
+    for (size_t i = 0; i < robot_points_ && i < points_.size(); ++i) {
+      const Point& pt = points_[i];
       z = std::min(z, matter_.getMobilizedBody(pt.body).findStationLocationInGround(s, pt.p_B)[2] - pt.radius);
     }
     return z;
@@ -162,7 +185,48 @@ class GroundContact : public Force::Custom::Implementation {
   const SimbodyMatterSubsystem& matter_;
   std::vector<Point> points_;
   ContactParams params_;
+  std::vector<Patch> patches_;
+  size_t robot_points_;
 };
+
+// Mass properties of a uniform solid about its centre.
+Inertia solid_inertia(const SceneObject& o) {
+  const Real m = o.mass_kg;
+  switch (o.kind) {
+    case CollisionShape::Kind::kBox: {
+      const Real x = o.size[0], y = o.size[1], z = o.size[2];
+      return Inertia(m / 12 * (y * y + z * z), m / 12 * (x * x + z * z), m / 12 * (x * x + y * y));
+    }
+    case CollisionShape::Kind::kSphere: return Inertia(0.4 * m * o.size[0] * o.size[0]);
+    case CollisionShape::Kind::kCylinder: {
+      const Real r = o.size[0], h = o.size[1];
+      const Real t = m * (3 * r * r + h * h) / 12;
+      return Inertia(t, t, 0.5 * m * r * r);
+    }
+  }
+  return Inertia(0);
+}
+
+// Contact points of an object's shape in its own frame.
+std::vector<ContactPoint> object_points(const SceneObject& o) {
+  std::vector<ContactPoint> pts;
+  switch (o.kind) {
+    case CollisionShape::Kind::kBox:
+      for (int sx : {-1, 1})
+        for (int sy : {-1, 1})
+          for (int sz : {-1, 1}) pts.push_back({{sx * o.size[0] / 2, sy * o.size[1] / 2, sz * o.size[2] / 2}, 0.0});
+      break;
+    case CollisionShape::Kind::kSphere: pts.push_back({{0, 0, 0}, o.size[0]}); break;
+    case CollisionShape::Kind::kCylinder:
+      for (double z : {-o.size[1] / 2, o.size[1] / 2})
+        for (int k = 0; k < 8; ++k) {
+          const double a = k * M_PI / 4;
+          pts.push_back({{o.size[0] * std::cos(a), o.size[0] * std::sin(a), z}, 0.0});
+        }
+      break;
+  }
+  return pts;
+}
 
 Inertia inertia_about_origin(const UrdfLink& l, std::vector<std::string>& warnings) {
   const auto& I = l.inertia_com_L;
@@ -190,6 +254,7 @@ struct Plant::Impl {
   GeneralForceSubsystem forces{system};
   Force::DiscreteForces discrete{forces, matter};
   std::vector<MobilizedBody> bodies;  // per UrdfModel link
+  std::vector<MobilizedBody> objects;  // per movable scene object (invalid for static ones)
   std::vector<MobilizedBody> joints;  // per plant joint
   std::vector<std::string> joint_names;
   std::vector<double> torque_Nm;
@@ -319,6 +384,34 @@ void Plant::build(const std::vector<std::string>& joint_names, const std::map<st
       }
     }
 
+    const size_t robot_points = points.size();
+    std::vector<GroundContact::Patch> patches;
+    for (const SceneObject& o : options_.scene) {
+      if (o.mass_kg <= 0) {
+        im.objects.emplace_back();
+        patches.push_back({o.xyz[0] - o.size[0] / 2, o.xyz[0] + o.size[0] / 2, o.xyz[1] - o.size[1] / 2,
+                           o.xyz[1] + o.size[1] / 2, o.xyz[2] + o.size[2] / 2});
+        continue;
+      }
+      Body::Rigid body(MassProperties(o.mass_kg, Vec3(0), solid_inertia(o)));
+      MobilizedBody::Free mb(im.matter.Ground(), Transform(), body, Transform());
+      im.objects.push_back(mb);
+      const auto pts = object_points(o);
+      const Real m_pt = o.mass_kg / static_cast<Real>(pts.size());
+      const Real dt = options_.step_s;
+      for (const ContactPoint& c : pts) {
+        GroundContact::Point pt;
+        pt.body = mb.getMobilizedBodyIndex();
+        pt.p_B = to_simtk(c.p_L);
+        pt.radius = c.radius_m;
+        pt.kt_N_m = std::min(options_.contact.tangential_stiffness_N_m, 0.35 * m_pt / (dt * dt));
+        pt.ct_N_s_m = std::min(options_.contact.tangential_damping_N_s_m, 0.35 * m_pt / dt);
+        pt.kn_max_N_m = 0.35 * m_pt / (dt * dt);
+        pt.cn_max_N_s_m = 0.35 * m_pt / dt;
+        points.push_back(pt);
+      }
+    }
+
     for (const auto& name : joint_names) {
       int li = model_.find_joint(name);
       if (li < 0) throw std::runtime_error(model_.path + ": joint \"" + name + "\" is not in the URDF");
@@ -331,7 +424,7 @@ void Plant::build(const std::vector<std::string>& joint_names, const std::map<st
     }
     im.torque_Nm.assign(im.joints.size(), 0.0);
 
-    auto* contact = new GroundContact(im.matter, points, options_.contact);
+    auto* contact = new GroundContact(im.matter, points, options_.contact, patches, robot_points);
     im.contact = contact;
     if (options_.ground_contact) {
       Force::Custom(im.forces, contact);  // takes ownership
@@ -365,6 +458,13 @@ void Plant::build(const std::vector<std::string>& joint_names, const std::map<st
       continue;
     }
     if (!weld_root && std::isfinite(z_min)) im.bodies[0].setQToFitTranslation(s, Vec3(0, 0, -z_min));
+    for (size_t i = 0; i < options_.scene.size(); ++i) {
+      const SceneObject& o = options_.scene[i];
+      if (o.mass_kg <= 0) continue;
+      Rotation R;
+      R.setRotationFromAngleAboutZ(o.yaw_rad);
+      im.objects[i].setQToFitTransform(s, Transform(R, to_simtk(o.xyz)));
+    }
     im.system.realize(s, Stage::Acceleration);
     im.integ = std::make_unique<SemiExplicitEulerIntegrator>(im.system, options_.step_s);
     // Land every step exactly on a step boundary; never hand out an
@@ -491,6 +591,64 @@ std::array<double, 3> Plant::center_of_mass_m() const {
 double Plant::lowest_contact_z_m() const {
   if (!impl_->contact) return std::numeric_limits<double>::infinity();
   return impl_->contact->lowest_z(impl_->state());
+}
+
+std::vector<RenderShape> Plant::render_shapes() const {
+  const State& s = impl_->state();
+  std::vector<RenderShape> out;
+  auto to_mat = [](const Rotation& R) {
+    Mat3d m{};
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) m[a][b] = R[a][b];
+    return m;
+  };
+  for (size_t i = 0; i < model_.links.size(); ++i) {
+    const Transform& X_GB = impl_->bodies[i].getBodyTransform(s);
+    for (const CollisionShape& c : model_.links[i].shapes) {
+      Rotation R_LS;
+      Mat33 M;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) M[a][b] = c.R_LS[a][b];
+      R_LS = Rotation(M, true);
+      const Transform X_GS = X_GB * Transform(R_LS, to_simtk(c.p_LS));
+      RenderShape r;
+      r.kind = c.kind;
+      r.R_GS = to_mat(X_GS.R());
+      r.p_GS = {X_GS.p()[0], X_GS.p()[1], X_GS.p()[2]};
+      r.size = c.size;
+      r.rgb = {170, 170, 178};
+      r.owner = model_.links[i].name;
+      out.push_back(r);
+    }
+  }
+  for (size_t i = 0; i < options_.scene.size(); ++i) {
+    const SceneObject& o = options_.scene[i];
+    RenderShape r;
+    r.kind = o.kind;
+    r.size = o.size;
+    r.rgb = o.rgb;
+    r.owner = o.name;
+    if (o.mass_kg <= 0) {
+      r.p_GS = o.xyz;
+    } else {
+      const Transform& X = impl_->objects[i].getBodyTransform(s);
+      r.R_GS = to_mat(X.R());
+      r.p_GS = {X.p()[0], X.p()[1], X.p()[2]};
+    }
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::array<double, 3> Plant::object_position_m(std::string_view name) const {
+  for (size_t i = 0; i < options_.scene.size(); ++i) {
+    const SceneObject& o = options_.scene[i];
+    if (o.name != name) continue;
+    if (o.mass_kg <= 0) return o.xyz;
+    const Vec3 p = impl_->objects[i].getBodyOriginLocation(impl_->state());
+    return {p[0], p[1], p[2]};
+  }
+  throw std::runtime_error("unknown scene object \"" + std::string(name) + "\"");
 }
 
 Plant::ContactForces Plant::contact_forces() const {

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "sim/robot/robot_description.h"
+#include "sim/scene.h"
 #include "sim/urdf_model.h"
 
 namespace vcanoid::sim {
@@ -45,6 +46,9 @@ struct PlantOptions {
   // Extra height of the root above ground contact in fixed-base mode.
   double fixed_base_clearance_m = 0.10;
   ContactParams contact;
+  // Scene objects (sim/scene.h): movable ones become free bodies with
+  // ground contact; static boxes raise the floor under their top.
+  std::vector<SceneObject> scene;
 };
 
 class Plant {
@@ -106,6 +110,11 @@ class Plant {
   // Throws for an unknown link.
   std::array<double, 3> link_position_m(std::string_view link) const;
   std::array<double, 4> link_orientation_wxyz(std::string_view link) const;
+
+  // Every collision shape of the robot and the scene, placed now.
+  std::vector<RenderShape> render_shapes() const;
+  // Centre of a scene object now. Throws for an unknown object.
+  std::array<double, 3> object_position_m(std::string_view name) const;
 
   const UrdfModel& model() const { return model_; }
   const std::vector<std::string>& warnings() const { return model_.warnings; }

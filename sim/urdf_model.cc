@@ -67,16 +67,19 @@ void add_contacts(UrdfLink& link, const urdf::Link& ul, std::vector<std::string>
       case urdf::Geometry::BOX: {
         auto b = std::dynamic_pointer_cast<urdf::Box>(col->geometry);
         add_box(link.contacts, R, c, {b->dim.x / 2, b->dim.y / 2, b->dim.z / 2});
+        link.shapes.push_back({CollisionShape::Kind::kBox, R, c, {b->dim.x, b->dim.y, b->dim.z}, false});
         break;
       }
       case urdf::Geometry::SPHERE: {
         auto s = std::dynamic_pointer_cast<urdf::Sphere>(col->geometry);
         link.contacts.push_back({c, s->radius});
+        link.shapes.push_back({CollisionShape::Kind::kSphere, R, c, {s->radius, 0, 0}, false});
         break;
       }
       case urdf::Geometry::CYLINDER: {
         // The two rims, four points each, along the cylinder's z axis.
         auto cy = std::dynamic_pointer_cast<urdf::Cylinder>(col->geometry);
+        link.shapes.push_back({CollisionShape::Kind::kCylinder, R, c, {cy->radius, cy->length, 0}, false});
         for (double z : {-cy->length / 2, cy->length / 2}) {
           for (int k = 0; k < 4; ++k) {
             double a = k * M_PI / 2;
@@ -113,6 +116,8 @@ void add_contacts(UrdfLink& link, const urdf::Link& ul, std::vector<std::string>
   };
   Vec3d h{half(0, 1, 2), half(1, 2, 0), half(2, 0, 1)};
   add_box(link.contacts, Mat3d{{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}, link.com_L, h);
+  link.shapes.push_back(
+      {CollisionShape::Kind::kBox, Mat3d{{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}, link.com_L, {2 * h[0], 2 * h[1], 2 * h[2]}, true});
   warnings.push_back("link \"" + link.name + "\": collision mesh \"" + mesh +
                      "\" is not loaded; ground contact uses its inertia-equivalent box " + fmt_m(2 * h[0]) + " x " +
                      fmt_m(2 * h[1]) + " x " + fmt_m(2 * h[2]) + " m");

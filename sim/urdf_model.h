@@ -40,6 +40,16 @@ struct ContactPoint {
   double radius_m = 0.0;
 };
 
+// A collision primitive of a link (also what the camera draws).
+struct CollisionShape {
+  enum class Kind { kBox, kSphere, kCylinder };
+  Kind kind = Kind::kBox;
+  Mat3d R_LS{{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};  // shape frame in the link frame
+  Vec3d p_LS{0, 0, 0};
+  Vec3d size{0, 0, 0};  // box: full x y z; sphere: radius; cylinder: radius, length (along z)
+  bool fallback = false;  // the inertia box that stands in for a mesh
+};
+
 struct UrdfLink {
   std::string name;
   int parent = -1;         // index into UrdfModel::links, -1 for the root
@@ -55,6 +65,7 @@ struct UrdfLink {
   Vec3d com_L{0, 0, 0};
   Mat3d inertia_com_L{};
   std::vector<ContactPoint> contacts;
+  std::vector<CollisionShape> shapes;
 };
 
 struct UrdfModel {

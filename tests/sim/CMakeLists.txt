@@ -23,3 +23,5 @@ add_dependencies(sim_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcan
 set_tests_properties(sim_hil_test PROPERTIES TIMEOUT 900)
 
 vcanoid_add_fuzzer(urdf_loader_fuzz SOURCES urdf_loader_fuzz.cc LIBS vcanoid_plant)
+
+vcanoid_add_test(camera_test SOURCES camera_test.cc LIBS vcanoid_camera LABELS integration)
