@@ -137,6 +137,20 @@ PinholeCamera PinholeCamera::at(const std::array<double, 3>& p_G, const std::arr
   return c;
 }
 
+PinholeCamera PinholeCamera::look_at(const Vec3d& eye, const Vec3d& target, int width, int height, double hfov_rad) {
+  PinholeCamera c;
+  c.width = width;
+  c.height = height;
+  c.hfov_rad = hfov_rad;
+  c.p_GC = eye;
+  const V x = unit(v(target) - v(eye));
+  V y = unit({-x.y, x.x, 0});  // z_up x x
+  if (std::abs(x.z) > 0.999) y = {0, 1, 0};
+  const V z{x.y * y.z - x.z * y.y, x.z * y.x - x.x * y.z, x.x * y.y - x.y * y.x};
+  c.R_GC = Mat3d{{{x.x, y.x, z.x}, {x.y, y.y, z.y}, {x.z, y.z, z.z}}};
+  return c;
+}
+
 CameraImage render(const PinholeCamera& cam, const std::vector<RenderShape>& shapes) {
   if (cam.width <= 0 || cam.height <= 0) throw std::runtime_error("camera: image size must be > 0");
   CameraImage img;

@@ -27,6 +27,9 @@ struct PinholeCamera {
   // Camera at a pose given as position and quaternion (w, x, y, z).
   static PinholeCamera at(const std::array<double, 3>& p_G, const std::array<double, 4>& q_wxyz, int width = 320,
                           int height = 240, double hfov_rad = 1.2217);
+  // Camera at `eye` looking at `target`, z up (a third-person view).
+  static PinholeCamera look_at(const Vec3d& eye, const Vec3d& target, int width = 640, int height = 480,
+                               double hfov_rad = 1.0);
 };
 
 struct CameraImage {

@@ -111,3 +111,18 @@ TEST(Camera, HeadCameraSeesTheRedCupOfTheDefaultScene) {
 
 }  // namespace
 }  // namespace vcanoid::sim
+
+namespace vcanoid::sim {
+namespace {
+
+TEST(Camera, LookAtPutsTheTargetInTheMiddle) {
+  const auto cam = PinholeCamera::look_at({3, -3, 2}, {0, 0, 0.5}, 320, 240);
+  const auto img = render(cam, {sphere({0, 0, 0.5}, 0.2, {250, 0, 0})});
+  EXPECT_GT(img.bgr.at<cv::Vec3b>(120, 160)[2], 100);
+  const double dist = std::sqrt(9 + 9 + 1.5 * 1.5);
+  EXPECT_NEAR(img.depth_m.at<float>(120, 160), dist - 0.2, 0.01);
+  EXPECT_GT(img.depth_m.at<float>(239, 160), 0.0f) << "floor below";
+}
+
+}  // namespace
+}  // namespace vcanoid::sim
