@@ -13,3 +13,4 @@ file(GLOB VCANOID_CLI_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli
 add_executable(vcanoid cli/main.cc cli/registry.cc ${VCANOID_CLI_COMMANDS})
 target_link_libraries(vcanoid PRIVATE vcanoid_tools CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_link_libraries(vcanoid PRIVATE vcanoid_dbc_load)
+target_link_libraries(vcanoid_tools PUBLIC vcanoid_trace)

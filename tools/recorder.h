@@ -1,17 +1,36 @@
-// Records one or more buses into one candump log, in virtual time when it
-// runs in lockstep (as a clock observer), else in the backend's time.
+// Records one or more buses into one trace file (any bus/trace format, chosen
+// by the extension), each bus's name kept as the interface name. In lockstep
+// (as a clock observer) it records in virtual time; free-running, in the
+// backend's time.
+//
+// It never loses frames silently: free-running, a receive thread moves frames
+// into a bounded buffer of `buffer_frames`; when the writer falls behind, the
+// frames that do not fit are counted per bus and written into the file as a
+// drop marker before the next frame of that bus. The file is flushed at least
+// every `flush_ms` and on SIGINT/SIGTERM, clock end or `record stop`, so a
+// SIGKILL leaves a file that reads back up to its last flush.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <map>
 #include <string>
 
 namespace vcanoid::tools {
 
 struct RecordOptions {
-  std::map<std::string, std::string> buses;  // interface name in the log -> channel spec
+  std::map<std::string, std::string> buses;  // interface name in the file -> channel spec
   std::string out_path;
   std::string clock_path;  // "" = free-running: record until SIGINT/SIGTERM
   std::string name = "recorder";
+  size_t buffer_frames = 65536;
+  int flush_ms = 100;
+  bool progress = false;  // frames, rate and drops on stderr, every 0.5 s
+};
+
+struct RecordStats {
+  uint64_t frames = 0;
+  uint64_t dropped = 0;
 };
 
 // Returns 0 when recording ended normally (clock ended, or a signal), 1 on errors.

@@ -189,6 +189,25 @@ std::unique_ptr<Writer> open_writer(const std::string& path, std::optional<Forma
   throw std::runtime_error(path + ": unknown format");
 }
 
+ConvertResult convert(const std::string& in, const std::string& out, std::optional<Format> in_format,
+                      std::optional<Format> out_format) {
+  auto r = open_reader(in, in_format);
+  WriterOptions o;
+  o.flush_every_records = 1U << 20;
+  o.buffer_bytes = 1U << 20;
+  auto w = open_writer(out, out_format, o);
+  ConvertResult res;
+  Record rec;
+  while (r->next(rec)) {
+    w->write(rec);
+    ++res.records;
+  }
+  w->close();
+  res.truncated_bytes = r->truncated_bytes();
+  res.losses = w->losses();
+  return res;
+}
+
 namespace detail {
 namespace {
 

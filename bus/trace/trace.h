@@ -175,6 +175,16 @@ class Writer {
 std::unique_ptr<Writer> open_writer(const std::string& path, std::optional<Format> format = {},
                                     WriterOptions options = {});
 
+// Copies every record of `in` into `out`; the result names what `out` could
+// not keep. Throws TraceError/std::runtime_error naming the file.
+struct ConvertResult {
+  uint64_t records = 0;
+  size_t truncated_bytes = 0;
+  std::set<std::string> losses;
+};
+ConvertResult convert(const std::string& in, const std::string& out, std::optional<Format> in_format = {},
+                      std::optional<Format> out_format = {});
+
 // Shared by the formats: interface <-> 1-based channel number ("can3" <-> 4).
 std::optional<uint16_t> channel_of_canonical_name(std::string_view iface);
 std::string canonical_name_of_channel(unsigned channel);

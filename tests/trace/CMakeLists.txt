@@ -1,3 +1,13 @@
 # CAN trace library tests (bus/trace)
 vcanoid_add_test(trace_test SOURCES trace_test.cc LIBS vcanoid_trace LABELS unit)
 target_include_directories(trace_test PRIVATE ${VCANOID_SOURCE_DIR})
+vcanoid_add_test(trace_interop_test SOURCES trace_interop_test.cc LIBS vcanoid_trace LABELS integration)
+target_include_directories(trace_interop_test PRIVATE ${VCANOID_SOURCE_DIR})
+# One fuzz target per reader (Format numbers in bus/trace/trace.h).
+set(trace_fuzz_formats candump asc blf pcap pcapng csv)
+foreach(fmt IN LISTS trace_fuzz_formats)
+  list(FIND trace_fuzz_formats ${fmt} fmt_number)
+  vcanoid_add_fuzzer(trace_${fmt}_fuzz SOURCES trace_reader_fuzz.cc LIBS vcanoid_trace)
+  target_include_directories(trace_${fmt}_fuzz PRIVATE ${VCANOID_SOURCE_DIR})
+  target_compile_definitions(trace_${fmt}_fuzz PRIVATE TRACE_FUZZ_FORMAT=${fmt_number})
+endforeach()
