@@ -33,9 +33,13 @@ target_link_libraries(vcanoid_bus_daemon PUBLIC vcanoid_embedded_protocol vcanoi
 add_library(vcanoid_bus_control STATIC bus_control.cc)
 target_link_libraries(vcanoid_bus_control PUBLIC vcanoid_embedded_protocol)
 
+# socketcand endpoint (vcanoid bus socketcand).
+add_library(vcanoid_socketcand_server STATIC socketcand.cc)
+target_link_libraries(vcanoid_socketcand_server PUBLIC vcanoid_channel)
+
 # vcanoid bench bus.
 add_library(vcanoid_bus_bench STATIC bus_bench.cc)
-target_link_libraries(vcanoid_bus_bench PUBLIC vcanoid_bus_daemon vcanoid_embedded_channel Threads::Threads)
+target_link_libraries(vcanoid_bus_bench PUBLIC vcanoid_bus_daemon vcanoid_channel Threads::Threads)
 
 add_executable(vcanoid-bus bus_main.cc)
 target_link_libraries(vcanoid-bus PRIVATE vcanoid_bus_daemon CLI11::CLI11)

@@ -24,3 +24,5 @@ vcanoid_add_test(fault_confinement_test SOURCES fault_confinement_test.cc
 vcanoid_add_test(bus_faults_test SOURCES bus_faults_test.cc
   LIBS vcanoid_channel vcanoid_bus_daemon vcanoid_bus_control vcanoid_clock nlohmann_json::nlohmann_json
   Threads::Threads LABELS integration)
+vcanoid_add_test(socketcand_test SOURCES socketcand_test.cc
+  LIBS vcanoid_socketcand_server vcanoid_bus_daemon Threads::Threads LABELS integration)
