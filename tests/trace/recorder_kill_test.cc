@@ -1,0 +1,124 @@
+// Recording loses nothing silently: a recorder SIGKILLed during a 100%-load
+// recording leaves a file that reads back whole up to its last flush, and the
+// frames it lost are counted (drop markers in the file + the unflushed tail),
+// in each format that can hold drop markers.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <thread>
+
+#include "bus/channel.h"
+#include "bus/embedded_bus.h"
+#include "bus/trace/trace.h"
+#include "tools/recorder.h"
+
+namespace vcanoid {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+pid_t spawn(const std::function<void()>& body) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    try {
+      body();
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "child: %s\n", e.what());
+      ::_exit(1);
+    }
+    ::_exit(0);
+  }
+  return pid;
+}
+
+class RecorderKill : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(RecorderKill, FileReadsBackUpToTheLastFlushAndLossesAreCounted) {
+  const std::string tag = std::to_string(::getpid()) + "_" + GetParam();
+  const std::string sock = "/tmp/vcanoid-reckill-" + tag + ".sock";
+  const std::string out = "/tmp/vcanoid-reckill-" + tag + "." + GetParam();
+  const pid_t daemon = spawn([&] {
+    bus::BusDaemonConfig c;
+    c.socket_path = sock;
+    c.log = false;
+    bus::BusDaemon d(c);
+    d.run();
+  });
+  ASSERT_GT(daemon, 0);
+  for (int i = 0; i < 200 && ::access(sock.c_str(), F_OK) != 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_EQ(::access(sock.c_str(), F_OK), 0) << "bus daemon did not start";
+  const pid_t recorder = spawn([&] {
+    tools::RecordOptions o;
+    o.buses["leg_l"] = "embedded:kill@" + sock;
+    o.out_path = out;
+    o.buffer_frames = 256;  // small, so the writer can fall behind and drop
+    o.flush_ms = 20;
+    tools::run_record(o);
+  });
+  ASSERT_GT(recorder, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the recorder joins the bus
+  bus::ChannelOptions co;
+  co.node_name = "blaster";
+  auto tx = bus::open_channel("embedded:kill@" + sock, co);
+  uint32_t sent = 0;
+  const auto until = Clock::now() + std::chrono::milliseconds(1500);
+  while (Clock::now() < until) {
+    bus::Frame f = bus::make_frame(0x100, std::string(8, '\0'));
+    std::memcpy(f.data, &sent, sizeof(sent));
+    const bus::ChannelError e = tx->send(f);
+    if (e == bus::ChannelError::kOk) {
+      ++sent;
+    } else {
+      ASSERT_EQ(e, bus::ChannelError::kNoBufferSpace);  // the bus is full: 100% load
+      std::this_thread::yield();
+    }
+  }
+  ASSERT_EQ(::kill(recorder, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(recorder, &status, 0), recorder);
+  EXPECT_TRUE(WIFSIGNALED(status));
+  tx.reset();
+  ::kill(daemon, SIGTERM);
+  ::waitpid(daemon, &status, 0);
+
+  bus::trace::ReadResult got;
+  ASSERT_NO_THROW(got = bus::trace::read_all(out)) << "the killed recorder's file must read back";
+  uint64_t frames = 0, dropped = 0;
+  int64_t last_seq = -1;
+  for (const auto& r : got.records) {
+    if (r.is_drop()) {
+      dropped += r.dropped;
+      continue;
+    }
+    ASSERT_EQ(r.iface, "leg_l");
+    uint32_t seq = 0;
+    std::memcpy(&seq, r.frame.data, sizeof(seq));
+    ASSERT_GT(static_cast<int64_t>(seq), last_seq) << "frames out of order or repeated";
+    ASSERT_LE(static_cast<int64_t>(seq) - last_seq - 1, static_cast<int64_t>(dropped) + 0) << "a gap no drop marker accounts for";
+    last_seq = seq;
+    ++frames;
+  }
+  // Frames after the last flush are lost with the process: at most what
+  // arrives in a few flush periods, never a silent gap inside the file.
+  const uint64_t unflushed = sent - frames - dropped;
+  std::printf("%s: sent %u, in file %llu, drops counted in the file %llu, lost in the unflushed tail %llu, "
+              "truncated bytes %zu\n",
+              GetParam(), sent, static_cast<unsigned long long>(frames), static_cast<unsigned long long>(dropped),
+              static_cast<unsigned long long>(unflushed), got.truncated_bytes);
+  RecordProperty("lost_frames", static_cast<int>(unflushed + dropped));
+  EXPECT_GT(frames, sent / 2) << "most frames should be in the file";
+  EXPECT_LE(frames + dropped, sent);
+  ::unlink(out.c_str());
+}
+
+INSTANTIATE_TEST_SUITE_P(Formats, RecorderKill, ::testing::Values("log", "asc", "pcapng"),
+                         [](const auto& info) { return std::string(info.param); });
+
+}  // namespace
+}  // namespace vcanoid
