@@ -294,6 +294,15 @@ class Emitter {
       decode_def(defs, m, inl);
       if (m.e2e) e2e_def(defs, m, inl);
     }
+    // Every message type in DBC order, for code (and tests) that must cover
+    // all of them without naming each.
+    h << "template <typename T>\nstruct MessageTag {\n  using type = T;\n};\n"
+      << "inline constexpr size_t kMessageCount = " << messages_.size() << ";\n"
+      << "// f(MessageTag<M>{}) for every message M, in DBC order.\n"
+      << "template <typename F>\nconstexpr void for_each_message(F&& f) {\n";
+    for (const auto& m : messages_) h << "  f(MessageTag<" << m.name << ">{});\n";
+    if (messages_.empty()) h << "  (void)f;\n";
+    h << "}\n\n";
     const std::string helpers =
         "namespace detail {\n"
         "// Round half away from zero without libm.\n" +
@@ -332,7 +341,7 @@ class Emitter {
 
  private:
   void build() {
-    std::set<std::string> used = {"CodecStatus", "E2EReceiver", "E2EStatus", "detail"};
+    std::set<std::string> used = {"CodecStatus", "E2EReceiver", "E2EStatus", "detail", "MessageTag"};
     for (const auto& msg : db_.messages) {
       MessageDef m;
       m.msg = &msg;
