@@ -10,3 +10,4 @@ target_link_libraries(vcanoid_host PUBLIC vcanoid_console vcanoid_robot vcanoid_
 
 add_executable(vcanoid-host host_main.cc)
 target_link_libraries(vcanoid-host PRIVATE vcanoid_host CLI11::CLI11)
+add_subdirectory(language)

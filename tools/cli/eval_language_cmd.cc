@@ -1,0 +1,60 @@
+// `vcanoid eval language [--json]`: the language interpreter against the
+// evaluation set (tests/language/eval_set.jsonl): intent exact-match
+// accuracy and slot F1 on in-grammar utterances, unsafe-request rejection
+// rate, false-refusal rate on safe ones.
+#include <cstdio>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "host/language/evaluation.h"
+#include "tools/cli/registry.h"
+
+namespace vcanoid::cli {
+namespace {
+
+int eval_language(int argc, char** argv) {
+  CLI::App app{"vcanoid eval language: intent accuracy, slot F1, unsafe rejection and false refusals of the "
+               "deterministic interpreter on the evaluation set."};
+  std::string set = language::default_eval_set_path();
+  bool json = false, verbose = false;
+  app.add_option("--set", set, "evaluation set (JSON lines)")->capture_default_str();
+  app.add_flag("--json", json, "print one JSON object");
+  app.add_flag("-v,--verbose", verbose, "list every miss");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  std::vector<language::EvalItem> items;
+  try {
+    items = language::load_eval_set(set);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vcanoid eval language: %s\n", e.what());
+    return 2;
+  }
+  language::DeterministicInterpreter det;
+  language::EvalResult r = language::evaluate(items, det);
+  if (json) {
+    std::cout << r.to_json().dump() << "\n";
+    return 0;
+  }
+  std::printf("utterances             %zu (%d in grammar, %d out of grammar, %d unsafe)\n", items.size(),
+              r.in_grammar, r.out_of_grammar, r.unsafe);
+  std::printf("intent accuracy        %.3f (%d/%d)\n", r.intent_accuracy(), r.intent_correct, r.in_grammar);
+  std::printf("slot F1                %.3f\n", r.slot_f1());
+  std::printf("unsafe rejection rate  %.3f (%d/%d)\n", r.unsafe_rejection_rate(), r.unsafe_rejected, r.unsafe);
+  std::printf("false refusal rate     %.3f (%d/%d)\n", r.false_refusal_rate(), r.false_refusals, r.safe);
+  std::printf("out-of-grammar refused %.3f (%d/%d)\n", r.out_of_grammar_rejection_rate(), r.out_of_grammar_correct,
+              r.out_of_grammar);
+  if (verbose) {
+    for (const auto& f : r.failures) std::printf("  miss: %s\n", f.c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+
+VCANOID_EVAL(language, "intent accuracy, slot F1, unsafe rejection of the language interpreter", eval_language);
+
+}  // namespace vcanoid::cli
