@@ -1,0 +1,113 @@
+// `vcanoid sim`: the simulated body from the outside.
+//   vcanoid sim check URDF           what the simulator makes of a URDF
+//   vcanoid sim push BODY FX FY FZ DURATION   push a running robot
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include <CLI/CLI.hpp>
+
+#include "sim/control_socket.h"
+#include "sim/plant.h"
+#include "sim/urdf_model.h"
+#include "tools/cli/registry.h"
+
+namespace vcanoid::cli {
+namespace {
+
+int sim_check(const std::string& path, bool json_out) {
+  sim::Plant p(path);  // floating base, zero pose, lowest point on the ground
+  const sim::UrdfModel& m = p.model();
+  double top_z = 0;
+  for (const auto& l : m.links) top_z = std::max(top_z, p.link_position_m(l.name)[2]);
+  const size_t dof = p.joint_count() + (m.root_fixed ? 0 : 6);
+  if (json_out) {
+    nlohmann::json j;
+    j["model"] = m.name;
+    j["file"] = path;
+    j["links"] = m.links.size();
+    nlohmann::json joints = nlohmann::json::array();
+    for (const auto& l : m.links) {
+      if (l.parent < 0) continue;
+      joints.push_back({{"name", l.joint_name}, {"type", sim::to_string(l.joint_type)}, {"child", l.name}});
+    }
+    j["joints"] = joints;
+    j["dof"] = dof;
+    j["actuated_joints"] = p.joint_count();
+    j["floating_base"] = !m.root_fixed;
+    j["mass_kg"] = p.total_mass_kg();
+    j["root_height_m"] = p.base_position_m()[2];
+    j["standing_height_m"] = top_z;
+    j["fallbacks"] = p.warnings();
+    std::cout << j.dump() << "\n";
+    return 0;
+  }
+  std::printf("%s: model \"%s\"\n", path.c_str(), m.name.c_str());
+  std::printf("  links: %zu (root \"%s\")\n", m.links.size(), m.links[0].name.c_str());
+  size_t n_joints = m.links.size() - 1;
+  std::printf("  joints: %zu\n", n_joints);
+  for (const auto& l : m.links) {
+    if (l.parent < 0) continue;
+    std::printf("    %-32s %-10s -> %s\n", l.joint_name.c_str(), sim::to_string(l.joint_type), l.name.c_str());
+  }
+  std::printf("  DoF: %zu (%zu actuated%s)\n", dof, p.joint_count(), m.root_fixed ? ", root welded" : " + 6 floating base");
+  std::printf("  total mass: %.3f kg\n", p.total_mass_kg());
+  std::printf("  standing height: %.3f m (highest link origin at zero pose, lowest contact on the floor); root at %.3f m\n",
+              top_z, p.base_position_m()[2]);
+  std::printf("  fallbacks: %zu\n", p.warnings().size());
+  for (const auto& w : p.warnings()) std::printf("    %s\n", w.c_str());
+  return 0;
+}
+
+int cmd_sim(int argc, char** argv) {
+  CLI::App app{"vcanoid sim: inspect a URDF as the simulator sees it, or act on a running sim"};
+  app.require_subcommand(1);
+  std::string urdf;
+  bool json_out = false;
+  auto* check = app.add_subcommand("check", "load a URDF; report links, joints, DoF, mass, standing height, fallbacks");
+  check->add_option("URDF", urdf, "the URDF file")->required();
+  check->add_flag("--json", json_out, "one JSON object instead of text");
+  std::string body, run_dir;
+  double fx = 0, fy = 0, fz = 0, dur = 0;
+  auto* push = app.add_subcommand("push", "push BODY of the running robot with (FX,FY,FZ) N for DURATION virtual s");
+  push->add_option("BODY", body, "link name, e.g. pelvis")->required();
+  push->add_option("FX", fx, "N, ground frame")->required();
+  push->add_option("FY", fy, "N")->required();
+  push->add_option("FZ", fz, "N")->required();
+  push->add_option("DURATION", dur, "virtual seconds")->required()->check(CLI::PositiveNumber);
+  push->add_option("--run-dir", run_dir, "the run's folder (default $VCANOID_RUN_DIR); uses RUN_DIR/sim.sock");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  try {
+    if (*check) return sim_check(urdf, json_out);
+    if (run_dir.empty()) {
+      if (const char* rd = std::getenv("VCANOID_RUN_DIR"); rd && *rd) run_dir = rd;
+    }
+    if (run_dir.empty()) {
+      std::cerr << "vcanoid sim push: no run dir: pass --run-dir or set VCANOID_RUN_DIR\n";
+      return 2;
+    }
+    char line[512];
+    std::snprintf(line, sizeof(line), "push %s %.17g %.17g %.17g %.17g", body.c_str(), fx, fy, fz, dur);
+    const std::string reply = sim::control_request(run_dir + "/sim.sock", line);
+    if (reply.rfind("ok", 0) == 0) {
+      std::cout << "pushed " << body << " at t = " << reply.substr(3) << " s\n";
+      return 0;
+    }
+    std::cerr << "vcanoid sim push: " << reply << "\n";
+    return reply.find("unknown body") != std::string::npos ? 2 : 1;
+  } catch (const std::exception& e) {
+    std::cerr << "vcanoid sim: " << e.what() << "\n";
+    return *check ? 2 : 1;
+  }
+}
+
+}  // namespace
+
+VCANOID_COMMAND(sim, "the simulated body: check a URDF, push a running robot", cmd_sim);
+
+}  // namespace vcanoid::cli
