@@ -16,6 +16,7 @@
 #ifdef VCANOID_HAVE_TESTGEN
 #include "testgen/esr.h"
 #include "testgen/fca_giorgio.h"
+#include "tests/dbc/round_trip.h"
 #endif
 
 namespace vcanoid::dbc {
@@ -168,6 +169,26 @@ TEST(DbcGenShared, FcaMultiplexedSignalsFollowTheMultiplexor) {
   EXPECT_EQ(back.unknown_m0_1, 0);  // inactive multiplexed fields read 0
   // The id without the extended flag was taken as extended by the parser.
   static_assert(g::CamUnknown6::kExtended && g::CamUnknown6::kId == 506855454U);
+}
+
+// Every message the generator made from the shared files round-trips
+// seeded random in-range values (for_each_message picks them all up).
+TEST(DbcGenShared, EveryEsrAndFcaMessageRoundTrips) {
+  const std::string dir = std::string(VCANOID_SHARED_DIR) + "/testdata/dbc/";
+  std::mt19937_64 rng(0xD8C6E17);
+  size_t covered = 0;
+  const Database esr = load(dir + "ESR.dbc");
+  testgen::esr::for_each_message([&](auto tag) {
+    testing::generated_round_trip<typename decltype(tag)::type>(esr, rng, 200);
+    ++covered;
+  });
+  EXPECT_EQ(covered, esr.messages.size());
+  const Database fca = load(dir + "fca_giorgio.dbc");
+  testgen::fca_giorgio::for_each_message([&](auto tag) {
+    testing::generated_round_trip<typename decltype(tag)::type>(fca, rng, 200);
+    ++covered;
+  });
+  EXPECT_EQ(covered, esr.messages.size() + fca.messages.size());
 }
 
 #endif  // VCANOID_HAVE_TESTGEN

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "dbc/dbc.h"
+#include "tests/dbc/round_trip.h"
 
 namespace vcanoid::protocol {
 namespace {
@@ -442,76 +443,12 @@ TEST_F(RoundTrip, EstopTimeSyncEmcyNmtHeartbeat) {
   }
 }
 
-// A seeded random raw value inside the signal's DBC range (the whole raw
-// range for [0|0]), as the bits insert_raw takes.
-uint64_t random_raw(const dbc::Signal& s, std::mt19937_64& rng) {
-  if (s.value_type != dbc::ValueType::kInteger) {
-    const double lo = std::max(s.min, -1e6), hi = std::min(s.max, 1e6);
-    const double v = std::uniform_real_distribution<double>(std::min(lo, hi), std::max(lo, hi))(rng);
-    return dbc::physical_to_raw(s, v);
-  }
-  const bool unranged = s.min == 0 && s.max == 0;
-  if (s.is_signed) {
-    int64_t lo = dbc::raw_min(s), hi = static_cast<int64_t>(dbc::raw_max(s));
-    if (!unranged) {
-      lo = std::max<double>(lo, std::ceil((s.min - s.offset) / s.factor - 1e-6)) > -9.2e18
-               ? static_cast<int64_t>(std::max<double>(lo, std::ceil((s.min - s.offset) / s.factor - 1e-6)))
-               : lo;
-      hi = std::min<double>(hi, std::floor((s.max - s.offset) / s.factor + 1e-6)) < 9.2e18
-               ? static_cast<int64_t>(std::min<double>(hi, std::floor((s.max - s.offset) / s.factor + 1e-6)))
-               : hi;
-    }
-    const int64_t v = std::uniform_int_distribution<int64_t>(lo, hi)(rng);
-    return s.length >= 64 ? static_cast<uint64_t>(v) : static_cast<uint64_t>(v) & ((1ULL << s.length) - 1);
-  }
-  uint64_t lo = 0, hi = dbc::raw_max(s);
-  if (!unranged) {
-    const double lo_d = std::ceil((s.min - s.offset) / s.factor - 1e-6);
-    const double hi_d = std::floor((s.max - s.offset) / s.factor + 1e-6);
-    if (lo_d > 0) lo = static_cast<uint64_t>(lo_d);
-    if (hi_d < static_cast<double>(hi)) hi = hi_d < 0 ? 0 : static_cast<uint64_t>(hi_d);
-  }
-  return std::uniform_int_distribution<uint64_t>(lo, hi)(rng);
-}
-
-// For every message type the generator made (for_each_message, so new
-// messages of vcanoid.dbc are covered without touching this test): a payload
-// of random in-range values written by the runtime codec decodes with the
-// generated codec as kOk, and encoding the result gives the same bytes.
-template <typename T>
-void generated_round_trip(const dbc::Database& db, std::mt19937_64& rng, size_t& covered) {
-  const dbc::Message* m = db.find_message(T::kName);
-  ASSERT_NE(m, nullptr) << T::kName;
-  ASSERT_EQ(m->length, T::kLength) << T::kName;
-  for (int trial = 0; trial < kTrials; ++trial) {
-    uint8_t payload[64] = {};
-    const dbc::Signal* mux = m->multiplexor();
-    uint64_t mux_raw = 0;
-    if (mux != nullptr) {
-      mux_raw = random_raw(*mux, rng);
-      dbc::insert_raw(payload, m->length, *mux, mux_raw);
-    }
-    for (const auto& s : m->signals) {
-      if (&s == mux) continue;
-      if (s.mux_role == dbc::MuxRole::kMultiplexed && s.mux_value != mux_raw) continue;
-      dbc::insert_raw(payload, m->length, s, random_raw(s, rng));
-    }
-    T msg;
-    ASSERT_EQ(decode(payload, T::kLength, msg), CodecStatus::kOk) << T::kName << " trial " << trial;
-    uint8_t again[64];
-    std::memset(again, 0xA5, sizeof again);
-    ASSERT_EQ(encode(msg, again, T::kLength), CodecStatus::kOk) << T::kName << " trial " << trial;
-    for (size_t i = 0; i < T::kLength; ++i)
-      ASSERT_EQ(again[i], payload[i]) << T::kName << " trial " << trial << " byte " << i;
-  }
-  ++covered;
-}
-
 TEST_F(RoundTrip, EveryGeneratedMessageRoundTripsRandomInRangeValues) {
   size_t covered = 0;
   for_each_message([&](auto tag) {
     using T = typename decltype(tag)::type;
-    generated_round_trip<T>(db_, rng_, covered);
+    dbc::testing::generated_round_trip<T>(db_, rng_, kTrials);
+    ++covered;
   });
   EXPECT_EQ(covered, kMessageCount);
 }
