@@ -14,6 +14,27 @@ namespace p = vcanoid::protocol;
 
 constexpr int kStateOperational = static_cast<int>(p::JointStateState::kOperational);
 constexpr int kStatePreOperational = static_cast<int>(p::JointStateState::kPreOperational);
+constexpr int kDriveOperationEnabled = static_cast<int>(p::JointStateDriveState::kOperationEnabled);
+
+// Whether a joint in the Operational node state takes commands. The firmware
+// leaves DRIVE_STATE 0 (not ready) before it is even pre-operational, so an
+// operational joint reporting 0 is an image without the CiA 402 drive state
+// machine (DRIVE_STATE did not exist): it takes commands as before.
+bool drive_enabled(int drive_state) {
+  return drive_state == kDriveOperationEnabled ||
+         drive_state == static_cast<int>(p::JointStateDriveState::kNotReady);
+}
+
+// The CiA 402 controlword that moves a drive one step towards operation
+// enabled, or 0 when there is nothing to send from that state.
+uint16_t next_controlword(int drive_state) {
+  switch (static_cast<p::JointStateDriveState>(drive_state)) {
+    case p::JointStateDriveState::kSwitchOnDisabled: return 0x0006;  // shutdown
+    case p::JointStateDriveState::kReadyToSwitchOn: return 0x0007;   // switch on
+    case p::JointStateDriveState::kSwitchedOn: return 0x000F;        // enable operation
+    default: return 0;
+  }
+}
 
 template <class Msg>
 bus::Frame make(const Msg& m, uint32_t id) {
@@ -98,7 +119,8 @@ void CanMaster::handle_state(JointView& j, const bus::Frame& f, int64_t now_ns) 
   j.limit = s.status_limit;
   j.torque_limited = s.status_torque_limited;
   j.estop = s.status_estop;
-  if (j.state != kStateOperational) j.setpoint_valid = false;
+  j.drive_state = s.drive_state;
+  if (j.state != kStateOperational || !drive_enabled(j.drive_state)) j.setpoint_valid = false;
 }
 
 bool CanMaster::set_goal(int joint_index, double position_rad) {
@@ -122,8 +144,11 @@ void CanMaster::reset_all(int64_t now_ns) {
 }
 
 bool CanMaster::all_operational() const {
-  return std::all_of(joints_.begin(), joints_.end(),
-                     [](const JointView& j) { return j.seen && j.state == kStateOperational; });
+  // Operational and taken over by the master (it holds a setpoint), so that
+  // a goal set right after `wait operational` is accepted.
+  return std::all_of(joints_.begin(), joints_.end(), [](const JointView& j) {
+    return j.seen && j.state == kStateOperational && j.setpoint_valid;
+  });
 }
 
 void CanMaster::tick(int64_t now_ns) {
@@ -170,7 +195,16 @@ void CanMaster::tick(int64_t now_ns) {
       send(j.bus, make(nmt, p::Nmt::kId));
       j.last_nmt_ns = now_ns;
     }
-    if (j.state == kStateOperational && j.have_state && !j.setpoint_valid) {
+    if (j.state == kStateOperational && j.have_state && !drive_enabled(j.drive_state) &&
+        now_ns - j.last_controlword_ns >= 4'000'000) {
+      if (uint16_t cw = next_controlword(j.drive_state); cw != 0) {
+        p::DriveCtrl d;
+        d.controlword = cw;
+        send(j.bus, make(d, p::DriveCtrl::id(j.node)));
+        j.last_controlword_ns = now_ns;
+      }
+    }
+    if (j.state == kStateOperational && j.have_state && drive_enabled(j.drive_state) && !j.setpoint_valid) {
       // Take over from where the joint is, so that nothing jumps.
       j.setpoint_valid = true;
       j.goal_rad = j.setpoint_rad = j.position_rad;

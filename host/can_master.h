@@ -1,5 +1,6 @@
 // The CAN master: finds the joints by their heartbeats, brings them to
-// operational, streams their commands and tracks their states.
+// operational (NMT START, then the CiA 402 controlwords shutdown, switch on,
+// enable operation), streams their commands and tracks their states.
 //
 // It is driven by the host's tick: on_frame() for every received frame, then
 // tick() once per control period. All motion goes through the
@@ -26,6 +27,8 @@ struct JointView {
   uint8_t node = 0;
   bool seen = false;        // a heartbeat has arrived
   int state = -1;           // firmware state (JOINT_STATE.STATE values), -1 unknown
+  int drive_state = -1;     // CiA 402 drive state (JOINT_STATE.DRIVE_STATE), -1 unknown
+  int64_t last_controlword_ns = -1'000'000'000;
   int64_t last_heartbeat_ns = 0;
   bool have_state = false;  // a valid JOINT_STATE has arrived
   double position_rad = 0, velocity_rad_s = 0, torque_Nm = 0, temperature_C = 0;
@@ -61,6 +64,7 @@ class CanMaster {
   // Sends NMT RESET_NODE to every node and forgets setpoints.
   void reset_all(int64_t now_ns);
 
+  // Every joint is operational and streaming from a setpoint the master holds.
   bool all_operational() const;
   const std::vector<JointView>& joints() const { return joints_; }
   // Messages for the operator (heartbeat lost, e-stop sent, ...).

@@ -194,7 +194,11 @@ class Host {
  public:
   explicit Host(const HostOptions& o)
       : options_(o), robot_(robot::load_robot(o.robot_path)), safety_(robot_) {
-    clock_ = std::make_unique<clock::ClockClient>(o.clock_path, clock::Role::kHost, o.name);
+    // At a terminal the host waits on the clock and stdin together, so it
+    // takes its ticks on the clock socket, which poll() can watch.
+    const bool interactive = o.script_path.empty() && isatty(STDIN_FILENO);
+    clock_ = std::make_unique<clock::ClockClient>(o.clock_path, clock::Role::kHost, o.name,
+                                                  interactive ? clock::Wake::kSocket : clock::Wake::kFutex);
     std::vector<bus::Channel*> raw;
     for (const auto& b : robot_.buses) {
       auto it = o.bus_specs.find(b.name);
