@@ -94,6 +94,7 @@ struct Client {
   uint64_t overflow_this_tick = 0;
   NodeStats stats;
   std::vector<wire::WireFrame> out;
+  bool peer_gone = false;  // sending to it failed with EPIPE: read what it left, then drop
   bool control = false;  // a control connection: closed after its reply, not logged
   // Fault confinement and injected faults.
   FaultConfinement fc;
@@ -527,7 +528,7 @@ struct BusDaemon::Impl {
     alignas(8) static thread_local unsigned char buf[wire::kMaxBatchBytes];
     for (auto& cp : clients) {
       Client& c = *cp;
-      if (c.dead || c.bus == kNoBus) {
+      if (c.dead || c.bus == kNoBus || c.peer_gone) {
         c.out.clear();
         continue;
       }
@@ -556,6 +557,11 @@ struct BusDaemon::Impl {
           buses[c.bus].totals.rx_drops += n;
           log("node " + who(c) + " is not reading: dropped " + std::to_string(n) +
               " frames for it (total " + std::to_string(c.stats.rx_drops) + ")");
+        } else if (sent < 0 && (errno == EPIPE || errno == ECONNRESET)) {
+          // The peer closed. Frames it sent may still be queued for us: stop
+          // sending and let the reads take them until end of file.
+          c.peer_gone = true;
+          break;
         } else if (sent != static_cast<ssize_t>(len)) {
           kill_client(c, "send failed: " + errno_text(errno));
           break;

@@ -38,6 +38,9 @@ uint8_t len_to_dlc(uint8_t len) {
 bool is_valid_fd_len(uint8_t len) { return len <= kFdMaxLen && kDlcToLen[kLenToDlc[len]] == len; }
 
 FrameError validate(const Frame& f) {
+  // Error frames never carry kEffFlag: an extended ID with bit 29 set ran
+  // into the flag bits, i.e. it is wider than 29 bits.
+  if (f.is_error() && f.is_extended()) return FrameError::kIdTooLarge;
   if (!f.is_error()) {
     const uint32_t raw_id = f.can_id & kEffMask;
     if (!f.is_extended() && raw_id > kSffMask) return FrameError::kIdTooLarge;

@@ -26,3 +26,5 @@ vcanoid_add_test(bus_faults_test SOURCES bus_faults_test.cc
   Threads::Threads LABELS integration)
 vcanoid_add_test(socketcand_test SOURCES socketcand_test.cc
   LIBS vcanoid_socketcand_server vcanoid_bus_daemon Threads::Threads LABELS integration)
+vcanoid_add_test(bus_robustness_test SOURCES bus_robustness_test.cc
+  LIBS vcanoid_channel vcanoid_bus_daemon Threads::Threads LABELS integration)
