@@ -363,9 +363,8 @@ class Emitter {
         if (bytes_needed(s) > msg.length)
           fail(db_, s.line, "signal " + msg.name + "." + s.name + " reaches past the " +
                                 std::to_string(msg.length) + "-byte payload");
-        if (s.also_multiplexor)
-          fail(db_, s.line, "signal " + msg.name + "." + s.name +
-                                ": extended multiplexing (mNM) is not supported");
+        if (s.also_multiplexor && (s.factor != 1 || s.offset != 0 || s.is_signed || s.value_type != ValueType::kInteger))
+          fail(db_, s.line, "multiplexor " + msg.name + "." + s.name + " must be a plain integer");
         Field f = make_field(db_, s);
         if (fields_used.count(f.name) != 0 || f.name == "k") f.name += "_" + std::to_string(fields.size());
         fields_used.insert(f.name);
@@ -382,6 +381,29 @@ class Emitter {
         } else {
           fields.push_back(f);
         }
+      }
+      // Extended multiplexing: every multiplexed signal names its switch
+      // (SG_MUL_VAL_); switches are decoded before the signals they select.
+      const bool extended_mux = std::any_of(msg.signals.begin(), msg.signals.end(),
+                                            [](const Signal& x) { return x.also_multiplexor; }) ||
+                                std::any_of(msg.signals.begin(), msg.signals.end(),
+                                            [](const Signal& x) { return !x.mux_switch.empty(); });
+      if (extended_mux) {
+        for (const auto& s : msg.signals)
+          if (s.mux_role == MuxRole::kMultiplexed && s.mux_switch.empty())
+            fail(db_, s.line, "signal " + msg.name + "." + s.name +
+                                  ": extended multiplexing needs an SG_MUL_VAL_ naming its multiplexor");
+        const auto rank = [&](const Signal& x) {
+          int r = 0;
+          const Signal* cur = &x;
+          while (cur->mux_role == MuxRole::kMultiplexed) {
+            if (++r > 64) fail(db_, x.line, "signal " + msg.name + "." + x.name + ": multiplexor cycle");
+            cur = msg.find_signal(cur->mux_switch);
+          }
+          return (x.mux_role == MuxRole::kMultiplexor || x.also_multiplexor) ? r : 1000;
+        };
+        std::stable_sort(fields.begin(), fields.end(),
+                         [&](const Field& a, const Field& b) { return rank(*a.sig) < rank(*b.sig); });
       }
       m.fields = std::move(fields);
       if (!m.fields.empty() && m.fields.front().sig->mux_role == MuxRole::kMultiplexor) m.mux = &m.fields.front();
@@ -618,9 +640,39 @@ class Emitter {
     o << ind << "}\n";
   }
 
+  const Field* field_of(const MessageDef& m, const std::string& signal) const {
+    for (const auto& f : m.fields)
+      if (f.sig->name == signal) return &f;
+    return nullptr;
+  }
+
+  // When a multiplexed field is present: its multiplexor holds its value (or
+  // one in its SG_MUL_VAL_ ranges) and, for nested multiplexors, that
+  // multiplexor is itself present.
   std::string mux_cond(const MessageDef& m, const Field& f, const std::string& obj) const {
-    return obj + "." + m.mux->name + " == static_cast<" + m.mux->ctype + ">(" +
-           std::to_string(f.sig->mux_value) + ")";
+    if (f.sig->mux_switch.empty())
+      return obj + "." + m.mux->name + " == static_cast<" + m.mux->ctype + ">(" +
+             std::to_string(f.sig->mux_value) + ")";
+    const Field* sw = field_of(m, f.sig->mux_switch);
+    std::string any;
+    for (const auto& r : f.sig->mux_ranges) {
+      const std::string v = obj + "." + sw->name;
+      std::string c;
+      if (r.lo == r.hi) {
+        c = v + " == " + std::to_string(r.lo) + "U";
+      } else if (r.lo == 0) {
+        c = v + " <= " + std::to_string(r.hi) + "U";
+      } else {
+        c = "(" + v + " >= " + std::to_string(r.lo) + "U && " + v + " <= " + std::to_string(r.hi) + "U)";
+      }
+      any += (any.empty() ? "" : " || ") + c;
+    }
+    std::string out = "(" + (any.empty() ? std::string("false") : any) + ")";
+    if (sw->sig->mux_role == MuxRole::kMultiplexed) out = "(" + mux_cond(m, *sw, obj) + ") && " + out;
+    return out;
+  }
+  bool conditional(const MessageDef& m, const Field& f) const {
+    return f.sig->mux_role == MuxRole::kMultiplexed && (m.mux != nullptr || !f.sig->mux_switch.empty());
   }
 
   void encode_def(std::ostringstream& o, const MessageDef& m, const std::string& inl) const {
@@ -635,7 +687,7 @@ class Emitter {
     if (m.fields.empty()) o << "  (void)msg;\n";
     o << "  CodecStatus status = CodecStatus::kOk;\n";
     for (const auto& f : m.fields) {
-      if (f.sig->mux_role == MuxRole::kMultiplexed && m.mux != nullptr) {
+      if (conditional(m, f)) {
         o << "  if (" << mux_cond(m, f, "msg") << ") {\n";
         encode_field(o, f, "    ");
         o << "  }\n";
@@ -656,7 +708,7 @@ class Emitter {
     o << "  " << m.name << " msg;\n  CodecStatus status = CodecStatus::kOk;\n";
     for (const auto& f : m.fields) {
       std::ostringstream tmp;
-      if (f.sig->mux_role == MuxRole::kMultiplexed && m.mux != nullptr) {
+      if (conditional(m, f)) {
         o << "  if (" << mux_cond(m, f, "msg") << ") {\n";
         decode_field(tmp, f, "    ");
         o << tmp.str() << "  }\n";

@@ -27,10 +27,21 @@ if(EXISTS "${_testdbc}/ESR.dbc" AND EXISTS "${_testdbc}/fca_giorgio.dbc")
     list(APPEND _testgen_headers "${_out}")
   endforeach()
 endif()
-vcanoid_add_test(dbcgen_test SOURCES dbcgen_test.cc ${_testgen_headers}
+# Extended multiplexing (mNM + SG_MUL_VAL_), from a file in this folder.
+set(_extmux_out "${_testgen_dir}/testgen/extmux.h")
+add_custom_command(
+  OUTPUT "${_extmux_out}"
+  COMMAND ${CMAKE_COMMAND} -E make_directory "${_testgen_dir}/testgen"
+  COMMAND vcanoid-dbcgen "${CMAKE_CURRENT_SOURCE_DIR}/extended_mux.dbc" --quiet
+          --namespace vcanoid::testgen::extmux --out-header "${_extmux_out}"
+  DEPENDS vcanoid-dbcgen "${CMAKE_CURRENT_SOURCE_DIR}/extended_mux.dbc"
+  COMMENT "Generating test codec extmux.h from extended_mux.dbc"
+  VERBATIM)
+list(APPEND _testgen_extra "${_extmux_out}")
+vcanoid_add_test(dbcgen_test SOURCES ${_testgen_extra} dbcgen_test.cc ${_testgen_headers}
                  LIBS vcanoid_dbcgen vcanoid_e2e LABELS unit)
+target_include_directories(dbcgen_test PRIVATE "${_testgen_dir}")
 if(_testgen_headers)
-  target_include_directories(dbcgen_test PRIVATE "${_testgen_dir}")
   target_compile_definitions(dbcgen_test PRIVATE VCANOID_HAVE_TESTGEN=1)
 endif()
 vcanoid_add_test(dbc_writer_test SOURCES dbc_writer_test.cc LIBS vcanoid_dbc LABELS unit)

@@ -10,8 +10,11 @@
 #include <filesystem>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "dbc/dbc.h"
+
+#include "testgen/extmux.h"
 
 #ifdef VCANOID_HAVE_TESTGEN
 #include "testgen/esr.h"
@@ -36,10 +39,57 @@ TEST(DbcGenRefuses, SignalPastItsPayload) {
             "g.dbc:2: signal M.S reaches past the 1-byte payload");
 }
 
-TEST(DbcGenRefuses, ExtendedMultiplexing) {
+TEST(DbcGenRefuses, ExtendedMultiplexingWithoutSgMulVal) {
   EXPECT_EQ(generation_error("BO_ 1 M: 8 A\n SG_ X M : 0|8@1+ (1,0) [0|0] \"\" B\n"
                              " SG_ Y m1M : 8|8@1+ (1,0) [0|0] \"\" B\n"),
-            "g.dbc:3: signal M.Y: extended multiplexing (mNM) is not supported");
+            "g.dbc:3: signal M.Y: extended multiplexing needs an SG_MUL_VAL_ naming its multiplexor");
+  EXPECT_EQ(generation_error("BO_ 1 M: 8 A\n SG_ X M : 0|8@1+ (1,0) [0|0] \"\" B\n"
+                             " SG_ Y m1M : 8|8@1+ (2,0) [0|0] \"\" B\n"
+                             "SG_MUL_VAL_ 1 Y X 1-1;\n"),
+            "g.dbc:3: multiplexor M.Y must be a plain integer");
+}
+
+// Extended multiplexing (tests/dbc/extended_mux.dbc): S0 selects S1 (1) or
+// R (2-3); S1 selects P (0-3) or Q (4-7, 9). Bytes computed by hand.
+TEST(DbcGenExtendedMux, NestedMultiplexorsSelectByRange) {
+  namespace g = testgen::extmux;
+  g::Ext m;
+  m.s0 = 1;
+  m.s1 = 2;
+  m.p = 0xAB;
+  m.q = 0x1234;  // not selected (S1 = 2): not written
+  m.r = 0x55;    // not selected (S0 = 1)
+  uint8_t d[8];
+  ASSERT_EQ(g::encode(m, d, 8), g::CodecStatus::kOk);
+  EXPECT_EQ(std::vector<uint8_t>(d, d + 8), (std::vector<uint8_t>{0x21, 0xAB, 0, 0, 0, 0, 0, 0}));
+  g::Ext back;
+  ASSERT_EQ(g::decode(d, 8, back), g::CodecStatus::kOk);
+  EXPECT_EQ(back.s0, 1);
+  EXPECT_EQ(back.s1, 2);
+  EXPECT_EQ(back.p, 0xAB);
+  EXPECT_EQ(back.q, 0);
+  EXPECT_EQ(back.r, 0);
+
+  m.s1 = 9;  // Q by the second range
+  ASSERT_EQ(g::encode(m, d, 8), g::CodecStatus::kOk);
+  EXPECT_EQ(std::vector<uint8_t>(d, d + 8), (std::vector<uint8_t>{0x91, 0x34, 0x12, 0, 0, 0, 0, 0}));
+  ASSERT_EQ(g::decode(d, 8, back), g::CodecStatus::kOk);
+  EXPECT_EQ(back.q, 0x1234);
+  EXPECT_EQ(back.p, 0);
+
+  m.s1 = 8;  // in no range of S1: neither P nor Q
+  ASSERT_EQ(g::encode(m, d, 8), g::CodecStatus::kOk);
+  EXPECT_EQ(std::vector<uint8_t>(d, d + 8), (std::vector<uint8_t>{0x81, 0, 0, 0, 0, 0, 0, 0}));
+
+  m.s0 = 3;  // R; S1 (and so P, Q) absent
+  ASSERT_EQ(g::encode(m, d, 8), g::CodecStatus::kOk);
+  EXPECT_EQ(std::vector<uint8_t>(d, d + 8), (std::vector<uint8_t>{0x03, 0, 0x55, 0, 0, 0, 0, 0}));
+  // Bits of an absent S1 in the frame are ignored on decode.
+  d[0] = 0x53;
+  ASSERT_EQ(g::decode(d, 8, back), g::CodecStatus::kOk);
+  EXPECT_EQ(back.s1, 0);
+  EXPECT_EQ(back.r, 0x55);
+  EXPECT_EQ(back.q, 0);
 }
 
 TEST(DbcGenRefuses, ScaledMultiplexor) {
