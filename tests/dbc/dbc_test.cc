@@ -561,3 +561,35 @@ TEST(DbcPacking, RandomRawRoundTripOverEverySharedSignal) {
 
 }  // namespace
 }  // namespace vcanoid::dbc
+
+namespace vcanoid::dbc {
+namespace {
+
+// SG_MUL_VAL_ is parsed into the model; its errors are positioned.
+TEST(DbcExtendedMux, SgMulValIsParsedAndItsErrorsArePositioned) {
+  const std::string base =
+      "BO_ 1 M: 8 A\n SG_ S M : 0|4@1+ (1,0) [0|0] \"\" B\n"
+      " SG_ T m1M : 4|4@1+ (1,0) [0|0] \"\" B\n SG_ P m0 : 8|8@1+ (1,0) [0|0] \"\" B\n";
+  const Database db = parse(base + "SG_MUL_VAL_ 1 P T 0-3, 5-6;\n", "x.dbc");
+  const Signal* p = db.find_message("M")->find_signal("P");
+  EXPECT_EQ(p->mux_switch, "T");
+  ASSERT_EQ(p->mux_ranges.size(), 2U);
+  EXPECT_EQ(p->mux_ranges[1].lo, 5U);
+  EXPECT_EQ(p->mux_ranges[1].hi, 6U);
+  const auto error = [&](const std::string& line) {
+    try {
+      parse(base + line, "x.dbc");
+    } catch (const ParseError& e) {
+      return std::string(e.what());
+    }
+    return std::string("<no error>");
+  };
+  EXPECT_EQ(error("SG_MUL_VAL_ 1 P Q 0-3;\n"), "x.dbc:5:17: expected a signal of message M, found 'Q'");
+  EXPECT_EQ(error("SG_MUL_VAL_ 1 P P 0-3;\n"),
+            "x.dbc:5:17: expected a multiplexor signal (M or mNM) of message M, found 'P'");
+  EXPECT_EQ(error("SG_MUL_VAL_ 1 P T 3-1;\n"), "x.dbc:5:19: expected a range with lo <= hi, found 3-1");
+  EXPECT_EQ(error("SG_MUL_VAL_ 1 P T 0-3 4-5;\n"), "x.dbc:5:23: expected ',' or ';' after the range, found '4'");
+}
+
+}  // namespace
+}  // namespace vcanoid::dbc
