@@ -6,7 +6,7 @@ add_library(vcanoid_firmware_core INTERFACE)
 target_include_directories(vcanoid_firmware_core INTERFACE ${VCANOID_SOURCE_DIR})
 target_link_libraries(vcanoid_firmware_core INTERFACE vcanoid_protocol vcanoid_e2e)
 
-add_library(vcanoid_sim_hal STATIC platform/sim_hal.cc)
+add_library(vcanoid_sim_hal STATIC platform/sim_hal.cc platform/drive_model.cc)
 target_link_libraries(vcanoid_sim_hal PUBLIC vcanoid_firmware_core vcanoid_channel vcanoid_clock)
 
 add_executable(vcanoid-joint platform/joint_main.cc)

@@ -8,13 +8,21 @@
 //   bool can_receive(CanMessage& out);         // false when nothing is pending
 //   bool can_send(const CanMessage& msg);      // false when the TX queue is full
 //   int32_t encoder_counts();                  // output-shaft position, absolute
-//   void set_motor_torque_Nm(double torque);   // held until the next call
-//   double temperature_C();                    // motor temperature
+//   void set_motor_current_A(double current);  // q-axis current, held until the next call
+//   double temperature_C();                    // motor winding temperature
 //   int64_t now_ns();                          // time of the current tick
+//   size_t flash_read(uint8_t* buf, size_t cap);         // the emulated flash's bytes,
+//                                                        // 0 when empty; > cap when too big
+//   bool flash_write(const uint8_t* buf, size_t len);    // atomic: all or nothing
+//
+// The firmware commands current, not torque: the platform's drive model
+// turns it into output torque (torque constant, gear, current and voltage
+// limits) and models the winding temperature.
 //
 // The core never learns whether the joint is simulated.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 namespace vcanoid::firmware {

@@ -1,6 +1,10 @@
 // vcanoid-joint: the motor-controller firmware image, one process per joint.
+#include <sys/stat.h>
+
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <string>
 
@@ -24,6 +28,7 @@ const char* to_string(ConfigError e) {
     case ConfigError::kBadPeriod: return "periods must be positive and no shorter than the control period";
     case ConfigError::kBadLimits: return "limits are inconsistent (min >= max, or a limit <= 0)";
     case ConfigError::kBadEncoder: return "encoder counts per revolution must be >= 16";
+    case ConfigError::kBadDrive: return "drive: torque constant, gear ratio and current must be > 0, derate start below fault temperature";
   }
   return "unknown";
 }
@@ -52,6 +57,17 @@ int run(int argc, char** argv) {
       ->check(CLI::IsMember({"damping", "off", "hold"}))->capture_default_str();
   app.add_option("--damping", c.damping_Nm_s_rad, "safe-state damping, N.m.s/rad")->capture_default_str();
   app.add_option("--encoder-cpr", c.encoder_counts_per_rev, "encoder counts per revolution")->capture_default_str();
+  double max_current_A = 0;
+  std::string flash_dir;
+  vcanoid::firmware::DriveModelParams drive;
+  app.add_option("--torque-constant", c.torque_constant_Nm_A, "motor torque constant, N.m/A")->capture_default_str();
+  app.add_option("--gear-ratio", c.gear_ratio, "gear ratio")->capture_default_str();
+  app.add_option("--max-current", max_current_A,
+                 "firmware current limit, A (default: 1.25 x torque limit / (kt x gear))");
+  app.add_option("--bus-voltage", drive.bus_voltage_V, "drive bus voltage, V")->capture_default_str();
+  app.add_option("--flash-dir", flash_dir,
+                 "folder of the emulated flash: parameters and fault history in DIR/NAME.flash "
+                 "(default: none, nothing persists)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -69,11 +85,35 @@ int run(int argc, char** argv) {
   c.watchdog_action = watchdog_action == "off"    ? SafeAction::kTorqueOff
                       : watchdog_action == "hold" ? SafeAction::kHold
                                                   : SafeAction::kDamping;
+  c.max_current_A = max_current_A > 0 ? max_current_A
+                                      : 1.25 * c.torque_limit_Nm / (c.torque_constant_Nm_A * c.gear_ratio);
+  drive.torque_constant_Nm_A = c.torque_constant_Nm_A;
+  drive.gear_ratio = c.gear_ratio;
+  drive.max_current_A = 2.0 * c.max_current_A;  // the power stage is rated above the firmware limit
   if (ConfigError e = vcanoid::firmware::validate(c); e != ConfigError::kOk) {
     std::fprintf(stderr, "vcanoid-joint %s: bad configuration: %s\n", name.c_str(), to_string(e));
     return 2;
   }
 
+  std::string flash_path;
+  if (!flash_dir.empty()) {
+    if (::mkdir(flash_dir.c_str(), 0755) != 0 && errno != EEXIST) {
+      std::fprintf(stderr, "vcanoid-joint %s: --flash-dir %s: %s\n", name.c_str(), flash_dir.c_str(),
+                   std::strerror(errno));
+      return 2;
+    }
+    flash_path = flash_dir + "/" + name + ".flash";
+  }
+  vcanoid::firmware::SimHal hal(nullptr, c.encoder_counts_per_rev, drive, flash_path);
+  vcanoid::firmware::JointFirmware<vcanoid::firmware::SimHal> fw(hal, c);
+  if (fw.config().node_id != c.node_id) {
+    std::fprintf(stderr, "vcanoid-joint %s: node id %d from %s (not --node %d)\n", name.c_str(),
+                 fw.config().node_id, flash_path.c_str(), node);
+    c.node_id = fw.config().node_id;
+  }
+  if (fw.store_corrupt()) {
+    std::fprintf(stderr, "vcanoid-joint %s: %s is corrupt: running on defaults\n", name.c_str(), flash_path.c_str());
+  }
   vcanoid::bus::ChannelOptions opts;
   opts.node_name = name;
   const uint32_t exact = vcanoid::bus::kSffMask | vcanoid::bus::kEffFlag | vcanoid::bus::kRtrFlag;
@@ -81,11 +121,13 @@ int run(int argc, char** argv) {
   opts.filters = {{Estop::kId, exact, false},
                   {TimeSync::kId, exact, false},
                   {Nmt::kId, exact, false},
-                  {JointCmd::id(c.node_id), exact, false}};
+                  {JointCmd::id(c.node_id), exact, false},
+                  {DriveCtrl::id(c.node_id), exact, false},
+                  {ParamReq::id(c.node_id), exact, false},
+                  {IsotpToJoint::id(c.node_id), exact, false}};
   auto can = vcanoid::bus::open_channel(can_spec, opts);
+  hal.attach(*can);
   vcanoid::clock::ClockClient clock(clock_path, vcanoid::clock::Role::kJoint, name);
-  vcanoid::firmware::SimHal hal(*can, c.encoder_counts_per_rev);
-  vcanoid::firmware::JointFirmware<vcanoid::firmware::SimHal> fw(hal, c);
 
   vcanoid::clock::Tick tick;
   while (clock.wait_tick(tick)) {

@@ -1,23 +1,39 @@
 #include "firmware/platform/sim_hal.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 
 namespace vcanoid::firmware {
 
-SimHal::SimHal(bus::Channel& can, int32_t encoder_counts_per_rev)
-    : can_(can), counts_per_rad_(encoder_counts_per_rev / (2.0 * M_PI)) {}
+SimHal::SimHal(bus::Channel* can, int32_t encoder_counts_per_rev, const DriveModelParams& drive,
+               std::string flash_path)
+    : can_(can), counts_per_rad_(encoder_counts_per_rev / (2.0 * M_PI)), drive_(drive),
+      flash_path_(std::move(flash_path)) {}
 
 void SimHal::begin_tick(const clock::Tick& tick) {
+  if (have_tick_ && tick.time_ns > now_ns_) {
+    const double dt = (tick.time_ns - now_ns_) * 1e-9;
+    velocity_rad_s_ = (tick.plant.position_rad - position_rad_) / dt;
+    drive_.advance(dt, tick.plant.temperature_C);
+  } else if (!have_tick_) {
+    drive_.set_temperature_C(tick.plant.temperature_C);
+  }
+  have_tick_ = true;
   now_ns_ = tick.time_ns;
   position_rad_ = tick.plant.position_rad;
-  temperature_C_ = tick.plant.temperature_C;
 }
+
+void SimHal::set_motor_current_A(double current) { drive_.apply_current_A(current, velocity_rad_s_); }
 
 bool SimHal::can_receive(CanMessage& out) {
   bus::Frame f;
   for (;;) {
-    if (can_.receive(f, 0) != bus::ChannelError::kOk) return false;
+    if (can_ == nullptr || can_->receive(f, 0) != bus::ChannelError::kOk) return false;
     if (f.is_error() || f.is_rtr()) continue;  // the core handles data frames only
     out.id = f.id();
     out.extended = f.is_extended();
@@ -34,11 +50,62 @@ bool SimHal::can_send(const CanMessage& msg) {
   f.len = msg.len;
   f.flags = msg.fd ? (bus::kFdf | bus::kBrs) : 0;
   std::memcpy(f.data, msg.data, msg.len);
-  return can_.send(f) == bus::ChannelError::kOk;
+  return can_ != nullptr && can_->send(f) == bus::ChannelError::kOk;
 }
 
 int32_t SimHal::encoder_counts() {
   return static_cast<int32_t>(std::lround(position_rad_ * counts_per_rad_));
+}
+
+size_t SimHal::flash_read(uint8_t* buf, size_t cap) {
+  if (flash_path_.empty()) return 0;
+  const int fd = ::open(flash_path_.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return 0;  // no store yet: defaults
+  size_t n = 0;
+  for (;;) {
+    uint8_t extra;
+    uint8_t* dst = n < cap ? buf + n : &extra;
+    const size_t want = n < cap ? cap - n : 1;
+    const ssize_t r = ::read(fd, dst, want);
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) break;
+    n += static_cast<size_t>(r);
+    if (n > cap) break;  // too big: reported as such
+  }
+  ::close(fd);
+  return n;
+}
+
+bool SimHal::flash_write(const uint8_t* buf, size_t len) {
+  if (flash_path_.empty()) return false;
+  return write_file_atomically(flash_path_, buf, len);
+}
+
+bool write_file_atomically(const std::string& path, const uint8_t* data, size_t len) {
+  const std::string tmp = path + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return false;
+  size_t done = 0;
+  while (done < len) {
+    const ssize_t w = ::write(fd, data + done, len - done);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) {
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      return false;
+    }
+    done += static_cast<size_t>(w);
+  }
+  if (::fsync(fd) != 0) {
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return false;
+  }
+  if (::close(fd) != 0 || ::rename(tmp.c_str(), path.c_str()) != 0) {
+    ::unlink(tmp.c_str());
+    return false;
+  }
+  return true;
 }
 
 }  // namespace vcanoid::firmware

@@ -1,19 +1,28 @@
 // The simulator-backed HAL: CAN through a bus::Channel, encoder, motor and
-// tick through the lockstep clock's plant link. This is the only place where
-// the joint image touches vcanoid's bus and clock libraries.
+// tick through the lockstep clock's plant link, the drive model for current
+// -> torque and winding temperature, and a file as the emulated flash. This
+// is the only place where the joint image touches vcanoid's bus and clock
+// libraries and the file system.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <string>
 
 #include "bus/channel.h"
 #include "firmware/core/hal.h"
+#include "firmware/platform/drive_model.h"
 #include "sim/clock/clock.h"
 
 namespace vcanoid::firmware {
 
 class SimHal {
  public:
-  SimHal(bus::Channel& can, int32_t encoder_counts_per_rev);
+  // `flash_path` empty: no flash (reads empty, writes fail). `can` may be
+  // attached later (the node id, hence the filters, comes from the flash).
+  SimHal(bus::Channel* can, int32_t encoder_counts_per_rev, const DriveModelParams& drive = {},
+         std::string flash_path = {});
+  void attach(bus::Channel& can) { can_ = &can; }
 
   // Latches the plant inputs and time of the tick about to run.
   void begin_tick(const clock::Tick& tick);
@@ -21,19 +30,28 @@ class SimHal {
   bool can_receive(CanMessage& out);
   bool can_send(const CanMessage& msg);
   int32_t encoder_counts();
-  void set_motor_torque_Nm(double torque) { torque_Nm_ = torque; }
-  double temperature_C() { return temperature_C_; }
+  void set_motor_current_A(double current);
+  double temperature_C() { return drive_.temperature_C(); }
   int64_t now_ns() { return now_ns_; }
+  size_t flash_read(uint8_t* buf, size_t cap);
+  bool flash_write(const uint8_t* buf, size_t len);
 
-  double motor_torque_Nm() const { return torque_Nm_; }
+  double motor_torque_Nm() const { return drive_.torque_Nm(); }
+  const DriveModel& drive() const { return drive_; }
 
  private:
-  bus::Channel& can_;
+  bus::Channel* can_;
   double counts_per_rad_;
+  DriveModel drive_;
+  std::string flash_path_;
   double position_rad_ = 0.0;
-  double temperature_C_ = 25.0;
-  double torque_Nm_ = 0.0;
+  double velocity_rad_s_ = 0.0;
+  bool have_tick_ = false;
   int64_t now_ns_ = 0;
 };
+
+// Writes `len` bytes to `path` atomically: a temp file in the same folder,
+// fsync, rename. False (and errno set) on any failure; the old file stays.
+bool write_file_atomically(const std::string& path, const uint8_t* data, size_t len);
 
 }  // namespace vcanoid::firmware

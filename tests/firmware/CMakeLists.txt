@@ -2,3 +2,29 @@ vcanoid_add_test(joint_firmware_test
   SOURCES joint_firmware_test.cc
   LIBS vcanoid_firmware_core
   LABELS unit)
+vcanoid_add_test(drive_state_test
+  SOURCES drive_state_test.cc
+  LIBS vcanoid_firmware_core
+  LABELS unit)
+# Compiled without exceptions; counts heap allocations; scans firmware/core.
+vcanoid_add_test(firmware_discipline_test
+  SOURCES firmware_discipline_test.cc
+  LIBS vcanoid_firmware_core
+  LABELS unit)
+# operator new/delete are replaced with malloc/free, which GCC cannot see through.
+target_compile_options(firmware_discipline_test PRIVATE -fno-exceptions -Wno-mismatched-new-delete)
+# Closed loop against the drive model: slower, label integration.
+vcanoid_add_test(closed_loop_test
+  SOURCES closed_loop_test.cc
+  LIBS vcanoid_sim_hal
+  LABELS integration)
+vcanoid_add_test(sim_hal_flash_test
+  SOURCES sim_hal_flash_test.cc
+  LIBS vcanoid_sim_hal
+  LABELS unit)
+vcanoid_add_test(firmware_hil_test
+  SOURCES firmware_hil_test.cc
+  LIBS vcanoid_hil_support
+  LABELS hil)
+add_dependencies(firmware_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
+set_tests_properties(firmware_hil_test PROPERTIES TIMEOUT 300)
