@@ -94,6 +94,7 @@ struct Client {
   uint64_t overflow_this_tick = 0;
   NodeStats stats;
   std::vector<wire::WireFrame> out;
+  bool no_own = false;     // the client does not want its own data frames back
   bool peer_gone = false;  // sending to it failed with EPIPE: read what it left, then drop
   bool control = false;  // a control connection: closed after its reply, not logged
   // Fault confinement and injected faults.
@@ -320,6 +321,7 @@ struct BusDaemon::Impl {
       return;
     }
     c.bus = bus;
+    c.no_own = (hello.header.reserved & wire::kHelloNoOwnFrames) != 0;
     c.faults = node_faults_for(buses[bus], c.stats.name);
     c.stats.faults = to_string(c.faults);
     log("node " + who(c) + " joined");
@@ -392,6 +394,7 @@ struct BusDaemon::Impl {
       if (c->dead || c->bus != bus || c->faults.disconnected) continue;
       if (!error && c->fc.bus_off()) continue;  // a bus-off controller hears nothing
       w.flags = c->conn_id == sender ? wire::WireFrame::kOwn : 0U;
+      if (w.flags != 0 && !error && c->no_own) continue;
       c->out.push_back(w);
     }
   }

@@ -63,6 +63,7 @@ EmbeddedChannel::EmbeddedChannel(const std::string& bus, const std::string& sock
   }
   wire::HelloMsg hello;
   hello.header.type = wire::MsgType::kHello;
+  if (!options_.receive_own) hello.header.reserved |= wire::kHelloNoOwnFrames;
   std::memcpy(hello.bus, bus.c_str(), bus.size());
   std::memcpy(hello.node, options_.node_name.c_str(), options_.node_name.size());
   auto fail = [this](const std::string& why) {

@@ -20,7 +20,7 @@
 //                               free-running: CLOCK_REALTIME at the daemon).
 //
 // Every frame on a bus goes to every client on it, the sender included with
-// WireFrame::kOwn set. Filtering (receive_own, ID/mask filters, error mask,
+// WireFrame::kOwn set (data frames: unless its hello set kHelloNoOwnFrames). Filtering (receive_own, ID/mask filters, error mask,
 // FD frames on non-FD channels) happens at the client, so set_filters() takes
 // effect at once and needs no round trip.
 //
@@ -73,8 +73,11 @@ struct MsgHeader {
 static_assert(sizeof(MsgHeader) == 16);
 static_assert(sizeof(Frame) == 80);
 
+// HelloMsg header.reserved bits.
+inline constexpr uint32_t kHelloNoOwnFrames = 1;  // do not echo this client's own data frames
+
 struct HelloMsg {
-  MsgHeader header;
+  MsgHeader header;  // reserved: kHello* bits
   char bus[kNameBytes] = {};
   char node[kNameBytes] = {};
 };
