@@ -10,3 +10,18 @@ find_library(VCANOID_HTTPLIB_LIBRARY cpp-httplib REQUIRED)
 target_link_libraries(vcanoid_language_llm PUBLIC vcanoid_language ${VCANOID_HTTPLIB_LIBRARY} Threads::Threads)
 target_compile_definitions(vcanoid_language PRIVATE
   VCANOID_LANGUAGE_EVAL_SET="${VCANOID_SOURCE_DIR}/tests/language/eval_set.jsonl")
+
+# Voice: pocketsphinx (speech in), espeak-ng (speech out).
+# (Debian's sphinxbase.pc names an include folder that does not exist, so no pkg-config.)
+find_library(VCANOID_POCKETSPHINX_LIBRARY pocketsphinx REQUIRED)
+find_library(VCANOID_SPHINXBASE_LIBRARY sphinxbase REQUIRED)
+find_library(VCANOID_ESPEAK_NG_LIBRARY espeak-ng REQUIRED)
+find_path(VCANOID_POCKETSPHINX_INCLUDE pocketsphinx.h PATH_SUFFIXES pocketsphinx REQUIRED)
+find_path(VCANOID_SPHINXBASE_INCLUDE cmd_ln.h PATH_SUFFIXES sphinxbase x86_64-linux-gnu/sphinxbase REQUIRED)
+add_library(vcanoid_voice STATIC voice.cc)
+target_include_directories(vcanoid_voice PRIVATE ${VCANOID_POCKETSPHINX_INCLUDE} ${VCANOID_SPHINXBASE_INCLUDE}
+  ${VCANOID_SPHINXBASE_INCLUDE}/..)
+target_link_libraries(vcanoid_voice PUBLIC vcanoid_language PRIVATE ${VCANOID_POCKETSPHINX_LIBRARY}
+  ${VCANOID_SPHINXBASE_LIBRARY} ${VCANOID_ESPEAK_NG_LIBRARY})
+target_compile_definitions(vcanoid_voice PRIVATE
+  VCANOID_LANGUAGE_VOICE_SET="${VCANOID_SOURCE_DIR}/tests/language/voice_commands.txt")

@@ -2,3 +2,4 @@ vcanoid_add_test(language_eval_test SOURCES language_eval_test.cc LIBS vcanoid_l
 vcanoid_add_test(language_test SOURCES language_test.cc LIBS vcanoid_language LABELS unit)
 vcanoid_add_test(llm_interpreter_test SOURCES llm_interpreter_test.cc LIBS vcanoid_language_llm LABELS unit)
 vcanoid_add_fuzzer(language_interpreter_fuzz SOURCES language_interpreter_fuzz.cc LIBS vcanoid_language)
+vcanoid_add_test(voice_test SOURCES voice_test.cc LIBS vcanoid_voice LABELS integration)

@@ -1,0 +1,319 @@
+#include "host/language/voice.h"
+
+#include <espeak-ng/speak_lib.h>
+#include <pocketsphinx.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+namespace vcanoid::language {
+namespace {
+
+uint32_t le32(const unsigned char* p) { return p[0] | (p[1] << 8) | (p[2] << 16) | (uint32_t(p[3]) << 24); }
+uint16_t le16(const unsigned char* p) { return static_cast<uint16_t>(p[0] | (p[1] << 8)); }
+
+}  // namespace
+
+Audio read_wav(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open: " + std::strerror(errno));
+  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto* d = reinterpret_cast<const unsigned char*>(data.data());
+  if (data.size() < 12 || std::memcmp(d, "RIFF", 4) != 0 || std::memcmp(d + 8, "WAVE", 4) != 0) {
+    throw std::runtime_error(path + ": not a RIFF/WAVE file");
+  }
+  int channels = 0, bits = 0, rate = 0;
+  Audio a;
+  bool have_fmt = false;
+  for (size_t pos = 12; pos + 8 <= data.size();) {
+    const uint32_t len = le32(d + pos + 4);
+    const size_t body = pos + 8;
+    if (body + len > data.size()) throw std::runtime_error(path + ": chunk at byte " + std::to_string(pos) + " runs past the end");
+    if (std::memcmp(d + pos, "fmt ", 4) == 0 && len >= 16) {
+      if (le16(d + body) != 1) throw std::runtime_error(path + ": only PCM WAV is supported");
+      channels = le16(d + body + 2);
+      rate = static_cast<int>(le32(d + body + 4));
+      bits = le16(d + body + 14);
+      have_fmt = true;
+    } else if (std::memcmp(d + pos, "data", 4) == 0) {
+      if (!have_fmt) throw std::runtime_error(path + ": data before fmt");
+      if (bits != 16 || channels < 1) throw std::runtime_error(path + ": only 16-bit PCM is supported");
+      const size_t frames = len / (2 * channels);
+      a.sample_rate_hz = rate;
+      a.samples.resize(frames);
+      for (size_t i = 0; i < frames; ++i) {
+        int sum = 0;
+        for (int c = 0; c < channels; ++c) sum += static_cast<int16_t>(le16(d + body + 2 * (i * channels + c)));
+        a.samples[i] = static_cast<int16_t>(sum / channels);
+      }
+      if (rate <= 0) throw std::runtime_error(path + ": bad sample rate");
+      return a;
+    }
+    pos = body + len + (len & 1);
+  }
+  throw std::runtime_error(path + ": no data chunk");
+}
+
+void write_wav(const std::string& path, const Audio& a) {
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw std::runtime_error(path + ": cannot create: " + std::strerror(errno));
+  auto u32 = [&](uint32_t v) { for (int i = 0; i < 4; ++i) out.put(static_cast<char>((v >> (8 * i)) & 0xff)); };
+  auto u16 = [&](uint16_t v) { out.put(static_cast<char>(v & 0xff)), out.put(static_cast<char>(v >> 8)); };
+  const uint32_t bytes = static_cast<uint32_t>(a.samples.size() * 2);
+  out.write("RIFF", 4), u32(36 + bytes), out.write("WAVEfmt ", 8), u32(16), u16(1), u16(1);
+  u32(static_cast<uint32_t>(a.sample_rate_hz)), u32(static_cast<uint32_t>(a.sample_rate_hz) * 2), u16(2), u16(16);
+  out.write("data", 4), u32(bytes);
+  for (int16_t s : a.samples) u16(static_cast<uint16_t>(s));
+  if (!out) throw std::runtime_error(path + ": write failed");
+}
+
+Audio resample(const Audio& in, int rate_hz) {
+  if (in.sample_rate_hz == rate_hz || in.samples.empty()) return {rate_hz, in.samples};
+  // Windowed-sinc (Hann) low-pass at the lower Nyquist frequency, evaluated
+  // at each output instant: no aliasing from 22.05 kHz speech into 8 kHz.
+  Audio out{rate_hz, {}};
+  const double step = double(in.sample_rate_hz) / rate_hz;
+  const double cutoff = std::min(1.0, 1.0 / step);  // of the input Nyquist
+  const int half_taps = static_cast<int>(std::ceil(16 / cutoff));
+  const size_t n = static_cast<size_t>(in.samples.size() / step);
+  out.samples.resize(n);
+  const long len = static_cast<long>(in.samples.size());
+  for (size_t i = 0; i < n; ++i) {
+    const double x = i * step;
+    const long c = static_cast<long>(x);
+    double acc = 0, wsum = 0;
+    for (long j = c - half_taps + 1; j <= c + half_taps; ++j) {
+      if (j < 0 || j >= len) continue;
+      const double t = (x - j) * cutoff;
+      const double sinc = std::abs(t) < 1e-9 ? 1.0 : std::sin(M_PI * t) / (M_PI * t);
+      const double win = 0.5 + 0.5 * std::cos(M_PI * (x - j) / half_taps);
+      const double w = sinc * win;
+      acc += w * in.samples[static_cast<size_t>(j)];
+      wsum += w;
+    }
+    out.samples[i] = static_cast<int16_t>(std::clamp(wsum != 0 ? acc / wsum : 0.0, -32768.0, 32767.0));
+  }
+  return out;
+}
+
+std::string default_speech_model_dir() { return "/usr/share/pocketsphinx/model/en-us"; }
+
+std::string jsgf_grammar(const Grammar& g, const WorldState& world, const std::string& dictionary_path) {
+  std::set<std::string> dict;
+  {
+    std::ifstream in(dictionary_path);
+    if (!in) throw std::runtime_error(dictionary_path + ": cannot open the pronunciation dictionary");
+    std::string line;
+    while (std::getline(in, line)) dict.insert(line.substr(0, line.find(' ')));
+  }
+  auto ok = [&](const std::string& phrase) {
+    std::istringstream ss(phrase);
+    std::string w;
+    bool any = false;
+    while (ss >> w) {
+      if (!dict.count(w)) return false;
+      any = true;
+    }
+    return any;
+  };
+  auto alts = [&](const std::vector<std::string>& phrases) {
+    std::string s;
+    std::set<std::string> seen;
+    for (const auto& p : phrases) {
+      if (!ok(p) || !seen.insert(p).second) continue;
+      s += (s.empty() ? "" : " | ") + p;
+    }
+    return s.empty() ? std::string("<VOID>") : "(" + s + ")";
+  };
+  auto phrases_of = [](const std::vector<Synonym>& s) {
+    std::vector<std::string> v;
+    for (const auto& x : s) v.push_back(x.phrase);
+    return v;
+  };
+  std::string j = "#JSGF V1.0;\ngrammar vcanoid;\n";
+  j += "<digit> = one | two | three | four | five | six | seven | eight | nine;\n";
+  j += "<number> = <digit> | ten | eleven | twelve | thirteen | fourteen | fifteen | sixteen | seventeen | eighteen | "
+       "nineteen | (twenty | thirty | forty | fifty | sixty | seventy | eighty | ninety) [<digit>] | "
+       "<digit> hundred [[and] (<digit> | ten | twenty | thirty | forty | fifty | sixty | seventy | eighty | "
+       "ninety)] | half a | <digit> and a half | <digit> point <digit>;\n";
+  j += "<article> = the | your;\n";
+  j += "<colour> = " + alts(phrases_of(g.colours)) + ";\n";
+  j += "<size> = " + alts(phrases_of(g.sizes)) + ";\n";
+  {
+    std::vector<std::string> singular;  // plurals are for filtering sentences, not for commands
+    for (const auto& n : g.object_nouns) {
+      if (n.phrase == n.value || n.phrase.back() != 's') singular.push_back(n.phrase);
+    }
+    j += "<noun> = " + alts(singular) + ";\n";
+  }
+  // a noun comes with an article or an attribute, as operators say it
+  j += "<object> = (<article> | <size> | <colour>) [<colour>] <noun> | it | that one | me;\n";
+  std::vector<std::string> places = world.locations;
+  places.insert(places.end(), world.restricted.begin(), world.restricted.end());
+  j += "<place> = " + alts(places) + ";\n";
+  j += "<location> = (to | on | at | into | onto | in | towards | over to | on top of) [the] <place> | there | here;\n";
+  j += "<message> = hello | hello world | goodbye | good morning | good morning everyone | thank you | "
+       "i have arrived | the test is starting | welcome;\n";
+  std::string clause_alts;
+  for (const auto& a : g.actions) {
+    std::vector<std::string> verbs;
+    for (const auto& v : a.verbs) verbs.push_back(v.substr(0, v.find('|')));
+    std::string slots, object;
+    for (const auto& p : a.params) {
+      std::string s;
+      switch (p.type) {
+        case ParamType::kNumber: {
+          s = "<number> " + alts(phrases_of(p.units));
+          if (!p.values.empty()) s = "(" + s + " | [at] " + alts(phrases_of(p.values)) + ")";
+          s = "[for | by | at] " + s;
+          break;
+        }
+        case ParamType::kEnum:
+          s = "[to the | with your | with the | your] " + alts(phrases_of(p.values)) + (p.name == "hand" ? " [hand]" : "");
+          break;
+        case ParamType::kObject: object = "<object>"; continue;
+        case ParamType::kLocation: s = "<location>"; break;
+        case ParamType::kText: s = "[that] <message>"; break;
+        default: continue;
+      }
+      slots += (slots.empty() ? "" : " | ") + s;
+    }
+    const std::string rule = "<a_" + a.name + ">";
+    // The object at most once, right after the verb; other parameter phrases at most three times, in any order.
+    const std::string slot = slots.empty() ? "" : " [" + slots + "]";
+    j += rule + " = " + alts(verbs) + (object.empty() ? slot : " [" + object + "]") + slot + slot + slot + " [again];\n";
+    clause_alts += (clause_alts.empty() ? "" : " | ") + rule;
+  }
+  j += "<clause> = [please] (" + clause_alts + " | do it again | again | do the same);\n";
+  j += "public <utterance> = [please] <clause> ((and | then | and then) <clause>)* [please];\n";
+  return j;
+}
+
+struct SpeechRecognizer::Impl {
+  cmd_ln_t* config = nullptr;
+  ps_decoder_t* ps = nullptr;
+};
+
+SpeechRecognizer::SpeechRecognizer(const Grammar& g, const WorldState& world, const std::string& model_dir)
+    : impl_(std::make_unique<Impl>()) {
+  const std::string hmm = model_dir + "/en-us", dict = model_dir + "/cmudict-en-us.dict";
+  impl_->config = cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", dict.c_str(), "-logfn",
+                              "/dev/null", "-dither", "yes", nullptr);  // dither: digital silence upsets the features
+  if (impl_->config == nullptr) throw std::runtime_error("pocketsphinx: cannot configure with model " + hmm);
+  impl_->ps = ps_init(impl_->config);
+  if (impl_->ps == nullptr) {
+    cmd_ln_free_r(impl_->config);
+    throw std::runtime_error("pocketsphinx: cannot load the acoustic model " + hmm);
+  }
+  const std::string jsgf = jsgf_grammar(g, world, dict);
+  if (ps_set_jsgf_string(impl_->ps, "vcanoid", jsgf.c_str()) != 0 || ps_set_search(impl_->ps, "vcanoid") != 0) {
+    ps_free(impl_->ps);
+    cmd_ln_free_r(impl_->config);
+    throw std::runtime_error("pocketsphinx: the generated JSGF grammar was not accepted");
+  }
+}
+
+SpeechRecognizer::~SpeechRecognizer() {
+  if (impl_->ps) ps_free(impl_->ps);
+  if (impl_->config) cmd_ln_free_r(impl_->config);
+}
+
+std::string SpeechRecognizer::recognize(const Audio& audio) {
+  Audio a = resample(audio, 16000);
+  if (ps_start_utt(impl_->ps) < 0) throw std::runtime_error("pocketsphinx: cannot start an utterance");
+  if (ps_process_raw(impl_->ps, a.samples.data(), a.samples.size(), FALSE, TRUE) < 0) {
+    ps_end_utt(impl_->ps);
+    throw std::runtime_error("pocketsphinx: decoding failed");
+  }
+  ps_end_utt(impl_->ps);
+  int32 score = 0;
+  const char* hyp = ps_get_hyp(impl_->ps, &score);
+  return hyp ? hyp : "";
+}
+
+namespace {
+std::mutex tts_mu;
+std::vector<int16_t>* tts_out = nullptr;
+int tts_rate_hz = 0;
+int on_synth(short* wav, int n, espeak_EVENT*) {
+  if (wav && tts_out) tts_out->insert(tts_out->end(), wav, wav + n);
+  return 0;
+}
+}  // namespace
+
+Audio synthesize(const std::string& text, const std::string& voice, int rate_wpm) {
+  std::lock_guard<std::mutex> l(tts_mu);
+  if (tts_rate_hz == 0) {
+    tts_rate_hz = espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, nullptr, espeakINITIALIZE_DONT_EXIT);
+    if (tts_rate_hz <= 0) {
+      tts_rate_hz = 0;
+      throw std::runtime_error("espeak-ng: cannot initialise (is espeak-ng-data installed?)");
+    }
+    espeak_SetSynthCallback(on_synth);
+  }
+  if (espeak_SetVoiceByName(voice.c_str()) != EE_OK) throw std::runtime_error("espeak-ng: unknown voice '" + voice + "'");
+  espeak_SetParameter(espeakRATE, rate_wpm, 0);
+  Audio a{tts_rate_hz, {}};
+  tts_out = &a.samples;
+  espeak_ERROR e = espeak_Synth(text.c_str(), text.size() + 1, 0, POS_CHARACTER, 0, espeakCHARS_AUTO, nullptr, nullptr);
+  espeak_Synchronize();
+  tts_out = nullptr;
+  if (e != EE_OK) throw std::runtime_error("espeak-ng: synthesis of '" + text.substr(0, 40) + "' failed");
+  // Trailing silence, as a speaker pauses after a command: the recogniser
+  // needs it to finish the last word.
+  a.samples.insert(a.samples.end(), static_cast<size_t>(tts_rate_hz * 3 / 10), 0);
+  return resample(a, 16000);
+}
+
+}  // namespace vcanoid::language
+
+#include "host/language/interpreter.h"
+
+namespace vcanoid::language {
+
+std::string default_voice_set_path() { return VCANOID_LANGUAGE_VOICE_SET; }
+
+VoiceEvalResult evaluate_voice(const std::string& path, const std::string& wav_dir) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  std::vector<std::string> lines;
+  std::string l;
+  while (std::getline(in, l)) {
+    if (!l.empty() && l[0] != '#') lines.push_back(l);
+  }
+  SpeechRecognizer rec;
+  DeterministicInterpreter det;
+  const WorldState world = default_world();
+  VoiceEvalResult r;
+  Context ctx;
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const std::string& text = lines[i];
+    Audio a = synthesize(text, "en-us", 175);
+    if (!wav_dir.empty()) write_wav(wav_dir + "/voice_" + std::to_string(i + 1) + ".wav", a);
+    const std::string heard = rec.recognize(a);
+    Plan want = det.interpret(text, world, ctx);
+    Plan got = det.interpret(heard, world, ctx);
+    Plan clean = det.interpret(text, world, ctx);
+    ++r.commands;
+    auto same = [](const Plan& x, const Plan& y) {
+      return x.understood && x.intent == y.intent && x.steps == y.steps && x.safety_concern == y.safety_concern;
+    };
+    if (same(clean, want)) ++r.text_correct;
+    if (same(got, want)) {
+      ++r.correct;
+    } else {
+      r.misses.push_back("said '" + text + "', heard '" + heard + "'");
+    }
+    update_context(ctx, want);
+  }
+  return r;
+}
+
+}  // namespace vcanoid::language
