@@ -77,7 +77,9 @@ TEST(DefaultRobot, StandsTenSecondsAndAfterAPelvisPush) {
     min_z = std::min(min_z, row[z]);
     t_end = row[t];
     if (row[t] >= 5.0) max_dx = std::max(max_dx, std::abs(row[x] - c.rows[i][x]));
-    if (row[t] < 5.0) ASSERT_EQ(row[x], c.rows[i][x]) << "runs differ before the push at t=" << row[t];
+    if (row[t] < 5.0) {
+      ASSERT_EQ(row[x], c.rows[i][x]) << "runs differ before the push at t=" << row[t];
+    }
   }
   EXPECT_GE(t_end, 10.0);
   EXPECT_GT(max_dx, 0.002) << "the push did not move the pelvis";
