@@ -13,7 +13,7 @@ file(GLOB VCANOID_CLI_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli
 add_executable(vcanoid cli/main.cc cli/registry.cc ${VCANOID_CLI_COMMANDS})
 target_link_libraries(vcanoid PRIVATE vcanoid_tools CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_link_libraries(vcanoid PRIVATE vcanoid_dbc_load vcanoid_dbc_bench)
-target_link_libraries(vcanoid PRIVATE vcanoid_language vcanoid_language_llm)
+target_link_libraries(vcanoid PRIVATE vcanoid_language vcanoid_language_llm vcanoid_voice)
 target_link_libraries(vcanoid_tools PUBLIC vcanoid_trace vcanoid_bus_daemon)
 target_link_libraries(vcanoid PRIVATE vcanoid_sim_runner mujoco)
 target_link_libraries(vcanoid PRIVATE vcanoid_bus_control vcanoid_bus_bench vcanoid_socketcand_server)

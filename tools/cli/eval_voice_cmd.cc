@@ -1,0 +1,58 @@
+// `vcanoid eval voice [--json]`: espeak-ng says each command of
+// tests/language/voice_commands.txt, pocketsphinx hears it against the
+// generated grammar, the interpreter plans it; accuracy is the fraction of
+// spoken commands whose plan equals the plan of the written text (the
+// baseline, measured in the same run).
+#include <cstdio>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "host/language/voice.h"
+#include "tools/cli/registry.h"
+
+namespace vcanoid::cli {
+namespace {
+
+int eval_voice(int argc, char** argv) {
+  CLI::App app{"vcanoid eval voice: spoken-command accuracy (espeak-ng -> pocketsphinx -> interpreter)."};
+  std::string set = language::default_voice_set_path(), wav_dir;
+  bool json = false, verbose = false;
+  app.add_option("--set", set, "commands, one a line")->capture_default_str();
+  app.add_option("--wav-dir", wav_dir, "keep the synthesised WAV files here");
+  app.add_flag("--json", json, "print one JSON object");
+  app.add_flag("-v,--verbose", verbose, "list every miss");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  language::VoiceEvalResult r;
+  try {
+    r = language::evaluate_voice(set, wav_dir);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vcanoid eval voice: %s\n", e.what());
+    return 1;
+  }
+  if (json) {
+    std::cout << nlohmann::json{{"command_accuracy", r.accuracy()},
+                                {"text_accuracy", r.text_accuracy()},
+                                {"accuracy_vs_text", r.text_accuracy() > 0 ? r.accuracy() / r.text_accuracy() : 0},
+                                {"commands", r.commands}}
+                     .dump()
+              << "\n";
+    return 0;
+  }
+  std::printf("spoken commands   %d\n", r.commands);
+  std::printf("command accuracy  %.3f (%d/%d)\n", r.accuracy(), r.correct, r.commands);
+  std::printf("text baseline     %.3f\n", r.text_accuracy());
+  if (verbose) for (const auto& m : r.misses) std::printf("  miss: %s\n", m.c_str());
+  return 0;
+}
+
+}  // namespace
+
+VCANOID_EVAL(voice, "spoken-command accuracy: espeak-ng, pocketsphinx, interpreter", eval_voice);
+
+}  // namespace vcanoid::cli
