@@ -165,7 +165,7 @@ class Launcher {
                "--clock", clock_path_, "--torque-limit", num(j.effort_limit_Nm), "--pos-min", num(j.lower_rad),
                "--pos-max", num(j.upper_rad), "--vel-limit", num(j.velocity_limit_rad_s), "--control-rate",
                num(robot_.control_rate_hz), "--state-rate", num(robot_.state_rate_hz), "--heartbeat-rate",
-               num(robot_.heartbeat_rate_hz)}};
+               num(robot_.heartbeat_rate_hz), "--flash-dir", run_dir_ + "/flash"}};
       c.essential = false;  // a dead joint is a fault the host must handle, not the end of the run
       spawn(c);
     }
