@@ -43,4 +43,15 @@ std::unique_ptr<Channel> open_channel(const std::string& spec, const ChannelOpti
                            "embedded:BUS@SOCKETPATH");
 }
 
+std::string parse_bus_assignments(const std::vector<std::string>& items, std::map<std::string, std::string>& out) {
+  for (const auto& item : items) {
+    const auto eq = item.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == item.size()) {
+      return "--bus " + item + ": expected NAME=SPEC, e.g. leg_l=socketcan:vcan0";
+    }
+    out[item.substr(0, eq)] = item.substr(eq + 1);
+  }
+  return "";
+}
+
 }  // namespace vcanoid::bus

@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <span>
 #include <string>
@@ -78,5 +79,9 @@ std::unique_ptr<Channel> open_channel(const std::string& spec, const ChannelOpti
 
 // True when the kernel supports AF_CAN sockets at all.
 bool kernel_has_can();
+
+// Parses command-line bus assignments "NAME=SPEC" (e.g. leg_l=socketcan:vcan0)
+// into `out`. Returns "" on success, else a message naming the bad item.
+std::string parse_bus_assignments(const std::vector<std::string>& items, std::map<std::string, std::string>& out);
 
 }  // namespace vcanoid::bus

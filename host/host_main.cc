@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "bus/channel.h"
 #include "host/host_app.h"
 #include "sim/clock/clock.h"
 #include "sim/robot/robot_description.h"
@@ -29,13 +30,9 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  for (const auto& b : buses) {
-    auto eq = b.find('=');
-    if (eq == std::string::npos || eq == 0 || eq + 1 == b.size()) {
-      std::fprintf(stderr, "vcanoid-host: --bus %s: expected NAME=SPEC, e.g. leg_l=socketcan:vcan0\n", b.c_str());
-      return 2;
-    }
-    o.bus_specs[b.substr(0, eq)] = b.substr(eq + 1);
+  if (std::string e = vcanoid::bus::parse_bus_assignments(buses, o.bus_specs); !e.empty()) {
+    std::fprintf(stderr, "vcanoid-host: %s\n", e.c_str());
+    return 2;
   }
   try {
     return vcanoid::host::run_host(o);

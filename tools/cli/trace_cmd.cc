@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 
 #include "bus/bit_timing.h"
+#include "bus/channel.h"
 #include "bus/trace/trace.h"
 #include "tools/cli/registry.h"
 #include "tools/recorder.h"
@@ -148,13 +149,9 @@ int cmd_trace(int argc, char** argv) {
   }
   try {
     if (*rec) {
-      for (const auto& b : buses) {
-        auto eq = b.find('=');
-        if (eq == std::string::npos || eq == 0 || eq + 1 == b.size()) {
-          std::fprintf(stderr, "vcanoid trace record: --bus %s: expected NAME=SPEC\n", b.c_str());
-          return 2;
-        }
-        o.buses[b.substr(0, eq)] = b.substr(eq + 1);
+      if (std::string e = bus::parse_bus_assignments(buses, o.buses); !e.empty()) {
+        std::fprintf(stderr, "vcanoid trace record: %s\n", e.c_str());
+        return 2;
       }
       if (!tr::format_from_path(o.out_path)) {
         std::fprintf(stderr, "vcanoid trace record: --out %s: unknown extension (.log .asc .blf .pcap .pcapng .csv)\n",

@@ -1,5 +1,6 @@
 #include <CLI/CLI.hpp>
 
+#include "bus/channel.h"
 #include "sim/robot/robot_description.h"
 #include "tools/cli/registry.h"
 #include "tools/launcher.h"
@@ -34,13 +35,9 @@ int cmd_up(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  for (const auto& b : buses) {
-    auto eq = b.find('=');
-    if (eq == std::string::npos || eq == 0 || eq + 1 == b.size()) {
-      std::fprintf(stderr, "vcanoid up: --bus %s: expected NAME=SPEC, e.g. leg_l=socketcan:vcan0\n", b.c_str());
-      return 2;
-    }
-    o.bus_specs[b.substr(0, eq)] = b.substr(eq + 1);
+  if (std::string e = bus::parse_bus_assignments(buses, o.bus_specs); !e.empty()) {
+    std::fprintf(stderr, "vcanoid up: %s\n", e.c_str());
+    return 2;
   }
   for (const auto& k : o.kills) {
     auto at = k.find('@');
