@@ -12,4 +12,5 @@ foreach(fmt IN LISTS trace_fuzz_formats)
   target_compile_definitions(trace_${fmt}_fuzz PRIVATE TRACE_FUZZ_FORMAT=${fmt_number})
 endforeach()
 vcanoid_add_test(recorder_kill_test SOURCES recorder_kill_test.cc
-  LIBS vcanoid_tools vcanoid_trace vcanoid_channel vcanoid_bus_daemon LABELS integration)
+  LIBS vcanoid_tools vcanoid_trace vcanoid_channel vcanoid_bus_daemon vcanoid_bus_control nlohmann_json::nlohmann_json
+  LABELS integration)

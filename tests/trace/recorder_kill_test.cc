@@ -8,6 +8,10 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
+#include "bus/bus_control.h"
+
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -79,6 +83,19 @@ TEST_P(RecorderKill, FileReadsBackUpToTheLastFlushAndLossesAreCounted) {
       std::this_thread::yield();
     }
   }
+  // Frames the daemon could not deliver because the recorder's socket was
+  // full are counted by the daemon, not (yet) reported to the recorder: read
+  // that count now, while the recorder is still connected and nothing more
+  // is sent. Every gap in the file must be one of the two kinds of drop.
+  uint64_t daemon_drops = 0;
+  {
+    const auto j = nlohmann::json::parse(bus::bus_control(sock, "stats"));
+    for (const auto& b : j.at("buses")) {
+      for (const auto& n : b.at("nodes")) {
+        if (n.at("name") == "recorder") daemon_drops += n.at("rx_drops").get<uint64_t>();
+      }
+    }
+  }
   ASSERT_EQ(::kill(recorder, SIGKILL), 0);
   int status = 0;
   ASSERT_EQ(::waitpid(recorder, &status, 0), recorder);
@@ -89,7 +106,7 @@ TEST_P(RecorderKill, FileReadsBackUpToTheLastFlushAndLossesAreCounted) {
 
   bus::trace::ReadResult got;
   ASSERT_NO_THROW(got = bus::trace::read_all(out)) << "the killed recorder's file must read back";
-  uint64_t frames = 0, dropped = 0;
+  uint64_t frames = 0, dropped = 0, gaps = 0;
   int64_t last_seq = -1;
   for (const auto& r : got.records) {
     if (r.is_drop()) {
@@ -100,10 +117,18 @@ TEST_P(RecorderKill, FileReadsBackUpToTheLastFlushAndLossesAreCounted) {
     uint32_t seq = 0;
     std::memcpy(&seq, r.frame.data, sizeof(seq));
     ASSERT_GT(static_cast<int64_t>(seq), last_seq) << "frames out of order or repeated";
-    ASSERT_LE(static_cast<int64_t>(seq) - last_seq - 1, static_cast<int64_t>(dropped) + 0) << "a gap no drop marker accounts for";
+    // A drop marker is written when the writer next runs, so it may follow
+    // a few frames that came after the gap it accounts for: compare totals.
+    gaps += static_cast<uint64_t>(static_cast<int64_t>(seq) - last_seq - 1);
     last_seq = seq;
     ++frames;
   }
+  EXPECT_LE(gaps, dropped + daemon_drops) << "gaps that neither the file's drop markers (" << dropped
+                                          << ") nor the daemon's undelivered count (" << daemon_drops
+                                          << ") account for";
+  std::printf("%s: gaps in the file %llu = drop markers %llu + undelivered by the daemon %llu (at most)\n", GetParam(),
+              static_cast<unsigned long long>(gaps), static_cast<unsigned long long>(dropped),
+              static_cast<unsigned long long>(daemon_drops));
   // Frames after the last flush are lost with the process: at most what
   // arrives in a few flush periods, never a silent gap inside the file.
   const uint64_t unflushed = sent - frames - dropped;
