@@ -59,7 +59,8 @@ Validation validate(const Plan& plan, std::string_view utterance, const WorldSta
     }
     Step out{in.action, {}};
     for (const auto& [k, val] : in.parameters) {
-      auto ps = std::find_if(spec->params.begin(), spec->params.end(), [&](const ParamSpec& p) { return p.name == k; });
+      const std::string& key = k;  // clang 14 cannot capture a structured binding
+      auto ps = std::find_if(spec->params.begin(), spec->params.end(), [&](const ParamSpec& p) { return p.name == key; });
       if (ps == spec->params.end()) {
         v.valid = false;
         v.errors.push_back(where + ": unknown parameter '" + k.substr(0, 40) + "'");
