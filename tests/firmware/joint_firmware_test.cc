@@ -169,6 +169,19 @@ TEST_F(JointFirmwareTest, RepeatedCounterIsRejected) {
   EXPECT_EQ(fw.counters().commands_rejected_e2e, 1u);
 }
 
+TEST_F(JointFirmwareTest, SkippedCounterIsRejectedAndDoesNotChangeTheTarget) {
+  make_operational();
+  hal.rx.push(command_frame(0.0));  // counter n: accepted, target 0 where the joint is
+  tick(3);
+  ASSERT_EQ(fw.counters().commands_ok, 1u);
+  ++counter;                        // counter n+1 never arrives
+  hal.rx.push(command_frame(0.8));  // counter n+2: a jump, good CRC
+  tick(3);
+  EXPECT_EQ(fw.counters().commands_ok, 1u);
+  EXPECT_EQ(fw.counters().commands_rejected_e2e, 1u);
+  EXPECT_LT(std::fabs(hal.torque_Nm()), 0.5) << "the rejected 0.8 rad target moved the joint";
+}
+
 TEST_F(JointFirmwareTest, BootSendsBootUpHeartbeatThenPreOperational) {
   tick();
   ASSERT_FALSE(hal.tx.empty());
