@@ -42,11 +42,7 @@ class AscWriter : public Writer {
  public:
   AscWriter(const std::string& path, WriterOptions o) : Writer(path, o) {}
   ~AscWriter() override {
-    try {
-      close();
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "%s\n", e.what());
-    }
+    close_quietly();
   }
 
  protected:

@@ -60,11 +60,7 @@ class BlfWriter : public Writer {
     uncompressed_ = kFileHeaderSize;
   }
   ~BlfWriter() override {
-    try {
-      close();
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "%s\n", e.what());
-    }
+    close_quietly();
   }
 
  protected:

@@ -81,11 +81,7 @@ class PcapWriter : public Writer {
     put_le32(buffer_, kLinktypeSocketcan);
   }
   ~PcapWriter() override {
-    try {
-      close();
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "%s\n", e.what());
-    }
+    close_quietly();
   }
 
  protected:
@@ -198,11 +194,7 @@ class PcapngWriter : public Writer {
     buffer_ += block(kShb, shb);
   }
   ~PcapngWriter() override {
-    try {
-      close();
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "%s\n", e.what());
-    }
+    close_quietly();
   }
 
  protected:

@@ -159,6 +159,14 @@ void Writer::flush() {
   pending_ = 0;
 }
 
+void Writer::close_quietly() noexcept {
+  try {
+    close();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+  }
+}
+
 void Writer::close() {
   if (fd_ < 0) return;
   flush();
@@ -295,11 +303,7 @@ class CandumpTraceWriter : public Writer {
  public:
   CandumpTraceWriter(const std::string& path, WriterOptions o) : Writer(path, o) {}
   ~CandumpTraceWriter() override {
-    try {
-      close();
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "%s\n", e.what());
-    }
+    close_quietly();
   }
 
  protected:
@@ -335,11 +339,7 @@ class CsvTraceWriter : public Writer {
     buffer_.push_back('\n');
   }
   ~CsvTraceWriter() override {
-    try {
-      close();
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "%s\n", e.what());
-    }
+    close_quietly();
   }
 
  protected:

@@ -158,6 +158,9 @@ class Writer {
   void pwrite_at(uint64_t offset, const void* data, size_t n);
   uint64_t file_offset() const { return written_; }
   void lose(const std::string& what) { losses_.insert(what); }
+  // For derived destructors, which must close while their finish() still
+  // exists: closes and reports an error on stderr instead of throwing.
+  void close_quietly() noexcept;
   void write_buffer();
 
   std::string buffer_;
