@@ -1061,7 +1061,9 @@ double raw_to_physical(const Signal& signal, uint64_t raw) {
     return std::bit_cast<double>(raw) * signal.factor + signal.offset;
   }
   double value = 0;
-  if (signal.is_signed && signal.length < 64) {
+  if (signal.length == 0) {
+    value = 0;  // a zero-bit signal carries nothing (the parser never makes one)
+  } else if (signal.is_signed && signal.length < 64) {
     const uint64_t sign = uint64_t{1} << (signal.length - 1);
     raw &= (sign << 1) - 1;
     value = static_cast<double>(static_cast<int64_t>(raw ^ sign) - static_cast<int64_t>(sign));

@@ -591,5 +591,16 @@ TEST(DbcExtendedMux, SgMulValIsParsedAndItsErrorsArePositioned) {
   EXPECT_EQ(error("SG_MUL_VAL_ 1 P T 0-3 4-5;\n"), "x.dbc:5:23: expected ',' or ';' after the range, found '4'");
 }
 
+// Found by dbc_decoder_fuzz under UBSan: a signed zero-bit signal made the
+// sign-extension shift by 2^32-1. It decodes to its offset.
+TEST(DbcPacking, ZeroBitSignedSignalDecodesToItsOffset) {
+  Signal s;
+  s.length = 0;
+  s.is_signed = true;
+  s.offset = -3.5;
+  EXPECT_EQ(raw_to_physical(s, 0), -3.5);
+  EXPECT_EQ(raw_to_physical(s, ~uint64_t{0}), -3.5);
+}
+
 }  // namespace
 }  // namespace vcanoid::dbc
