@@ -358,14 +358,12 @@ class Launcher {
         c.exited = true;
       }
     }
-    if (o_.run_dir.empty() && !keep_run_dir()) {
-      // Keep the logs of a failed run; remove the sockets either way.
-      ::unlink(clock_path_.c_str());
-      ::unlink(bus_path_.c_str());
-    }
+    // The run dir keeps its logs, traces and flash files for inspection;
+    // the sockets of a finished run are removed, so no tool connects to a
+    // dead robot.
+    ::unlink(clock_path_.c_str());
+    ::unlink(bus_path_.c_str());
   }
-
-  bool keep_run_dir() const { return true; }
 
   UpOptions o_;
   robot::RobotDescription robot_;
