@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <stdexcept>
@@ -20,6 +21,9 @@ int hex_value(char c) {
 }
 
 CandumpError error_at(size_t column, std::string message) { return CandumpError{column, std::move(message)}; }
+
+// Largest whole second whose nanoseconds, plus a fraction below one second, fit in int64.
+constexpr int64_t kMaxTimestampSeconds = INT64_MAX / 1'000'000'000 - 1;
 
 }  // namespace
 
@@ -129,6 +133,11 @@ CandumpError parse_candump_line(std::string_view line, CandumpEntry& out) {
     ++pos;
   }
   if (pos == sec_begin) return error_at(pos + 1, "expected timestamp seconds");
+  // The timestamp is kept in int64 nanoseconds; refuse seconds that do not fit.
+  if (sec > kMaxTimestampSeconds) {
+    return error_at(sec_begin + 1, "timestamp seconds above " + std::to_string(kMaxTimestampSeconds) +
+                                       " (nanoseconds would overflow)");
+  }
   if (pos >= line.size() || line[pos] != '.') return error_at(pos + 1, "expected '.' in the timestamp");
   ++pos;
   int64_t frac = 0;

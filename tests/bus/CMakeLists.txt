@@ -28,3 +28,7 @@ vcanoid_add_test(socketcand_test SOURCES socketcand_test.cc
   LIBS vcanoid_socketcand_server vcanoid_bus_daemon Threads::Threads LABELS integration)
 vcanoid_add_test(bus_robustness_test SOURCES bus_robustness_test.cc
   LIBS vcanoid_channel vcanoid_bus_daemon Threads::Threads LABELS integration)
+
+# Fuzzers (tests/CMakeLists.txt: replayed under gcc, fuzzed under clang with -DVCANOID_FUZZ=ON).
+vcanoid_add_fuzzer(candump_log_fuzz SOURCES candump_log_fuzz.cc LIBS vcanoid_candump_log)
+vcanoid_add_fuzzer(frame_fuzz SOURCES frame_fuzz.cc LIBS vcanoid_bit_timing)

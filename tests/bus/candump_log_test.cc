@@ -96,6 +96,21 @@ std::vector<Golden> goldens() {
   return g;
 }
 
+// Found by the clang fuzzer: 12 digits of seconds overflowed int64 nanoseconds.
+TEST(CandumpParse, SecondsThatOverflowNanosecondsAreRejectedAtTheSeconds) {
+  CandumpEntry e;
+  for (const char* line : {"(999999999999.999999) can0 123#00", "(9223372036.000000) can0 123#00"}) {
+    const CandumpError err = parse_candump_line(line, e);
+    EXPECT_FALSE(err.ok()) << line;
+    EXPECT_EQ(err.column, 2U) << line << ": " << err.message;
+    EXPECT_NE(err.message.find("overflow"), std::string::npos) << err.message;
+  }
+  // The largest accepted second, with the largest fraction, converts exactly.
+  const CandumpError ok = parse_candump_line("(9223372035.999999999) can0 123#00", e);
+  ASSERT_TRUE(ok.ok()) << ok.message;
+  EXPECT_EQ(e.timestamp_ns, 9'223'372'035'999'999'999LL);
+}
+
 TEST(CandumpFormat, GoldenLines) {
   for (const Golden& g : goldens()) {
     CandumpEntry e;
