@@ -14,6 +14,10 @@
 //   size_t flash_read(uint8_t* buf, size_t cap);         // the emulated flash's bytes,
 //                                                        // 0 when empty; > cap when too big
 //   bool flash_write(const uint8_t* buf, size_t len);    // atomic: all or nothing
+//   bool slot_write(uint8_t slot, const uint8_t* buf, size_t len);  // firmware slot 0 (A) or 1 (B),
+//                                                                  // atomic
+//   bool slot_activate(uint8_t slot);          // boot from `slot` from the next start on, atomic
+//   void request_restart();                    // restart into the active slot after this tick
 //
 // The firmware commands current, not torque: the platform's drive model
 // turns it into output torque (torque constant, gear, current and voltage

@@ -39,7 +39,9 @@
 #include "dbc/vcanoid_protocol.h"
 #include "firmware/core/drive_state.h"
 #include "firmware/core/errors.h"
+#include "firmware/core/fw_image.h"
 #include "firmware/core/hal.h"
+#include "firmware/core/isotp.h"
 #include "firmware/core/params.h"
 
 namespace vcanoid::firmware {
@@ -226,6 +228,7 @@ struct RxCounters {
   uint32_t drive_refused = 0;           // controlwords refused
   uint32_t param_aborts = 0;            // parameter requests answered with an abort code
   uint32_t store_writes_failed = 0;
+  uint32_t transfers_refused = 0;       // firmware images refused or transfers aborted
 };
 
 template <class Hal>
@@ -254,6 +257,7 @@ class JointFirmware {
 
     CanMessage msg;
     for (int i = 0; i < kMaxFramesPerTick && hal_.can_receive(msg); ++i) handle(msg, now);
+    if (transfer_rx_.poll(now) == isotp::Receiver<>::Result::kError) finish_transfer(ImageError::kTransferFailed);
 
     if (state_ == NodeState::kBoot) {
       send_heartbeat();  // the boot-up message
@@ -301,6 +305,12 @@ class JointFirmware {
   const FaultHistory& fault_history() const { return history_; }
   const RxCounters& counters() const { return counters_; }
   const Config& config() const { return config_; }
+  // Firmware update: the bootloader state (a transfer is being received or
+  // an accepted image waits for the restart) and the last refusal.
+  bool bootloader() const { return bootloader_; }
+  bool restart_pending() const { return restart_pending_; }
+  ImageError last_image_error() const { return image_error_; }
+  const FirmwareVersion& version() const { return version_; }
 
  private:
   static constexpr double kTwoPi = 6.283185307179586;
@@ -430,6 +440,8 @@ class JointFirmware {
     cmd_ = {};
     prev_controlword_ = 0;
     load_store();  // a restart: the stored parameters apply again
+    transfer_rx_.abort();  // an unfinished transfer is dropped: the old image stays
+    bootloader_ = false;
     cmd_e2e_.reset();
     estop_e2e_.reset();
   }
@@ -446,6 +458,8 @@ class JointFirmware {
       DriveCtrl d;
       if (decode(m.data, m.len, d) != CodecStatus::kOk) return count_decode_error();
       handle_controlword(d.controlword);
+    } else if (m.id == IsotpToJoint::id(node)) {
+      handle_transfer(m, now);
     } else if (m.id == ParamReq::id(node)) {
       ParamReq r;
       if (decode(m.data, m.len, r) != CodecStatus::kOk) return count_decode_error();
@@ -499,7 +513,7 @@ class JointFirmware {
     const DriveCommand cmd = decode_controlword(cw, prev_controlword_);
     prev_controlword_ = cw;
     const bool latched = state_ == NodeState::kSafe || state_ == NodeState::kFault;
-    if (state_ != NodeState::kOperational && !latched) {
+    if ((state_ != NodeState::kOperational && !latched) || bootloader_) {
       ++counters_.drive_refused;
       return refuse(Fault::kRefusedNotOperational);
     }
@@ -526,6 +540,71 @@ class JointFirmware {
       drive_ = t.next;
     }
     refusal_ = Fault::kNone;
+  }
+
+  // Firmware update over ISO-TP (docs/firmware.md). A transfer starts only
+  // while no torque can flow; the image is verified, written to the other
+  // slot, activated, and the platform restarts into it after this tick.
+  void handle_transfer(const CanMessage& m, int64_t now) {
+    if (m.len < 1) return count_decode_error();
+    if (restart_pending_) return;
+    const uint8_t pci = m.data[0] >> 4;
+    if ((pci == 0 || pci == 1) && drive_powered(drive_)) {
+      transfer_rx_.abort();
+      return finish_transfer(ImageError::kWrongState);
+    }
+    uint8_t fc[isotp::kFrameLen];
+    bool send_fc = false;
+    const auto r = transfer_rx_.on_frame(m.data, m.len, now, fc, send_fc);
+    if (send_fc) transmit_pdu(fc);
+    using R = isotp::Receiver<>::Result;
+    if (r == R::kInProgress && !bootloader_) {
+      bootloader_ = true;
+      send_fw_info();
+    } else if (r == R::kError) {
+      finish_transfer(ImageError::kTransferFailed);
+    } else if (r == R::kComplete) {
+      finish_transfer(install(transfer_rx_.message(), transfer_rx_.size()));
+    }
+  }
+
+  ImageError install(const uint8_t* msg, size_t len) {
+    if (len < 1 || msg[0] != kServiceTransferImage) return ImageError::kBadRequest;
+    if (drive_powered(drive_)) return ImageError::kWrongState;
+    ImageHeader h;
+    const uint32_t running = version_.major * 10000u + version_.minor * 100u + version_.patch;
+    const ImageError e = verify_image(msg + 1, len - 1, kBoardSimJoint, active_node_id(), running, h);
+    if (e != ImageError::kOk) return e;
+    const uint8_t slot = static_cast<uint8_t>(version_.slot ^ 1);
+    if (!hal_.slot_write(slot, msg + 1, len - 1) || !hal_.slot_activate(slot)) return ImageError::kStoreFailed;
+    return ImageError::kOk;
+  }
+
+  void finish_transfer(ImageError e) {
+    image_error_ = e;
+    uint8_t reply[2] = {e == ImageError::kOk ? kServiceImageAccepted : kServiceRefused, static_cast<uint8_t>(e)};
+    uint8_t pdu[isotp::kFrameLen];
+    isotp::make_single(reply, sizeof(reply), pdu);
+    transmit_pdu(pdu);
+    if (e == ImageError::kOk) {
+      restart_pending_ = true;  // stays in the bootloader until the restart
+      hal_.request_restart();
+      return;
+    }
+    ++counters_.transfers_refused;
+    refuse(Fault::kRefusedBadImage);
+    if (bootloader_) {
+      bootloader_ = false;
+      send_fw_info();
+    }
+  }
+
+  void transmit_pdu(const uint8_t (&pdu)[isotp::kFrameLen]) {
+    CanMessage out;
+    out.id = protocol::IsotpToHost::id(config_.node_id);
+    out.len = isotp::kFrameLen;
+    for (int i = 0; i < isotp::kFrameLen; ++i) out.data[i] = pdu[i];
+    if (!hal_.can_send(out)) ++counters_.tx_dropped;
   }
 
   void handle_param(const protocol::ParamReq& r) {
@@ -808,7 +887,7 @@ class JointFirmware {
     fi.version_patch = version_.patch;
     fi.build_id = version_.build_id;
     fi.slot = version_.slot;
-    fi.bootloader = 0;
+    fi.bootloader = bootloader_ ? 1 : 0;
     transmit(fi, protocol::FwInfo::id(config_.node_id), false);
   }
 
@@ -868,6 +947,10 @@ class JointFirmware {
   uint32_t state_ticks_ = 2;
   uint32_t heartbeat_ticks_ = 50;
   uint8_t tx_counter_ = 0;
+  isotp::Receiver<> transfer_rx_;
+  bool bootloader_ = false;
+  bool restart_pending_ = false;
+  ImageError image_error_ = ImageError::kOk;
 };
 
 }  // namespace vcanoid::firmware

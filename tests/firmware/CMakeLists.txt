@@ -28,3 +28,16 @@ vcanoid_add_test(firmware_hil_test
   LABELS hil)
 add_dependencies(firmware_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
 set_tests_properties(firmware_hil_test PROPERTIES TIMEOUT 300)
+# Firmware update: ISO-TP, the image header, the update flow in the core.
+vcanoid_add_test(isotp_test
+  SOURCES isotp_test.cc
+  LIBS vcanoid_firmware_core
+  LABELS unit)
+vcanoid_add_test(fw_image_test
+  SOURCES fw_image_test.cc
+  LIBS vcanoid_firmware_core
+  LABELS unit)
+vcanoid_add_test(firmware_update_test
+  SOURCES firmware_update_test.cc
+  LIBS vcanoid_firmware_core
+  LABELS unit)

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstring>
 
+#include "dbc/vcanoid_protocol.h"
 #include "firmware/core/hal.h"
 
 namespace vcanoid::firmware {
@@ -67,7 +68,59 @@ struct FakeHal {
     ++flash_writes;
     return true;
   }
+  // Firmware slots (A = 0, B = 1) and the boot selection.
+  uint8_t slots[2][4096] = {};
+  size_t slot_len[2] = {0, 0};
+  int active_slot = 0;
+  bool slot_fails = false;
+  int restarts_requested = 0;
+  bool slot_write(uint8_t slot, const uint8_t* buf, size_t len) {
+    if (slot_fails || slot > 1 || len > sizeof(slots[0])) return false;
+    std::memcpy(slots[slot], buf, len);
+    slot_len[slot] = len;
+    return true;
+  }
+  bool slot_activate(uint8_t slot) {
+    if (slot_fails || slot > 1) return false;
+    active_slot = slot;
+    return true;
+  }
+  void request_restart() { ++restarts_requested; }
+
   double torque_Nm() const { return current_A * output_Nm_per_A; }
 };
+
+// Queues one protocol message for the firmware, packed by the generated
+// codec (E2E-protected messages get `e2e_counter`).
+template <class Hal, class Msg>
+void push_message(Hal& hal, const Msg& m, uint32_t id, uint8_t e2e_counter = 0) {
+  CanMessage f;
+  f.id = id;
+  f.fd = Msg::kFd;
+  f.len = Msg::kLength;
+  if constexpr (Msg::kE2E) {
+    protocol::encode_e2e(m, id, e2e_counter & 0xF, f.data, sizeof(f.data));
+  } else {
+    protocol::encode(m, f.data, sizeof(f.data));
+  }
+  hal.rx.push(f);
+}
+
+// NMT command (CiA 301) to `node` (0: every node).
+template <class Hal>
+void push_nmt(Hal& hal, protocol::NmtCommand command, uint8_t node) {
+  protocol::Nmt n;
+  n.command = static_cast<uint8_t>(command);
+  n.node = node;
+  push_message(hal, n, protocol::Nmt::kId);
+}
+
+// CiA 402 controlword to `node`.
+template <class Hal>
+void push_controlword(Hal& hal, uint16_t controlword, uint8_t node) {
+  protocol::DriveCtrl d;
+  d.controlword = controlword;
+  push_message(hal, d, protocol::DriveCtrl::id(node));
+}
 
 }  // namespace vcanoid::firmware
