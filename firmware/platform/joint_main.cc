@@ -1,12 +1,15 @@
 // vcanoid-joint: the motor-controller firmware image, one process per joint.
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <memory>
 #include <string>
+#include <thread>
 
 #include <CLI/CLI.hpp>
 
@@ -20,6 +23,22 @@ namespace {
 using vcanoid::firmware::Config;
 using vcanoid::firmware::ConfigError;
 using vcanoid::firmware::SafeAction;
+
+// run() returns this when an accepted firmware image asks for a restart.
+constexpr int kRestart = 100;
+
+// A restarted joint may reach the clock before the sim has noticed that its
+// previous process left: retry for a while when the name is still taken.
+std::unique_ptr<vcanoid::clock::ClockClient> join_clock(const std::string& path, const std::string& name) {
+  for (int attempt = 0;; ++attempt) {
+    try {
+      return std::make_unique<vcanoid::clock::ClockClient>(path, vcanoid::clock::Role::kJoint, name);
+    } catch (const std::runtime_error& e) {
+      if (attempt >= 200 || std::string(e.what()).find("already connected") == std::string::npos) throw;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+}
 
 const char* to_string(ConfigError e) {
   switch (e) {
@@ -105,7 +124,18 @@ int run(int argc, char** argv) {
     flash_path = flash_dir + "/" + name + ".flash";
   }
   vcanoid::firmware::SimHal hal(nullptr, c.encoder_counts_per_rev, drive, flash_path);
-  vcanoid::firmware::JointFirmware<vcanoid::firmware::SimHal> fw(hal, c);
+  // The boot loader: the active slot's image if it verifies, else the other
+  // slot, else the built-in image.
+  vcanoid::firmware::BootImage builtin;
+  const vcanoid::firmware::BootImage boot = vcanoid::firmware::select_boot_image(flash_path, builtin, c.node_id);
+  if (!boot.note.empty()) std::fprintf(stderr, "vcanoid-joint %s: boot: %s\n", name.c_str(), boot.note.c_str());
+  vcanoid::firmware::FirmwareVersion version;
+  version.major = boot.major;
+  version.minor = boot.minor;
+  version.patch = boot.patch;
+  version.build_id = boot.build_id;
+  version.slot = boot.slot;
+  vcanoid::firmware::JointFirmware<vcanoid::firmware::SimHal> fw(hal, c, version);
   if (fw.config().node_id != c.node_id) {
     std::fprintf(stderr, "vcanoid-joint %s: node id %d from %s (not --node %d)\n", name.c_str(),
                  fw.config().node_id, flash_path.c_str(), node);
@@ -127,13 +157,18 @@ int run(int argc, char** argv) {
                   {IsotpToJoint::id(c.node_id), exact, false}};
   auto can = vcanoid::bus::open_channel(can_spec, opts);
   hal.attach(*can);
-  vcanoid::clock::ClockClient clock(clock_path, vcanoid::clock::Role::kJoint, name);
+  auto clock = join_clock(clock_path, name);
 
   vcanoid::clock::Tick tick;
-  while (clock.wait_tick(tick)) {
+  while (clock->wait_tick(tick)) {
     hal.begin_tick(tick);
     fw.step();
-    clock.done({hal.motor_torque_Nm()});
+    clock->done({hal.motor_torque_Nm()});
+    if (hal.restart_requested()) {
+      std::fprintf(stderr, "vcanoid-joint %s: firmware image accepted: restarting into slot %c\n", name.c_str(),
+                   fw.version().slot == 0 ? 'B' : 'A');
+      return kRestart;
+    }
   }
   return 0;
 }
@@ -143,7 +178,15 @@ int run(int argc, char** argv) {
 int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);
   try {
-    return run(argc, argv);
+    const int rc = run(argc, argv);
+    if (rc == kRestart) {
+      // Every descriptor of the old image is closed by now (its destructors
+      // ran); the new process reads the boot record again.
+      ::execv("/proc/self/exe", argv);
+      std::fprintf(stderr, "vcanoid-joint: restart: execv /proc/self/exe: %s\n", std::strerror(errno));
+      return 1;
+    }
+    return rc;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vcanoid-joint: %s\n", e.what());
     return 1;

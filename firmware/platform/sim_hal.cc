@@ -7,6 +7,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <vector>
+
+#include "firmware/core/fw_image.h"
 
 namespace vcanoid::firmware {
 
@@ -79,6 +82,101 @@ size_t SimHal::flash_read(uint8_t* buf, size_t cap) {
 bool SimHal::flash_write(const uint8_t* buf, size_t len) {
   if (flash_path_.empty()) return false;
   return write_file_atomically(flash_path_, buf, len);
+}
+
+namespace {
+
+std::string flash_base(const std::string& flash_path) {
+  const std::string ext = ".flash";
+  if (flash_path.size() > ext.size() && flash_path.compare(flash_path.size() - ext.size(), ext.size(), ext) == 0) {
+    return flash_path.substr(0, flash_path.size() - ext.size());
+  }
+  return flash_path;
+}
+
+constexpr uint32_t kBootMagic = 0x54424356;  // "VCBT"
+constexpr size_t kBootRecordSize = 12;       // magic, slot, 3 reserved, CRC-32 of the first 8
+
+std::vector<uint8_t> read_whole(const std::string& path, size_t cap) {
+  std::vector<uint8_t> out;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return out;
+  uint8_t buf[4096];
+  for (;;) {
+    const ssize_t r = ::read(fd, buf, sizeof(buf));
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) break;
+    out.insert(out.end(), buf, buf + r);
+    if (out.size() > cap) break;
+  }
+  ::close(fd);
+  return out;
+}
+
+}  // namespace
+
+std::string slot_path(const std::string& flash_path, uint8_t slot) {
+  return flash_base(flash_path) + (slot == 0 ? ".slotA" : ".slotB");
+}
+std::string boot_record_path(const std::string& flash_path) { return flash_base(flash_path) + ".boot"; }
+
+bool SimHal::slot_write(uint8_t slot, const uint8_t* buf, size_t len) {
+  if (flash_path_.empty() || slot > 1) return false;
+  return write_file_atomically(slot_path(flash_path_, slot), buf, len);
+}
+
+bool SimHal::slot_activate(uint8_t slot) {
+  if (flash_path_.empty() || slot > 1) return false;
+  uint8_t rec[kBootRecordSize] = {};
+  image_detail::put_u32(rec, kBootMagic);
+  rec[4] = slot;
+  image_detail::put_u32(rec + 8, crc32(rec, 8));
+  return write_file_atomically(boot_record_path(flash_path_), rec, sizeof(rec));
+}
+
+BootImage select_boot_image(const std::string& flash_path, const BootImage& builtin, uint8_t node_id) {
+  BootImage out = builtin;
+  out.slot = 0;
+  if (flash_path.empty()) return out;
+  uint8_t active = 0;
+  const std::vector<uint8_t> rec = read_whole(boot_record_path(flash_path), kBootRecordSize);
+  if (rec.size() == kBootRecordSize && image_detail::get_u32(rec.data()) == kBootMagic && rec[4] <= 1 &&
+      image_detail::get_u32(rec.data() + 8) == crc32(rec.data(), 8)) {
+    active = rec[4];
+  } else if (!rec.empty()) {
+    out.note = "boot record corrupt: ";
+  }
+  for (uint8_t attempt = 0; attempt < 2; ++attempt) {
+    const uint8_t slot = static_cast<uint8_t>(active ^ attempt);
+    const std::vector<uint8_t> img = read_whole(slot_path(flash_path, slot), kMaxImageSize);
+    if (img.empty()) {
+      if (slot == 0) {  // slot A without a file holds the built-in image
+        out.slot = 0;
+        if (attempt == 1) out.note += "slot B failed verification: built-in image in slot A";
+        return out;
+      }
+      out.note += "slot B is empty; ";
+      continue;
+    }
+    ImageHeader h;
+    const ImageError e = verify_image(img.data(), img.size(), kBoardSimJoint, node_id, 0, h);
+    if (e != ImageError::kOk) {
+      out.note += std::string("slot ") + (slot == 0 ? "A" : "B") + ": " + to_string(e) + "; ";
+      continue;
+    }
+    out.major = h.major;
+    out.minor = h.minor;
+    out.patch = h.patch;
+    out.build_id = h.build_id;
+    out.slot = slot;
+    out.from_file = true;
+    if (attempt == 1) out.note += std::string("falling back to slot ") + (slot == 0 ? "A" : "B");
+    return out;
+  }
+  out = builtin;
+  out.slot = 0;
+  out.note += "no valid slot: built-in image";
+  return out;
 }
 
 bool write_file_atomically(const std::string& path, const uint8_t* data, size_t len) {

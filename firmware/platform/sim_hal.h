@@ -36,6 +36,14 @@ class SimHal {
   size_t flash_read(uint8_t* buf, size_t cap);
   bool flash_write(const uint8_t* buf, size_t len);
 
+  // Firmware slots: FLASH.slotA / FLASH.slotB next to the parameter store
+  // (FLASH without its ".flash"), and the boot record FLASH.boot that names
+  // the active slot. Without a flash path they fail.
+  bool slot_write(uint8_t slot, const uint8_t* buf, size_t len);
+  bool slot_activate(uint8_t slot);
+  void request_restart() { restart_requested_ = true; }
+  bool restart_requested() const { return restart_requested_; }
+
   double motor_torque_Nm() const { return drive_.torque_Nm(); }
   const DriveModel& drive() const { return drive_; }
 
@@ -44,11 +52,26 @@ class SimHal {
   double counts_per_rad_;
   DriveModel drive_;
   std::string flash_path_;
+  bool restart_requested_ = false;
   double position_rad_ = 0.0;
   double velocity_rad_s_ = 0.0;
   bool have_tick_ = false;
   int64_t now_ns_ = 0;
 };
+
+// What the boot loader starts: the image in the slot the boot record names,
+// if it passes verify_image() (structure, CRCs, board), else the other slot,
+// else the built-in image (slot A). `note` says what happened.
+struct BootImage {
+  uint8_t major = 1, minor = 0, patch = 0;
+  uint32_t build_id = 0;
+  uint8_t slot = 0;
+  bool from_file = false;  // false: the built-in image
+  std::string note;
+};
+BootImage select_boot_image(const std::string& flash_path, const BootImage& builtin, uint8_t node_id);
+std::string slot_path(const std::string& flash_path, uint8_t slot);
+std::string boot_record_path(const std::string& flash_path);
 
 // Writes `len` bytes to `path` atomically: a temp file in the same folder,
 // fsync, rename. False (and errno set) on any failure; the old file stays.
