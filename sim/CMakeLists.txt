@@ -13,7 +13,7 @@ target_compile_definitions(vcanoid_robot PRIVATE VCANOID_SOURCE_DIR="${VCANOID_S
 install(DIRECTORY models/ DESTINATION share/vcanoid/models FILES_MATCHING PATTERN "*.urdf" PATTERN "*.json")
 
 # The simulated body: URDF -> Simbody, contact, fixed-step integration.
-add_library(vcanoid_plant urdf_model.cc plant.cc scene.cc)
+add_library(vcanoid_plant urdf_model.cc plant.cc scene.cc sensors.cc)
 target_include_directories(vcanoid_plant PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vcanoid_plant PUBLIC vcanoid_robot PRIVATE SimTKsimbody SimTKmath SimTKcommon nlohmann_json::nlohmann_json)
 target_compile_definitions(vcanoid_plant PRIVATE VCANOID_SOURCE_DIR="${VCANOID_SOURCE_DIR}")

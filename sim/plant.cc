@@ -162,12 +162,16 @@ class GroundContact : public Force::Custom::Implementation {
     return 0.4 * k * dl * dl * std::sqrt(dl) + k * dl * std::sqrt(dl) * x + 0.5 * pt.kn_max_N_m * x * x;
   }
 
-  // Per point: body, force (ground frame). Only touching points.
+  // Per point: body, force (ground frame), point of application (ground
+  // frame). Only touching points.
   template <class F>
   void for_each_force(const State& s, F&& f) const {
     for (const Point& pt : points_) {
       const Eval e = evaluate(s, pt);
-      if (e.touching) f(pt.body, Vec3(e.ft[0], e.ft[1], e.fn));
+      if (e.touching) {
+        f(pt.body, Vec3(e.ft[0], e.ft[1], e.fn),
+          matter_.getMobilizedBody(pt.body).findStationLocationInGround(s, e.station_B));
+      }
     }
   }
 
@@ -187,6 +191,33 @@ class GroundContact : public Force::Custom::Implementation {
   ContactParams params_;
   std::vector<Patch> patches_;
   size_t robot_points_;
+};
+
+// Coulomb friction of the actuated joints, regularised: -Fc tanh(u / v_eps).
+// v_eps is set per joint once its inertia is known (Plant::build) so that
+// the friction's slope Fc / v_eps stays inside an explicit step's stable
+// range; above a few v_eps it is the full Fc against the motion.
+class JointFriction : public Force::Custom::Implementation {
+ public:
+  struct Joint {
+    MobilizedBodyIndex body;
+    Real fc_Nm;
+    Real v_eps_rad_s;
+  };
+  explicit JointFriction(const SimbodyMatterSubsystem& matter) : matter_(matter) {}
+  std::vector<Joint> joints;
+
+  void calcForce(const State& s, Vector_<SpatialVec>&, Vector_<Vec3>&, Vector& mobility_forces) const override {
+    for (const Joint& j : joints) {
+      const MobilizedBody& mb = matter_.getMobilizedBody(j.body);
+      mb.applyOneMobilityForce(s, MobilizerUIndex(0), -j.fc_Nm * std::tanh(mb.getOneU(s, MobilizerUIndex(0)) / j.v_eps_rad_s),
+                               mobility_forces);
+    }
+  }
+  Real calcPotentialEnergy(const State&) const override { return 0; }
+
+ private:
+  const SimbodyMatterSubsystem& matter_;
 };
 
 // Mass properties of a uniform solid about its centre.
@@ -257,8 +288,17 @@ struct Plant::Impl {
   std::vector<MobilizedBody> objects;  // per movable scene object (invalid for static ones)
   std::vector<MobilizedBody> joints;  // per plant joint
   std::vector<std::string> joint_names;
-  std::vector<double> torque_Nm;
+  std::vector<double> torque_Nm;          // commanded
+  std::vector<ActuatorModel> actuators;   // per plant joint
+  std::vector<double> v_eps_rad_s;        // Coulomb regularisation per plant joint
   bool torque_dirty = false;
+  bool has_armature = false;
+  Matrix mass_matrix;  // scratch for the armature solve
+  Vector udot0, rhs, udot;
+  double applied_Nm(size_t j) const {
+    const double lim = actuators[j].torque_limit_Nm;
+    return lim > 0 ? std::clamp(torque_Nm[j], -lim, lim) : torque_Nm[j];
+  }
   GroundContact* contact = nullptr;
   struct Stop {
     Force::MobilityLinearStop force;
@@ -282,13 +322,15 @@ Plant::Plant(const robot::RobotDescription& robot, PlantOptions options)
     : model_(load_urdf_model(robot.urdf_path)), options_(std::move(options)) {
   std::vector<std::string> names;
   std::map<std::string, double> q0;
+  std::vector<ActuatorModel> actuators;
   for (const auto& j : robot.joints) {
     names.push_back(j.name);
+    actuators.push_back({j.armature_kg_m2(), j.coulomb_friction_Nm, j.viscous_friction_Nm_s_rad, j.torque_limit_Nm});
     if (options_.initial_pose != "zero" || robot.poses.count("zero")) {
       q0[j.name] = robot.pose_angle_rad(options_.initial_pose, j.name);
     }
   }
-  build(names, q0);
+  build(names, q0, actuators);
 }
 
 Plant::Plant(const std::string& urdf_path, PlantOptions options)
@@ -297,13 +339,29 @@ Plant::Plant(const std::string& urdf_path, PlantOptions options)
     throw std::runtime_error(urdf_path + ": unknown pose \"" + options_.initial_pose +
                              "\" (a bare URDF has only \"zero\")");
   }
-  build(model_.actuated_joints(), {});
+  const std::vector<std::string> names = model_.actuated_joints();
+  std::vector<ActuatorModel> actuators;
+  for (const auto& n : names) {
+    const UrdfLink& l = model_.links[model_.find_joint(n)];
+    actuators.push_back({0.0, l.friction, l.damping, l.effort > 0 ? l.effort : 0.0});
+  }
+  build(names, {}, actuators);
 }
 
 Plant::~Plant() = default;
 
-void Plant::build(const std::vector<std::string>& joint_names, const std::map<std::string, double>& q0) {
+void Plant::build(const std::vector<std::string>& joint_names, const std::map<std::string, double>& q0,
+                  const std::vector<ActuatorModel>& actuators) {
   if (!(options_.step_s > 0)) throw std::runtime_error(model_.path + ": plant step must be > 0");
+  if (actuators.size() != joint_names.size()) throw std::logic_error("Plant::build: one actuator per joint");
+  // Viscous friction per link: the URDF damping, or the actuator's for a
+  // driven joint.
+  std::vector<double> link_damping(model_.links.size());
+  for (size_t i = 0; i < model_.links.size(); ++i) link_damping[i] = model_.links[i].damping;
+  for (size_t j = 0; j < joint_names.size(); ++j) {
+    const int li = model_.find_joint(joint_names[j]);
+    if (li >= 0) link_damping[li] = actuators[j].viscous_friction_Nm_s_rad;
+  }
   const bool weld_root = options_.fixed_base || model_.root_fixed;
   std::vector<std::string> build_warnings;
 
@@ -357,7 +415,9 @@ void Plant::build(const std::vector<std::string>& joint_names, const std::map<st
           im.stops.push_back({Force::MobilityLinearStop(im.forces, mb, MobilizerQIndex(0), 1.0, 0.0, l.lower, l.upper),
                               mb, std::clamp(20.0 * l.effort, 100.0, 1e4)});
         }
-        if (l.damping > 0) Force::MobilityLinearDamper(im.forces, mb, MobilizerUIndex(0), l.damping);
+        if (link_damping[i] > 0 && l.joint_type != JointType::kFixed && l.joint_type != JointType::kFloating) {
+          Force::MobilityLinearDamper(im.forces, mb, MobilizerUIndex(0), link_damping[i]);
+        }
       }
       im.bodies.push_back(mb);
       // Light links (hands, sensor mounts) get no ground contact: their
@@ -423,6 +483,17 @@ void Plant::build(const std::vector<std::string>& joint_names, const std::map<st
       im.joint_names.push_back(name);
     }
     im.torque_Nm.assign(im.joints.size(), 0.0);
+    im.actuators = actuators;
+    im.v_eps_rad_s.assign(im.joints.size(), 0.0);
+    JointFriction* friction = nullptr;
+    for (size_t j = 0; j < im.joints.size(); ++j) {
+      if (actuators[j].coulomb_friction_Nm <= 0) continue;
+      if (!friction) {
+        friction = new JointFriction(im.matter);
+        Force::Custom(im.forces, friction);  // takes ownership
+      }
+      friction->joints.push_back({im.joints[j].getMobilizedBodyIndex(), actuators[j].coulomb_friction_Nm, 1.0});
+    }
 
     auto* contact = new GroundContact(im.matter, points, options_.contact, patches, robot_points);
     im.contact = contact;
@@ -449,6 +520,23 @@ void Plant::build(const std::vector<std::string>& joint_names, const std::map<st
       const Real k = std::min(st.wanted_stiffness, 0.3 * inertia / (dt * dt));
       const Real d = std::min(1.0, 0.3 * inertia / (k * dt));  // damping k d <= 0.3 I / dt
       st.force.setMaterialProperties(s, k, d);
+    }
+    // Armature and Coulomb regularisation per driven joint.
+    im.has_armature = false;
+    size_t fi = 0;
+    for (size_t j = 0; j < im.joints.size(); ++j) {
+      const ActuatorModel& a = actuators[j];
+      if (a.armature_kg_m2 > 0) im.has_armature = true;
+      if (a.coulomb_friction_Nm <= 0) continue;
+      Vector e(s.getNU(), 0.0), minv_e;
+      const UIndex u = im.joints[j].getFirstUIndex(s);
+      e[u] = 1.0;
+      im.matter.multiplyByMInv(s, e, minv_e);
+      const Real inertia = 1.0 / std::max(minv_e[u], 1e-12) + a.armature_kg_m2;
+      // slope Fc / v_eps = inertia / (2 dt): half the explicit limit
+      const Real v_eps = std::max(1e-4, 2.0 * a.coulomb_friction_Nm * options_.step_s / inertia);
+      friction->joints[fi++].v_eps_rad_s = v_eps;
+      im.v_eps_rad_s[j] = v_eps;
     }
     im.system.realize(s, Stage::Position);
     const Real z_min = points.empty() ? 0.0 : contact->lowest_z(s);
@@ -490,7 +578,13 @@ int Plant::joint_index(std::string_view name) const {
 
 double Plant::joint_position_rad(size_t i) const { return impl_->joints.at(i).getOneQ(impl_->state(), 0); }
 double Plant::joint_velocity_rad_s(size_t i) const { return impl_->joints.at(i).getOneU(impl_->state(), 0); }
-double Plant::joint_torque_Nm(size_t i) const { return impl_->torque_Nm.at(i); }
+double Plant::joint_torque_Nm(size_t i) const {
+  (void)impl_->torque_Nm.at(i);
+  return impl_->applied_Nm(i);
+}
+double Plant::joint_commanded_torque_Nm(size_t i) const { return impl_->torque_Nm.at(i); }
+const ActuatorModel& Plant::actuator(size_t i) const { return impl_->actuators.at(i); }
+double Plant::coulomb_regularisation_rad_s(size_t i) const { return impl_->v_eps_rad_s.at(i); }
 
 void Plant::set_joint_torque_Nm(size_t i, double torque_Nm) {
   if (!std::isfinite(torque_Nm)) {
@@ -536,10 +630,32 @@ void Plant::step_to(double t_s) {
       im.push_forces_set = !im.pushes.empty();
       im.torque_dirty = true;  // reinitialise below
     }
-    if (im.torque_dirty) {
+    if (im.torque_dirty || im.has_armature) {
       State& s = im.integ->updAdvancedState();
       for (size_t j = 0; j < im.joints.size(); ++j) {
-        im.discrete.setOneMobilityForce(s, im.joints[j], MobilizerUIndex(0), im.torque_Nm[j]);
+        im.discrete.setOneMobilityForce(s, im.joints[j], MobilizerUIndex(0), im.applied_Nm(j));
+      }
+      if (im.has_armature) {
+        // SemiExplicitEuler evaluates udot once, at the start of the step:
+        // solve (M + A) udot = M udot0 = f - bias there, and apply the
+        // armature's reaction -A udot as a mobility force, so that the
+        // step's udot is the armature-loaded one.
+        im.system.realize(s, Stage::Acceleration);
+        im.udot0 = s.getUDot();
+        im.matter.multiplyByM(s, im.udot0, im.rhs);
+        im.matter.calcM(s, im.mass_matrix);
+        for (size_t j = 0; j < im.joints.size(); ++j) {
+          const UIndex u = im.joints[j].getFirstUIndex(s);
+          im.mass_matrix(u, u) += im.actuators[j].armature_kg_m2;
+        }
+        FactorLU lu(im.mass_matrix);
+        lu.solve(im.rhs, im.udot);
+        for (size_t j = 0; j < im.joints.size(); ++j) {
+          const Real a = im.actuators[j].armature_kg_m2;
+          if (a <= 0) continue;
+          const UIndex u = im.joints[j].getFirstUIndex(s);
+          im.discrete.setOneMobilityForce(s, im.joints[j], MobilizerUIndex(0), im.applied_Nm(j) - a * im.udot[u]);
+        }
       }
       im.integ->reinitialize(Stage::Dynamics, false);
       im.torque_dirty = false;
@@ -578,7 +694,12 @@ std::array<double, 4> Plant::base_orientation_wxyz() const {
 double Plant::total_energy_J() const {
   const State& s = impl_->state();
   impl_->system.realize(s, Stage::Dynamics);
-  return impl_->system.calcEnergy(s);
+  double rotors = 0;
+  for (size_t j = 0; j < impl_->joints.size(); ++j) {
+    const double u = impl_->joints[j].getOneU(s, MobilizerUIndex(0));
+    rotors += 0.5 * impl_->actuators[j].armature_kg_m2 * u * u;
+  }
+  return impl_->system.calcEnergy(s) + rotors;
 }
 
 double Plant::total_mass_kg() const { return model_.total_mass_kg(); }
@@ -656,20 +777,26 @@ Plant::ContactForces Plant::contact_forces() const {
   if (!impl_->contact) return out;
   const State& s = impl_->state();
   impl_->system.realize(s, Stage::Velocity);
-  std::map<int, Vec3> per_body;
-  impl_->contact->for_each_force(s, [&](MobilizedBodyIndex b, const Vec3& f) {
+  std::map<int, SpatialVec> per_body;  // torque about the body origin, force
+  impl_->contact->for_each_force(s, [&](MobilizedBodyIndex b, const Vec3& f, const Vec3& at_G) {
     for (int i = 0; i < 3; ++i) out.total_N[i] += f[i];
     out.max_point_N = std::max(out.max_point_N, static_cast<double>(f.norm()));
+    const Vec3 r = at_G - impl_->matter.getMobilizedBody(b).getBodyOriginLocation(s);
+    const SpatialVec w(r % f, f);
     auto it = per_body.find(int(b));
     if (it == per_body.end()) {
-      per_body[int(b)] = f;
+      per_body[int(b)] = w;
     } else {
-      it->second += f;
+      it->second += w;
     }
   });
   for (size_t i = 0; i < impl_->bodies.size(); ++i) {
     auto it = per_body.find(int(impl_->bodies[i].getMobilizedBodyIndex()));
-    if (it != per_body.end()) out.per_link_N.push_back({model_.links[i].name, {it->second[0], it->second[1], it->second[2]}});
+    if (it == per_body.end()) continue;
+    const Vec3& t = it->second[0];
+    const Vec3& f = it->second[1];
+    out.per_link_N.push_back({model_.links[i].name, {f[0], f[1], f[2]}});
+    out.per_link_torque_Nm.push_back({t[0], t[1], t[2]});
   }
   return out;
 }
@@ -685,6 +812,18 @@ int link_or_throw(const UrdfModel& m, std::string_view link) {
 std::array<double, 3> Plant::link_position_m(std::string_view link) const {
   const Vec3 p = impl_->bodies[link_or_throw(model_, link)].getBodyOriginLocation(impl_->state());
   return {p[0], p[1], p[2]};
+}
+
+std::array<double, 3> Plant::link_velocity_m_s(std::string_view link) const {
+  impl_->system.realize(impl_->state(), Stage::Velocity);
+  const Vec3 v = impl_->bodies[link_or_throw(model_, link)].getBodyOriginVelocity(impl_->state());
+  return {v[0], v[1], v[2]};
+}
+
+std::array<double, 3> Plant::link_angular_velocity_rad_s(std::string_view link) const {
+  impl_->system.realize(impl_->state(), Stage::Velocity);
+  const Vec3 w = impl_->bodies[link_or_throw(model_, link)].getBodyAngularVelocity(impl_->state());
+  return {w[0], w[1], w[2]};
 }
 
 std::array<double, 4> Plant::link_orientation_wxyz(std::string_view link) const {

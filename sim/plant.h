@@ -37,6 +37,18 @@ struct ContactParams {
   double min_link_mass_kg = 0.5;       // lighter links do not touch the ground
 };
 
+// A joint's actuator as the plant applies it (robot.json
+// joints[].actuator, docs/robot.md and docs/sim.md).
+struct ActuatorModel {
+  // Rotor inertia reflected through the gear (J_rotor N^2), added to the
+  // joint's diagonal of the mass matrix: the step solves (M + A) udot = f
+  // exactly, A the diagonal of armatures.
+  double armature_kg_m2 = 0.0;
+  double coulomb_friction_Nm = 0.0;        // -Fc tanh(qdot / v_eps), v_eps from the joint's inertia
+  double viscous_friction_Nm_s_rad = 0.0;  // -b qdot (replaces the URDF <dynamics damping>)
+  double torque_limit_Nm = 0.0;            // motor torque saturation; 0: none
+};
+
 struct PlantOptions {
   bool fixed_base = false;            // weld the root to the ground (hung in the air)
   std::string initial_pose = "stand"; // a pose of the RobotDescription; "zero" always exists
@@ -68,9 +80,17 @@ class Plant {
   int joint_index(std::string_view name) const;  // -1 if unknown
   double joint_position_rad(size_t i) const;
   double joint_velocity_rad_s(size_t i) const;
+  // The motor torque that acts on the body: the commanded one saturated at
+  // the actuator's torque limit.
   double joint_torque_Nm(size_t i) const;
-  // Held until changed. Not clamped here: the firmware clamps to its limits.
+  double joint_commanded_torque_Nm(size_t i) const;
+  // Held until changed; saturated at the actuator's torque limit when applied.
   void set_joint_torque_Nm(size_t i, double torque_Nm);
+  const ActuatorModel& actuator(size_t i) const;
+  // The speed below which the joint's Coulomb friction is regularised
+  // (rad/s; 0 without Coulomb friction): the smallest that an explicit step
+  // of the joint's lightest configuration keeps stable.
+  double coulomb_regularisation_rad_s(size_t i) const;
 
   // A push: `force_N` (ground frame) on `link`'s centre of mass from the
   // current time for `duration_s` (rounded to whole steps, at least one).
@@ -90,7 +110,8 @@ class Plant {
   std::array<double, 3> base_position_m() const;
   // Root orientation as a quaternion (w, x, y, z), ground frame.
   std::array<double, 4> base_orientation_wxyz() const;
-  // Kinetic + gravitational + elastic (contact, stops) energy.
+  // Kinetic (with the rotors' armature) + gravitational + elastic (contact,
+  // stops) energy.
   double total_energy_J() const;
   double total_mass_kg() const;
   // Whole-body centre of mass, ground frame.
@@ -103,6 +124,9 @@ class Plant {
   struct ContactForces {
     std::array<double, 3> total_N{0, 0, 0};
     std::vector<std::pair<std::string, std::array<double, 3>>> per_link_N;
+    // Per link, as per_link_N: the torque of its contact forces about the
+    // link origin (N m, ground frame).
+    std::vector<std::array<double, 3>> per_link_torque_Nm;
     double max_point_N = 0;
   };
   ContactForces contact_forces() const;
@@ -110,6 +134,12 @@ class Plant {
   // Throws for an unknown link.
   std::array<double, 3> link_position_m(std::string_view link) const;
   std::array<double, 4> link_orientation_wxyz(std::string_view link) const;
+  // Velocity of a link's origin (m/s) and its angular velocity (rad/s), both
+  // in the ground frame. Throws for an unknown link.
+  std::array<double, 3> link_velocity_m_s(std::string_view link) const;
+  std::array<double, 3> link_angular_velocity_rad_s(std::string_view link) const;
+  double gravity_m_s2() const { return options_.gravity_m_s2; }
+  double step_s() const { return options_.step_s; }
 
   // Every collision shape of the robot and the scene, placed now.
   std::vector<RenderShape> render_shapes() const;
@@ -121,7 +151,8 @@ class Plant {
 
  private:
   struct Impl;
-  void build(const std::vector<std::string>& joints, const std::map<std::string, double>& q0);
+  void build(const std::vector<std::string>& joints, const std::map<std::string, double>& q0,
+             const std::vector<ActuatorModel>& actuators);
 
   UrdfModel model_;
   PlantOptions options_;

@@ -244,7 +244,10 @@ UrdfModel build_model(const std::shared_ptr<urdf::ModelInterface>& model, const 
         l.velocity = j.limits->velocity;
         if (l.has_limits && !(l.lower <= l.upper)) fail(path, "joint \"" + j.name + "\": limit lower > upper");
       }
-      if (j.dynamics) l.damping = std::max(0.0, j.dynamics->damping);
+      if (j.dynamics) {
+        l.damping = std::isfinite(j.dynamics->damping) ? std::max(0.0, j.dynamics->damping) : 0.0;
+        l.friction = std::isfinite(j.dynamics->friction) ? std::max(0.0, j.dynamics->friction) : 0.0;
+      }
     }
     if (ul.inertial) {
       const urdf::Inertial& in = *ul.inertial;

@@ -59,7 +59,8 @@ struct UrdfLink {
   Vec3d axis_J{1, 0, 0};   // unit joint axis in the joint frame
   bool has_limits = false;
   double lower = 0.0, upper = 0.0, effort = 0.0, velocity = 0.0;  // URDF units (rad, N m, rad/s or m, N, m/s)
-  double damping = 0.0;    // URDF <dynamics damping>
+  double damping = 0.0;    // URDF <dynamics damping>, N m s/rad (N s/m)
+  double friction = 0.0;   // URDF <dynamics friction>: Coulomb, N m (N)
   // Mass properties; inertia about the centre of mass, in the link frame.
   double mass_kg = 0.0;
   Vec3d com_L{0, 0, 0};

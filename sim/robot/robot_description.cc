@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <climits>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -150,7 +151,58 @@ std::shared_ptr<urdf::ModelInterface> parse_urdf_file(const std::string& path) {
   return parse_urdf_string(read_file(path, "URDF"), path);
 }
 
+namespace {
+void check_urdf_bytes(const std::string& xml, const std::string& path) {
+  // tinyxml 2.6.2 (under urdfdom) steps over a UTF-8 character by the length
+  // its lead byte announces, without looking at the bytes it skips: a lead
+  // byte in the last bytes of the text carries its read pointer past the
+  // terminating NUL, and it reads on past the end of the buffer (found by
+  // urdf_loader_fuzz: TiXmlBase::ReadName after a truncated 3-byte
+  // sequence). A NUL inside the text silently cuts it short. So only
+  // well-formed UTF-8 without NUL reaches it: then every announced
+  // continuation byte exists and is not the terminator.
+  const auto* b = reinterpret_cast<const unsigned char*>(xml.data());
+  const size_t n = xml.size();
+  auto bad = [&](size_t at, const std::string& what) {
+    char hex[8];
+    std::snprintf(hex, sizeof(hex), "0x%02X", b[at]);
+    fail(path + ":" + std::to_string(line_of(xml, at)),
+         "invalid URDF: " + what + " (byte " + hex + " at offset " + std::to_string(at) + ")");
+  };
+  for (size_t i = 0; i < n;) {
+    const unsigned char c = b[i];
+    if (c == 0) bad(i, "NUL byte in the text");
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    size_t len = 0;
+    unsigned char lo = 0x80, hi = 0xBF;  // allowed range of the second byte
+    if (c >= 0xC2 && c <= 0xDF) {
+      len = 2;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+      len = 3;
+      if (c == 0xE0) lo = 0xA0;  // no overlong forms
+      if (c == 0xED) hi = 0x9F;  // no surrogates
+    } else if (c >= 0xF0 && c <= 0xF4) {
+      len = 4;
+      if (c == 0xF0) lo = 0x90;
+      if (c == 0xF4) hi = 0x8F;  // <= U+10FFFF
+    } else {
+      bad(i, "not UTF-8");
+    }
+    if (i + len > n) bad(i, "UTF-8 character cut off by the end of the text");
+    for (size_t k = 1; k < len; ++k) {
+      const unsigned char lo_k = k == 1 ? lo : 0x80, hi_k = k == 1 ? hi : 0xBF;
+      if (b[i + k] < lo_k || b[i + k] > hi_k) bad(i, "malformed UTF-8 character");
+    }
+    i += len;
+  }
+}
+}  // namespace
+
 std::shared_ptr<urdf::ModelInterface> parse_urdf_string(const std::string& xml, const std::string& path) {
+  check_urdf_bytes(xml, path);
   // console_bridge's handler is process-global.
   static std::mutex mutex;
   std::lock_guard<std::mutex> lock(mutex);
@@ -169,6 +221,43 @@ std::shared_ptr<urdf::ModelInterface> parse_urdf_string(const std::string& xml, 
   }
   return model;
 }
+
+namespace {
+void set_urdf_actuator_defaults(JointConfig& jc, const urdf::Joint& uj) {
+  if (uj.dynamics) {
+    jc.coulomb_friction_Nm = std::max(0.0, uj.dynamics->friction);
+    jc.viscous_friction_Nm_s_rad = std::max(0.0, uj.dynamics->damping);
+  }
+  jc.torque_limit_Nm = jc.effort_limit_Nm;
+}
+
+void read_actuator(const json& a, JointConfig& jc, const std::string& file, const std::string& where) {
+  if (!a.is_object()) fail(file, where + " must be an object");
+  static const std::set<std::string> known = {"rotor_inertia_kg_m2", "gear_ratio", "coulomb_friction_Nm",
+                                              "viscous_friction_Nm_s_rad", "torque_limit_Nm"};
+  for (const auto& [k, v] : a.items()) {
+    if (!known.count(k)) {
+      std::string names;
+      for (const auto& n : known) names += (names.empty() ? "" : ", ") + n;
+      fail(file, where + ": unknown field \"" + k + "\" (known: " + names + ")");
+    }
+    if (!v.is_number() || !std::isfinite(v.get<double>())) fail(file, where + "." + k + " must be a number");
+  }
+  auto get = [&](const char* key, double& out, bool positive) {
+    if (!a.contains(key)) return;
+    const double v = a[key].get<double>();
+    if (positive ? !(v > 0) : !(v >= 0)) {
+      fail(file, where + "." + key + " must be " + (positive ? "> 0" : ">= 0") + ", not " + a[key].dump());
+    }
+    out = v;
+  };
+  get("rotor_inertia_kg_m2", jc.rotor_inertia_kg_m2, false);
+  get("gear_ratio", jc.gear_ratio, true);
+  get("coulomb_friction_Nm", jc.coulomb_friction_Nm, false);
+  get("viscous_friction_Nm_s_rad", jc.viscous_friction_Nm_s_rad, false);
+  get("torque_limit_Nm", jc.torque_limit_Nm, true);
+}
+}  // namespace
 
 RobotDescription robot_from_urdf(const std::string& urdf_path, int joints_per_bus) {
   if (joints_per_bus < 1 || joints_per_bus > 63) fail(urdf_path, "joints per bus must be 1..63");
@@ -204,6 +293,7 @@ RobotDescription robot_from_urdf(const std::string& urdf_path, int joints_per_bu
       }
       jc.kp_Nm_rad = 4.0 * jc.effort_limit_Nm;
       jc.kd_Nm_s_rad = jc.kp_Nm_rad / 100.0;
+      set_urdf_actuator_defaults(jc, uj);
       const size_t i = r.joints.size();
       jc.bus = "bus" + std::to_string(i / static_cast<size_t>(joints_per_bus));
       jc.node = static_cast<uint8_t>(i % static_cast<size_t>(joints_per_bus) + 1);
@@ -222,9 +312,82 @@ RobotDescription robot_from_urdf(const std::string& urdf_path, int joints_per_bu
     for (auto c = l->child_links.rbegin(); c != l->child_links.rend(); ++c) stack.push_back(*c);
   }
   if (r.joints.empty()) fail(urdf_path, "no revolute joint with a <limit>: nothing to drive");
+  // An ideal IMU on the link named imu_link or imu, else on the root.
+  r.sensors.imu.link = model->getLink("imu_link") ? "imu_link" : model->getLink("imu") ? "imu" : model->getRoot()->name;
+
   r.poses["zero"] = stand;
   return r;
 }
+
+namespace {
+std::array<double, 3> vec3_field(const json& o, const char* key, const std::string& file, const std::string& where) {
+  std::array<double, 3> v{0, 0, 0};
+  if (!o.contains(key)) return v;
+  const json& a = o[key];
+  if (!a.is_array() || a.size() != 3) fail(file, where + "." + key + " must be an array of 3 numbers");
+  for (size_t i = 0; i < 3; ++i) {
+    if (!a[i].is_number() || !std::isfinite(a[i].get<double>())) {
+      fail(file, where + "." + key + " must be an array of 3 numbers");
+    }
+    v[i] = a[i].get<double>();
+  }
+  return v;
+}
+
+double optional_number(const json& o, const char* key, double fallback, bool positive, const std::string& file,
+                       const std::string& where) {
+  if (!o.contains(key)) return fallback;
+  const json& v = o[key];
+  if (!v.is_number() || !std::isfinite(v.get<double>())) fail(file, where + "." + key + " must be a number");
+  const double d = v.get<double>();
+  if (positive ? !(d > 0) : !(d >= 0)) fail(file, where + "." + key + " must be " + (positive ? "> 0" : ">= 0"));
+  return d;
+}
+
+void read_sensors(const json& s, RobotDescription& r, const urdf::ModelInterface& model, const std::string& file) {
+  if (!s.is_object()) fail(file, "\"sensors\" must be an object");
+  auto link = [&](const json& o, const std::string& where) {
+    const std::string name = string_field(o, "link", file, where);
+    if (!model.getLink(name)) fail(file, where + ": link \"" + name + "\" is not in " + r.urdf_path);
+    return name;
+  };
+  if (s.contains("seed")) {
+    const json& v = s["seed"];
+    if (!v.is_number_unsigned()) fail(file, "sensors.seed must be an integer >= 0");
+    r.sensors.seed = v.get<uint64_t>();
+  }
+  if (s.contains("imu")) {
+    const json& o = s["imu"];
+    const std::string where = "sensors.imu";
+    if (!o.is_object()) fail(file, where + " must be an object");
+    ImuConfig& c = r.sensors.imu;
+    c.link = link(o, where);
+    c.rate_hz = optional_number(o, "rate_hz", c.rate_hz, true, file, where);
+    c.gyro_noise_rad_s = optional_number(o, "gyro_noise_rad_s", 0, false, file, where);
+    c.accel_noise_m_s2 = optional_number(o, "accel_noise_m_s2", 0, false, file, where);
+    c.gyro_bias_rad_s = vec3_field(o, "gyro_bias_rad_s", file, where);
+    c.accel_bias_m_s2 = vec3_field(o, "accel_bias_m_s2", file, where);
+  }
+  if (s.contains("force_torque")) {
+    const json& a = s["force_torque"];
+    if (!a.is_array()) fail(file, "sensors.force_torque must be an array");
+    for (size_t i = 0; i < a.size(); ++i) {
+      const std::string where = "sensors.force_torque[" + std::to_string(i) + "]";
+      if (!a[i].is_object()) fail(file, where + " must be an object");
+      ForceTorqueConfig c;
+      c.link = link(a[i], where);
+      c.name = a[i].contains("name") ? string_field(a[i], "name", file, where) : c.link;
+      for (const auto& other : r.sensors.force_torque) {
+        if (other.name == c.name) fail(file, where + ": sensor name \"" + c.name + "\" used twice");
+      }
+      c.rate_hz = optional_number(a[i], "rate_hz", c.rate_hz, true, file, where);
+      c.force_noise_N = optional_number(a[i], "force_noise_N", 0, false, file, where);
+      c.torque_noise_Nm = optional_number(a[i], "torque_noise_Nm", 0, false, file, where);
+      r.sensors.force_torque.push_back(c);
+    }
+  }
+}
+}  // namespace
 
 RobotDescription load_robot(const std::string& json_path) {
   const std::string& file = json_path;
@@ -319,8 +482,12 @@ RobotDescription load_robot(const std::string& json_path) {
     if (!(jc.effort_limit_Nm > 0) || !(jc.velocity_limit_rad_s > 0)) {
       fail(r.urdf_path, "joint \"" + jc.name + "\": <limit> effort and velocity must be > 0");
     }
+    set_urdf_actuator_defaults(jc, *uj);
+    if (j.contains("actuator")) read_actuator(j["actuator"], jc, file, where + ".actuator");
     r.joints.push_back(jc);
   }
+
+  if (doc.contains("sensors")) read_sensors(doc["sensors"], r, *model, file);
 
   if (doc.contains("poses")) {
     const json& poses = doc["poses"];

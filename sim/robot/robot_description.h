@@ -9,6 +9,7 @@
 // Simbody.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -40,6 +41,44 @@ struct JointConfig {
   double upper_rad = 0.0;
   double velocity_limit_rad_s = 0.0;
   double effort_limit_Nm = 0.0;
+  // The actuator as the simulated body sees it (robot.json
+  // joints[].actuator, every field optional; docs/robot.md). Friction
+  // defaults come from the URDF <dynamics friction damping>.
+  double rotor_inertia_kg_m2 = 0.0;       // motor rotor about its own axis
+  double gear_ratio = 1.0;                // motor turns per joint turn
+  double coulomb_friction_Nm = 0.0;       // at the joint
+  double viscous_friction_Nm_s_rad = 0.0; // at the joint
+  double torque_limit_Nm = 0.0;           // saturation at the joint; defaults to effort_limit_Nm
+  // The rotor's inertia reflected through the gear: added to the joint's
+  // diagonal of the mass matrix.
+  double armature_kg_m2() const { return rotor_inertia_kg_m2 * gear_ratio * gear_ratio; }
+};
+
+// Body sensors the simulator samples (robot.json "sensors", docs/robot.md).
+// Each has its own rate and noise; all noise comes from `seed`.
+struct ImuConfig {
+  std::string link;  // the sensor frame; empty: no IMU
+  double rate_hz = 500.0;
+  double gyro_noise_rad_s = 0.0;    // white noise stddev per sample
+  double accel_noise_m_s2 = 0.0;
+  std::array<double, 3> gyro_bias_rad_s{0, 0, 0};  // constant, in the sensor frame
+  std::array<double, 3> accel_bias_m_s2{0, 0, 0};
+};
+
+// Contact force/torque of a link (a foot sole): the ground reaction on it,
+// force and torque about the link origin, in the link frame.
+struct ForceTorqueConfig {
+  std::string name;
+  std::string link;
+  double rate_hz = 500.0;
+  double force_noise_N = 0.0;
+  double torque_noise_Nm = 0.0;
+};
+
+struct SensorConfig {
+  uint64_t seed = 1;
+  ImuConfig imu;
+  std::vector<ForceTorqueConfig> force_torque;
 };
 
 struct RobotDescription {
@@ -54,6 +93,7 @@ struct RobotDescription {
   std::vector<JointConfig> joints;  // in robot.json order
   // pose name -> joint name -> angle. Joints a pose does not name are at 0.
   std::map<std::string, std::map<std::string, double>> poses;
+  SensorConfig sensors;
 
   const JointConfig* find_joint(std::string_view name) const;  // nullptr if unknown
   const BusConfig* find_bus(std::string_view name) const;      // nullptr if unknown

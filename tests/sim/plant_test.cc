@@ -198,5 +198,102 @@ TEST_P(RealUrdf, FixedBaseHangsOnTheStand) {
 
 INSTANTIATE_TEST_SUITE_P(Unitree, RealUrdf, ::testing::Values("unitree_h1/h1.urdf", "unitree_g1/g1_29dof.urdf"));
 
+
+// A turntable on a stand: a disk (2 kg, r 0.2 m: I = 0.04 kg m^2) on a
+// vertical pin, so gravity does not turn it, with the actuator under test.
+class Actuator : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char tmpl[] = "/tmp/vcanoid-actuator-XXXXXX";
+    ASSERT_NE(::mkdtemp(tmpl), nullptr);
+    dir_ = tmpl;
+    std::ofstream(dir_ + "/table.urdf") << R"(<robot name="turntable">
+  <link name="base"><inertial><mass value="20"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><box size="0.3 0.3 0.1"/></geometry></collision></link>
+  <link name="disk"><inertial><mass value="2"/><inertia ixx="0.02" iyy="0.02" izz="0.04" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="spin" type="revolute"><parent link="base"/><child link="disk"/><origin xyz="0 0 0.1"/>
+    <axis xyz="0 0 1"/><limit lower="-1000" upper="1000" effort="50" velocity="100"/></joint>
+</robot>)";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  Plant make(const std::string& actuator_json) {
+    std::ofstream(dir_ + "/robot.json") << R"({"name": "turntable", "urdf": "table.urdf", "control_rate_hz": 1000,
+      "command_rate_hz": 500, "state_rate_hz": 500, "heartbeat_rate_hz": 20,
+      "buses": [{"name": "b", "bitrate": 1000000}],
+      "joints": [{"name": "spin", "bus": "b", "node": 1, "kp": 0, "kd": 0, "actuator": )" + actuator_json + "}]}";
+    PlantOptions o;
+    o.fixed_base = true;
+    o.initial_pose = "zero";
+    return Plant(robot::load_robot(dir_ + "/robot.json"), o);
+  }
+  static constexpr double kDiskInertia = 0.04;
+  std::string dir_;
+};
+
+TEST_F(Actuator, ArmatureIsRotorInertiaTimesGearSquaredOnTheJoint) {
+  Plant bare = make("{}");
+  Plant geared = make(R"({"rotor_inertia_kg_m2": 1e-4, "gear_ratio": 20})");  // 0.04 kg m^2 reflected
+  EXPECT_DOUBLE_EQ(geared.actuator(0).armature_kg_m2, 0.04);
+  for (Plant* p : {&bare, &geared}) {
+    p->set_joint_torque_Nm(0, 1.0);
+    p->step_to(0.5);
+  }
+  EXPECT_NEAR(bare.joint_velocity_rad_s(0), 0.5 / kDiskInertia, 0.01 * 0.5 / kDiskInertia);
+  EXPECT_NEAR(geared.joint_velocity_rad_s(0), 0.5 / (kDiskInertia + 0.04), 0.01 * 0.5 / (kDiskInertia + 0.04));
+  // The rotor's kinetic energy is counted: no torque, no friction, energy holds.
+  geared.set_joint_torque_Nm(0, 0.0);
+  const double e0 = geared.total_energy_J();
+  geared.step_to(1.0);
+  EXPECT_NEAR(geared.total_energy_J(), e0, 1e-3 * e0);
+}
+
+TEST_F(Actuator, TorqueSaturatesAtTheLimit) {
+  Plant p = make(R"({"torque_limit_Nm": 0.5})");
+  p.set_joint_torque_Nm(0, 5.0);
+  EXPECT_DOUBLE_EQ(p.joint_torque_Nm(0), 0.5);
+  EXPECT_DOUBLE_EQ(p.joint_commanded_torque_Nm(0), 5.0);
+  p.step_to(0.5);
+  EXPECT_NEAR(p.joint_velocity_rad_s(0), 0.5 * 0.5 / kDiskInertia, 0.01 * 0.5 * 0.5 / kDiskInertia);
+  p.set_joint_torque_Nm(0, -7.0);
+  EXPECT_DOUBLE_EQ(p.joint_torque_Nm(0), -0.5);
+  // Without a limit in robot.json the URDF effort (50 N m) is the limit.
+  EXPECT_DOUBLE_EQ(make("{}").actuator(0).torque_limit_Nm, 50.0);
+}
+
+TEST_F(Actuator, ViscousFrictionDecaysTheSpinExponentially) {
+  Plant p = make(R"({"viscous_friction_Nm_s_rad": 0.02})");
+  p.set_joint_torque_Nm(0, 1.0);
+  p.step_to(0.4);
+  p.set_joint_torque_Nm(0, 0.0);
+  const double w0 = p.joint_velocity_rad_s(0);
+  ASSERT_GT(w0, 5.0);
+  p.step_to(1.4);
+  // w(t) = w0 exp(-b t / I): one second at b / I = 0.5 1/s
+  EXPECT_NEAR(p.joint_velocity_rad_s(0) / w0, std::exp(-0.5), 0.005);
+}
+
+TEST_F(Actuator, CoulombFrictionDeceleratesLinearlyAndStops) {
+  Plant p = make(R"({"coulomb_friction_Nm": 0.2})");
+  EXPECT_GT(p.coulomb_regularisation_rad_s(0), 0.0);
+  EXPECT_LT(p.coulomb_regularisation_rad_s(0), 0.05);
+  p.set_joint_torque_Nm(0, 1.0);
+  p.step_to(0.4);
+  p.set_joint_torque_Nm(0, 0.0);
+  const double w0 = p.joint_velocity_rad_s(0);
+  ASSERT_NEAR(w0, 0.4 * (1.0 - 0.2) / kDiskInertia, 0.05);
+  p.step_to(0.9);
+  // Fc / I = 5 rad/s^2 against the motion
+  EXPECT_NEAR(p.joint_velocity_rad_s(0), w0 - 0.5 * 0.2 / kDiskInertia, 0.02 * w0);
+  p.step_to(3.0);  // stops at 0.4 + w0 / 5 = 2.0 s and stays
+  EXPECT_LT(std::abs(p.joint_velocity_rad_s(0)), p.coulomb_regularisation_rad_s(0));
+  const double q = p.joint_position_rad(0);
+  p.step_to(4.0);
+  EXPECT_NEAR(p.joint_position_rad(0), q, 0.01);
+  // A torque below the friction does not turn it (beyond creep at v_eps).
+  p.set_joint_torque_Nm(0, 0.1);
+  p.step_to(5.0);
+  EXPECT_LT(std::abs(p.joint_velocity_rad_s(0)), p.coulomb_regularisation_rad_s(0));
+}
+
 }  // namespace
 }  // namespace vcanoid::sim

@@ -309,5 +309,59 @@ TEST(Humanoid, DefaultPathHonoursEnvironment) {
   EXPECT_EQ(r.joints.size(), 23u);
 }
 
+
+// tinyxml 2.6.2 reads past the end of the text after a UTF-8 lead byte near
+// its end (urdf_loader_fuzz); such bytes never reach it.
+TEST(ParseUrdf, TruncatedUtf8AtTheEndIsRejectedWithLineAndOffset) {
+  const std::string xml = "<robot name=\"r\">\n<link name=\"a\"/>\n<link name=\"ix\xe3";
+  try {
+    vcanoid::robot::parse_urdf_string(xml, "cut.urdf");
+    FAIL() << "accepted";
+  } catch (const std::runtime_error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("cut.urdf:3:"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("cut off"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("0xE3 at offset " + std::to_string(xml.size() - 1)), std::string::npos) << msg;
+  }
+}
+
+TEST(ParseUrdf, NulAndMalformedUtf8AreRejected) {
+  const std::string good = "<robot name=\"r\"><link name=\"a\"/></robot>";
+  for (const std::string& bad : {std::string("<robot name=\"r\">") + '\0' + "<link name=\"a\"/></robot>",
+                                 std::string("<robot name=\"\xff\"><link name=\"a\"/></robot>"),
+                                 std::string("<robot name=\"\xc3(\"><link name=\"a\"/></robot>"),
+                                 std::string("<robot name=\"\xed\xa0\x80\"><link name=\"a\"/></robot>")}) {
+    EXPECT_THROW(vcanoid::robot::parse_urdf_string(bad, "bad.urdf"), std::runtime_error) << bad;
+  }
+  // Well-formed multi-byte UTF-8 is fine.
+  EXPECT_NO_THROW(vcanoid::robot::parse_urdf_string("<robot name=\"r\xc3\xa9\xe2\x82\xac\xf0\x9f\x98\x80\"><link name=\"a\"/></robot>", "ok.urdf"));
+  EXPECT_NO_THROW(vcanoid::robot::parse_urdf_string(good, "ok.urdf"));
+}
+
+TEST_F(RobotDescriptionTest, ActuatorFieldsAreReadAndChecked) {
+  auto with = [&](const std::string& actuator) {
+    std::string j = kGoodJson;
+    const std::string key = "\"kd\": 0.5";
+    const size_t at = j.find(key);
+    EXPECT_NE(at, std::string::npos);
+    j.insert(at + key.size(), ", \"actuator\": " + actuator);
+    return j;
+  };
+  write("robot.json", with(R"({"rotor_inertia_kg_m2": 2e-5, "gear_ratio": 50, "coulomb_friction_Nm": 0.3,
+                               "viscous_friction_Nm_s_rad": 0.1, "torque_limit_Nm": 12})"));
+  auto r = load_robot(dir_ + "/robot.json");
+  const auto& j = r.joints[0];
+  EXPECT_DOUBLE_EQ(j.armature_kg_m2(), 2e-5 * 2500);
+  EXPECT_DOUBLE_EQ(j.coulomb_friction_Nm, 0.3);
+  EXPECT_DOUBLE_EQ(j.viscous_friction_Nm_s_rad, 0.1);
+  EXPECT_DOUBLE_EQ(j.torque_limit_Nm, 12);
+  EXPECT_NE(load_error(with(R"({"gear": 50})")).find("unknown field \"gear\""), std::string::npos);
+  EXPECT_NE(load_error(with(R"({"gear_ratio": 0})")).find("gear_ratio must be > 0"), std::string::npos);
+  EXPECT_NE(load_error(with(R"({"coulomb_friction_Nm": -1})")).find("coulomb_friction_Nm must be >= 0"),
+            std::string::npos);
+  EXPECT_NE(load_error(with(R"({"torque_limit_Nm": "big"})")).find("torque_limit_Nm must be a number"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace vcanoid::robot
