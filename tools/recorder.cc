@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -182,19 +183,26 @@ int run_record(const RecordOptions& o) {
     });
     std::vector<FrameQueue::Item> items;
     std::vector<uint64_t> drops;
+    int64_t last_ts = 0;  // of the latest frame written, for the drop markers that follow it
     for (;;) {
       const bool ending = stop.load() || g_stop;
       queue.take(items, drops, 20);
+      // The queue only drops while it is full, and it is emptied only here,
+      // so every frame dropped since the last take() came after every frame
+      // taken now: the gap, and its marker, follow them.
+      for (const auto& it : items) {
+        write_frame(it.bus, it.frame);
+        last_ts = std::max(last_ts, it.frame.timestamp_ns);
+      }
       for (size_t i = 0; i < drops.size(); ++i) {
         if (drops[i] == 0) continue;
         tr::Record d;
-        d.timestamp_ns = items.empty() ? 0 : items.front().frame.timestamp_ns;
+        d.timestamp_ns = last_ts;
         d.iface = names[i];
         d.dropped = drops[i];
         writer->write(d);
         dropped += drops[i];
       }
-      for (const auto& it : items) write_frame(it.bus, it.frame);
       maybe_flush();
       progress.update(frames, dropped);
       if (ending && items.empty()) break;

@@ -6,7 +6,7 @@
 // It never loses frames silently: free-running, a receive thread moves frames
 // into a bounded buffer of `buffer_frames`; when the writer falls behind, the
 // frames that do not fit are counted per bus and written into the file as a
-// drop marker before the next frame of that bus. The file is flushed at least
+// drop marker where the gap is: after the frames that filled the buffer. The file is flushed at least
 // every `flush_ms` and on SIGINT/SIGTERM, clock end or `record stop`, so a
 // SIGKILL leaves a file that reads back up to its last flush.
 #pragma once

@@ -2,3 +2,9 @@
 find_package(ZLIB REQUIRED)
 add_library(vcanoid_trace STATIC trace.cc asc.cc blf.cc pcap.cc)
 target_link_libraries(vcanoid_trace PUBLIC vcanoid_candump_log vcanoid_frame PRIVATE ZLIB::ZLIB)
+# Replay onto live buses (bus/trace/replay.h): lockstep, paced, SocketCAN.
+add_library(vcanoid_trace_replay STATIC replay.cc)
+target_link_libraries(vcanoid_trace_replay PUBLIC vcanoid_trace vcanoid_channel PRIVATE vcanoid_clock)
+# Signal-level decode and diff through a DBC (bus/trace/signals.h).
+add_library(vcanoid_trace_signals STATIC signals.cc)
+target_link_libraries(vcanoid_trace_signals PUBLIC vcanoid_trace vcanoid_dbc PRIVATE nlohmann_json::nlohmann_json)

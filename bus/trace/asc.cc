@@ -179,8 +179,9 @@ class AscReader : public Reader {
       if (!is_number(tok[0])) continue;  // Begin Triggerblock, End TriggerBlock, events...
       if (tok.size() < 3) continue;
       const int64_t t = parse_time(tok[0]);
-      const int64_t ts = relative_ ? (last_ns_ += t) : start_ns_ + t;
-      if (!relative_) last_ns_ = ts;
+      int64_t ts = 0;
+      if (!add_ns(relative_ ? last_ns_ : start_ns_, t, ts)) fail(0, "timestamp beyond the year 2262 (does not fit in nanoseconds)");
+      last_ns_ = ts;
       out = Record{};
       out.timestamp_ns = ts;
       if (iequals(tok[1], "CANFD")) {
@@ -227,7 +228,9 @@ class AscReader : public Reader {
     size_t digits = 0;
     for (size_t i = dot + 1; i < s.size(); ++i, ++digits) frac = frac * 10 + (s[i] - '0');
     for (; digits < 9; ++digits) frac *= 10;
-    return sec * kNs + frac;
+    int64_t ns = 0;
+    if (!seconds_to_ns(sec, ns)) fail(0, "timestamp " + std::string(s) + " s does not fit in nanoseconds");
+    return ns + frac;
   }
   uint32_t parse_num(std::string_view s, int base, uint64_t max, const char* what) {
     if (s.empty() || s.size() > 10) fail(0, std::string("bad ") + what + " '" + std::string(s.substr(0, 16)) + "'");
@@ -292,7 +295,9 @@ class AscReader : public Reader {
     tm.tm_min = m;
     tm.tm_sec = s;
     const time_t t = timegm(&tm);
-    if (t >= 0) start_ns_ = static_cast<int64_t>(t) * kNs;
+    if (t >= 0 && !seconds_to_ns(static_cast<int64_t>(t), start_ns_)) {
+      fail(0, "date beyond the year 2262 (does not fit in nanoseconds)");
+    }
   }
 
   bool classic(const std::vector<std::string_view>& tok, Record& out) {

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <ctime>
 #include <deque>
+#include <limits>
 #include <map>
 
 #include "bus/trace/formats.h"
@@ -38,10 +39,13 @@ void put_systemtime(std::string& s, int64_t ns) {
   put_le16(s, static_cast<uint16_t>((ns % kNs) / 1'000'000));
 }
 
-int64_t get_systemtime(const unsigned char* p) {
+// The header's start time in ns; 0 when it is not a date. False when the
+// date is beyond the year 2262 (does not fit in int64_t nanoseconds).
+bool get_systemtime(const unsigned char* p, int64_t& out) {
+  out = 0;
   struct tm tm {};
   const int year = get_le16(p), mon = get_le16(p + 2), day = get_le16(p + 6);
-  if (year < 1970 || mon < 1 || mon > 12 || day < 1 || day > 31) return 0;
+  if (year < 1970 || mon < 1 || mon > 12 || day < 1 || day > 31) return true;
   tm.tm_year = year - 1900;
   tm.tm_mon = mon - 1;
   tm.tm_mday = day;
@@ -49,8 +53,9 @@ int64_t get_systemtime(const unsigned char* p) {
   tm.tm_min = get_le16(p + 10) % 60;
   tm.tm_sec = get_le16(p + 12) % 61;
   const time_t t = timegm(&tm);
-  if (t < 0) return 0;
-  return static_cast<int64_t>(t) * kNs + static_cast<int64_t>(get_le16(p + 14) % 1000) * 1'000'000;
+  if (t < 0) return true;
+  if (!seconds_to_ns(static_cast<int64_t>(t), out)) return false;
+  return add_ns(out, static_cast<int64_t>(get_le16(p + 14) % 1000) * 1'000'000, out);
 }
 
 class BlfWriter : public Writer {
@@ -212,7 +217,7 @@ class BlfReader : public Reader {
     if (bytes_.size() < 72) fail(bytes_.size(), "file header cut short");
     const uint32_t hsize = get_le32(p + 4);
     if (hsize < 72 || hsize > bytes_.size()) fail(4, "bad file header size " + std::to_string(hsize));
-    start_ns_ = get_systemtime(p + 40);
+    if (!get_systemtime(p + 40, start_ns_)) fail(40, "start time beyond the year 2262 (does not fit in nanoseconds)");
     pos_ = hsize;
   }
 
@@ -316,8 +321,13 @@ class BlfReader : public Reader {
     const unsigned char* b = o + hsize;
     const size_t bn = size - hsize;
     Record r;
-    const int64_t rel = tflags == 1 ? static_cast<int64_t>(t % (1ULL << 50)) * 10'000 : static_cast<int64_t>(t % (1ULL << 62));
-    r.timestamp_ns = start_ns_ + rel;
+    // 10 us units (flag 1) or ns; the object time is after the file's start time.
+    const int64_t unit_ns = tflags == 1 ? 10'000 : 1;
+    int64_t rel = 0;
+    if (t > static_cast<uint64_t>(std::numeric_limits<int64_t>::max()) ||
+        __builtin_mul_overflow(static_cast<int64_t>(t), unit_ns, &rel) || !add_ns(start_ns_, rel, r.timestamp_ns)) {
+      fail(offset + 24, "object time " + std::to_string(t) + " beyond the year 2262 (does not fit in nanoseconds)");
+    }
     Frame& f = r.frame;
     auto set_id = [&f](uint32_t id) {
       f.can_id = (id & kBlfExt) ? ((id & kEffMask) | kEffFlag) : (id & kSffMask);

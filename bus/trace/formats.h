@@ -78,6 +78,14 @@ inline uint64_t get_le64(const unsigned char* p) {
   return static_cast<uint64_t>(get_le32(p)) | (static_cast<uint64_t>(get_le32(p + 4)) << 32);
 }
 
+// Time arithmetic on nanoseconds that says when the result does not fit an
+// int64_t (about 292 years either side of 1970) instead of overflowing:
+// readers turn a false into a positioned TraceError.
+inline bool seconds_to_ns(int64_t seconds, int64_t& out) {
+  return !__builtin_mul_overflow(seconds, int64_t{1'000'000'000}, &out);
+}
+inline bool add_ns(int64_t a, int64_t b, int64_t& out) { return !__builtin_add_overflow(a, b, &out); }
+
 // The 8-byte LINKTYPE_CAN_SOCKETCAN header plus data, shared by pcap and pcapng.
 std::string encode_socketcan_packet(const Frame& f);
 // Decodes a packet; returns an error message or "" on success.

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstring>
 #include <deque>
+#include <limits>
 #include <map>
 #include <vector>
 
@@ -311,7 +312,7 @@ class PcapngReader : public Reader {
         if (cap > bn - 20) fail(at + 20, "captured length beyond the block");
         out = Record{};
         out.iface = ifc.name;
-        out.timestamp_ns = to_ns(t, ifc.tsresol);
+        out.timestamp_ns = to_ns(t, ifc.tsresol, at + 12);
         const std::string err = decode_socketcan_packet(b + 20, cap, out.frame);
         if (!err.empty()) fail(at + 28, err);
         out.frame.timestamp_ns = out.timestamp_ns;
@@ -350,7 +351,7 @@ class PcapngReader : public Reader {
         if (have && drops > seen) {
           out = Record{};
           out.iface = ifc.name;
-          out.timestamp_ns = to_ns(static_cast<uint64_t>(u32(b + 4)) << 32 | u32(b + 8), ifc.tsresol);
+          out.timestamp_ns = to_ns(static_cast<uint64_t>(u32(b + 4)) << 32 | u32(b + 8), ifc.tsresol, at + 12);
           out.dropped = drops - seen;
           seen = drops;
           return true;
@@ -370,21 +371,28 @@ class PcapngReader : public Reader {
     if (id >= ifaces_.size()) fail(at, "packet on undeclared interface " + std::to_string(id));
     return ifaces_[id];
   }
-  int64_t to_ns(uint64_t t, uint8_t res) const {
+  // if_tsresol: units of 10^-res s, or 2^-(res & 0x7F) s when bit 7 is set.
+  // A time that does not fit in int64_t nanoseconds (beyond the year 2262)
+  // is an error at the block's byte offset `at`.
+  int64_t to_ns(uint64_t t, uint8_t res, size_t at) {
+    __extension__ typedef unsigned __int128 u128;
+    u128 ns = 0;
     if (res & 0x80) {
-      const unsigned e = res & 0x7F;
-      if (e >= 64) return 0;
-      const long double s = static_cast<long double>(t) / static_cast<long double>(1ULL << (e > 63 ? 63 : e));
-      return static_cast<int64_t>(s * 1e9L) & 0x3FFFFFFFFFFFFFFFLL;
+      ns = (static_cast<u128>(t) * 1'000'000'000U) >> (res & 0x7F);
+    } else if (res > 9) {
+      u128 d = 1;
+      for (unsigned i = 9; i < res && d <= t; ++i) d *= 10;
+      ns = static_cast<u128>(t) / d;
+    } else {
+      uint64_t m = 1;
+      for (unsigned i = res; i < 9; ++i) m *= 10;
+      ns = static_cast<u128>(t) * m;
     }
-    if (res > 9) {
-      uint64_t d = 1;
-      for (unsigned i = 9; i < res && i < 30; ++i) d *= 10;
-      return static_cast<int64_t>((t / d) & 0x3FFFFFFFFFFFFFFFULL);
+    if (ns > static_cast<u128>(std::numeric_limits<int64_t>::max())) {
+      fail(at, "timestamp " + std::to_string(t) + " (if_tsresol " + std::to_string(res) +
+                   ") beyond the year 2262 (does not fit in nanoseconds)");
     }
-    uint64_t m = 1;
-    for (unsigned i = res; i < 9; ++i) m *= 10;
-    return static_cast<int64_t>((t * m) & 0x3FFFFFFFFFFFFFFFULL);
+    return static_cast<int64_t>(ns);
   }
   template <typename F>
   void parse_options(const unsigned char* o, size_t n, size_t at, F&& f) {

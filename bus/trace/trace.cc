@@ -437,7 +437,10 @@ class CsvReader : public Reader {
     const size_t dot = s.find('.');
     const std::string_view sec = s.substr(0, dot);
     if (sec.empty() || sec.size() > 11) fail("column 1 (time_s): expected seconds");
-    int64_t v = static_cast<int64_t>(parse_uint(sec, 10, 1)) * 1'000'000'000;
+    int64_t v = 0;
+    if (!seconds_to_ns(static_cast<int64_t>(parse_uint(sec, 10, 1)), v)) {
+      fail("column 1 (time_s): " + std::string(sec) + " s does not fit in nanoseconds (beyond the year 2262)");
+    }
     if (dot != std::string_view::npos) {
       std::string_view frac = s.substr(dot + 1);
       if (frac.empty() || frac.size() > 9) fail("column 1 (time_s): 1..9 fraction digits");

@@ -14,3 +14,9 @@ endforeach()
 vcanoid_add_test(recorder_kill_test SOURCES recorder_kill_test.cc
   LIBS vcanoid_tools vcanoid_trace vcanoid_channel vcanoid_bus_daemon vcanoid_bus_control nlohmann_json::nlohmann_json
   LABELS integration)
+vcanoid_add_test(trace_signals_test SOURCES trace_signals_test.cc LIBS vcanoid_trace_signals nlohmann_json::nlohmann_json LABELS unit)
+target_include_directories(trace_signals_test PRIVATE ${VCANOID_SOURCE_DIR})
+target_compile_definitions(trace_signals_test PRIVATE VCANOID_SOURCE_DIR="${VCANOID_SOURCE_DIR}")
+vcanoid_add_test(trace_replay_test SOURCES trace_replay_test.cc
+  LIBS vcanoid_trace_replay vcanoid_bus_daemon vcanoid_channel LABELS integration)
+target_include_directories(trace_replay_test PRIVATE ${VCANOID_SOURCE_DIR})

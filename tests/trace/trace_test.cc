@@ -6,6 +6,7 @@
 #include <fstream>
 #include <random>
 
+#include "bus/trace/formats.h"
 #include "tests/trace/trace_test_util.h"
 
 namespace vcanoid::bus::trace {
@@ -271,6 +272,77 @@ TEST(TraceRoundTrip, SeededRandomFramesSurviveBlfAndPcapng) {
     ASSERT_EQ(got.size(), v.size());
     for (size_t i = 0; i < v.size(); ++i) expect_same_frame(v[i], got[i], true, true, i);
   }
+}
+
+// Regression (clang fuzzers, UBSan): times that do not fit in int64_t
+// nanoseconds once converted overflowed a signed multiply or add. They are
+// errors that name where the time is.
+void expect_error_at(const std::string& path, const std::string& where) {
+  try {
+    const auto r = read_all(path);
+    FAIL() << path << " read " << r.records.size() << " records, wanted an error at " << where;
+  } catch (const TraceError& e) {
+    EXPECT_NE(std::string(e.what()).find(path + where), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("nanoseconds"), std::string::npos) << e.what();
+  }
+}
+
+TEST(TraceErrors, AscTimesBeyondInt64NanosecondsNameTheLine) {
+  const std::string p = tmp_path("huge.asc");
+  // The fuzzer's input: a date in the year 9999 (13157763677 s since 1970).
+  spit(p, "date Fri Dec 31 23:59:59 9999\nbase hex  timestamps absolute\n   0.100000 1  123  Rx d 1 11\n");
+  expect_error_at(p, ":1: date beyond the year 2262");
+  spit(p, "base hex  timestamps absolute\n   0.1 1  123  Rx d 1 11\n99999999999.000000 1  123  Rx d 1 11\n");
+  expect_error_at(p, ":3: timestamp 99999999999.000000 s");
+  // Each relative step fits, their sum does not.
+  spit(p, "base hex  timestamps relative\n5000000000.0 1  123  Rx d 1 11\n5000000000.0 1  123  Rx d 1 11\n");
+  expect_error_at(p, ":3: timestamp beyond the year 2262");
+}
+
+TEST(TraceErrors, CsvTimesBeyondInt64NanosecondsNameTheLine) {
+  const std::string p = tmp_path("huge.csv");
+  spit(p, "time_s,iface,id,ext,rtr,err,fd,brs,esi,dir,len,len8_dlc,data,dropped\n"
+          "17000000000.000000000,can0,123,0,0,0,0,0,0,Rx,1,0,11,0\n");
+  expect_error_at(p, ":2: column 1 (time_s): 17000000000 s does not fit in nanoseconds");
+}
+
+TEST(TraceErrors, BlfTimesBeyondInt64NanosecondsNameTheByte) {
+  const std::string p = tmp_path("huge.blf");
+  write_all(p, sample_records());
+  const std::string good = slurp(p);
+  // The fuzzer's input: a file start time in the year 65535.
+  std::string b = good;
+  b[40] = '\xFF';
+  b[41] = '\xFF';
+  spit(p, b);
+  expect_error_at(p, ": byte 40: start time beyond the year 2262");
+  // A CAN_MESSAGE object (outside a container) 2^62 x 10 us after the start.
+  b = good.substr(0, 144);
+  b += "LOBJ";
+  detail::put_le16(b, 32);  // header size
+  detail::put_le16(b, 1);   // header version
+  detail::put_le32(b, 48);  // object size
+  detail::put_le32(b, 1);   // CAN_MESSAGE
+  detail::put_le32(b, 1);   // 10 us units
+  detail::put_le32(b, 0);
+  detail::put_le64(b, 1ULL << 62);
+  b += std::string(16, '\0');
+  spit(p, b);
+  expect_error_at(p, ": byte 168: object time 4611686018427387904 beyond the year 2262");
+}
+
+TEST(TraceErrors, PcapngTimesBeyondInt64NanosecondsNameTheByte) {
+  const std::string p = tmp_path("huge.pcapng");
+  write_all(p, sample_records());
+  std::string b = slurp(p);
+  size_t at = 0;
+  while (at + 8 <= b.size() && detail::get_le32(reinterpret_cast<const unsigned char*>(b.data()) + at) != 6) {
+    at += detail::get_le32(reinterpret_cast<const unsigned char*>(b.data()) + at + 4);
+  }
+  ASSERT_LT(at + 16, b.size()) << "no enhanced packet block";
+  b.replace(at + 12, 4, "\xFF\xFF\xFF\xFF");  // timestamp high word, ns resolution
+  spit(p, b);
+  expect_error_at(p, ": byte " + std::to_string(at + 12) + ": timestamp ");
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // vcanoid trace: record, convert, decode and summarise CAN traces (bus/trace/trace.h).
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <map>
 #include <optional>
@@ -10,6 +11,9 @@
 
 #include "bus/bit_timing.h"
 #include "bus/channel.h"
+#include "bus/trace/replay.h"
+#include "bus/trace/signals.h"
+#include "dbc/dbc.h"
 #include "bus/trace/trace.h"
 #include "tools/cli/registry.h"
 #include "tools/recorder.h"
@@ -105,10 +109,90 @@ int run_stats(const std::string& in, const std::string& from, double window_s, i
   return 0;
 }
 
+int run_decode(const std::string& in, const std::string& from, const std::string& dbc_path, bool json) {
+  const dbc::Database db = dbc::load(dbc_path);
+  const tr::SignalDecoder dec(db);
+  auto reader = tr::open_reader(in, parse_format(from, "--from"));
+  tr::Record r;
+  while (reader->next(r)) std::printf("%s\n", (json ? tr::decode_json(dec, r) : tr::decode_text(dec, r)).c_str());
+  return 0;
+}
+
+int run_diff(const std::string& a, const std::string& b, const std::string& dbc_path, const std::vector<std::string>& tols,
+             tr::DiffOptions o) {
+  for (const auto& t : tols) {
+    const size_t eq = t.find('=');
+    double v = -1;
+    try {
+      if (eq != std::string::npos) v = std::stod(t.substr(eq + 1));
+    } catch (const std::exception&) {
+    }
+    if (eq == std::string::npos || eq == 0 || !(v >= 0)) throw CLI::ValidationError("--tol " + t + ": expected SIGNAL=X with X >= 0");
+    o.tolerance[t.substr(0, eq)] = v;
+  }
+  // Anything wrong with the inputs (unreadable or malformed trace or DBC, a
+  // --tol naming no signal) is exit 2: "differ" must mean the traces differ.
+  tr::DiffResult res;
+  try {
+    const dbc::Database db = dbc::load(dbc_path);
+    const tr::SignalDecoder dec(db);
+    const auto ra = tr::read_all(a), rb = tr::read_all(b);
+    res = tr::diff_traces(dec, ra.records, rb.records, o);
+  } catch (const std::runtime_error& e) {
+    throw CLI::ValidationError(e.what());
+  }
+  for (const auto& line : res.report) std::printf("%s\n", line.c_str());
+  if (res.differences > res.report.size()) {
+    std::printf("... and %llu more differences\n", static_cast<unsigned long long>(res.differences - res.report.size()));
+  }
+  std::printf("%s: %llu frames in A, %llu in B, %llu pairs, %llu signals compared, %llu differences\n",
+              res.match() ? "match" : "DIFFER", static_cast<unsigned long long>(res.frames_a),
+              static_cast<unsigned long long>(res.frames_b), static_cast<unsigned long long>(res.pairs),
+              static_cast<unsigned long long>(res.signals_compared), static_cast<unsigned long long>(res.differences));
+  return res.match() ? 0 : 1;
+}
+
+volatile bool g_replay_stop = false;
+void on_replay_signal(int) { g_replay_stop = true; }
+
+int run_replay(tr::ReplayOptions o, const std::vector<std::string>& ids, const std::vector<std::string>& excludes,
+               const std::string& from, const std::string& dbc_path, const std::string& sender) {
+  o.format = parse_format(from, "--from");
+  std::optional<dbc::Database> db;
+  std::optional<tr::SignalDecoder> dec;
+  if (!sender.empty()) {
+    if (dbc_path.empty()) throw CLI::ValidationError("--sender needs --dbc");
+    db = dbc::load(dbc_path);
+    if (db->find_node(sender) == nullptr) throw CLI::ValidationError("--sender " + sender + ": no such node in " + dbc_path);
+    dec.emplace(*db);
+    o.select = [&dec, &sender](const tr::Record& r) { return tr::sent_by(*dec, r.frame, sender); };
+  }
+  for (const auto& [list, out] : {std::pair{&ids, &o.include}, std::pair{&excludes, &o.exclude}}) {
+    for (const auto& text : *list) {
+      tr::IdMatch m;
+      if (std::string e = tr::parse_id_match(text, m); !e.empty()) throw CLI::ValidationError("--id/--exclude " + e);
+      out->push_back(m);
+    }
+  }
+  std::signal(SIGINT, on_replay_signal);
+  std::signal(SIGTERM, on_replay_signal);
+  const tr::ReplayStats st = tr::replay(o, &g_replay_stop);
+  std::fprintf(stderr, "vcanoid trace replay: %llu frames sent, %llu not selected", static_cast<unsigned long long>(st.sent),
+               static_cast<unsigned long long>(st.filtered));
+  if (st.drop_markers) std::fprintf(stderr, ", %llu drop markers skipped", static_cast<unsigned long long>(st.drop_markers));
+  if (o.clock_path.empty()) std::fprintf(stderr, ", latest send %.1f us after its time", static_cast<double>(st.late_max_ns) / 1e3);
+  std::fprintf(stderr, "\n");
+  if (st.send_failed) {
+    std::fprintf(stderr, "vcanoid trace replay: %llu frames refused by the bus\n", static_cast<unsigned long long>(st.send_failed));
+    return 1;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int cmd_trace(int argc, char** argv) {
-  CLI::App app{"vcanoid trace: record, convert and inspect CAN traces (candump .log, Vector .asc/.blf, .pcap, .pcapng, .csv).",
+  CLI::App app{"vcanoid trace: record, replay, convert, decode, compare and inspect CAN traces (candump .log, Vector .asc/.blf, .pcap, .pcapng, .csv).",
                "vcanoid trace"};
   app.require_subcommand(1);
 
@@ -123,6 +207,7 @@ int cmd_trace(int argc, char** argv) {
   rec->add_option("--buffer-frames", o.buffer_frames, "bounded buffer; frames beyond it are counted as dropped")
       ->capture_default_str();
   rec->add_option("--flush-ms", o.flush_ms, "write the file out at least this often")->capture_default_str();
+  o.progress = true;  // shown only when stderr is a terminal
   rec->add_flag("--progress,!--no-progress", o.progress, "show frames, rate and drops (default: when stderr is a terminal)");
 
   auto* conv = app.add_subcommand("convert", "convert a trace between formats, warning about what the target cannot keep");
@@ -141,6 +226,68 @@ int cmd_trace(int argc, char** argv) {
   stats->add_option("--window", window_s, "bus load window, seconds")->capture_default_str()->check(CLI::PositiveNumber);
   stats->add_option("--bitrate", bitrate, "nominal bit rate, bit/s")->capture_default_str()->check(CLI::PositiveNumber);
   stats->add_option("--data-bitrate", data_bitrate, "FD data bit rate, bit/s")->capture_default_str();
+
+  auto* rep = app.add_subcommand("replay", "play a trace onto buses with its original timing (embedded bus in lockstep or "
+                                          "paced, or SocketCAN)");
+  tr::ReplayOptions ro;
+  std::vector<std::string> rep_ids, rep_excludes;
+  rep->add_option("FILE", ro.path, "trace to play")->required();
+  rep->add_option("ASSIGN", ro.mappings,
+                  "interface assignments as canplayer takes them: OUT=IN plays frames recorded on IN onto bus OUT "
+                  "(vcan0=can0, leg_l=leg_r); IFACE=SPEC names the channel (leg_l=socketcan:vcan0). Default: every "
+                  "interface onto the bus of its name");
+  rep->add_option("--map", ro.mappings, "an interface assignment, as ASSIGN (repeatable)");
+  rep->add_option("--from", from, "input format (default: by extension)");
+  rep->add_option("--backend", ro.backend, "backend for bare bus names: embedded or socketcan")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"embedded", "socketcan"}));
+  rep->add_option("--bus-socket", ro.bus_socket, "embedded bus daemon socket (default: $VCANOID_RUN_DIR/bus.sock)");
+  rep->add_option("--speed", ro.speed, "speed factor (2 = twice as fast)")->capture_default_str()->check(CLI::PositiveNumber);
+  rep->add_option("--loop", ro.loops, "play the selection N times (0 = forever)")->capture_default_str();
+  rep->add_option("--id", rep_ids, "only these IDs: hex ID or ID:MASK (repeatable)");
+  rep->add_option("--exclude", rep_excludes, "not these IDs: hex ID or ID:MASK (repeatable)");
+  rep->add_option("--start", ro.start_s, "begin this many seconds after the file's first frame")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  rep->add_option("--stop", ro.stop_s, "end this many seconds after the file's first frame");
+  rep->add_flag("--skip-tx", ro.skip_tx, "leave out frames marked Tx in the file");
+  rep->add_flag("--only-tx", ro.only_tx, "play only frames marked Tx in the file")->excludes("--skip-tx");
+  std::string rep_dbc, rep_sender;
+  rep->add_option("--dbc", rep_dbc, "DBC for --sender")->check(CLI::ExistingFile);
+  rep->add_option("--sender", rep_sender, "play only the messages the DBC says NODE transmits (e.g. HOST)");
+  rep->add_option("--clock", ro.clock_path, "lockstep: join this clock socket and play in virtual time");
+  rep->add_option("--name", ro.name, "lockstep participant and bus node name")->capture_default_str();
+  rep->add_flag("--original-time", ro.original_time,
+                "lockstep: play at the recorded (virtual) timestamps instead of from the first tick");
+  rep->add_option("--linger", ro.linger_s,
+                  "lockstep: keep ticking this many virtual seconds after the last frame (< 0: until the clock ends)")
+      ->capture_default_str();
+  ro.progress = true;  // shown only when stderr is a terminal
+  rep->add_flag("--progress,!--no-progress", ro.progress, "show frames, rate and position (default: when stderr is a terminal)");
+
+  auto* dec = app.add_subcommand("decode", "print a trace signal by signal through a DBC (text, or JSON lines)");
+  std::string dec_in, dec_dbc;
+  bool dec_json = false;
+  dec->add_option("FILE", dec_in, "trace")->required();
+  dec->add_option("--dbc", dec_dbc, "DBC file; VcanoidPerNode messages match ID + node")->required()->check(CLI::ExistingFile);
+  dec->add_option("--from", from, "input format (default: by extension)");
+  dec->add_flag("--json", dec_json, "one JSON object per line");
+
+  auto* dif = app.add_subcommand("diff", "compare two traces signal by signal; exit 0 match, 1 differ, 2 bad input");
+  std::string diff_a, diff_b, diff_dbc;
+  std::vector<std::string> diff_tols;
+  tr::DiffOptions dopt;
+  dif->add_option("A", diff_a, "first trace")->required();
+  dif->add_option("B", diff_b, "second trace")->required();
+  dif->add_option("--dbc", diff_dbc, "DBC file")->required()->check(CLI::ExistingFile);
+  dif->add_option("--tol", diff_tols, "SIGNAL=X or MESSAGE.SIGNAL=X: allowed |A-B| in physical units (repeatable; default 0)");
+  dif->add_option("--ignore", dopt.ignore, "SIGNAL or MESSAGE.SIGNAL not to compare (repeatable)");
+  dif->add_option("--sender", dopt.sender, "compare only messages the DBC says NODE transmits");
+  dif->add_flag("--align", dopt.align, "pair frames by time from each trace's first frame instead of by order");
+  dif->add_option("--max-skew", dopt.max_skew_s, "with --align: farthest apart two paired frames may be, s")
+      ->capture_default_str();
+  dif->add_option("--time-tol", dopt.time_tolerance_s, "paired frames' offsets must agree within this, s (default: not compared)");
+  dif->add_option("--max-report", dopt.max_report, "differences shown")->capture_default_str();
 
   try {
     app.parse(argc, argv);
@@ -161,11 +308,17 @@ int cmd_trace(int argc, char** argv) {
       return tools::run_record(o);
     }
     if (*conv) return run_convert(in, out, from, to);
+    if (*rep) return run_replay(ro, rep_ids, rep_excludes, from, rep_dbc, rep_sender);
+    if (*dec) return run_decode(dec_in, from, dec_dbc, dec_json);
+    if (*dif) return run_diff(diff_a, diff_b, diff_dbc, diff_tols, dopt);
     if (*stats) return run_stats(stats_in, from, window_s, bitrate, data_bitrate);
   } catch (const CLI::ValidationError& e) {
     std::fprintf(stderr, "vcanoid trace: %s\n", e.what());
     return 2;
   } catch (const tr::TraceError& e) {
+    std::fprintf(stderr, "vcanoid trace: %s\n", e.what());
+    return 2;
+  } catch (const dbc::ParseError& e) {
     std::fprintf(stderr, "vcanoid trace: %s\n", e.what());
     return 2;
   } catch (const std::exception& e) {
@@ -175,6 +328,6 @@ int cmd_trace(int argc, char** argv) {
   return 2;
 }
 
-VCANOID_COMMAND(trace, "record, convert and inspect CAN traces", cmd_trace);
+VCANOID_COMMAND(trace, "record, replay, convert, decode, diff and inspect CAN traces", cmd_trace);
 
 }  // namespace vcanoid::cli
