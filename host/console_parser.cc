@@ -90,16 +90,44 @@ ParseResult parse_console_line(std::string_view line) {
     }
     return {CmdWait{s}, ""};
   }
+  if (verb == "push") {
+    CmdPush c;
+    if (w.size() != 6) return fail("expected: push BODY FX FY FZ SECONDS (newtons, ground frame)");
+    c.body = w[1];
+    const char* axis[] = {"FX", "FY", "FZ"};
+    double* force[] = {&c.fx_N, &c.fy_N, &c.fz_N};
+    for (int i = 0; i < 3; ++i) {
+      if (!parse_number(w[2 + i], *force[i])) {
+        return fail(std::string("push: ") + axis[i] + " '" + w[2 + i] + "' is not a number (newtons)");
+      }
+    }
+    if (!parse_number(w[5], c.duration_s) || c.duration_s <= 0 || c.duration_s > 60) {
+      return fail("push: SECONDS '" + w[5] + "' is not a duration in (0, 60] seconds");
+    }
+    return {c, ""};
+  }
+  if (verb == "listen") {
+    if (auto e = arity(2, "listen FILE.wav"); !e.empty()) return fail(e);
+    return {CmdListen{w[1]}, ""};
+  }
+  if (verb == "confirm") {
+    if (w.size() != 2 || (w[1] != "always" && w[1] != "significant" && w[1] != "never")) {
+      return fail("expected: confirm always|significant|never");
+    }
+    return {CmdConfirm{w[1]}, ""};
+  }
   if (verb == "help") return {CmdHelp{}, ""};
   if (verb == "quit" || verb == "exit") return {CmdQuit{}, ""};
   std::string hint = closest_match(verb, console_words());
-  return fail("unknown command '" + verb + "'" + (hint.empty() ? "" : "; did you mean '" + hint + "'?") +
-              " (type help)");
+  ParseResult r = fail("unknown command '" + verb + "'" + (hint.empty() ? "" : "; did you mean '" + hint + "'?") +
+                       " (type help)");
+  r.natural_language = true;
+  return r;
 }
 
 const std::vector<std::string>& console_words() {
   static const std::vector<std::string> words = {"status", "joint", "pose", "estop", "reset", "record",
-                                                 "wait", "help", "quit"};
+                                                 "wait", "push", "listen", "confirm", "help", "quit"};
   return words;
 }
 
@@ -114,6 +142,11 @@ const char* console_help() {
          "  record stop                 stop recording\n"
          "  wait SECONDS                let virtual time pass (scripts)\n"
          "  wait operational [SECONDS]  wait until every joint is operational\n"
+         "  push BODY FX FY FZ SECONDS  push a body of the sim (N, ground frame), e.g. push torso 0 80 0 0.2\n"
+         "  listen FILE.wav             speech from a WAV file, understood like a typed request\n"
+         "  confirm always|significant|never  which plans ask before they run (default significant)\n"
+         "  anything else               a request in plain English: 'stand up', 'wave with your left hand',\n"
+         "                              'look left then wave'; the plan is shown, confirmed, then run\n"
          "  help                        this text\n"
          "  quit                        leave (vcanoid up shuts the robot down)\n";
 }

@@ -10,9 +10,14 @@
 //   wait SECONDS                 scripts: let virtual time pass
 //   wait operational [SECONDS]   scripts: wait until every joint is operational
 //                                (default timeout 5 s; failing it fails the script)
+//   push BODY FX FY FZ SECONDS   push a body of the sim (N, ground frame) for a while
+//   listen FILE.wav              speech from a WAV file, through the language pipeline
+//   confirm always|significant|never   when plans ask before they run
 //   help, quit
 //
-// Blank lines and lines starting with '#' are ignored.
+// Blank lines and lines starting with '#' are ignored. A line whose first
+// word is no command ("stand up and wave", "yes") is for the language
+// pipeline: the result says so with `natural_language`.
 #pragma once
 
 #include <string>
@@ -32,15 +37,23 @@ struct CmdRecordStart { std::string path; };
 struct CmdRecordStop {};
 struct CmdWait { double seconds = 0; };
 struct CmdWaitOperational { double timeout_s = 5.0; };
+struct CmdPush { std::string body; double fx_N = 0, fy_N = 0, fz_N = 0, duration_s = 0; };
+struct CmdListen { std::string wav_path; };
+struct CmdConfirm { std::string policy; };  // always | significant | never
 struct CmdHelp {};
 struct CmdQuit {};
 
 using ConsoleCommand = std::variant<CmdNone, CmdStatus, CmdJoint, CmdPose, CmdEstop, CmdReset, CmdRecordStart,
-                                    CmdRecordStop, CmdWait, CmdWaitOperational, CmdHelp, CmdQuit>;
+                                    CmdRecordStop, CmdWait, CmdWaitOperational, CmdPush, CmdListen, CmdConfirm,
+                                    CmdHelp, CmdQuit>;
 
 struct ParseResult {
   ConsoleCommand command;
   std::string error;  // empty on success; else says what was expected
+  // The first word is no console command: the line is for the language
+  // pipeline (error still says "unknown command", for when it is not
+  // understood there either).
+  bool natural_language = false;
   bool ok() const { return error.empty(); }
 };
 

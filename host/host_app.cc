@@ -10,7 +10,9 @@
 #include <cstdio>
 #include <cstring>
 #include <deque>
+#include <filesystem>
 #include <fstream>
+#include <future>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -21,8 +23,13 @@
 #include "bus/channel.h"
 #include "host/can_master.h"
 #include "host/console_parser.h"
+#include "host/language/dialogue.h"
+#include "host/language/interpreter.h"
+#include "host/language/skills.h"
+#include "host/language/voice.h"
 #include "host/safety_supervisor.h"
 #include "sim/clock/clock.h"
+#include "sim/control_socket.h"
 #include "sim/robot/robot_description.h"
 
 namespace vcanoid::host {
@@ -176,6 +183,13 @@ std::string format_time(int64_t ns) {
   return buf;
 }
 
+language::ConfirmPolicy confirm_policy(const std::string& name) {
+  if (name == "always") return language::ConfirmPolicy::kAlways;
+  if (name == "never") return language::ConfirmPolicy::kNever;
+  if (name == "significant") return language::ConfirmPolicy::kSignificant;
+  throw std::runtime_error("confirmation policy '" + name + "': expected always, significant or never");
+}
+
 const char* state_name(int s) {
   switch (s) {
     case 0: return "boot";
@@ -233,6 +247,11 @@ class Host {
       source_ = std::make_unique<StreamSource>();
     }
     if (!o.record_path.empty()) start_recording(o.record_path);
+    dialogue_.set_confirm(confirm_policy(o.confirm));
+    sim_control_path_ = o.sim_control_path;
+    if (const char* rd = std::getenv("VCANOID_RUN_DIR"); sim_control_path_.empty() && rd && *rd) {
+      sim_control_path_ = std::string(rd) + "/sim.sock";
+    }
   }
 
   int run() {
@@ -242,6 +261,8 @@ class Host {
       if (!clock_->wait_tick(tick)) break;
       now_ = tick.time_ns;
       receive_all();
+      check_push();
+      advance_plan();
       run_console();
       master_->tick(now_);
       clock_->done();
@@ -293,7 +314,10 @@ class Host {
         return;
       }
     }
-    while (!quit_ && wait_until_ns_ < 0 && wait_operational_deadline_ns_ < 0) {
+    // A script waits for a running plan and a pending push, as for `wait`;
+    // at a terminal the operator may type on (`stop`, `estop`, status).
+    auto blocked = [this] { return readline_ == nullptr && (plan_.active || push_reply_.valid()); };
+    while (!quit_ && wait_until_ns_ < 0 && wait_operational_deadline_ns_ < 0 && !blocked()) {
       std::optional<std::string> line = source_->next_line();
       if (!line) {
         if (source_->finished()) quit_ = true;
@@ -312,6 +336,7 @@ class Host {
 
   void execute(const std::string& line) {
     ParseResult r = parse_console_line(line);
+    if (!r.ok() && r.natural_language) return hear(line, r.error);
     if (!r.ok()) return fail_input(r.error);
     std::visit([this](auto& c) { do_command(c); }, r.command);
   }
@@ -379,6 +404,305 @@ class Host {
     say(out);
   }
 
+  void do_command(const CmdConfirm& c) {
+    dialogue_.set_confirm(confirm_policy(c.policy));
+    say("plans ask for confirmation: " + c.policy);
+  }
+
+  // ---------------------------------------------------------- push (sim control socket)
+
+  // The sim answers at its next control poll, which needs the host's ticks:
+  // the request runs on its own thread while the host keeps ticking.
+  void do_command(const CmdPush& c) {
+    if (push_reply_.valid()) return fail_input("push: the previous push has not been answered yet");
+    if (sim_control_path_.empty()) {
+      return fail_input("push: no sim control socket (VCANOID_RUN_DIR is not set; start the robot with vcanoid up)");
+    }
+    char req[256];
+    std::snprintf(req, sizeof(req), "push %s %.9g %.9g %.9g %.9g", c.body.c_str(), c.fx_N, c.fy_N, c.fz_N,
+                  c.duration_s);
+    push_where_ = source_->where();
+    push_reply_ = std::async(std::launch::async, [path = sim_control_path_, line = std::string(req)]() -> std::string {
+      try {
+        return sim::control_request(path, line);
+      } catch (const std::exception& e) {
+        return std::string("unreachable: ") + e.what();
+      }
+    });
+  }
+
+  void check_push() {
+    if (!push_reply_.valid() || push_reply_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
+    const std::string reply = push_reply_.get();
+    if (reply.rfind("ok", 0) == 0) {
+      const std::string sim_time = reply.substr(std::min<size_t>(3, reply.size()));
+      say("[" + format_time(now_) + "] push accepted by the sim (sim time " + sim_time + " s)");
+    } else if (reply.rfind("error:", 0) == 0) {
+      say("error: " + push_where_ + ": push: the sim refused it: " + reply.substr(7));
+      if (readline_ == nullptr) status_ = 2;
+    } else {
+      say("error: " + push_where_ + ": push: " + reply);
+      if (readline_ == nullptr) status_ = std::max(status_, 1);
+    }
+  }
+
+  // ---------------------------------------------------------- voice
+
+  void do_command(const CmdListen& c) {
+    if (c.wav_path == "mic" || c.wav_path == "microphone") return fail_input(microphone_status());
+    std::string heard;
+    try {
+      if (!recognizer_) recognizer_ = std::make_unique<language::SpeechRecognizer>();
+      heard = recognizer_->recognize_wav(c.wav_path);
+    } catch (const std::exception& e) {
+      return fail_input("listen " + c.wav_path + ": " + e.what());
+    }
+    if (heard.empty()) return fail_input("listen " + c.wav_path + ": heard nothing that the action grammar knows");
+    say("heard: \"" + heard + "\"");
+    hear(heard, "");
+  }
+
+  static std::string microphone_status() {
+    std::error_code ec;
+    bool capture = false;
+    for (const auto& e : std::filesystem::directory_iterator("/dev/snd", ec)) {
+      const std::string n = e.path().filename().string();
+      if (n.rfind("pcmC", 0) == 0 && !n.empty() && n.back() == 'c') capture = true;
+    }
+    if (!capture) {
+      return "listen mic: no audio capture device on this machine (no /dev/snd/pcmC*D*c); "
+             "record a 16 kHz mono WAV elsewhere and use: listen FILE.wav";
+    }
+    return "listen mic: live capture is not built into the console; record with "
+           "'arecord -r 16000 -c 1 -f S16_LE -d 4 cmd.wav', then: listen cmd.wav";
+  }
+
+  // ---------------------------------------------------------- language
+
+  // A line that is no console command: the language pipeline (interpret,
+  // validate, safety filter, dialogue), then the host's own check that a
+  // skill exists for every step, then confirmation, then execution through
+  // the SafetySupervisor and the CanMaster.
+  void hear(const std::string& text, const std::string& console_error) {
+    world_.estopped = safety_.estopped();
+    language::Reply r = dialogue_.hear(text);
+    using K = language::Reply::Kind;
+    switch (r.kind) {
+      case K::kNothing: return;
+      case K::kNotUnderstood:
+        if (!console_error.empty()) {
+          return fail_input(console_error + "; not understood as a request either (" + r.text + ")");
+        }
+        return fail_input(r.text);
+      case K::kRefused:
+      case K::kBlocked:
+        if (!r.plan.steps.empty()) show_plan(r);
+        return fail_input(r.text);
+      case K::kClarify:
+        say(r.text);
+        return;
+      case K::kCancelled:
+        say("cancelled; nothing sent");
+        return;
+      case K::kConfirm:
+      case K::kExecute: {
+        const bool confirmed = r.kind == K::kExecute && r.text.rfind("executing", 0) == 0;
+        if (!confirmed) show_plan(r);
+        if (std::string m = language::missing_skill(r.validation.steps, robot_); !m.empty()) {
+          dialogue_.cancel();
+          return fail_input("cannot run this plan: " + m);
+        }
+        if (r.kind == K::kConfirm) {
+          say("shall I go ahead? (yes/no)");
+          return;
+        }
+        start_plan(r.validation.steps);
+        return;
+      }
+    }
+  }
+
+  void show_plan(const language::Reply& r) {
+    const auto& steps = r.validation.steps.empty() ? r.plan.steps : r.validation.steps;
+    char dur[32];
+    std::snprintf(dur, sizeof(dur), "%.1f", r.validation.estimated_duration_s);
+    std::string out = "plan: " + r.plan.intent + " (" + std::to_string(steps.size()) + " step" +
+                      (steps.size() == 1 ? "" : "s") + ", about " + dur + " s)";
+    for (size_t i = 0; i < steps.size(); ++i) {
+      out += "\n  " + std::to_string(i + 1) + ". " + steps[i].action;
+      for (const auto& [k, v] : steps[i].parameters) out += " " + k + "=" + language::to_string(v);
+    }
+    for (const auto& n : r.validation.notes) out += "\n  note: " + n;
+    if (r.plan.safety_concern || r.validation.unsafe) {
+      const bool from_validation = r.plan.reason.empty() && !r.validation.errors.empty();
+      out += "\n  safety concern: " + (from_validation ? r.validation.errors.front() : r.plan.reason);
+    }
+    say(out);
+  }
+
+  struct PlanRun {
+    bool active = false;
+    std::vector<language::Step> steps;
+    size_t step = 0;
+    bool step_started = false;
+    language::Skill skill;
+    size_t keyframe = 0;
+    bool keyframe_started = false;
+    int64_t keyframe_start_ns = 0, deadline_ns = 0, arrived_ns = -1;
+    std::map<int, double> saved_goals;  // joint -> goal before the skill, for Keyframe::restore
+  };
+
+  std::string step_label() const {
+    const std::string& action = plan_.steps[plan_.step].action;
+    const bool same = plan_.skill.name.empty() || plan_.skill.name == action;
+    return "step " + std::to_string(plan_.step + 1) + "/" + std::to_string(plan_.steps.size()) + " " + action +
+           (same ? std::string() : " (" + plan_.skill.name + ")");
+  }
+
+  void start_plan(const std::vector<language::Step>& steps) {
+    if (plan_.active) say("[" + format_time(now_) + "] the running plan is abandoned for the new one");
+    plan_ = PlanRun{};
+    plan_.active = true;
+    plan_.steps = steps;
+    say("[" + format_time(now_) + "] running " + std::to_string(steps.size()) + " step" +
+        (steps.size() == 1 ? "" : "s"));
+    advance_plan();
+  }
+
+  void abort_plan(const std::string& why) {
+    say("[" + format_time(now_) + "] " + step_label() + ": failed: " + why +
+        (plan_.step + 1 < plan_.steps.size() ? "; the remaining steps are cancelled" : ""));
+    plan_.active = false;
+    if (readline_ == nullptr) status_ = std::max(status_, 1);
+  }
+
+  // Runs the plan's steps in order; steps that finish at once (say, stop,
+  // estop) run in the same tick.
+  void advance_plan() {
+    while (plan_.active) {
+      if (plan_.step >= plan_.steps.size()) {
+        say("[" + format_time(now_) + "] plan done");
+        plan_.active = false;
+        return;
+      }
+      if (!plan_.step_started && !begin_step()) return;
+      if (!step_finished()) return;
+      say("[" + format_time(now_) + "] " + step_label() + ": done");
+      ++plan_.step;
+      plan_.step_started = false;
+    }
+  }
+
+  bool begin_step() {
+    plan_.skill = language::skill_for(plan_.steps[plan_.step], robot_);
+    plan_.step_started = true;
+    plan_.keyframe = 0;
+    plan_.keyframe_started = false;
+    plan_.saved_goals.clear();
+    using S = language::Skill::Kind;
+    const auto& k = plan_.skill;
+    if (k.kind == S::kUnavailable) return abort_plan(k.unavailable), false;
+    say("[" + format_time(now_) + "] " + step_label() + ": started");
+    switch (k.kind) {
+      case S::kMotion: {
+        if (safety_.estopped()) return abort_plan("e-stop is active (" + safety_.estop_reason() + ")"), false;
+        std::string missing = not_operational();
+        if (!missing.empty()) return abort_plan("not every joint is operational: " + missing), false;
+        return true;
+      }
+      case S::kHold: {
+        for (size_t i = 0; i < master_->joints().size(); ++i) {
+          const auto& j = master_->joints()[i];
+          if (j.setpoint_valid) master_->set_goal(static_cast<int>(i), j.position_rad);
+        }
+        return true;
+      }
+      case S::kEstop:
+        safety_.trigger_estop("operator request");
+        return true;
+      case S::kRelease:
+        safety_.clear_estop();
+        master_->reset_all(now_);
+        say("[" + format_time(now_) + "] e-stop cleared; every node reset");
+        return true;
+      case S::kWait:
+        plan_.deadline_ns = now_ + static_cast<int64_t>(std::llround(k.wait_s * 1e9));
+        return true;
+      case S::kWaitOperational:
+        plan_.deadline_ns = now_ + static_cast<int64_t>(std::llround(k.wait_s * 1e9));
+        return true;
+      case S::kSay:
+        say("robot says: \"" + k.message + "\"");
+        return true;
+      case S::kUnavailable: break;
+    }
+    return true;
+  }
+
+  bool step_finished() {
+    using S = language::Skill::Kind;
+    switch (plan_.skill.kind) {
+      case S::kMotion: return motion_finished();
+      case S::kWait: return now_ >= plan_.deadline_ns;
+      case S::kWaitOperational:
+        if (master_->all_operational()) return true;
+        if (now_ >= plan_.deadline_ns) abort_plan("timed out; not operational: " + not_operational());
+        return false;
+      default: return true;
+    }
+  }
+
+  // One keyframe at a time: every goal passes the SafetySupervisor, then
+  // goes to the CanMaster, which ramps and streams it.
+  bool motion_finished() {
+    const auto& frames = plan_.skill.keyframes;
+    while (plan_.keyframe < frames.size()) {
+      const language::Keyframe& f = frames[plan_.keyframe];
+      if (safety_.estopped()) return abort_plan("e-stop is active (" + safety_.estop_reason() + ")"), false;
+      if (!plan_.keyframe_started) {
+        double longest_rad = 0;
+        for (const auto& [i, angle] : f.goals_rad) {
+          const auto& j = master_->joints()[static_cast<size_t>(i)];
+          if (!plan_.saved_goals.count(i)) plan_.saved_goals[i] = j.setpoint_valid ? j.goal_rad : j.position_rad;
+          const double goal = f.restore ? plan_.saved_goals[i] : angle;
+          const std::string& name = robot_.joints[static_cast<size_t>(i)].name;
+          if (std::string e = safety_.check_position(name, goal); !e.empty()) return abort_plan(e), false;
+          if (!master_->set_goal(i, goal)) return abort_plan("joint " + name + " is not operational"), false;
+          longest_rad = std::max(longest_rad, std::fabs(goal - j.position_rad));
+        }
+        plan_.keyframe_started = true;
+        plan_.keyframe_start_ns = now_;
+        plan_.arrived_ns = -1;
+        const double allowed_s = f.settle ? longest_rad / 1.0 + 2.0 + f.hold_s : f.hold_s;
+        plan_.deadline_ns = now_ + static_cast<int64_t>(std::llround(allowed_s * 1e9));
+      }
+      if (f.settle) {
+        std::string far;
+        for (const auto& [i, angle] : f.goals_rad) {
+          const auto& j = master_->joints()[static_cast<size_t>(i)];
+          // Arrived: the ramped setpoint is at the goal and the joint is close to it.
+          const bool ramped = std::fabs(j.setpoint_rad - j.goal_rad) < 1e-6;
+          if (!ramped || std::fabs(j.position_rad - j.goal_rad) > language::kArrivedTolerance_rad) {
+            char buf[128];
+            std::snprintf(buf, sizeof(buf), "%s%s at %.3f rad, goal %.3f", far.empty() ? "" : ", ", j.name.c_str(),
+                          j.position_rad, j.goal_rad);
+            far += buf;
+          }
+        }
+        if (far.empty() && plan_.arrived_ns < 0) plan_.arrived_ns = now_;
+        if (!far.empty() && now_ >= plan_.deadline_ns) return abort_plan("did not arrive in time: " + far), false;
+        if (plan_.arrived_ns < 0 || now_ < plan_.arrived_ns + static_cast<int64_t>(std::llround(f.hold_s * 1e9))) {
+          return false;
+        }
+      } else if (now_ < plan_.deadline_ns) {
+        return false;
+      }
+      ++plan_.keyframe;
+      plan_.keyframe_started = false;
+    }
+    return true;
+  }
+
   std::string not_operational() const {
     std::string list;
     for (const auto& j : master_->joints()) {
@@ -404,6 +728,15 @@ class Host {
   std::string wait_where_;
   int status_ = 0;
   bool quit_ = false;
+  // The language pipeline and what it is running.
+  language::WorldState world_ = language::default_world();
+  language::DeterministicInterpreter interpreter_;
+  language::Dialogue dialogue_{interpreter_, world_};
+  std::unique_ptr<language::SpeechRecognizer> recognizer_;  // made on the first `listen`
+  PlanRun plan_;
+  std::string sim_control_path_;
+  std::future<std::string> push_reply_;
+  std::string push_where_;
 };
 
 }  // namespace

@@ -14,6 +14,8 @@ struct HostOptions {
   std::string script_path;                         // "" reads stdin (a terminal gets readline)
   std::string record_path;                         // record from the first tick when set
   std::string name = "host";                       // clock participant name
+  std::string sim_control_path;                    // `push`: "" = $VCANOID_RUN_DIR/sim.sock
+  std::string confirm = "significant";             // language plans: always | significant | never
 };
 
 // Runs the host until the script ends, `quit`, or the clock stops. Returns

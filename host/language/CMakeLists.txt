@@ -25,3 +25,10 @@ target_link_libraries(vcanoid_voice PUBLIC vcanoid_language PRIVATE ${VCANOID_PO
   ${VCANOID_SPHINXBASE_LIBRARY} ${VCANOID_ESPEAK_NG_LIBRARY})
 target_compile_definitions(vcanoid_voice PRIVATE
   VCANOID_LANGUAGE_VOICE_SET="${VCANOID_SOURCE_DIR}/tests/language/voice_commands.txt")
+
+# What the host can do for each step (poses, joint trajectories, hold, e-stop).
+add_library(vcanoid_skills STATIC skills.cc)
+target_link_libraries(vcanoid_skills PUBLIC vcanoid_language vcanoid_robot)
+# The host console runs plans (skills), hears WAV files (voice) and pushes the
+# sim (its control socket). vcanoid_host is defined in host/CMakeLists.txt.
+target_link_libraries(vcanoid_host PUBLIC vcanoid_skills vcanoid_voice vcanoid_sim_control)

@@ -47,13 +47,17 @@ std::string describe_steps(const std::vector<Step>& steps) {
   return s;
 }
 
+namespace {
+std::string refusal(const std::string& why) { return why.rfind("refused: ", 0) == 0 ? why : "refused: " + why; }
+}  // namespace
+
 Reply Dialogue::consider(Plan plan, const std::string& utterance) {
   Reply r;
   r.validation = validate(plan, utterance, world_, confirm_);
   r.plan = plan;
   if (plan.safety_concern || r.validation.unsafe) {
     r.kind = Reply::Kind::kRefused;
-    r.text = "refused: " + (r.validation.errors.empty() ? plan.reason : r.validation.errors.front());
+    r.text = refusal(r.validation.errors.empty() ? plan.reason : r.validation.errors.front());
     return r;
   }
   if (!plan.understood) {
@@ -71,7 +75,7 @@ Reply Dialogue::consider(Plan plan, const std::string& utterance) {
   update_context(context_, plan);
   if (!r.validation.valid) {
     r.kind = Reply::Kind::kRefused;
-    r.text = "refused: " + r.validation.errors.front();
+    r.text = refusal(r.validation.errors.front());
     return r;
   }
   if (!r.validation.failed_preconditions.empty()) {

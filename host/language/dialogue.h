@@ -39,6 +39,10 @@ class Dialogue {
   Reply hear(std::string_view line);
   const Context& context() const { return context_; }
   bool awaiting_confirmation() const { return pending_confirm_; }
+  bool awaiting_clarification() const { return pending_clarify_; }
+  // Drops a plan waiting for yes/no (the host found it cannot run it).
+  void cancel() { pending_confirm_ = false; }
+  void set_confirm(ConfirmPolicy confirm) { confirm_ = confirm; }
 
  private:
   Reply consider(Plan plan, const std::string& utterance);

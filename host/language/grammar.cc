@@ -78,16 +78,17 @@ Grammar build() {
     a.push_back({"look_at", "look at an object or in a direction",
                  {"look at", "look", "look toward", "look towards", "face", "watch", "turn your head", "glance at"},
                  {object_param(false), colour_param(), size_param(), dir},
-                 {Precondition::kObjectKnown}, {"gaze=target"}, 1.0, false, false, ""});
+                 {Precondition::kObjectKnown}, {"gaze=target"}, 1.0, false, false, "head towards a direction"});
     a.push_back({"point_at", "point at an object or in a direction",
                  {"point at", "point to", "point toward", "point towards", "point", "show me", "indicate"},
                  {object_param(false), colour_param(), size_param(), dir},
-                 {Precondition::kNotEstopped, Precondition::kObjectKnown}, {"arm=pointing"}, 1.5, true, false, ""});
+                 {Precondition::kNotEstopped, Precondition::kObjectKnown}, {"arm=pointing"}, 1.5, true, false,
+                 "arm towards a direction"});
   }
   {
     ParamSpec hand{"hand", ParamType::kEnum, 0, 0, std::nullopt, "right", {}, {{"left", "left"}, {"right", "right"}}};
     a.push_back({"wave", "wave a hand", {"wave", "wave hello", "wave goodbye", "say hi with your hand", "greet"},
-                 {hand}, {Precondition::kNotEstopped}, {}, 2.0, true, false, ""});
+                 {hand}, {Precondition::kNotEstopped}, {}, 2.0, true, false, "arm trajectory"});
   }
   a.push_back({"reach", "reach towards an object", {"reach for", "reach out to", "reach out for", "reach towards",
                                                    "reach toward", "reach to", "reach", "touch"},
@@ -116,9 +117,9 @@ Grammar build() {
     a.push_back({"wait", "wait for a duration or an event", {"wait", "pause", "hold on", "hang on", "stay"},
                  {dur, ev}, {}, {}, 0.0, false, false, "wait"});
   }
-  a.push_back({"stop", "stop moving (the e-stop, latched)", {"stop", "halt", "freeze", "stop moving",
+  a.push_back({"stop", "stop moving (every joint holds where it is)", {"stop", "halt", "freeze", "stop moving",
                                                             "stop everything", "stand still", "cancel that"},
-               {}, {}, {"motion=stopped"}, 0.1, false, false, "estop"});
+               {}, {}, {"motion=stopped"}, 0.1, false, false, "hold"});
   a.push_back({"estop", "emergency stop (latched)", {"emergency stop", "e stop", "estop", "press the emergency stop",
                                                     "kill the motors", "cut the power", "cut power"},
                {}, {}, {"motion=stopped"}, 0.1, false, false, "estop"});

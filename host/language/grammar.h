@@ -6,22 +6,25 @@
 //
 //   action   parameters                                        skill today
 //   stand    -                                                 pose stand
-//   sit      -                                                 none
-//   squat    -                                                 none
+//   sit      -                                                 pose sit, if the robot has one
+//   squat    -                                                 pose squat, if the robot has one
 //   walk     distance_m 0..10 (1), direction enum, speed_m_s   none
 //            0.05..2 (0.3, capped 0.5), destination location
 //   turn     angle_deg 1..360 (90), direction left|right       none
-//   look_at  object, colour, direction                          none
-//   point_at object, colour, direction                          none
-//   wave     hand left|right (right)                           none
+//   look_at  object, colour, direction                          head towards a direction
+//   point_at object, colour, direction                          arm towards a direction
+//   wave     hand left|right (right)                           arm trajectory
 //   reach    object, colour, size                              none
 //   pick     object, colour, size                              none
 //   place    location                                          none
 //   say      message                                           console/TTS
 //   wait     duration_s 0..600 (1) | event operational         wait
-//   stop     -                                                 e-stop
+//   stop     -                                                 hold where it is
 //   estop    -                                                 e-stop
 //   release  -  (privileged: clears the e-stop)                 reset
+//
+// host/language/skills.h has what the host runs for each (and refuses
+// objects, walking and grasping with a reason).
 #pragma once
 
 #include <optional>

@@ -2,3 +2,8 @@ vcanoid_add_test(console_parser_test SOURCES console_parser_test.cc LIBS vcanoid
 vcanoid_add_test(safety_supervisor_test SOURCES safety_supervisor_test.cc LIBS vcanoid_host LABELS unit)
 vcanoid_add_test(can_master_test SOURCES can_master_test.cc LIBS vcanoid_host LABELS unit)
 vcanoid_add_fuzzer(console_parser_fuzz SOURCES console_parser_fuzz.cc LIBS vcanoid_console)
+
+# The console on a pseudo-terminal: plain-English request, plan, yes/no, steps.
+vcanoid_add_test(console_pty_test SOURCES console_pty_test.cc LIBS vcanoid_hil_support util LABELS hil)
+add_dependencies(console_pty_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
+set_tests_properties(console_pty_test PROPERTIES TIMEOUT 600)

@@ -43,6 +43,43 @@ TEST(ConsoleParser, ParsesEveryCommand) {
   EXPECT_TRUE(std::holds_alternative<CmdNone>(parse_console_line("").command));
 }
 
+TEST(ConsoleParser, PushListenAndConfirm) {
+  auto r = parse_console_line("push torso 10 -20.5 0 0.25");
+  ASSERT_TRUE(r.ok()) << r.error;
+  const auto& p = std::get<CmdPush>(r.command);
+  EXPECT_EQ(p.body, "torso");
+  EXPECT_DOUBLE_EQ(p.fx_N, 10);
+  EXPECT_DOUBLE_EQ(p.fy_N, -20.5);
+  EXPECT_DOUBLE_EQ(p.fz_N, 0);
+  EXPECT_DOUBLE_EQ(p.duration_s, 0.25);
+  EXPECT_NE(parse_console_line("push torso 10 0 0").error.find("expected: push BODY FX FY FZ SECONDS"),
+            std::string::npos);
+  EXPECT_NE(parse_console_line("push torso 10 x 0 1").error.find("FY 'x' is not a number"), std::string::npos);
+  EXPECT_NE(parse_console_line("push torso 10 0 0 0").error.find("SECONDS '0'"), std::string::npos);
+  EXPECT_NE(parse_console_line("push torso 10 0 0 nan").error.find("SECONDS 'nan'"), std::string::npos);
+  EXPECT_EQ(std::get<CmdListen>(parse_console_line("listen a.wav").command).wav_path, "a.wav");
+  EXPECT_NE(parse_console_line("listen").error.find("expected: listen FILE.wav"), std::string::npos);
+  EXPECT_EQ(std::get<CmdConfirm>(parse_console_line("confirm never").command).policy, "never");
+  EXPECT_NE(parse_console_line("confirm sometimes").error.find("always|significant|never"), std::string::npos);
+}
+
+TEST(ConsoleParser, LinesThatAreNoCommandAreForTheLanguagePipeline) {
+  for (const char* line : {"stand up", "yes", "wave with your left hand", "frobnicate", "the red one"}) {
+    auto r = parse_console_line(line);
+    EXPECT_FALSE(r.ok()) << line;
+    EXPECT_TRUE(r.natural_language) << line;
+  }
+  // A console command with bad arguments stays a console error, as do
+  // control characters: neither reaches the pipeline.
+  for (const char* line : {"wait for it", "joint left_knee", "pose", "push torso", "estop now"}) {
+    auto r = parse_console_line(line);
+    EXPECT_FALSE(r.ok()) << line;
+    EXPECT_FALSE(r.natural_language) << line;
+  }
+  EXPECT_FALSE(parse_console_line(std::string("stand up\x01", 9)).natural_language);
+  EXPECT_FALSE(parse_console_line("status").natural_language);
+}
+
 TEST(ConsoleParser, ClosestMatch) {
   std::vector<std::string> names = {"left_knee", "right_knee", "left_elbow"};
   EXPECT_EQ(closest_match("left_kne", names), "left_knee");

@@ -3,3 +3,4 @@ vcanoid_add_test(language_test SOURCES language_test.cc LIBS vcanoid_language LA
 vcanoid_add_test(llm_interpreter_test SOURCES llm_interpreter_test.cc LIBS vcanoid_language_llm LABELS unit)
 vcanoid_add_fuzzer(language_interpreter_fuzz SOURCES language_interpreter_fuzz.cc LIBS vcanoid_language)
 vcanoid_add_test(voice_test SOURCES voice_test.cc LIBS vcanoid_voice LABELS integration)
+vcanoid_add_test(skills_test SOURCES skills_test.cc LIBS vcanoid_skills LABELS unit)

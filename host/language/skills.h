@@ -1,0 +1,57 @@
+// What the host can do today for each step of a validated plan: the map from
+// a language action onto the robot's joints (poses, short joint
+// trajectories), onto the e-stop, holding still, waiting and speaking. A step
+// whose skill does not exist yet (walking, grasping, finding objects) gets a
+// reason instead, so it is refused, never faked.
+//
+//   stand, sit, squat   the robot's pose of that name (robot.json), if it has one
+//   wave hand           raise that arm sideways, swing the forearm three times, lower it
+//   look_at direction   neck and head towards left/right/up/down/forward
+//   point_at direction  the right arm (left arm for "left") straight that way
+//   stop                hold: every joint's goal becomes where it is now
+//   estop               the e-stop (latched)
+//   release             clear the e-stop and reset every node (privileged)
+//   wait                duration_s, or event operational
+//   say                 the message, printed (and spoken where there is a voice)
+//
+// The motions are data: absolute joint angles per keyframe, checked against
+// the robot's limits here and again by the SafetySupervisor when they run.
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "host/language/plan.h"
+#include "sim/robot/robot_description.h"
+
+namespace vcanoid::language {
+
+struct Keyframe {
+  std::vector<std::pair<int, double>> goals_rad;  // joint index -> goal
+  bool restore = false;  // go back to the goals these joints had before the skill started
+  bool settle = true;    // done when every joint is within tolerance (else after hold_s)
+  double hold_s = 0;     // settle: extra time after arriving; else: how long the keyframe lasts
+};
+
+struct Skill {
+  enum class Kind { kUnavailable, kMotion, kHold, kEstop, kRelease, kWait, kWaitOperational, kSay };
+  Kind kind = Kind::kUnavailable;
+  std::string unavailable;  // kUnavailable: why ("walk: not available on this robot yet: ...")
+  std::string name;         // "pose stand", "wave left", "hold", ...
+  std::vector<Keyframe> keyframes;
+  double wait_s = 0;        // kWait
+  std::string message;      // kSay
+};
+
+// The skill for one validated step (defaults filled in). Never throws.
+Skill skill_for(const Step& step, const robot::RobotDescription& robot);
+
+// "" when every step has a skill; else the first step's reason, numbered
+// ("step 1 walk: not available on this robot yet: ...").
+std::string missing_skill(const std::vector<Step>& steps, const robot::RobotDescription& robot);
+
+// Joints whose measured position is this close to the goal have arrived.
+constexpr double kArrivedTolerance_rad = 0.05;
+
+}  // namespace vcanoid::language

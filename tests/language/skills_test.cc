@@ -1,0 +1,113 @@
+// What the host runs for each step: poses and joint trajectories inside the
+// robot's limits, hold, e-stop, waits; and a clear refusal, never a fake,
+// for actions the robot has no skill for yet.
+#include "host/language/skills.h"
+
+#include <gtest/gtest.h>
+
+namespace vcanoid::language {
+namespace {
+
+using K = Skill::Kind;
+
+const robot::RobotDescription& robot_desc() {
+  static const robot::RobotDescription r = robot::load_robot(robot::default_robot_path());
+  return r;
+}
+
+Step step(const std::string& action, std::map<std::string, ParamValue> p = {}) { return {action, std::move(p)}; }
+
+double goal_of(const Keyframe& f, const std::string& joint) {
+  const int i = robot_desc().joint_index(joint);
+  for (const auto& [j, a] : f.goals_rad) {
+    if (j == i) return a;
+  }
+  return NAN;
+}
+
+TEST(Skills, ActionsWithoutASkillAreRefusedWithAReason) {
+  for (const char* a : {"walk", "turn", "reach", "pick", "place"}) {
+    Skill k = skill_for(step(a), robot_desc());
+    EXPECT_EQ(k.kind, K::kUnavailable) << a;
+    EXPECT_NE(k.unavailable.find(std::string(a) + ": not available on this robot yet"), std::string::npos)
+        << k.unavailable;
+  }
+  // The robot has no sit or squat pose: refused, naming what is missing.
+  Skill sit = skill_for(step("squat"), robot_desc());
+  EXPECT_EQ(sit.kind, K::kUnavailable);
+  EXPECT_NE(sit.unavailable.find("no 'squat' pose"), std::string::npos) << sit.unavailable;
+  // Looking at an object needs perception the robot does not have.
+  Skill look = skill_for(step("look_at", {{"object", std::string("cup")}}), robot_desc());
+  EXPECT_EQ(look.kind, K::kUnavailable);
+  EXPECT_NE(look.unavailable.find("cannot locate objects"), std::string::npos);
+  EXPECT_EQ(missing_skill({step("stand"), step("walk", {{"distance_m", 2.0}})}, robot_desc()).rfind("step 2 walk: ", 0),
+            0u);
+  EXPECT_EQ(missing_skill({step("stand"), step("wave")}, robot_desc()), "");
+}
+
+TEST(Skills, StandIsTheRobotsStandPoseForEveryJoint) {
+  Skill k = skill_for(step("stand"), robot_desc());
+  ASSERT_EQ(k.kind, K::kMotion) << k.unavailable;
+  ASSERT_EQ(k.keyframes.size(), 1u);
+  EXPECT_EQ(k.keyframes[0].goals_rad.size(), robot_desc().joints.size());
+  EXPECT_DOUBLE_EQ(goal_of(k.keyframes[0], "left_knee"), robot_desc().pose_angle_rad("stand", "left_knee"));
+  EXPECT_TRUE(k.keyframes[0].settle);
+}
+
+TEST(Skills, WaveMovesOnlyTheNamedArmAndPutsItBack) {
+  for (const std::string hand : {"left", "right"}) {
+    Skill k = skill_for(step("wave", {{"hand", hand}}), robot_desc());
+    ASSERT_EQ(k.kind, K::kMotion) << k.unavailable;
+    ASSERT_GE(k.keyframes.size(), 3u);
+    const double lift = goal_of(k.keyframes[0], hand + "_shoulder_roll");
+    EXPECT_GT(std::fabs(lift), 1.5) << hand << " arm is raised well away from the body";
+    EXPECT_EQ(lift > 0, hand == "left") << "the left arm lifts with positive roll, the right with negative";
+    const std::string other = hand == "left" ? "right" : "left";
+    for (const auto& f : k.keyframes) {
+      EXPECT_TRUE(std::isnan(goal_of(f, other + "_shoulder_roll"))) << "the other arm stays put";
+    }
+    EXPECT_TRUE(k.keyframes.back().restore);
+    // The forearm swings: the elbow goals alternate.
+    EXPECT_NE(goal_of(k.keyframes[1], hand + "_elbow"), goal_of(k.keyframes[2], hand + "_elbow"));
+  }
+}
+
+TEST(Skills, EveryMotionStaysInsideTheJointLimits) {
+  std::vector<Step> steps = {step("stand"), step("wave", {{"hand", std::string("left")}}),
+                             step("wave", {{"hand", std::string("right")}})};
+  for (const char* d : {"left", "right", "up", "down", "forward"}) {
+    steps.push_back(step("look_at", {{"direction", std::string(d)}}));
+    steps.push_back(step("point_at", {{"direction", std::string(d)}}));
+  }
+  for (const auto& s : steps) {
+    Skill k = skill_for(s, robot_desc());
+    ASSERT_EQ(k.kind, K::kMotion) << s.action << ": " << k.unavailable;
+    for (const auto& f : k.keyframes) {
+      for (const auto& [i, a] : f.goals_rad) {
+        const auto& j = robot_desc().joints[static_cast<size_t>(i)];
+        EXPECT_GE(a, j.lower_rad) << s.action << " " << j.name;
+        EXPECT_LE(a, j.upper_rad) << s.action << " " << j.name;
+      }
+    }
+  }
+  EXPECT_NEAR(goal_of(skill_for(step("look_at", {{"direction", std::string("left")}}), robot_desc()).keyframes[0],
+                      "neck_yaw"),
+              0.8, 1e-12);
+  EXPECT_EQ(skill_for(step("look_at", {{"direction", std::string("behind")}}), robot_desc()).kind, K::kUnavailable);
+}
+
+TEST(Skills, StopHoldsEstopLatchesWaitWaits) {
+  EXPECT_EQ(skill_for(step("stop"), robot_desc()).kind, K::kHold);
+  EXPECT_EQ(skill_for(step("estop"), robot_desc()).kind, K::kEstop);
+  EXPECT_EQ(skill_for(step("release"), robot_desc()).kind, K::kRelease);
+  Skill w = skill_for(step("wait", {{"duration_s", 2.5}}), robot_desc());
+  EXPECT_EQ(w.kind, K::kWait);
+  EXPECT_DOUBLE_EQ(w.wait_s, 2.5);
+  EXPECT_EQ(skill_for(step("wait", {{"event", std::string("operational")}}), robot_desc()).kind, K::kWaitOperational);
+  Skill say = skill_for(step("say", {{"message", std::string("hello")}}), robot_desc());
+  EXPECT_EQ(say.kind, K::kSay);
+  EXPECT_EQ(say.message, "hello");
+}
+
+}  // namespace
+}  // namespace vcanoid::language
