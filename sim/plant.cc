@@ -47,6 +47,11 @@ class GroundContact : public Force::Custom::Implementation {
     bool anchored = false;
     Vec2 anchor_G{0, 0};
   };
+  struct Group {
+    MobilizedBodyIndex body;
+    size_t begin, end;  // points_[begin, end)
+    Real reach_m;
+  };
   // The top of a static box: a raised floor for points above it.
   struct Patch {
     Real x0, x1, y0, y1, top;
@@ -54,7 +59,17 @@ class GroundContact : public Force::Custom::Implementation {
   GroundContact(const SimbodyMatterSubsystem& matter, std::vector<Point> points, ContactParams params,
                 std::vector<Patch> patches, size_t robot_points)
       : matter_(matter), points_(std::move(points)), params_(params), patches_(std::move(patches)),
-        robot_points_(robot_points) {}
+        robot_points_(robot_points) {
+    // Points come grouped by body; per group the farthest reach from the
+    // body origin, so that a body well above every floor is skipped whole.
+    for (size_t i = 0; i < points_.size(); ++i) {
+      if (groups_.empty() || groups_.back().body != points_[i].body) groups_.push_back({points_[i].body, i, i, 0});
+      Group& g = groups_.back();
+      g.end = i + 1;
+      g.reach_m = std::max(g.reach_m, points_[i].p_B.norm() + points_[i].radius);
+    }
+    for (const Patch& p : patches_) top_z_ = std::max(top_z_, p.top);
+  }
 
   // Height of the floor under a point at c_G (a point more than 3 cm below a
   // patch's top is beside or under it, not on it).
@@ -76,17 +91,19 @@ class GroundContact : public Force::Custom::Implementation {
     Vec2 ft{0, 0};
   };
 
-  Eval evaluate(const State& s, const Point& pt) const {
+  // A body whose every point is above the highest floor cannot touch.
+  bool out_of_reach(const Group& g, const Transform& X_GB) const { return X_GB.p()[2] - g.reach_m > top_z_ + 1e-3; }
+
+  Eval evaluate(const Transform& X_GB, const SpatialVec& V_GB, const Point& pt) const {
     Eval e;
-    const MobilizedBody& mb = matter_.getMobilizedBody(pt.body);
-    const Vec3 c_G = mb.findStationLocationInGround(s, pt.p_B);
+    const Vec3 c_G = X_GB * pt.p_B;
     const Real floor = floor_z(c_G - Vec3(0, 0, pt.radius));
     const Real depth = pt.radius - (c_G[2] - floor);
     if (depth <= 0) return e;
     // The contact point is the lowest point of the sphere.
-    e.station_B = pt.p_B + ~mb.getBodyRotation(s) * Vec3(0, 0, -pt.radius);
+    e.station_B = pt.p_B + ~X_GB.R() * Vec3(0, 0, -pt.radius);
     e.c_G = c_G - Vec3(0, 0, pt.radius + floor);
-    const Vec3 v_G = mb.findStationVelocityInGround(s, e.station_B);
+    const Vec3 v_G = V_GB[1] + V_GB[0] % (X_GB.R() * e.station_B);
     const Real approach = -v_G[2];
     const Real fe = elastic(pt, depth);
     e.fn = fe + std::min(1.5 * params_.dissipation_s_m * fe, pt.cn_max_N_s_m) * approach;
@@ -103,29 +120,48 @@ class GroundContact : public Force::Custom::Implementation {
   }
 
   void calcForce(const State& s, Vector_<SpatialVec>& bodyForces, Vector_<Vec3>&, Vector&) const override {
-    for (const Point& pt : points_) {
-      const Eval e = evaluate(s, pt);
-      if (!e.touching) continue;
-      matter_.getMobilizedBody(pt.body).applyForceToBodyPoint(s, e.station_B, Vec3(e.ft[0], e.ft[1], e.fn), bodyForces);
+    for (const Group& g : groups_) {
+      const Transform& X_GB = matter_.getMobilizedBody(g.body).getBodyTransform(s);
+      if (out_of_reach(g, X_GB)) continue;
+      const SpatialVec& V_GB = matter_.getMobilizedBody(g.body).getBodyVelocity(s);
+      for (size_t i = g.begin; i < g.end; ++i) {
+        const Eval e = evaluate(X_GB, V_GB, points_[i]);
+        if (!e.touching) continue;
+        // applyForceToBodyPoint, without the body lookup per point
+        const Vec3 f(e.ft[0], e.ft[1], e.fn);
+        bodyForces[g.body] += SpatialVec((X_GB.R() * e.station_B) % f, f);
+      }
     }
   }
 
   // After a step: anchor new contacts, drop lifted ones, and drag the anchor
   // of a sliding point so that its spring sits at the friction limit.
   void update_anchors(const State& s) {
-    for (Point& pt : points_) {
-      const MobilizedBody& mb = matter_.getMobilizedBody(pt.body);
-      Vec3 c_G = mb.findStationLocationInGround(s, pt.p_B) - Vec3(0, 0, pt.radius);
+    for (const Group& g : groups_) {
+      const Transform& X_GB = matter_.getMobilizedBody(g.body).getBodyTransform(s);
+      const bool far = out_of_reach(g, X_GB);
+      for (size_t i = g.begin; i < g.end; ++i) {
+        if (far) {
+          points_[i].anchored = false;
+        } else {
+          update_anchor(X_GB, points_[i]);
+        }
+      }
+    }
+  }
+  void update_anchor(const Transform& X_GB, Point& pt) {
+    {
+      Vec3 c_G = X_GB * pt.p_B - Vec3(0, 0, pt.radius);
       c_G[2] -= floor_z(c_G);
       if (c_G[2] >= 0) {
         pt.anchored = false;
-        continue;
+        return;
       }
       const Vec2 p(c_G[0], c_G[1]);
       if (!pt.anchored) {
         pt.anchored = true;
         pt.anchor_G = p;
-        continue;
+        return;
       }
       const Real limit = params_.friction * elastic(pt, -c_G[2]);
       const Vec2 stretch = p - pt.anchor_G;
@@ -166,11 +202,13 @@ class GroundContact : public Force::Custom::Implementation {
   // frame). Only touching points.
   template <class F>
   void for_each_force(const State& s, F&& f) const {
-    for (const Point& pt : points_) {
-      const Eval e = evaluate(s, pt);
-      if (e.touching) {
-        f(pt.body, Vec3(e.ft[0], e.ft[1], e.fn),
-          matter_.getMobilizedBody(pt.body).findStationLocationInGround(s, e.station_B));
+    for (const Group& g : groups_) {
+      const Transform& X_GB = matter_.getMobilizedBody(g.body).getBodyTransform(s);
+      if (out_of_reach(g, X_GB)) continue;
+      const SpatialVec& V_GB = matter_.getMobilizedBody(g.body).getBodyVelocity(s);
+      for (size_t i = g.begin; i < g.end; ++i) {
+        const Eval e = evaluate(X_GB, V_GB, points_[i]);
+        if (e.touching) f(g.body, Vec3(e.ft[0], e.ft[1], e.fn), X_GB * e.station_B);
       }
     }
   }
@@ -191,6 +229,8 @@ class GroundContact : public Force::Custom::Implementation {
   ContactParams params_;
   std::vector<Patch> patches_;
   size_t robot_points_;
+  std::vector<Group> groups_;
+  Real top_z_ = 0;  // the highest floor (0 or a static box's top)
 };
 
 // Coulomb friction of the actuated joints, regularised: -Fc tanh(u / v_eps).
@@ -293,6 +333,7 @@ struct Plant::Impl {
   std::vector<double> v_eps_rad_s;        // Coulomb regularisation per plant joint
   bool torque_dirty = false;
   bool has_armature = false;
+  bool anchors_moved = false;  // since the advanced state's forces were computed
   Matrix mass_matrix;  // scratch for the armature solve
   Vector udot0, rhs, udot;
   double applied_Nm(size_t j) const {
@@ -628,7 +669,12 @@ void Plant::step_to(double t_s) {
         im.discrete.addForceToBodyPoint(s, b, to_simtk(model_.links[p.link].com_L), p.force_G);
       }
       im.push_forces_set = !im.pushes.empty();
-      im.torque_dirty = true;  // reinitialise below
+    }
+    if (im.anchors_moved) {
+      // The contact anchors live outside the State: forces computed with
+      // the old ones are stale. (Discrete forces invalidate by themselves.)
+      im.integ->updAdvancedState().invalidateAllCacheAtOrAbove(Stage::Dynamics);
+      im.anchors_moved = false;
     }
     if (im.torque_dirty || im.has_armature) {
       State& s = im.integ->updAdvancedState();
@@ -657,7 +703,6 @@ void Plant::step_to(double t_s) {
           im.discrete.setOneMobilityForce(s, im.joints[j], MobilizerUIndex(0), im.applied_Nm(j) - a * im.udot[u]);
         }
       }
-      im.integ->reinitialize(Stage::Dynamics, false);
       im.torque_dirty = false;
     }
     ++steps_;
@@ -670,7 +715,7 @@ void Plant::step_to(double t_s) {
     }
     if (im.contact) {
       im.contact->update_anchors(im.integ->getAdvancedState());
-      im.integ->reinitialize(Stage::Dynamics, false);
+      im.anchors_moved = true;
     }
   }
 }

@@ -15,6 +15,7 @@
 #include "sim/clock/clock.h"
 #include "sim/control_socket.h"
 #include "sim/plant.h"
+#include "sim/sensors.h"
 #include "sim/robot/robot_description.h"
 
 namespace vcanoid::sim {
@@ -83,6 +84,43 @@ class StateLog {
     if (std::fputs(s, f_) < 0) throw std::runtime_error("state log " + path_ + ": write failed: " + std::strerror(errno));
   }
   std::string path_;
+  std::FILE* f_ = nullptr;
+};
+
+// time_s,sensor,c0..c5: IMU rows gyro x y z (rad/s) then accel x y z
+// (m/s^2); force/torque rows force x y z (N) then torque x y z (N m); all in
+// the sensor frame.
+class SensorLog {
+ public:
+  SensorLog(const std::string& path, const robot::SensorConfig& config, const Plant& plant) : path_(path) {
+    if (path.empty()) return;
+    sensors_ = std::make_unique<BodySensors>(config, plant);
+    f_ = std::fopen(path.c_str(), "w");
+    if (!f_) throw std::runtime_error("sensor log " + path + ": cannot open: " + std::strerror(errno));
+    write("time_s,sensor,c0,c1,c2,c3,c4,c5\n");
+  }
+  ~SensorLog() {
+    if (f_) std::fclose(f_);
+  }
+  void update(const Plant& p) {
+    if (!f_) return;
+    for (const auto& r : sensors_->update(p)) {
+      char buf[320];
+      std::snprintf(buf, sizeof(buf), "%.6f,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", r.time_s, r.name.c_str(), r.values[0],
+                    r.values[1], r.values[2], r.values[3], r.values[4], r.values[5]);
+      write(buf);
+    }
+  }
+  void flush() {
+    if (f_ && std::fflush(f_) != 0) throw std::runtime_error("sensor log " + path_ + ": " + std::strerror(errno));
+  }
+
+ private:
+  void write(const char* s) {
+    if (std::fputs(s, f_) < 0) throw std::runtime_error("sensor log " + path_ + ": write failed: " + std::strerror(errno));
+  }
+  std::string path_;
+  std::unique_ptr<BodySensors> sensors_;
   std::FILE* f_ = nullptr;
 };
 
@@ -214,6 +252,7 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
   std::unique_ptr<ControlSocket> control;
   if (!cfg.control_socket_path.empty()) control = std::make_unique<ControlSocket>(cfg.control_socket_path);
   StateLog log(cfg.state_log_path, plant);
+  SensorLog sensor_log(cfg.sensor_log_path, robot.sensors, plant);
   std::vector<bool> killed(cfg.kills.size(), false);
   const int64_t start_ns = cfg.paced ? wall_now_ns() : 0;
   const int64_t end_ns = cfg.duration_s < 0 ? INT64_MAX : static_cast<int64_t>(std::llround(cfg.duration_s * 1e9));
@@ -253,6 +292,7 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
       }
       plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
       if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
+      sensor_log.update(plant);
     } else {
       clock::ClockServer& server = *server_owner;
       server.accept_pending();
@@ -283,6 +323,7 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
       plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
       server.finish_buses(k);
       if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
+      sensor_log.update(plant);
       for (const auto& d : server.take_departures()) std::cerr << "vcanoid-sim: participant left: " << d << "\n";
     }
     if (cfg.paced) {
@@ -302,6 +343,7 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
     }
   }
   log.flush();
+  sensor_log.flush();
   return k;
 }
 

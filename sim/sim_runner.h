@@ -32,6 +32,9 @@ struct SimConfig {
   std::vector<std::string> expect;                     // participants besides the joints
   std::vector<std::pair<std::string, double>> kills;   // SIGKILL name at virtual time
   std::string state_log_path;
+  // Body sensors (robot.json "sensors": IMU, force/torque), one CSV row per
+  // reading at each sensor's own rate; empty: not sampled.
+  std::string sensor_log_path;
   uint32_t state_log_every = 1;
   bool fixed_base = false;
   std::string initial_pose = "stand";

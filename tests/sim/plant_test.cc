@@ -1,13 +1,16 @@
 #include "sim/plant.h"
+#include "sim/sensors.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cstring>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -293,6 +296,109 @@ TEST_F(Actuator, CoulombFrictionDeceleratesLinearlyAndStops) {
   p.set_joint_torque_Nm(0, 0.1);
   p.step_to(5.0);
   EXPECT_LT(std::abs(p.joint_velocity_rad_s(0)), p.coulomb_regularisation_rad_s(0));
+}
+
+struct Stats {
+  double mean = 0, stddev = 0;
+};
+Stats stats(const std::vector<double>& v) {
+  Stats s;
+  for (double x : v) s.mean += x;
+  s.mean /= static_cast<double>(v.size());
+  for (double x : v) s.stddev += (x - s.mean) * (x - s.mean);
+  s.stddev = std::sqrt(s.stddev / static_cast<double>(v.size() - 1));
+  return s;
+}
+
+// The IMU on the welded base of the turntable is perfectly still: what it
+// reads is gravity, its bias and its noise.
+TEST_F(Actuator, ImuAtRestReadsGravityUpWithTheConfiguredBiasAndNoise) {
+  Plant p = make("{}");
+  robot::SensorConfig c;
+  c.seed = 42;
+  c.imu.link = "base";
+  c.imu.rate_hz = 250;
+  c.imu.gyro_noise_rad_s = 0.01;
+  c.imu.accel_noise_m_s2 = 0.05;
+  c.imu.gyro_bias_rad_s = {0.002, -0.003, 0.004};
+  c.imu.accel_bias_m_s2 = {0.1, -0.2, 0.3};
+  BodySensors sensors(c, p);
+  std::vector<std::vector<double>> ch(6);
+  for (int k = 1; k <= 8000; ++k) {
+    p.step_to(k * 0.001);
+    for (const auto& r : sensors.update(p)) {
+      ASSERT_EQ(r.name, "imu");
+      for (int i = 0; i < 6; ++i) ch[i].push_back(r.values[i]);
+    }
+  }
+  ASSERT_EQ(ch[0].size(), 2000u) << "250 Hz for 8 s";
+  const double up[3] = {0, 0, 9.81};
+  for (int i = 0; i < 3; ++i) {
+    const Stats g = stats(ch[i]), a = stats(ch[3 + i]);
+    EXPECT_NEAR(g.mean, c.imu.gyro_bias_rad_s[i], 4 * 0.01 / std::sqrt(2000.0)) << "gyro " << i;
+    EXPECT_NEAR(a.mean, up[i] + c.imu.accel_bias_m_s2[i], 4 * 0.05 / std::sqrt(2000.0)) << "accel " << i;
+    EXPECT_NEAR(g.stddev, 0.01, 0.01 * 0.06) << "gyro " << i;
+    EXPECT_NEAR(a.stddev, 0.05, 0.05 * 0.06) << "accel " << i;
+  }
+  // The same seed gives the same readings; another seed other ones.
+  Plant p2 = make("{}");
+  BodySensors same(c, p2);
+  c.seed = 43;
+  BodySensors other(c, p2);
+  for (int k = 1; k <= 4; ++k) {
+    p2.step_to(k * 0.001);
+    const auto a = same.update(p2);
+    const auto b = other.update(p2);
+    if (k % 4 != 0) continue;
+    ASSERT_EQ(a.size(), 1u);
+    EXPECT_EQ(a[0].values, (std::array<double, 6>{ch[0][0], ch[1][0], ch[2][0], ch[3][0], ch[4][0], ch[5][0]}));
+    EXPECT_NE(a[0].values, b[0].values);
+  }
+}
+
+TEST(Sensors, SpinningImuReadsItsRateInItsOwnFrame) {
+  // The default robot on a stand, left wrist (vertical axis) spun by a torque:
+  // a sensor on the hand reads the spin about its z axis.
+  auto r = robot::load_robot(humanoid_json());
+  PlantOptions o;
+  o.fixed_base = true;
+  o.initial_pose = "zero";
+  Plant p(r, o);
+  robot::SensorConfig c;
+  c.imu.link = "left_hand";
+  c.imu.rate_hz = 1000;
+  BodySensors sensors(c, p);
+  const size_t wrist = p.joint_index("left_wrist");
+  p.set_joint_torque_Nm(wrist, 0.02);  // against the URDF damping 0.05: 0.4 rad/s
+  std::array<double, 6> last{};
+  for (int k = 1; k <= 100; ++k) {
+    p.step_to(k * 0.001);
+    for (const auto& rd : sensors.update(p)) last = rd.values;
+  }
+  const double w = p.joint_velocity_rad_s(wrist);
+  ASSERT_GT(std::abs(w), 0.1);
+  EXPECT_NEAR(std::abs(last[2]), std::abs(w), 0.02 * std::abs(w));
+}
+
+TEST(Sensors, StandingRobotsFeetCarryItsWeight) {
+  auto r = robot::load_robot(humanoid_json());
+  ASSERT_EQ(r.sensors.force_torque.size(), 2u) << "robot.json declares both feet";
+  Plant p(r);
+  BodySensors sensors(r.sensors, p);
+  std::map<std::string, std::vector<double>> fz;
+  for (int k = 1; k <= 2000; ++k) {
+    apply_pd(p, r, "stand");
+    p.step_to(k * 0.001);
+    for (const auto& rd : sensors.update(p)) {
+      if (rd.kind == SensorReading::Kind::kForceTorque && k > 1000) fz[rd.name].push_back(rd.values[2]);
+    }
+  }
+  ASSERT_EQ(fz.size(), 2u);
+  const double weight = p.total_mass_kg() * 9.81;
+  const double sum = stats(fz["left_foot_ft"]).mean + stats(fz["right_foot_ft"]).mean;
+  EXPECT_NEAR(sum, weight, 0.02 * weight);
+  EXPECT_GT(stats(fz["left_foot_ft"]).mean, 0.3 * weight) << "both feet carry";
+  EXPECT_GT(stats(fz["right_foot_ft"]).mean, 0.3 * weight);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <future>
 #include <sstream>
+#include <map>
 #include <string>
 #include <thread>
 
@@ -224,6 +225,57 @@ TEST_F(SimRunnerTest, ControlSocketAcceptsPushesWhileRunning) {
 TEST_F(SimRunnerTest, PdHoldNeedsNoJointProcesses) {
   cfg_.pd_hold = true;
   EXPECT_THROW(run_sim(cfg_, nullptr), std::runtime_error);
+}
+
+TEST_F(SimRunnerTest, SensorLogHasEachSensorAtItsOwnRate) {
+  std::ofstream(dir_ + "/robot.json") << R"({"name": "p", "urdf": "p.urdf",
+  "control_rate_hz": 1000, "command_rate_hz": 500, "state_rate_hz": 500, "heartbeat_rate_hz": 20,
+  "buses": [{"name": "b", "bitrate": 1000000}],
+  "joints": [{"name": "swing", "bus": "b", "node": 1, "kp": 20, "kd": 1}],
+  "sensors": {"seed": 3, "imu": {"link": "base", "rate_hz": 200},
+              "force_torque": [{"name": "arm_ft", "link": "arm", "rate_hz": 50}]},
+  "poses": {"stand": {}}})";
+  cfg_.no_joint_processes = true;
+  cfg_.clock_path.clear();
+  cfg_.duration_s = 1.0;
+  cfg_.sensor_log_path = dir_ + "/sensors.csv";
+  EXPECT_EQ(run_sim(cfg_, nullptr), 1000u);
+  std::ifstream in(cfg_.sensor_log_path);
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  EXPECT_EQ(line, "time_s,sensor,c0,c1,c2,c3,c4,c5");
+  std::map<std::string, int> rows;
+  double last_imu_az = 0;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string t, name, cell;
+    std::getline(ss, t, ',');
+    std::getline(ss, name, ',');
+    ++rows[name];
+    for (int i = 0; i < 6 && std::getline(ss, cell, ','); ++i) {
+      if (name == "imu" && i == 5) last_imu_az = std::stod(cell);
+    }
+  }
+  EXPECT_EQ(rows["imu"], 200);
+  EXPECT_EQ(rows["arm_ft"], 50);
+  EXPECT_NEAR(last_imu_az, 9.81, 1e-6) << "an ideal IMU on the welded base reads +g up";
+}
+
+TEST_F(SimRunnerTest, SensorOnAnUnknownLinkIsAnErrorNamingIt) {
+  std::ofstream(dir_ + "/robot.json") << R"({"name": "p", "urdf": "p.urdf",
+  "control_rate_hz": 1000, "command_rate_hz": 500, "state_rate_hz": 500, "heartbeat_rate_hz": 20,
+  "buses": [{"name": "b", "bitrate": 1000000}],
+  "joints": [{"name": "swing", "bus": "b", "node": 1, "kp": 20, "kd": 1}],
+  "sensors": {"imu": {"link": "torso"}}})";
+  cfg_.no_joint_processes = true;
+  cfg_.clock_path.clear();
+  cfg_.duration_s = 0.01;
+  try {
+    run_sim(cfg_, nullptr);
+    FAIL() << "accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("sensors.imu: link \"torso\""), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

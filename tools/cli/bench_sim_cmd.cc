@@ -31,9 +31,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The stepping thread's CPU time: both engines run in this thread one after
+// the other, and on a shared machine wall time would charge each with
+// whatever else ran meanwhile.
 double now_s() {
   timespec ts{};
-  if (::clock_gettime(CLOCK_MONOTONIC, &ts) != 0) throw std::runtime_error("clock_gettime failed");
+  if (::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts) != 0) throw std::runtime_error("clock_gettime failed");
   return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
