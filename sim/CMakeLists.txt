@@ -31,6 +31,11 @@ add_library(vcanoid_camera camera.cc)
 target_include_directories(vcanoid_camera PUBLIC ${PROJECT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(vcanoid_camera PUBLIC vcanoid_plant ${OpenCV_LIBS})
 
+# Third-person views with the head camera inset: PNG snapshots, MP4 video.
+add_library(vcanoid_video video.cc)
+target_include_directories(vcanoid_video PUBLIC ${PROJECT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(vcanoid_video PUBLIC vcanoid_camera ${OpenCV_LIBS})
+
 # The control socket (server and client) on its own, without Simbody, so the
 # host console can push the body without linking the plant.
 add_library(vcanoid_sim_control control_socket.cc)
@@ -39,7 +44,7 @@ target_include_directories(vcanoid_sim_control PUBLIC ${PROJECT_SOURCE_DIR})
 # The vcanoid-sim loop (library, so tests drive it without the CLI) and its CLI.
 add_library(vcanoid_sim_runner sim_runner.cc)
 target_include_directories(vcanoid_sim_runner PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(vcanoid_sim_runner PUBLIC vcanoid_plant vcanoid_clock vcanoid_sim_control)
+target_link_libraries(vcanoid_sim_runner PUBLIC vcanoid_plant vcanoid_clock vcanoid_sim_control vcanoid_video)
 add_executable(vcanoid-sim sim_main.cc)
 target_link_libraries(vcanoid-sim PRIVATE vcanoid_sim_runner CLI11::CLI11)
 install(TARGETS vcanoid-sim RUNTIME DESTINATION bin)

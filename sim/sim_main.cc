@@ -45,6 +45,10 @@ int main(int argc, char** argv) {
                  "(repeatable; also from $VCANOID_SIM_PUSH, ';'-separated)");
   app.add_option("--control", cfg.control_socket_path,
                  "control socket for vcanoid sim push (default $VCANOID_RUN_DIR/sim.sock; empty: none)");
+  app.add_option("--scene", cfg.scene_path, "scene JSON (objects; docs/sim.md), e.g. sim/models/scenes/default.json");
+  app.add_option("--video", cfg.video_path, "MP4: third-person view with the head camera inset");
+  app.add_option("--video-fps", cfg.video_fps, "video frames per virtual second (default 30)")->check(CLI::PositiveNumber);
+  app.add_option("--snapshot", cfg.snapshot_path, "PNG of the third-person view when the run ends");
   CLI11_PARSE(app, argc, argv);
 
   try {

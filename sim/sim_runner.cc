@@ -15,7 +15,9 @@
 #include "sim/clock/clock.h"
 #include "sim/control_socket.h"
 #include "sim/plant.h"
+#include "sim/scene.h"
 #include "sim/sensors.h"
+#include "sim/video.h"
 #include "sim/robot/robot_description.h"
 
 namespace vcanoid::sim {
@@ -187,6 +189,16 @@ std::string handle_control_request(Plant& plant, const std::string& line) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), "ok %.6f", plant.time_s());
   if (verb == "ping") return buf;
+  if (verb == "snapshot") {
+    std::string path, extra;
+    if (!(in >> path) || (in >> extra)) return "error: usage: snapshot PNG_PATH";
+    try {
+      write_view_png(third_person_view(plant), path);
+    } catch (const std::exception& e) {
+      return std::string("error: ") + e.what();
+    }
+    return buf;
+  }
   if (verb == "push") {
     std::string body;
     std::array<double, 3> f{};
@@ -202,7 +214,7 @@ std::string handle_control_request(Plant& plant, const std::string& line) {
     }
     return buf;
   }
-  return "error: unknown request \"" + verb + "\" (known: push, ping)";
+  return "error: unknown request \"" + verb + "\" (known: push, snapshot, ping)";
 }
 
 uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
@@ -211,6 +223,7 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
   po.fixed_base = cfg.fixed_base;
   po.initial_pose = cfg.initial_pose;
   po.step_s = 1.0 / robot.control_rate_hz;
+  if (!cfg.scene_path.empty()) po.scene = load_scene(cfg.scene_path).objects;
   Plant plant(robot, po);
   for (const auto& w : plant.warnings()) std::cerr << "vcanoid-sim: warning: " << w << "\n";
   if (cfg.state_log_every == 0) throw std::runtime_error("--state-log-every must be >= 1");
@@ -253,6 +266,11 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
   if (!cfg.control_socket_path.empty()) control = std::make_unique<ControlSocket>(cfg.control_socket_path);
   StateLog log(cfg.state_log_path, plant);
   SensorLog sensor_log(cfg.sensor_log_path, robot.sensors, plant);
+  std::unique_ptr<VideoRecorder> video;
+  if (!cfg.video_path.empty()) {
+    video = std::make_unique<VideoRecorder>(cfg.video_path, cfg.video_fps);
+    video->update(plant);
+  }
   std::vector<bool> killed(cfg.kills.size(), false);
   const int64_t start_ns = cfg.paced ? wall_now_ns() : 0;
   const int64_t end_ns = cfg.duration_s < 0 ? INT64_MAX : static_cast<int64_t>(std::llround(cfg.duration_s * 1e9));
@@ -293,6 +311,7 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
       plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
       if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
       sensor_log.update(plant);
+      if (video) video->update(plant);
     } else {
       clock::ClockServer& server = *server_owner;
       server.accept_pending();
@@ -324,6 +343,7 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
       server.finish_buses(k);
       if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
       sensor_log.update(plant);
+      if (video) video->update(plant);
       for (const auto& d : server.take_departures()) std::cerr << "vcanoid-sim: participant left: " << d << "\n";
     }
     if (cfg.paced) {
@@ -344,6 +364,8 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
   }
   log.flush();
   sensor_log.flush();
+  if (video) video->close();
+  if (!cfg.snapshot_path.empty()) write_view_png(third_person_view(plant), cfg.snapshot_path);
   return k;
 }
 

@@ -49,6 +49,14 @@ struct SimConfig {
   std::vector<ScheduledPush> pushes;
   // Control socket (sim/control_socket.h); empty: none.
   std::string control_socket_path;
+  // Scene file (sim/scene.h); empty: none.
+  std::string scene_path;
+  // MP4 of third-person views with the head camera inset (sim/video.h),
+  // video_fps frames per virtual second; empty: none.
+  std::string video_path;
+  double video_fps = 30;
+  // A third-person PNG written when the run ends; empty: none.
+  std::string snapshot_path;
 };
 
 // Parses "BODY:FX,FY,FZ@T+DURATION" (N, virtual s). Throws std::runtime_error.

@@ -25,3 +25,5 @@ set_tests_properties(sim_hil_test PROPERTIES TIMEOUT 900)
 vcanoid_add_fuzzer(urdf_loader_fuzz SOURCES urdf_loader_fuzz.cc LIBS vcanoid_plant)
 
 vcanoid_add_test(camera_test SOURCES camera_test.cc LIBS vcanoid_camera LABELS integration)
+
+vcanoid_add_test(video_test SOURCES video_test.cc LIBS vcanoid_sim_runner LABELS integration)

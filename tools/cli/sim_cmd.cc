@@ -1,8 +1,10 @@
 // `vcanoid sim`: the simulated body from the outside.
 //   vcanoid sim check URDF           what the simulator makes of a URDF
 //   vcanoid sim push BODY FX FY FZ DURATION   push a running robot
+//   vcanoid sim snapshot OUT.png [--offline ...]   a third-person PNG
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
@@ -10,6 +12,8 @@
 
 #include "sim/control_socket.h"
 #include "sim/plant.h"
+#include "sim/robot/robot_description.h"
+#include "sim/sim_runner.h"
 #include "sim/urdf_model.h"
 #include "tools/cli/registry.h"
 
@@ -77,6 +81,20 @@ int cmd_sim(int argc, char** argv) {
   push->add_option("FZ", fz, "N")->required();
   push->add_option("DURATION", dur, "virtual seconds")->required()->check(CLI::PositiveNumber);
   push->add_option("--run-dir", run_dir, "the run's folder (default $VCANOID_RUN_DIR); uses RUN_DIR/sim.sock");
+  std::string png, snap_robot = robot::default_robot_path(), scene;
+  double snap_time_s = 0.5;
+  bool offline = false, fixed_base = false;
+  auto* snap = app.add_subcommand("snapshot",
+                                  "PNG of a third-person view with the head camera inset: of the running robot "
+                                  "(control socket), or --offline of a robot and scene at virtual time --time");
+  snap->add_option("PNG", png, "output file")->required();
+  snap->add_option("--run-dir", run_dir, "the running robot's folder (default $VCANOID_RUN_DIR)");
+  snap->add_flag("--offline", offline, "simulate here instead: the robot holds its initial pose (in-sim PD)");
+  snap->add_option("--robot", snap_robot, "with --offline: robot.json or URDF (default: the default robot)");
+  snap->add_option("--scene", scene, "with --offline: scene JSON");
+  snap->add_option("--time", snap_time_s, "with --offline: virtual seconds to simulate first (default 0.5)")
+      ->check(CLI::NonNegativeNumber);
+  snap->add_flag("--fixed-base", fixed_base, "with --offline: the robot on a stand");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -84,12 +102,35 @@ int cmd_sim(int argc, char** argv) {
   }
   try {
     if (*check) return sim_check(urdf, json_out);
+    if (*snap && offline) {
+      sim::SimConfig cfg;
+      cfg.robot_path = snap_robot;
+      cfg.scene_path = scene;
+      cfg.fixed_base = fixed_base;
+      cfg.no_joint_processes = true;
+      cfg.pd_hold = true;
+      cfg.duration_s = snap_time_s;
+      cfg.snapshot_path = png;
+      sim::run_sim(cfg, nullptr);
+      std::cout << "wrote " << png << " (t = " << snap_time_s << " s)\n";
+      return 0;
+    }
     if (run_dir.empty()) {
       if (const char* rd = std::getenv("VCANOID_RUN_DIR"); rd && *rd) run_dir = rd;
     }
     if (run_dir.empty()) {
-      std::cerr << "vcanoid sim push: no run dir: pass --run-dir or set VCANOID_RUN_DIR\n";
+      std::cerr << "vcanoid sim: no run dir: pass --run-dir or set VCANOID_RUN_DIR (or snapshot --offline)\n";
       return 2;
+    }
+    if (*snap) {
+      const std::string abs = std::filesystem::absolute(png).string();
+      const std::string reply = sim::control_request(run_dir + "/sim.sock", "snapshot " + abs);
+      if (reply.rfind("ok", 0) != 0) {
+        std::cerr << "vcanoid sim snapshot: " << reply << "\n";
+        return 1;
+      }
+      std::cout << "wrote " << abs << " (t = " << reply.substr(3) << " s)\n";
+      return 0;
     }
     char line[512];
     std::snprintf(line, sizeof(line), "push %s %.17g %.17g %.17g %.17g", body.c_str(), fx, fy, fz, dur);
@@ -102,7 +143,7 @@ int cmd_sim(int argc, char** argv) {
     return reply.find("unknown body") != std::string::npos ? 2 : 1;
   } catch (const std::exception& e) {
     std::cerr << "vcanoid sim: " << e.what() << "\n";
-    return *check ? 2 : 1;
+    return (*check || (*snap && offline)) ? 2 : 1;
   }
 }
 
