@@ -25,6 +25,8 @@ endfunction()
 # -DVCANOID_FUZZ=ON and clang, it is built with -fsanitize=fuzzer,address
 # and registered as NAME_fuzz (label fuzz), which fuzzes for
 # VCANOID_FUZZ_SECONDS (default 20) seconds; tools/test runs those.
+# Undefined behaviour anywhere (the libraries are built with recoverable
+# UBSan, see the top-level CMakeLists.txt) stops the fuzzer and fails it.
 set(VCANOID_FUZZ_SECONDS 20 CACHE STRING "seconds each fuzzer runs in the fuzz label")
 function(vcanoid_add_fuzzer name)
   cmake_parse_arguments(F "" "" "SOURCES;LIBS" ${ARGN})
@@ -41,7 +43,7 @@ function(vcanoid_add_fuzzer name)
     endif()
     add_test(NAME ${name}_fuzz COMMAND ${name} -max_total_time=${VCANOID_FUZZ_SECONDS} -timeout=10 -rss_limit_mb=2048 ${dirs})
     set_tests_properties(${name}_fuzz PROPERTIES LABELS "fuzz" TIMEOUT 600
-      ENVIRONMENT "LSAN_OPTIONS=suppressions=${VCANOID_SOURCE_DIR}/tests/fuzz/lsan.supp")
+      ENVIRONMENT "LSAN_OPTIONS=suppressions=${VCANOID_SOURCE_DIR}/tests/fuzz/lsan.supp;UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1")
   else()
     add_executable(${name} ${F_SOURCES} ${VCANOID_SOURCE_DIR}/tests/fuzz/replay_main.cc)
     target_link_libraries(${name} PRIVATE ${F_LIBS})
