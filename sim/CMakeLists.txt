@@ -32,7 +32,7 @@ target_include_directories(vcanoid_camera PUBLIC ${PROJECT_SOURCE_DIR} ${OpenCV_
 target_link_libraries(vcanoid_camera PUBLIC vcanoid_plant ${OpenCV_LIBS})
 
 # Third-person views with the head camera inset: PNG snapshots, MP4 video.
-add_library(vcanoid_video video.cc)
+add_library(vcanoid_video video.cc plot.cc)
 target_include_directories(vcanoid_video PUBLIC ${PROJECT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(vcanoid_video PUBLIC vcanoid_camera ${OpenCV_LIBS})
 

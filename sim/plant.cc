@@ -120,19 +120,27 @@ class GroundContact : public Force::Custom::Implementation {
   }
 
   void calcForce(const State& s, Vector_<SpatialVec>& bodyForces, Vector_<Vec3>&, Vector&) const override {
+    visit_touching(s, [&](MobilizedBodyIndex b, const Transform& X_GB, const Eval& e) {
+      // applyForceToBodyPoint, without the body lookup per point
+      const Vec3 f(e.ft[0], e.ft[1], e.fn);
+      bodyForces[b] += SpatialVec((X_GB.R() * e.station_B) % f, f);
+    });
+  }
+
+  // Every touching point: its body, the body's transform, the evaluation.
+  template <class F>
+  void visit_touching(const State& s, F&& f) const {
     for (const Group& g : groups_) {
       const Transform& X_GB = matter_.getMobilizedBody(g.body).getBodyTransform(s);
       if (out_of_reach(g, X_GB)) continue;
       const SpatialVec& V_GB = matter_.getMobilizedBody(g.body).getBodyVelocity(s);
       for (size_t i = g.begin; i < g.end; ++i) {
         const Eval e = evaluate(X_GB, V_GB, points_[i]);
-        if (!e.touching) continue;
-        // applyForceToBodyPoint, without the body lookup per point
-        const Vec3 f(e.ft[0], e.ft[1], e.fn);
-        bodyForces[g.body] += SpatialVec((X_GB.R() * e.station_B) % f, f);
+        if (e.touching) f(g.body, X_GB, e);
       }
     }
   }
+
 
   // After a step: anchor new contacts, drop lifted ones, and drag the anchor
   // of a sliding point so that its spring sits at the friction limit.
@@ -202,15 +210,9 @@ class GroundContact : public Force::Custom::Implementation {
   // frame). Only touching points.
   template <class F>
   void for_each_force(const State& s, F&& f) const {
-    for (const Group& g : groups_) {
-      const Transform& X_GB = matter_.getMobilizedBody(g.body).getBodyTransform(s);
-      if (out_of_reach(g, X_GB)) continue;
-      const SpatialVec& V_GB = matter_.getMobilizedBody(g.body).getBodyVelocity(s);
-      for (size_t i = g.begin; i < g.end; ++i) {
-        const Eval e = evaluate(X_GB, V_GB, points_[i]);
-        if (e.touching) f(g.body, Vec3(e.ft[0], e.ft[1], e.fn), X_GB * e.station_B);
-      }
-    }
+    visit_touching(s, [&](MobilizedBodyIndex b, const Transform& X_GB, const Eval& e) {
+      f(b, Vec3(e.ft[0], e.ft[1], e.fn), X_GB * e.station_B);
+    });
   }
 
   // Lowest point of the robot's contact geometry (scene objects excluded).
@@ -252,6 +254,45 @@ class JointFriction : public Force::Custom::Implementation {
       const MobilizedBody& mb = matter_.getMobilizedBody(j.body);
       mb.applyOneMobilityForce(s, MobilizerUIndex(0), -j.fc_Nm * std::tanh(mb.getOneU(s, MobilizerUIndex(0)) / j.v_eps_rad_s),
                                mobility_forces);
+    }
+  }
+  Real calcPotentialEnergy(const State&) const override { return 0; }
+
+ private:
+  const SimbodyMatterSubsystem& matter_;
+};
+
+// Grasps: per held object a stiff spring-damper that keeps it where it was
+// in the hand's frame when the hand closed (a weld made at run time without
+// a topology change, which a Simbody Constraint would need). Stiffness and
+// damping from the pair's reduced mass and inertia so that the explicit
+// step stays stable (omega dt = 0.5).
+class GraspForce : public Force::Custom::Implementation {
+ public:
+  struct Grasp {
+    int hand_link;
+    size_t object;
+    MobilizedBodyIndex hand, body;
+    Transform X_HO;  // object frame in the hand frame, as grasped
+    Real k, c, kr, cr;
+  };
+  explicit GraspForce(const SimbodyMatterSubsystem& matter) : matter_(matter) {}
+  std::vector<Grasp> grasps;
+
+  void calcForce(const State& s, Vector_<SpatialVec>& forces, Vector_<Vec3>&, Vector&) const override {
+    for (const Grasp& g : grasps) {
+      const MobilizedBody& H = matter_.getMobilizedBody(g.hand);
+      const MobilizedBody& O = matter_.getMobilizedBody(g.body);
+      const Transform& X_GH = H.getBodyTransform(s);
+      const Transform& X_GO = O.getBodyTransform(s);
+      const Transform X_GW = X_GH * g.X_HO;  // where the object is held
+      const Vec3 v_err = H.findStationVelocityInGround(s, g.X_HO.p()) - O.getBodyOriginVelocity(s);
+      const Vec3 f = g.k * (X_GW.p() - X_GO.p()) + g.c * v_err;
+      const Vec4 aa = (X_GW.R() * ~X_GO.R()).convertRotationToAngleAxis();
+      const Vec3 w_err = H.getBodyAngularVelocity(s) - O.getBodyAngularVelocity(s);
+      const Vec3 t = g.kr * aa[0] * Vec3(aa[1], aa[2], aa[3]) + g.cr * w_err;
+      forces[g.body] += SpatialVec(t, f);
+      forces[g.hand] += SpatialVec((X_GO.p() - X_GH.p()) % (-f) - t, -f);
     }
   }
   Real calcPotentialEnergy(const State&) const override { return 0; }
@@ -334,6 +375,7 @@ struct Plant::Impl {
   bool torque_dirty = false;
   bool has_armature = false;
   bool anchors_moved = false;  // since the advanced state's forces were computed
+  GraspForce* grasp = nullptr;  // owned by the force subsystem; null without movable objects
   Matrix mass_matrix;  // scratch for the armature solve
   Vector udot0, rhs, udot;
   double applied_Nm(size_t j) const {
@@ -536,6 +578,13 @@ void Plant::build(const std::vector<std::string>& joint_names, const std::map<st
       friction->joints.push_back({im.joints[j].getMobilizedBodyIndex(), actuators[j].coulomb_friction_Nm, 1.0});
     }
 
+    im.grasp = nullptr;
+    for (const SceneObject& o : options_.scene) {
+      if (o.mass_kg > 0 && !im.grasp) {
+        im.grasp = new GraspForce(im.matter);
+        Force::Custom(im.forces, im.grasp);  // takes ownership
+      }
+    }
     auto* contact = new GroundContact(im.matter, points, options_.contact, patches, robot_points);
     im.contact = contact;
     if (options_.ground_contact) {
@@ -806,6 +855,101 @@ std::vector<RenderShape> Plant::render_shapes() const {
   return out;
 }
 
+namespace {
+int link_or_throw(const UrdfModel& m, std::string_view link) {
+  int i = m.find_link(std::string(link));
+  if (i < 0) throw std::runtime_error(m.path + ": unknown link \"" + std::string(link) + "\"");
+  return i;
+}
+}  // namespace
+
+namespace {
+Real bounding_radius(const RenderShape& r) {
+  switch (r.kind) {
+    case CollisionShape::Kind::kBox: return 0.5 * std::sqrt(r.size[0] * r.size[0] + r.size[1] * r.size[1] + r.size[2] * r.size[2]);
+    case CollisionShape::Kind::kSphere: return r.size[0];
+    case CollisionShape::Kind::kCylinder: return std::sqrt(r.size[0] * r.size[0] + 0.25 * r.size[1] * r.size[1]);
+  }
+  return 0;
+}
+Real min_principal(const Mat3d& I) { return std::max(1e-9, std::min({I[0][0], I[1][1], I[2][2]})); }
+}  // namespace
+
+std::string Plant::close_hand(std::string_view hand) {
+  const int hl = link_or_throw(model_, hand);
+  Impl& im = *impl_;
+  if (!im.grasp) return "";
+  for (const auto& g : im.grasp->grasps) {
+    if (g.hand_link == hl) return options_.scene[g.object].name;  // already holding
+  }
+  const auto shapes = render_shapes();
+  int best = -1;
+  Real best_gap = 0.01;
+  for (size_t i = 0; i < options_.scene.size(); ++i) {
+    const SceneObject& o = options_.scene[i];
+    if (o.mass_kg <= 0) continue;
+    for (const auto& other : im.grasp->grasps) {
+      if (other.object == i) goto next;  // held by another hand
+    }
+    for (const RenderShape& h : shapes) {
+      if (h.owner != model_.links[hl].name) continue;
+      for (const RenderShape& b : shapes) {
+        if (b.owner != o.name) continue;
+        const Vec3 d = to_simtk(h.p_GS) - to_simtk(b.p_GS);
+        const Real gap = d.norm() - bounding_radius(h) - bounding_radius(b);
+        if (gap <= best_gap) {
+          best_gap = gap;
+          best = static_cast<int>(i);
+        }
+      }
+    }
+  next:;
+  }
+  if (best < 0) return "";
+  const State& s = im.state();
+  const SceneObject& o = options_.scene[best];
+  const UrdfLink& l = model_.links[hl];
+  // The hand moves with the body its link is on (itself, or a welded parent).
+  const Real m = l.mass_kg > 0 ? o.mass_kg * l.mass_kg / (o.mass_kg + l.mass_kg) : o.mass_kg;
+  const Inertia io = solid_inertia(o);
+  const Real i_obj = std::max(1e-9, std::min({io.getMoments()[0], io.getMoments()[1], io.getMoments()[2]}));
+  const Real i_hand = l.mass_kg > 0 ? min_principal(l.inertia_com_L) : i_obj;
+  const Real ir = i_obj * i_hand / (i_obj + i_hand);
+  const Real dt = options_.step_s;
+  GraspForce::Grasp g;
+  g.hand_link = hl;
+  g.object = static_cast<size_t>(best);
+  g.hand = im.bodies[hl].getMobilizedBodyIndex();
+  g.body = im.objects[best].getMobilizedBodyIndex();
+  g.X_HO = ~im.bodies[hl].getBodyTransform(s) * im.objects[best].getBodyTransform(s);
+  g.k = 0.25 * m / (dt * dt);
+  g.c = 0.3 * m / dt;
+  g.kr = 0.25 * ir / (dt * dt);
+  g.cr = 0.3 * ir / dt;
+  im.grasp->grasps.push_back(g);
+  im.anchors_moved = true;  // forces changed: recompute before the next step
+  return o.name;
+}
+
+void Plant::open_hand(std::string_view hand) {
+  const int hl = link_or_throw(model_, hand);
+  Impl& im = *impl_;
+  if (!im.grasp) return;
+  auto& gs = im.grasp->grasps;
+  const size_t before = gs.size();
+  gs.erase(std::remove_if(gs.begin(), gs.end(), [&](const GraspForce::Grasp& g) { return g.hand_link == hl; }), gs.end());
+  if (gs.size() != before) im.anchors_moved = true;
+}
+
+std::string Plant::held_object(std::string_view hand) const {
+  const int hl = link_or_throw(model_, hand);
+  if (!impl_->grasp) return "";
+  for (const auto& g : impl_->grasp->grasps) {
+    if (g.hand_link == hl) return options_.scene[g.object].name;
+  }
+  return "";
+}
+
 std::array<double, 3> Plant::object_position_m(std::string_view name) const {
   for (size_t i = 0; i < options_.scene.size(); ++i) {
     const SceneObject& o = options_.scene[i];
@@ -846,13 +990,6 @@ Plant::ContactForces Plant::contact_forces() const {
   return out;
 }
 
-namespace {
-int link_or_throw(const UrdfModel& m, std::string_view link) {
-  int i = m.find_link(std::string(link));
-  if (i < 0) throw std::runtime_error(m.path + ": unknown link \"" + std::string(link) + "\"");
-  return i;
-}
-}  // namespace
 
 std::array<double, 3> Plant::link_position_m(std::string_view link) const {
   const Vec3 p = impl_->bodies[link_or_throw(model_, link)].getBodyOriginLocation(impl_->state());

@@ -141,6 +141,15 @@ class Plant {
   double gravity_m_s2() const { return options_.gravity_m_s2; }
   double step_s() const { return options_.step_s; }
 
+  // Grasp: closing `hand` (a robot link) welds the nearest movable scene
+  // object that touches it (bounding spheres of their shapes within 1 cm)
+  // to the hand where it is now; returns its name, "" when none touches.
+  // Opening releases it. The weld is a stiff 6-DoF spring-damper between
+  // the two bodies (docs/sim.md). Throws for an unknown link.
+  std::string close_hand(std::string_view hand);
+  void open_hand(std::string_view hand);
+  std::string held_object(std::string_view hand) const;  // "" when none
+
   // Every collision shape of the robot and the scene, placed now.
   std::vector<RenderShape> render_shapes() const;
   // Centre of a scene object now. Throws for an unknown object.

@@ -43,25 +43,46 @@ void sleep_until_ns(int64_t deadline_ns) {
   if (r != 0) throw std::runtime_error(std::string("clock_nanosleep: ") + std::strerror(r));
 }
 
-class StateLog {
+// A text file written line by line, every failure named (`what` and path).
+class CsvOut {
  public:
-  StateLog(const std::string& path, const Plant& plant) : path_(path) {
+  CsvOut(const std::string& what, const std::string& path) : what_(what), path_(path) {
     if (path.empty()) return;
     f_ = std::fopen(path.c_str(), "w");
-    if (!f_) throw std::runtime_error("state log " + path + ": cannot open: " + std::strerror(errno));
+    if (!f_) throw std::runtime_error(what_ + " " + path + ": cannot open: " + std::strerror(errno));
+  }
+  ~CsvOut() {
+    if (f_) std::fclose(f_);
+  }
+  CsvOut(const CsvOut&) = delete;
+  CsvOut& operator=(const CsvOut&) = delete;
+  bool open() const { return f_ != nullptr; }
+  void write(const char* s) {
+    if (std::fputs(s, f_) < 0) throw std::runtime_error(what_ + " " + path_ + ": write failed: " + std::strerror(errno));
+  }
+  void flush() {
+    if (f_ && std::fflush(f_) != 0) throw std::runtime_error(what_ + " " + path_ + ": " + std::strerror(errno));
+  }
+
+ private:
+  std::string what_, path_;
+  std::FILE* f_ = nullptr;
+};
+
+class StateLog {
+ public:
+  StateLog(const std::string& path, const Plant& plant) : out_("state log", path) {
+    if (!out_.open()) return;
     std::string header = "time_s,base_x_m,base_y_m,base_z_m";
     for (size_t i = 0; i < plant.joint_count(); ++i) {
       const std::string& n = plant.joint_name(i);
       header += ",q_" + n + ",qd_" + n + ",tau_" + n;
     }
     header += ",contact_fx_N,contact_fy_N,contact_fz_N\n";
-    write(header.c_str());
-  }
-  ~StateLog() {
-    if (f_) std::fclose(f_);
+    out_.write(header.c_str());
   }
   void row(const Plant& p) {
-    if (!f_) return;
+    if (!out_.open()) return;
     auto b = p.base_position_m();
     char buf[64];
     std::string line;
@@ -75,18 +96,12 @@ class StateLog {
     const auto c = p.contact_forces().total_N;
     std::snprintf(buf, sizeof(buf), ",%.9g,%.9g,%.9g\n", c[0], c[1], c[2]);
     line += buf;
-    write(line.c_str());
+    out_.write(line.c_str());
   }
-  void flush() {
-    if (f_ && std::fflush(f_) != 0) throw std::runtime_error("state log " + path_ + ": " + std::strerror(errno));
-  }
+  void flush() { out_.flush(); }
 
  private:
-  void write(const char* s) {
-    if (std::fputs(s, f_) < 0) throw std::runtime_error("state log " + path_ + ": write failed: " + std::strerror(errno));
-  }
-  std::string path_;
-  std::FILE* f_ = nullptr;
+  CsvOut out_;
 };
 
 // time_s,sensor,c0..c5: IMU rows gyro x y z (rad/s) then accel x y z
@@ -94,36 +109,26 @@ class StateLog {
 // the sensor frame.
 class SensorLog {
  public:
-  SensorLog(const std::string& path, const robot::SensorConfig& config, const Plant& plant) : path_(path) {
-    if (path.empty()) return;
+  SensorLog(const std::string& path, const robot::SensorConfig& config, const Plant& plant)
+      : out_("sensor log", path) {
+    if (!out_.open()) return;
     sensors_ = std::make_unique<BodySensors>(config, plant);
-    f_ = std::fopen(path.c_str(), "w");
-    if (!f_) throw std::runtime_error("sensor log " + path + ": cannot open: " + std::strerror(errno));
-    write("time_s,sensor,c0,c1,c2,c3,c4,c5\n");
-  }
-  ~SensorLog() {
-    if (f_) std::fclose(f_);
+    out_.write("time_s,sensor,c0,c1,c2,c3,c4,c5\n");
   }
   void update(const Plant& p) {
-    if (!f_) return;
+    if (!out_.open()) return;
     for (const auto& r : sensors_->update(p)) {
       char buf[320];
       std::snprintf(buf, sizeof(buf), "%.6f,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", r.time_s, r.name.c_str(), r.values[0],
                     r.values[1], r.values[2], r.values[3], r.values[4], r.values[5]);
-      write(buf);
+      out_.write(buf);
     }
   }
-  void flush() {
-    if (f_ && std::fflush(f_) != 0) throw std::runtime_error("sensor log " + path_ + ": " + std::strerror(errno));
-  }
+  void flush() { out_.flush(); }
 
  private:
-  void write(const char* s) {
-    if (std::fputs(s, f_) < 0) throw std::runtime_error("sensor log " + path_ + ": write failed: " + std::strerror(errno));
-  }
-  std::string path_;
+  CsvOut out_;
   std::unique_ptr<BodySensors> sensors_;
-  std::FILE* f_ = nullptr;
 };
 
 }  // namespace
@@ -189,6 +194,20 @@ std::string handle_control_request(Plant& plant, const std::string& line) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), "ok %.6f", plant.time_s());
   if (verb == "ping") return buf;
+  if (verb == "grasp" || verb == "release") {
+    std::string hand, extra;
+    if (!(in >> hand) || (in >> extra)) return "error: usage: " + verb + " HAND_LINK";
+    try {
+      if (verb == "release") {
+        plant.open_hand(hand);
+        return buf;
+      }
+      const std::string held = plant.close_hand(hand);
+      return held.empty() ? std::string("error: ") + hand + " touches no movable object" : std::string(buf) + " " + held;
+    } catch (const std::exception& e) {
+      return std::string("error: ") + e.what();
+    }
+  }
   if (verb == "snapshot") {
     std::string path, extra;
     if (!(in >> path) || (in >> extra)) return "error: usage: snapshot PNG_PATH";
@@ -214,7 +233,7 @@ std::string handle_control_request(Plant& plant, const std::string& line) {
     }
     return buf;
   }
-  return "error: unknown request \"" + verb + "\" (known: push, snapshot, ping)";
+  return "error: unknown request \"" + verb + "\" (known: push, grasp, release, snapshot, ping)";
 }
 
 uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {

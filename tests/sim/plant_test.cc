@@ -401,5 +401,48 @@ TEST(Sensors, StandingRobotsFeetCarryItsWeight) {
   EXPECT_GT(stats(fz["right_foot_ft"]).mean, 0.3 * weight);
 }
 
+// The default robot on a stand, a cup on a small static table right beside
+// its hanging left hand: closing the hand holds the cup, a push lifts hand
+// and cup together, opening drops it.
+TEST(Grasp, ClosedHandLiftsTheCupAndOpenDropsIt) {
+  auto r = robot::load_robot(humanoid_json());
+  PlantOptions o0;
+  o0.fixed_base = true;
+  o0.initial_pose = "zero";
+  const auto hand = Plant(r, o0).link_position_m("left_hand");
+  SceneObject table{"stand", CollisionShape::Kind::kBox, {0.2, 0.2, 0.0}, 0, {120, 80, 40}, {0, 0, 0}, 0};
+  SceneObject cup{"red_cup", CollisionShape::Kind::kCylinder, {0.04, 0.1, 0}, 0.25, {200, 30, 30}, {0, 0, 0}, 0};
+  cup.xyz = {hand[0], hand[1] + 0.07, hand[2]};
+  table.size[2] = cup.xyz[2] - 0.05;
+  table.xyz = {cup.xyz[0], cup.xyz[1] + 0.05, table.size[2] / 2};
+  PlantOptions o = o0;
+  o.scene = {table, cup};
+  Plant p(r, o);
+  EXPECT_EQ(p.close_hand("right_hand"), "") << "the right hand touches nothing";
+  p.step_to(0.2);
+  const auto rest = p.object_position_m("red_cup");
+  ASSERT_NEAR(rest[2], cup.xyz[2], 0.01) << "the cup stands on the table";
+  EXPECT_EQ(p.close_hand("left_hand"), "red_cup");
+  EXPECT_EQ(p.held_object("left_hand"), "red_cup");
+  auto gap = [&] {
+    const auto h = p.link_position_m("left_hand");
+    const auto c = p.object_position_m("red_cup");
+    return std::sqrt((h[0] - c[0]) * (h[0] - c[0]) + (h[1] - c[1]) * (h[1] - c[1]) + (h[2] - c[2]) * (h[2] - c[2]));
+  };
+  const double held_gap = gap();
+  // The arm hangs straight: push the hand forward, it swings up.
+  p.push("left_hand", {40, 0, 0}, 0.3);
+  p.step_to(0.5);
+  const auto lifted = p.object_position_m("red_cup");
+  EXPECT_GT(lifted[2], rest[2] + 0.05) << "the cup went up with the hand: " << lifted[2] << " hand " << p.link_position_m("left_hand")[2];
+  EXPECT_NEAR(gap(), held_gap, 0.01) << "and stayed where it was in the hand";
+  p.open_hand("left_hand");
+  EXPECT_EQ(p.held_object("left_hand"), "");
+  const double z_open = p.object_position_m("red_cup")[2];
+  p.step_to(1.2);
+  EXPECT_LT(p.object_position_m("red_cup")[2], z_open - 0.02) << "released, it falls";
+  EXPECT_THROW(p.close_hand("no_such_link"), std::runtime_error);
+}
+
 }  // namespace
 }  // namespace vcanoid::sim

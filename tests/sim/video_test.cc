@@ -4,12 +4,15 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
+#include <cmath>
 #include <string>
 
 #include "sim/camera.h"
 #include "sim/plant.h"
+#include "sim/plot.h"
 #include "sim/robot/robot_description.h"
 #include "sim/sim_runner.h"
 
@@ -107,6 +110,47 @@ TEST_F(Video, SnapshotOfARunningRobotOverTheControlProtocolAndOffline) {
   const cv::Mat img = cv::imread(cfg.snapshot_path);
   EXPECT_EQ(img.cols, 640);
   EXPECT_EQ(img.rows, 480);
+}
+
+TEST_F(Video, TrackingPlotFromAStateLogDrawsBothCurvesPerJoint) {
+  const std::string log = dir_ + "/state.csv";
+  {
+    std::ofstream out(log);
+    out << "time_s,base_x_m,q_a,qd_a,q_b\n";
+    for (int k = 0; k <= 100; ++k) out << k * 0.01 << ",0," << 0.5 * (1 - std::exp(-k * 0.05)) << ",0," << -0.2 << "\n";
+  }
+  const auto series = tracking_from_state_log(log, {"a", "b"}, {0.5, -0.25});
+  ASSERT_EQ(series.size(), 2u);
+  EXPECT_EQ(series[0].time_s.size(), 101u);
+  EXPECT_DOUBLE_EQ(series[1].actual_rad[3], -0.2);
+  EXPECT_DOUBLE_EQ(series[1].commanded_rad[3], -0.25);
+  const cv::Mat img = tracking_plot(series);
+  EXPECT_EQ(img.cols, 900);
+  EXPECT_EQ(img.rows, 440);
+  int blue = 0, red = 0;
+  for (int r = 0; r < img.rows; ++r) {
+    for (int c = 0; c < img.cols; ++c) {
+      const cv::Vec3b px = img.at<cv::Vec3b>(r, c);
+      blue += px == cv::Vec3b(200, 80, 0);
+      red += px == cv::Vec3b(0, 0, 220);
+    }
+  }
+  EXPECT_GT(blue, 500);
+  EXPECT_GT(red, 300);
+  // Errors name the file, and the line or the column.
+  try {
+    tracking_from_state_log(log, {"c"}, {0.0});
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(log + ":1: no column \"q_c\""), std::string::npos) << e.what();
+  }
+  std::ofstream(log, std::ios::app) << "1.01,0,oops,0,0\n";
+  try {
+    tracking_from_state_log(log, {"a"}, {0.0});
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(log + ":103:"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
