@@ -70,6 +70,15 @@ class Channel {
   virtual const std::string& spec() const = 0;
   // errno of the last kIo error.
   virtual int last_errno() const = 0;
+  // Frames meant for this channel that were lost because it did not read in
+  // time (its receive queue was full), in total since it was opened, as far
+  // as the channel has learnt so far (it learns of drops when it reads again).
+  // Embedded bus: the daemon's count for this client (wire BatchInfo), and
+  // channels whose error_mask has CAN_ERR_CRTL also receive an error frame
+  // CAN_ERR_CRTL with data[1] = CAN_ERR_CRTL_RX_OVERFLOW where the frames
+  // went missing (bus/can_error.h). SocketCAN: the kernel's SO_RXQ_OVFL
+  // count. Backends that cannot tell return 0.
+  virtual uint64_t dropped() const { return 0; }
 };
 
 // Opens a channel from a spec (see top of file). Throws std::runtime_error

@@ -91,6 +91,7 @@ struct Client {
   uint64_t drained_total = 0;
   uint64_t reported_drained = 0;  // what the last batch told the client
   uint32_t reported_queued = 0;
+  uint64_t reported_rx_drops = 0;  // rx_drops in the last batch the client got
   uint64_t overflow_this_tick = 0;
   NodeStats stats;
   std::vector<wire::WireFrame> out;
@@ -536,7 +537,10 @@ struct BusDaemon::Impl {
         continue;
       }
       const uint32_t queued = static_cast<uint32_t>(c.txq.size());
-      if (c.out.empty() && c.reported_drained == c.drained_total && c.reported_queued == queued) continue;
+      if (c.out.empty() && c.reported_drained == c.drained_total && c.reported_queued == queued &&
+          c.reported_rx_drops == c.stats.rx_drops) {
+        continue;
+      }
       wire::BatchInfo info;
       info.drained_total = c.drained_total;
       info.tx_queued = queued;
@@ -547,6 +551,7 @@ struct BusDaemon::Impl {
         wire::MsgHeader h;
         h.type = wire::MsgType::kBatch;
         h.count = static_cast<uint32_t>(n);
+        info.rx_drops = c.stats.rx_drops;  // includes batches dropped earlier in this round
         std::memcpy(buf, &h, sizeof(h));
         std::memcpy(buf + sizeof(h), &info, sizeof(info));
         if (n > 0) std::memcpy(buf + sizeof(h) + sizeof(info), c.out.data() + pos, n * sizeof(wire::WireFrame));
@@ -558,8 +563,10 @@ struct BusDaemon::Impl {
         if (sent < 0 && (errno == EAGAIN || errno == ENOBUFS)) {
           c.stats.rx_drops += n;
           buses[c.bus].totals.rx_drops += n;
-          log("node " + who(c) + " is not reading: dropped " + std::to_string(n) +
-              " frames for it (total " + std::to_string(c.stats.rx_drops) + ")");
+          if (n > 0) {
+            log("node " + who(c) + " is not reading: dropped " + std::to_string(n) +
+                " frames for it (total " + std::to_string(c.stats.rx_drops) + ")");
+          }
         } else if (sent < 0 && (errno == EPIPE || errno == ECONNRESET)) {
           // The peer closed. Frames it sent may still be queued for us: stop
           // sending and let the reads take them until end of file.
@@ -568,6 +575,8 @@ struct BusDaemon::Impl {
         } else if (sent != static_cast<ssize_t>(len)) {
           kill_client(c, "send failed: " + errno_text(errno));
           break;
+        } else {
+          c.reported_rx_drops = info.rx_drops;
         }
         pos += n;
       } while (pos < c.out.size());
@@ -1125,7 +1134,9 @@ void BusDaemon::run() {
       if (c->dead) continue;
       // Lockstep: welcomed clients are read only on ticks.
       if (m.lockstep() && c->bus != kNoBus) continue;
-      pfds.push_back({c->fd, POLLIN, 0});
+      // A client that has drops it has not been told of: wake when it can read again.
+      const bool untold = c->bus != kNoBus && c->reported_rx_drops != c->stats.rx_drops;
+      pfds.push_back({c->fd, static_cast<short>(POLLIN | (untold ? POLLOUT : 0)), 0});
       polled.push_back(c.get());
     }
     int rc;

@@ -7,9 +7,12 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstddef>
 #include <cstring>
 #include <stdexcept>
 #include <vector>
+
+#include "bus/can_error.h"
 
 namespace vcanoid::bus {
 
@@ -20,6 +23,12 @@ std::string errno_text(int err) { return std::strerror(err); }
 int64_t monotonic_ns() {
   struct timespec ts {};
   ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+int64_t realtime_ns() {
+  struct timespec ts {};
+  ::clock_gettime(CLOCK_REALTIME, &ts);
   return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
@@ -209,9 +218,25 @@ ChannelError EmbeddedChannel::read_message(int64_t timeout_ns) {
   tx_queued_ = info.tx_queued;
   tx_overflows_ = info.tx_overflows;
   const unsigned char* p = buf + sizeof(h) + sizeof(info);
+  if (info.rx_drops > rx_drops_) {
+    // Frames went missing before this batch: say so where they went missing.
+    rx_drops_ = info.rx_drops;
+    wire::WireFrame overflow;
+    overflow.frame.can_id = kErrFlag | canerr::kCrtl;
+    overflow.frame.len = canerr::kCanErrDlc;
+    overflow.frame.data[1] = canerr::kCrtlRxOverflow;
+    if (h.count > 0) {
+      std::memcpy(&overflow.frame.timestamp_ns, p + offsetof(wire::WireFrame, frame) + offsetof(Frame, timestamp_ns),
+                  sizeof(int64_t));
+    } else {
+      overflow.frame.timestamp_ns = time_mode_ == wire::TimeMode::kLockstep ? last_rx_ns_ : realtime_ns();
+    }
+    if (passes(overflow)) rx_.push_back(overflow);
+  }
   for (uint32_t i = 0; i < h.count; ++i, p += sizeof(wire::WireFrame)) {
     wire::WireFrame w;
     std::memcpy(&w, p, sizeof(w));
+    last_rx_ns_ = w.frame.timestamp_ns;
     if (passes(w)) rx_.push_back(w);
   }
   return ChannelError::kOk;

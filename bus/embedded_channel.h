@@ -46,6 +46,9 @@ class EmbeddedChannel final : public Channel {
   int fd() const override { return fd_; }
   const std::string& spec() const override { return spec_; }
   int last_errno() const override { return last_errno_; }
+  // Frames the daemon dropped for this channel because its socket was full
+  // (see Channel::dropped()).
+  uint64_t dropped() const override { return rx_drops_; }
 
   bool lockstep() const { return time_mode_ == wire::TimeMode::kLockstep; }
   const BusBitrate& bitrate() const { return bitrate_; }
@@ -73,6 +76,8 @@ class EmbeddedChannel final : public Channel {
   uint64_t drained_total_ = 0;
   uint32_t tx_queued_ = 0;
   uint32_t tx_overflows_ = 0;
+  uint64_t rx_drops_ = 0;
+  int64_t last_rx_ns_ = 0;
   std::deque<wire::WireFrame> rx_;
 };
 

@@ -1,5 +1,6 @@
 // Wire protocol between embedded-bus clients (EmbeddedChannel) and the bus
-// daemon (BusDaemon, the `vcanoid-bus` executable). Version 1.
+// daemon (BusDaemon, the `vcanoid-bus` executable). Version 2 (2 added
+// BatchInfo::rx_drops).
 //
 // Transport: one Unix SOCK_SEQPACKET connection per channel; every message is
 // exactly one packet, starting with a MsgHeader. Integers are host-endian
@@ -30,6 +31,13 @@
 // many of its frames are in flight (sent - drained + queued) and can answer
 // kNoBufferSpace instead of overflowing the daemon's queue.
 //
+// Receive drops: when a client's socket is full, the daemon cannot hand it a
+// batch and drops those frames (counted as rx_drops in the statistics).
+// BatchInfo::rx_drops carries the client's running total in every batch, and
+// the daemon sends a batch (empty if need be) as soon as the client can read
+// again, so the client learns of every drop (EmbeddedChannel::dropped(), and
+// an RX-overflow error frame for channels whose error mask asks).
+//
 // Control (e.g. `vcanoid bus stats`): a connection whose first message is
 // kControl gets one kControlReply and is closed; it never joins a bus.
 //
@@ -46,7 +54,7 @@
 namespace vcanoid::bus::wire {
 
 inline constexpr uint32_t kMagic = 0x4243564EU;  // "NVCB"
-inline constexpr uint16_t kVersion = 1;
+inline constexpr uint16_t kVersion = 2;
 inline constexpr size_t kNameBytes = 64;  // bus and node names, NUL-terminated
 inline constexpr uint32_t kMaxBatchFrames = 128;
 inline constexpr uint32_t kMaxRejectText = 1024;
@@ -102,7 +110,9 @@ struct BatchInfo {
   uint64_t drained_total = 0;  // kFrame packets taken from this client so far
   uint32_t tx_queued = 0;      // of those, still waiting in the daemon's TX queue
   uint32_t tx_overflows = 0;   // frames dropped because the queue was full (total)
+  uint64_t rx_drops = 0;       // frames for this client dropped because its socket was full (total)
 };
+static_assert(sizeof(BatchInfo) == 24);
 
 struct WireFrame {
   static constexpr uint32_t kOwn = 1;  // sent by the receiving client itself

@@ -99,6 +99,10 @@ SocketCanChannel::SocketCanChannel(const std::string& iface, const ChannelOption
   if (::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof(on)) != 0) {
     fail_setup("setsockopt(SO_TIMESTAMPNS)");
   }
+  // The kernel's count of frames dropped for this socket comes with every read.
+  if (::setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof(on)) != 0) {
+    fail_setup("setsockopt(SO_RXQ_OVFL)");
+  }
   // The kernel drops frames when a socket's receive queue is full; the
   // default (~200 FD frames) overflows on a loaded bus between two reads.
   // Ask for more, beyond rmem_max when allowed (as candump -r does); a
@@ -161,7 +165,7 @@ ChannelError SocketCanChannel::receive(Frame& out, int64_t timeout_ns) {
   if (rc == 0) return ChannelError::kTimeout;
   struct canfd_frame k {};
   struct iovec iov {&k, sizeof(k)};
-  alignas(struct cmsghdr) char control[CMSG_SPACE(sizeof(struct timespec))];
+  alignas(struct cmsghdr) char control[CMSG_SPACE(sizeof(struct timespec)) + CMSG_SPACE(sizeof(uint32_t))];
   struct msghdr msg {};
   msg.msg_iov = &iov;
   msg.msg_iovlen = 1;
@@ -189,6 +193,11 @@ ChannelError SocketCanChannel::receive(Frame& out, int64_t timeout_ns) {
       struct timespec ts {};
       std::memcpy(&ts, CMSG_DATA(c), sizeof(ts));
       out.timestamp_ns = static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+    } else if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL) {
+      uint32_t total = 0;  // the kernel's running count, modulo 2^32
+      std::memcpy(&total, CMSG_DATA(c), sizeof(total));
+      rx_drops_ += static_cast<uint32_t>(total - rx_drops_kernel_);
+      rx_drops_kernel_ = total;
     }
   }
   if (options_.time_source) out.timestamp_ns = options_.time_source();

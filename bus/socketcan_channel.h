@@ -4,6 +4,7 @@
 // The socket is non-blocking; receive() waits with poll().
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "bus/channel.h"
@@ -32,6 +33,9 @@ class SocketCanChannel final : public Channel {
   int fd() const override { return fd_; }
   const std::string& spec() const override { return spec_; }
   int last_errno() const override { return last_errno_; }
+  // The kernel's SO_RXQ_OVFL count: frames dropped because this socket's
+  // receive queue was full, as of the last frame read.
+  uint64_t dropped() const override { return rx_drops_; }
 
  private:
   ChannelError fail(int err);
@@ -40,6 +44,8 @@ class SocketCanChannel final : public Channel {
   ChannelOptions options_;
   int fd_ = -1;
   int last_errno_ = 0;
+  uint64_t rx_drops_ = 0;
+  uint32_t rx_drops_kernel_ = 0;
 };
 
 }  // namespace vcanoid::bus

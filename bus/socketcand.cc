@@ -169,7 +169,10 @@ struct SocketcandServer::Impl {
     Frame f;
     std::string out;
     while (c.channel->receive(f, 0) == ChannelError::kOk) {
-      if (f.is_error() || f.is_fd()) continue;  // raw mode carries classic frames
+      // Raw mode has no FD syntax; an FD frame goes out with its whole
+      // payload (python-can takes the data length as the frame's length),
+      // without its BRS/ESI flags.
+      if (f.is_error()) continue;
       char head[64];
       const int64_t ts = f.timestamp_ns;
       if (f.is_extended()) {

@@ -6,7 +6,11 @@
 //   client -> server  < open BUS >          server: < ok >  (joins embedded:BUS)
 //   client -> server  < rawmode >           server: < ok >
 //   server -> client  < frame ID SEC.USEC DATA >   every frame on the bus
-//                     (ID hex, 8 digits when extended; DATA one hex string)
+//                     (ID hex, 8 digits when extended; DATA one hex string;
+//                     FD frames too, with their 0..64 data bytes and without
+//                     their BRS/ESI flags, since raw mode has no FD syntax:
+//                     the robot protocol is FD, and python-can reads the
+//                     length from DATA; error frames are not sent)
 //   client -> server  < send ID DLC B0 B1 ... >    a classic frame onto the bus
 //
 // Anything else (an unknown command, a bad ID/DLC/byte, text outside < >, a

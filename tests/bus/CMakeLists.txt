@@ -32,3 +32,21 @@ vcanoid_add_test(bus_robustness_test SOURCES bus_robustness_test.cc
 # Fuzzers (tests/CMakeLists.txt: replayed under gcc, fuzzed under clang with -DVCANOID_FUZZ=ON).
 vcanoid_add_fuzzer(candump_log_fuzz SOURCES candump_log_fuzz.cc LIBS vcanoid_candump_log)
 vcanoid_add_fuzzer(frame_fuzz SOURCES frame_fuzz.cc LIBS vcanoid_bit_timing)
+
+vcanoid_add_test(bus_bridge_test SOURCES bus_bridge_test.cc
+  LIBS vcanoid_bus_bridge vcanoid_bus_daemon Threads::Threads LABELS integration)
+# `vcanoid bus bridge` itself: usage errors here, cansend/candump on real vcan
+# (inside user-mode Linux) in bus_bridge_vcan.
+vcanoid_add_test(bus_bridge_cli_test SOURCES bus_bridge_cli_test.cc
+  LIBS vcanoid_channel vcanoid_bus_daemon Threads::Threads LABELS integration)
+add_dependencies(bus_bridge_cli_test vcanoid)
+vcanoid_add_vcan_test(bus_bridge_vcan
+  COMMAND bus_bridge_cli_test --gtest_filter=BridgeCli.CanUtils*
+  ENV VCANOID_BRIDGE_IFACE=vcan0
+  IFACES vcan0
+  TIMEOUT 240)
+
+# python-can (socketcand) with a real vcanoid-joint process in lockstep.
+vcanoid_add_test(socketcand_joint_test SOURCES socketcand_joint_test.cc
+  LIBS vcanoid_socketcand_server vcanoid_bus_daemon vcanoid_clock vcanoid_protocol Threads::Threads LABELS integration)
+add_dependencies(socketcand_joint_test vcanoid-joint)

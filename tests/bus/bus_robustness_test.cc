@@ -4,6 +4,7 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -11,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include "bus/can_error.h"
 #include "bus/embedded_bus.h"
 #include "bus/embedded_channel.h"
 #include "bus/embedded_protocol.h"
@@ -54,6 +56,76 @@ struct Daemon {
     return fd;
   }
 };
+
+// A client that does not read while its bus is busy loses frames (the daemon
+// cannot block the bus for it). It must learn that: dropped() equals the
+// daemon's rx_drops for it, frames received + dropped = frames sent, and a
+// channel whose error mask asks for CAN_ERR_CRTL gets an RX-overflow error
+// frame where the frames went missing, one that does not ask gets none.
+TEST(BusDaemonRobustness, ASlowReaderIsToldOfTheFramesItLost) {
+  Daemon d("overflow");
+  auto sender = d.open("can0", "sender");
+  ChannelOptions o;
+  o.node_name = "watcher";
+  o.error_mask = canerr::kCrtl;
+  EmbeddedChannel watcher("can0", d.config.socket_path, o);
+  auto plain = d.open("can0", "plain");
+  constexpr int kFrames = 20000;
+  for (int i = 0; i < kFrames; ++i) {
+    Frame f = make_frame(0x100, "12345678");
+    std::memcpy(f.data, &i, sizeof(i));
+    ChannelError e;
+    while ((e = sender->send(f)) == ChannelError::kNoBufferSpace) std::this_thread::sleep_for(std::chrono::microseconds(200));
+    ASSERT_EQ(e, ChannelError::kOk) << i;
+  }
+  uint64_t node_drops = 0;
+  uint64_t on_wire = 0;
+  for (int i = 0; i < 500 && on_wire < kFrames; ++i) {  // until the daemon has handled every frame
+    for (const BusStats& b : d.d->stats()) {
+      on_wire = b.frames;
+      for (const NodeStats& n : b.nodes) {
+        if (n.name == "watcher") node_drops = n.rx_drops;
+      }
+    }
+    if (on_wire < kFrames) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(on_wire, static_cast<uint64_t>(kFrames));
+  ASSERT_GT(node_drops, 0U) << "nobody dropped anything: send more frames";
+  // Counts data frames and overflow error frames; every gap in the sequence
+  // must come right after an overflow frame when the channel asked for them.
+  auto drain = [&](Channel& c, bool wants_overflows, int& data, int& overflows) {
+    Frame f;
+    int last = -1;
+    bool told = false;
+    while (c.receive(f, 500'000'000) == ChannelError::kOk) {
+      if (f.is_error()) {
+        EXPECT_EQ(f.can_id, kErrFlag | canerr::kCrtl);
+        EXPECT_EQ(f.data[1], canerr::kCrtlRxOverflow);
+        ++overflows;
+        told = true;
+        continue;
+      }
+      int i = 0;
+      std::memcpy(&i, f.data, sizeof(i));
+      if (i != last + 1 && wants_overflows) {
+        EXPECT_TRUE(told) << "frames " << last + 1 << ".." << i - 1 << " lost silently";
+      }
+      told = false;
+      last = i;
+      ++data;
+    }
+  };
+  int data = 0, overflows = 0;
+  drain(watcher, true, data, overflows);
+  EXPECT_EQ(watcher.dropped(), node_drops);
+  EXPECT_EQ(static_cast<uint64_t>(data) + watcher.dropped(), static_cast<uint64_t>(kFrames));
+  EXPECT_GE(overflows, 1);
+  int plain_data = 0, plain_overflows = 0;
+  drain(*plain, false, plain_data, plain_overflows);
+  EXPECT_EQ(plain_overflows, 0);
+  EXPECT_GT(plain->dropped(), 0U);
+  EXPECT_EQ(static_cast<uint64_t>(plain_data) + plain->dropped(), static_cast<uint64_t>(kFrames));
+}
 
 TEST(InvalidFrames, EachIsRefusedWithAReasonThatNamesIt) {
   Daemon d("invalid", {parse_bus_spec("classic:1000000"), parse_bus_spec("fd")});

@@ -76,6 +76,9 @@ class Lockstep {
   }
 
   BusDaemon& daemon() { return *daemon_; }
+  const std::string& clock_path() const { return clock_path_; }
+  // Waits until participants (other processes, e.g. a vcanoid-joint) joined the clock.
+  void wait_for(const std::vector<std::string>& names, int timeout_ms) { server_->wait_for(names, timeout_ms); }
 
  private:
   int64_t period_ns_;

@@ -1,15 +1,23 @@
-// vcanoid bus stats | fault: statistics and fault injection on a running
-// robot's embedded bus daemon (bus/embedded_bus.h control messages).
+// vcanoid bus stats | fault | socketcand | bridge: statistics and fault
+// injection on a running robot's embedded bus daemon (bus/embedded_bus.h
+// control messages), a socketcand endpoint (bus/socketcand.h), and a bridge
+// to a SocketCAN interface (bus/bridge.h).
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <thread>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include <signal.h>
 
+#include "bus/bridge.h"
 #include "bus/bus_control.h"
 #include "bus/socketcand.h"
 #include "bus/embedded_protocol.h"
@@ -65,8 +73,26 @@ void print_stats(const nlohmann::json& j) {
 }
 
 bus::SocketcandServer* g_socketcand = nullptr;
-extern "C" void stop_socketcand(int) {
+bus::Bridge* g_bridge = nullptr;
+extern "C" void stop_server(int) {
   if (g_socketcand != nullptr) g_socketcand->request_stop();
+  if (g_bridge != nullptr) g_bridge->request_stop();
+}
+
+void stop_on_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = stop_server;
+  sigemptyset(&sa.sa_mask);
+  if (::sigaction(SIGTERM, &sa, nullptr) != 0 || ::sigaction(SIGINT, &sa, nullptr) != 0) {
+    throw std::runtime_error(std::string("sigaction failed: ") + std::strerror(errno));
+  }
+}
+
+// "leg_l" or "embedded:leg_l" -> "embedded:leg_l@SOCKET"; "" when it is not an embedded bus name.
+std::string embedded_spec(const std::string& arg, const std::string& socket) {
+  std::string bus = arg.rfind("embedded:", 0) == 0 ? arg.substr(9) : arg;
+  if (bus.empty() || bus.find_first_of(":@") != std::string::npos) return "";
+  return "embedded:" + bus + "@" + socket;
 }
 
 }  // namespace
@@ -110,6 +136,21 @@ int cmd_bus(int argc, char** argv) {
   bus::SocketcandConfig sc;
   scd->add_option("--listen", sc.listen_address, "IPv4 address to bind (default loopback only)")->capture_default_str();
   scd->add_option("--port", sc.port, "TCP port")->capture_default_str();
+  auto* bridge = app.add_subcommand(
+      "bridge",
+      "forward frames both ways between an embedded bus and a SocketCAN interface, without echo loops, e.g.\n"
+      "  vcanoid bus bridge leg_l socketcan:vcan0 --run-dir DIR\n"
+      "so that can-utils on a vcan, or a board on can0, join the simulated bus. Free-running: frames cross in "
+      "wall-clock time (on a lockstep bus they enter at its next tick). Runs until SIGINT/SIGTERM, then prints "
+      "what it forwarded and dropped.");
+  add_common(bridge);
+  std::string bridge_bus;
+  std::string bridge_other;
+  bridge->add_option("EMBEDDED_BUS", bridge_bus, "embedded bus name (leg_l or embedded:leg_l)")->required();
+  bridge->add_option("OTHER", bridge_other, "the other side: socketcan:IFACE (or any channel spec)")->required();
+  double bridge_report_s = 0;
+  bridge->add_option("--report", bridge_report_s, "print the counters every S seconds (default: only at exit)")
+      ->check(CLI::Range(0.0, 3600.0));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -121,17 +162,59 @@ int cmd_bus(int argc, char** argv) {
       sc.daemon_socket = path;
       bus::SocketcandServer server(sc);
       g_socketcand = &server;
-      struct sigaction sa {};
-      sa.sa_handler = stop_socketcand;
-      sigemptyset(&sa.sa_mask);
-      if (::sigaction(SIGTERM, &sa, nullptr) != 0 || ::sigaction(SIGINT, &sa, nullptr) != 0) {
-        throw std::runtime_error("sigaction failed");
-      }
+      stop_on_signals();
       std::fprintf(stderr, "vcanoid bus socketcand: %s:%u, buses of the daemon at %s\n", sc.listen_address.c_str(),
                    server.port(), path.c_str());
       server.run();
       g_socketcand = nullptr;
       return 0;
+    }
+    if (*bridge) {
+      const std::string a = embedded_spec(bridge_bus, path);
+      if (a.empty()) {
+        std::fprintf(stderr, "vcanoid bus bridge: EMBEDDED_BUS '%s' is not a bus name (e.g. leg_l)\n", bridge_bus.c_str());
+        return 2;
+      }
+      if (bridge_other.find(':') == std::string::npos) {
+        std::fprintf(stderr, "vcanoid bus bridge: OTHER '%s' is not a channel spec (e.g. socketcan:vcan0)\n",
+                     bridge_other.c_str());
+        return 2;
+      }
+      bus::BridgeConfig bc;
+      bc.node_name = "bridge-" + bridge_other;
+      bus::Bridge br(a, bridge_other, bc);
+      g_bridge = &br;
+      stop_on_signals();
+      std::fprintf(stderr, "vcanoid bus bridge: %s <-> %s, free-running (frames cross as they arrive, in wall-clock "
+                           "time%s)\n", br.spec_a().c_str(), br.spec_b().c_str(),
+                   br.a_lockstep() ? "; the embedded bus is in lockstep: frames from the other side enter it at its "
+                                     "next tick" : "");
+      std::thread reporter;
+      std::atomic<bool> done{false};
+      if (bridge_report_s > 0) {
+        reporter = std::thread([&] {
+          auto next = std::chrono::steady_clock::now() + std::chrono::duration<double>(bridge_report_s);
+          while (!done.load()) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            if (std::chrono::steady_clock::now() < next) continue;
+            next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                std::chrono::duration<double>(bridge_report_s));
+            std::fprintf(stderr, "vcanoid bus bridge: %s\n", to_string(br.counters(), br.spec_a(), br.spec_b()).c_str());
+          }
+        });
+      }
+      int rc = 0;
+      try {
+        br.run();
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "vcanoid bus bridge: %s\n", e.what());
+        rc = 1;
+      }
+      done = true;
+      if (reporter.joinable()) reporter.join();
+      g_bridge = nullptr;
+      std::fprintf(stderr, "vcanoid bus bridge: stopped: %s\n", to_string(br.counters(), br.spec_a(), br.spec_b()).c_str());
+      return rc;
     }
     if (*fault) {
       std::string request = "fault " + bus + " " + node;
@@ -158,6 +241,6 @@ int cmd_bus(int argc, char** argv) {
   }
 }
 
-VCANOID_COMMAND(bus, "statistics and fault injection on a running robot's buses", cmd_bus);
+VCANOID_COMMAND(bus, "statistics, fault injection, socketcand and bridges on a running robot's buses", cmd_bus);
 
 }  // namespace vcanoid::cli
