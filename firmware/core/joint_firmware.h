@@ -235,6 +235,7 @@ template <class Hal>
 class JointFirmware {
  public:
   static constexpr int kMaxFramesPerTick = 32;  // bounds the work per tick
+  static constexpr uint64_t kRestartDelayTicks = 5;  // accepted image -> restart request
 
   // `config` must pass validate(); the platform checks before constructing.
   // The parameter store, when valid, overrides it (node id included).
@@ -258,6 +259,7 @@ class JointFirmware {
     CanMessage msg;
     for (int i = 0; i < kMaxFramesPerTick && hal_.can_receive(msg); ++i) handle(msg, now);
     if (transfer_rx_.poll(now) == isotp::Receiver<>::Result::kError) finish_transfer(ImageError::kTransferFailed);
+    if (restart_pending_ && tick_count_ == restart_tick_) hal_.request_restart();
 
     if (state_ == NodeState::kBoot) {
       send_heartbeat();  // the boot-up message
@@ -587,8 +589,10 @@ class JointFirmware {
     isotp::make_single(reply, sizeof(reply), pdu);
     transmit_pdu(pdu);
     if (e == ImageError::kOk) {
-      restart_pending_ = true;  // stays in the bootloader until the restart
-      hal_.request_restart();
+      // Stays in the bootloader until the restart, which waits a few ticks
+      // so that the answer leaves the TX queue first.
+      restart_pending_ = true;
+      restart_tick_ = tick_count_ + kRestartDelayTicks;
       return;
     }
     ++counters_.transfers_refused;
@@ -950,6 +954,7 @@ class JointFirmware {
   isotp::Receiver<> transfer_rx_;
   bool bootloader_ = false;
   bool restart_pending_ = false;
+  uint64_t restart_tick_ = 0;
   ImageError image_error_ = ImageError::kOk;
 };
 

@@ -41,3 +41,7 @@ vcanoid_add_test(firmware_update_test
   SOURCES firmware_update_test.cc
   LIBS vcanoid_firmware_core
   LABELS unit)
+# ISO-TP receiver and image checks, fed arbitrary frame streams.
+vcanoid_add_fuzzer(isotp_image_fuzz
+  SOURCES isotp_image_fuzz.cc
+  LIBS vcanoid_firmware_core)

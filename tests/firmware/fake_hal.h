@@ -93,7 +93,7 @@ struct FakeHal {
 // Queues one protocol message for the firmware, packed by the generated
 // codec (E2E-protected messages get `e2e_counter`).
 template <class Hal, class Msg>
-void push_message(Hal& hal, const Msg& m, uint32_t id, uint8_t e2e_counter = 0) {
+void push_message(Hal& hal, Msg m, uint32_t id, uint8_t e2e_counter = 0) {
   CanMessage f;
   f.id = id;
   f.fd = Msg::kFd;

@@ -1,8 +1,19 @@
 // Whole-robot tests of the joint firmware (vcanoid up with the sim, the bus,
 // every joint and the host), checked from the recorded CAN trace.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
 #include <map>
+#include <thread>
 #include <utility>
 
 #include "dbc/vcanoid_protocol.h"
@@ -59,6 +70,258 @@ TEST(FirmwareHil, JointWhoseHostGoesSilentIsSafeWithin20ms) {
     EXPECT_GE(dt, 0.019) << j.name << ": safe before the timeout";
     EXPECT_LE(dt, 0.023 + 1e-9) << j.name;
   }
+}
+
+// Starts BIN_DIR/vcanoid ARGS in `cwd` with stdout and stderr on `out_fd`.
+pid_t spawn_vcanoid(const std::vector<std::string>& args, const std::string& cwd, int out_fd) {
+  std::vector<std::string> argv_s = {std::string(VCANOID_BIN_DIR) + "/vcanoid"};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error("fork failed");
+  if (pid == 0) {
+    const int in = ::open("/dev/null", O_RDONLY);
+    if (in < 0 || ::chdir(cwd.c_str()) != 0 || ::dup2(in, 0) < 0 || ::dup2(out_fd, 1) < 0 || ::dup2(out_fd, 2) < 0) {
+      ::_exit(126);
+    }
+    std::vector<char*> argv;
+    for (auto& a : argv_s) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+int wait_exit(pid_t pid) {
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::string scratch_dir(const std::string& name) {
+  const char* tmp = std::getenv("TMPDIR");
+  std::string tmpl = std::string(tmp && *tmp ? tmp : "/tmp") + "/vcanoid-fw-" + name + "-XXXXXX";
+  std::vector<char> buf(tmpl.begin(), tmpl.end());
+  buf.push_back('\0');
+  if (::mkdtemp(buf.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
+  return buf.data();
+}
+
+// A whole robot (vcanoid up) running while the test talks to it. Paced, so
+// that a tool the test starts meets the robot early in its run whatever the
+// machine's speed (run_up() is unpaced and returns only at the end).
+class RobotRun {
+ public:
+  RobotRun(const std::string& name, const std::string& script, const std::vector<std::string>& extra)
+      : dir(scratch_dir(name)) {
+    std::ofstream(dir + "/script.vcs") << script;
+    std::vector<std::string> args = {"up", "--script", "script.vcs", "--pace", "paced", "--run-dir", dir + "/run",
+                                     "--quiet"};
+    if (on_vcan()) args.push_back("--vcan");
+    args.insert(args.end(), extra.begin(), extra.end());
+    const int out = ::open((dir + "/output.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (out < 0) throw std::runtime_error(dir + "/output.txt: cannot create");
+    pid_ = spawn_vcanoid(args, dir, out);
+    ::close(out);
+  }
+  ~RobotRun() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGTERM);
+      wait_exit(pid_);
+    }
+  }
+  // The run folder once its clock socket exists ("" after 20 s).
+  std::string wait_for_clock() const {
+    for (int i = 0; i < 2000; ++i) {
+      if (::access((dir + "/run/clock.sock").c_str(), F_OK) == 0) return dir + "/run";
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return "";
+  }
+  int finish() {
+    const int rc = wait_exit(pid_);
+    pid_ = -1;
+    return rc;
+  }
+  std::string output() const { return read_file(dir + "/output.txt"); }
+
+  const std::string dir;
+
+ private:
+  pid_t pid_ = -1;
+};
+
+// Runs `vcanoid flash ARGS`; each output line goes to `on_line`, which may
+// return true to SIGKILL the flasher there and then.
+struct FlashRun {
+  int exit_code = -1;
+  bool killed = false;
+  std::string output;
+};
+template <class OnLine>
+FlashRun run_flash(const std::vector<std::string>& args, OnLine on_line) {
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
+  std::vector<std::string> all = {"flash"};
+  all.insert(all.end(), args.begin(), args.end());
+  const pid_t pid = spawn_vcanoid(all, ".", fds[1]);
+  ::close(fds[1]);
+  FlashRun r;
+  std::string line;
+  char c;
+  while (::read(fds[0], &c, 1) == 1) {
+    r.output += c;
+    if (c != '\n') {
+      line += c;
+      continue;
+    }
+    if (!r.killed && on_line(line)) {
+      ::kill(pid, SIGKILL);
+      r.killed = true;
+    }
+    line.clear();
+  }
+  ::close(fds[0]);
+  r.exit_code = wait_exit(pid);
+  return r;
+}
+
+std::string pack(const std::string& dir, const std::string& version, const std::string& node = "0") {
+  const std::string out = dir + "/fw-" + version + "-" + node + ".img";
+  const std::string cmd = std::string(VCANOID_BIN_DIR) + "/vcanoid flash pack --version " + version +
+                          " --build-id 42 --node " + node + " -o " + out + " > /dev/null";
+  if (std::system(cmd.c_str()) != 0) throw std::runtime_error("failed: " + cmd);
+  return out;
+}
+
+bool exists(const std::string& path) {
+  struct stat st;
+  return ::stat(path.c_str(), &st) == 0;
+}
+
+struct FwInfoSeen {
+  double t = 0;
+  p::FwInfo info;
+};
+std::vector<FwInfoSeen> fw_infos(const std::vector<bus::CandumpEntry>& log, const std::string& iface, int node) {
+  std::vector<FwInfoSeen> out;
+  for (const auto& e : log) {
+    if (e.iface != iface || node_of(e, p::FwInfo::kId) != node) continue;
+    FwInfoSeen s;
+    s.t = seconds(e);
+    if (p::decode(e.frame.data, e.frame.len, s.info) == p::CodecStatus::kOk) out.push_back(s);
+  }
+  return out;
+}
+
+constexpr const char* kFlashed = "left_wrist";  // arm_l node 4
+
+// Flashing one joint of a standing robot (on its stand): the joint stops,
+// takes the image, restarts into slot B and reports 1.2.0; the host brings
+// it back; every other joint holds its pose throughout.
+TEST(FirmwareHil, UpdateOfOneJointSucceedsWhileTheRestHoldsItsPose) {
+  const std::string work = scratch_dir("update");
+  const std::string image = pack(work, "1.2.0");
+  RobotRun robot("fw-update", "wait operational 2\nwait 20\n",
+                 {"--record", "rec.log", "--state-log", "state.csv", "--fixed-base", "--duration", "6"});
+  const std::string run_dir = robot.wait_for_clock();
+  ASSERT_FALSE(run_dir.empty());
+  const FlashRun f = run_flash({"--joint", kFlashed, image, "--run-dir", run_dir}, [](const std::string&) { return false; });
+  ASSERT_EQ(robot.finish(), 0) << robot.dir << "\n" << robot.output();
+  EXPECT_EQ(f.exit_code, 0) << f.output;
+  EXPECT_NE(f.output.find("now runs 1.2.0 (build 42) from slot B"), std::string::npos) << f.output;
+  EXPECT_NE(f.output.find("progress 50%"), std::string::npos) << f.output;
+  EXPECT_TRUE(exists(run_dir + "/flash/" + kFlashed + ".slotB"));
+
+  const auto log = read_candump(robot.dir + "/rec.log");
+  const auto infos = fw_infos(log, "arm_l", 4);
+  double t_boot = -1, t_loader = -1;
+  for (const auto& s : infos) {
+    if (s.info.bootloader && t_loader < 0) t_loader = s.t;
+    if (s.info.version_minor == 2 && !s.info.bootloader && t_boot < 0) {
+      t_boot = s.t;
+      EXPECT_EQ(s.info.slot, 1u);
+      EXPECT_EQ(s.info.build_id, 42u);
+    }
+  }
+  ASSERT_GT(t_loader, 0) << "the joint never reported its bootloader state";
+  ASSERT_GT(t_boot, t_loader) << "the joint never reported the new version";
+  // The host brought it back: operation enabled after the restart.
+  bool back = false;
+  for (const auto& e : log) {
+    if (e.iface != "arm_l" || node_of(e, p::JointState::kId) != 4 || seconds(e) < t_boot) continue;
+    p::JointState s;
+    if (p::decode(e.frame.data, e.frame.len, s) == p::CodecStatus::kOk &&
+        s.drive_state == static_cast<uint8_t>(p::JointStateDriveState::kOperationEnabled)) {
+      back = true;
+    }
+  }
+  EXPECT_TRUE(back) << "the host did not bring the updated joint back";
+
+  // Every other joint holds where it was when the update began.
+  const Csv st = read_csv(robot.dir + "/state.csv");
+  const size_t tcol = st.column("time_s");
+  auto robot_desc = robot::load_robot(robot::default_robot_path());
+  const std::vector<double>* at_start = nullptr;
+  for (const auto& row : st.rows) {
+    if (row[tcol] >= t_loader - 0.05) {
+      at_start = &row;
+      break;
+    }
+  }
+  ASSERT_NE(at_start, nullptr);
+  for (const auto& j : robot_desc.joints) {
+    if (j.name == kFlashed) continue;
+    const size_t c = st.column("q_" + j.name);
+    double worst = 0;
+    for (const auto& row : st.rows) {
+      if (row[tcol] >= t_loader - 0.05 && row[tcol] <= t_boot + 0.5) worst = std::fmax(worst, std::fabs(row[c] - (*at_start)[c]));
+    }
+    EXPECT_LT(worst, 0.02) << j.name << " moved while " << kFlashed << " was flashed";
+  }
+}
+
+// The flasher dies halfway (SIGKILL at 50%): the joint's ISO-TP receive
+// times out, it refuses the transfer (code 12), never restarts, and keeps
+// reporting the old version; no slot is written or activated.
+TEST(FirmwareHil, UpdateInterruptedHalfwayLeavesTheOldVersionRunning) {
+  const std::string work = scratch_dir("interrupt");
+  const std::string image = pack(work, "1.2.0");
+  RobotRun robot("fw-interrupt", "wait operational 2\nwait 20\n",
+                 {"--record", "rec.log", "--fixed-base", "--duration", "6"});
+  const std::string run_dir = robot.wait_for_clock();
+  ASSERT_FALSE(run_dir.empty());
+  const FlashRun f = run_flash({"--joint", kFlashed, image, "--run-dir", run_dir},
+                               [](const std::string& line) { return line.find("progress 50%") != std::string::npos; });
+  ASSERT_EQ(robot.finish(), 0) << robot.dir << "\n" << robot.output();
+  ASSERT_TRUE(f.killed) << f.output;
+  EXPECT_FALSE(exists(run_dir + "/flash/" + std::string(kFlashed) + ".slotB"));
+  EXPECT_FALSE(exists(run_dir + "/flash/" + std::string(kFlashed) + ".boot"));
+
+  const auto log = read_candump(robot.dir + "/rec.log");
+  bool refused_transfer = false;
+  for (const auto& e : log) {
+    if (e.iface != "arm_l" || node_of(e, p::IsotpToHost::kId) != 4 || (e.frame.data[0] >> 4) != 0) continue;
+    EXPECT_EQ(e.frame.data[1], 0x7F) << "the joint accepted a partial image";
+    EXPECT_EQ(e.frame.data[2], 12) << "expected the transfer-failed code";
+    refused_transfer = true;
+  }
+  EXPECT_TRUE(refused_transfer);
+  const auto infos = fw_infos(log, "arm_l", 4);
+  ASSERT_FALSE(infos.empty());
+  for (const auto& s : infos) {
+    EXPECT_EQ(s.info.version_minor, 0u) << "at " << s.t;
+    EXPECT_EQ(s.info.slot, 0u);
+  }
+  EXPECT_EQ(infos.back().info.bootloader, 0u);  // out of the bootloader again
+  // No restart: one boot-up heartbeat (state 0) only.
+  int boots = 0;
+  for (const auto& e : log) {
+    if (e.iface != "arm_l" || node_of(e, p::Heartbeat::kId) != 4) continue;
+    p::Heartbeat hb;
+    if (p::decode(e.frame.data, e.frame.len, hb) == p::CodecStatus::kOk && hb.state == 0) ++boots;
+  }
+  EXPECT_EQ(boots, 1);
 }
 
 }  // namespace
