@@ -36,11 +36,17 @@ vcanoid_add_fuzzer(frame_fuzz SOURCES frame_fuzz.cc LIBS vcanoid_bit_timing)
 vcanoid_add_test(bus_bridge_test SOURCES bus_bridge_test.cc
   LIBS vcanoid_bus_bridge vcanoid_bus_daemon Threads::Threads LABELS integration)
 # `vcanoid bus bridge` itself: usage errors here, cansend/candump on real vcan
-# (inside user-mode Linux) in bus_bridge_vcan.
+# (inside user-mode Linux) in bus_bridge_cli_vcan; the Bridge class the same
+# way in bus_bridge_vcan.
 vcanoid_add_test(bus_bridge_cli_test SOURCES bus_bridge_cli_test.cc
   LIBS vcanoid_channel vcanoid_bus_daemon Threads::Threads LABELS integration)
 add_dependencies(bus_bridge_cli_test vcanoid)
 vcanoid_add_vcan_test(bus_bridge_vcan
+  COMMAND bus_bridge_test --gtest_filter=BridgeVcan.*
+  ENV VCANOID_BRIDGE_IFACE=vcan0
+  IFACES vcan0
+  TIMEOUT 240)
+vcanoid_add_vcan_test(bus_bridge_cli_vcan
   COMMAND bus_bridge_cli_test --gtest_filter=BridgeCli.CanUtils*
   ENV VCANOID_BRIDGE_IFACE=vcan0
   IFACES vcan0

@@ -1,5 +1,5 @@
 // `vcanoid bus bridge EMBEDDED socketcan:IFACE`: usage errors anywhere; with
-// VCANOID_BRIDGE_IFACE set (ctest bus_bridge_vcan, real vcan0 inside
+// VCANOID_BRIDGE_IFACE set (ctest bus_bridge_cli_vcan, real vcan0 inside
 // user-mode Linux), can-utils cansend/candump exchange frames with a client
 // of the embedded bus through the bridge, each frame crosses exactly once,
 // and SIGTERM stops the bridge cleanly with its counters.

@@ -1,12 +1,22 @@
 // The bridge (bus/bridge.h) between two embedded buses of one daemon: frames
 // cross both ways exactly once (an echo loop would make them come back or
 // ping-pong forever), FD frames onto a classic bus are dropped and counted,
-// and a side that goes away ends run() with an error naming it.
+// and a side that goes away ends run() with an error naming it. With
+// VCANOID_BRIDGE_IFACE set (ctest bus_bridge_vcan: real vcan0 inside
+// user-mode Linux), can-utils cansend/candump on the interface exchange
+// frames with an embedded-bus client through the bridge, each exactly once.
 #include "bus/bridge.h"
 
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <vector>
 #include <memory>
 #include <string>
 #include <thread>
@@ -147,6 +157,91 @@ TEST(Bridge, FramesCrossBothWaysExactlyOnce) {
   EXPECT_EQ(c.dropped_a_to_b + c.dropped_b_to_a, 0U);
   const std::string text = to_string(c, rig.bridge->spec_a(), rig.bridge->spec_b());
   EXPECT_NE(text.find("-> embedded:classic@" + rig.path + " 301"), std::string::npos) << text;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+size_t count(const std::string& text, const std::string& what) {
+  size_t n = 0;
+  for (size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+  return n;
+}
+
+TEST(BridgeVcan, CanUtilsOnVcanExchangeFramesWithTheEmbeddedBus) {
+  const char* iface_env = std::getenv("VCANOID_BRIDGE_IFACE");
+  if (iface_env == nullptr) GTEST_SKIP() << "set VCANOID_BRIDGE_IFACE (ctest bus_bridge_vcan runs this on real vcan)";
+  const std::string iface = iface_env;
+  const std::string tag = std::to_string(::getpid());
+  const std::string sock = "/tmp/vcanoid-bridge-vcan-" + tag + ".sock";
+  const std::string dump = "/tmp/vcanoid-bridge-vcan-" + tag + ".dump";
+  BusDaemonConfig c;
+  c.socket_path = sock;
+  c.log = false;
+  BusDaemon daemon(c);
+  std::thread daemon_thread([&] { daemon.run(); });
+  ChannelOptions o;
+  o.node_name = "joint";
+  EmbeddedChannel node("leg_l", sock, o);
+  Bridge bridge("embedded:leg_l@" + sock, "socketcan:" + iface);
+  std::thread bridge_thread([&] { bridge.run(); });
+  const pid_t candump = ::fork();
+  if (candump == 0) {
+    const int fd = ::open(dump.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd < 0 || ::dup2(fd, 1) < 0) ::_exit(126);
+    ::execlp("candump", "candump", "-L", iface.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  struct Cleanup {
+    BusDaemon& d;
+    std::thread& dt;
+    Bridge& b;
+    std::thread& bt;
+    pid_t candump;
+    ~Cleanup() {
+      if (candump > 0) {
+        ::kill(candump, SIGTERM);
+        int st = 0;
+        ::waitpid(candump, &st, 0);
+      }
+      b.request_stop();
+      bt.join();
+      d.request_stop();
+      dt.join();
+    }
+  } cleanup{daemon, daemon_thread, bridge, bridge_thread, candump};
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // candump is up (fork+exec are slow in UML)
+
+  // vcan -> embedded bus.
+  ASSERT_EQ(std::system(("cansend " + iface + " 123#11223344").c_str()), 0);
+  Frame f;
+  ASSERT_EQ(node.receive(f, 20'000'000'000), ChannelError::kOk);
+  EXPECT_EQ(to_string(f), "123#11223344");
+  // embedded bus -> vcan.
+  ASSERT_EQ(node.send(make_frame(0x456, "\xAA\xBB")), ChannelError::kOk);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (slurp(dump).find(iface + " 456#AABB") == std::string::npos && std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_EQ(std::system(("cansend " + iface + " 12345678#00").c_str()), 0);
+  ASSERT_EQ(node.receive(f, 20'000'000'000), ChannelError::kOk);
+  EXPECT_EQ(to_string(f), "12345678#00");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  // Exactly once each way: nothing comes back to where it came from.
+  EXPECT_EQ(node.receive(f, 200'000'000), ChannelError::kTimeout) << to_string(f);
+  const std::string dumped = slurp(dump);
+  EXPECT_EQ(count(dumped, "123#11223344"), 1U) << dumped;
+  EXPECT_EQ(count(dumped, "456#AABB"), 1U) << dumped;
+  EXPECT_EQ(count(dumped, "12345678#00"), 1U) << dumped;
+  const BridgeCounters n = bridge.counters();
+  EXPECT_EQ(n.a_to_b, 1U);
+  EXPECT_EQ(n.b_to_a, 2U);
+  EXPECT_EQ(n.dropped_a_to_b + n.dropped_b_to_a, 0U);
+  ::unlink(dump.c_str());
 }
 
 }  // namespace
