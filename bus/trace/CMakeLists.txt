@@ -8,3 +8,7 @@ target_link_libraries(vcanoid_trace_replay PUBLIC vcanoid_trace vcanoid_channel 
 # Signal-level decode and diff through a DBC (bus/trace/signals.h).
 add_library(vcanoid_trace_signals STATIC signals.cc)
 target_link_libraries(vcanoid_trace_signals PUBLIC vcanoid_trace vcanoid_dbc PRIVATE nlohmann_json::nlohmann_json)
+# PNG plots of bus load and signals (bus/trace/plot.h).
+add_library(vcanoid_trace_plot STATIC plot.cc)
+target_include_directories(vcanoid_trace_plot PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(vcanoid_trace_plot PUBLIC vcanoid_trace_signals PRIVATE ${OpenCV_LIBS})

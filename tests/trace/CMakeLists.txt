@@ -20,3 +20,9 @@ target_compile_definitions(trace_signals_test PRIVATE VCANOID_SOURCE_DIR="${VCAN
 vcanoid_add_test(trace_replay_test SOURCES trace_replay_test.cc
   LIBS vcanoid_trace_replay vcanoid_bus_daemon vcanoid_channel LABELS integration)
 target_include_directories(trace_replay_test PRIVATE ${VCANOID_SOURCE_DIR})
+# Replay as a regression test: a recorded robot run replayed against fresh joints.
+vcanoid_add_test(trace_regression_hil_test SOURCES trace_regression_hil_test.cc LIBS vcanoid_hil_support LABELS hil)
+target_compile_definitions(trace_regression_hil_test PRIVATE VCANOID_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+  VCANOID_SOURCE_DIR="${VCANOID_SOURCE_DIR}")
+add_dependencies(trace_regression_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
+set_tests_properties(trace_regression_hil_test PROPERTIES TIMEOUT 900)

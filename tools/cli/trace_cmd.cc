@@ -11,6 +11,7 @@
 
 #include "bus/bit_timing.h"
 #include "bus/channel.h"
+#include "bus/trace/plot.h"
 #include "bus/trace/replay.h"
 #include "bus/trace/signals.h"
 #include "dbc/dbc.h"
@@ -44,7 +45,18 @@ int run_convert(const std::string& in, const std::string& out, const std::string
 
 // Per (interface, ID): count, rate, mean/min/max gap and jitter (standard
 // deviation of the gaps); then bus load per window from the frames' wire time.
-int run_stats(const std::string& in, const std::string& from, double window_s, int64_t bitrate, int64_t data_bitrate) {
+struct PlotRequest {
+  std::vector<std::string> signals;
+  std::string dbc_path;
+  std::string out_path;
+};
+
+int run_stats(const std::string& in, const std::string& from, double window_s, int64_t bitrate, int64_t data_bitrate,
+              const PlotRequest& plot) {
+  if (!plot.signals.empty() && plot.dbc_path.empty()) throw CLI::ValidationError("--plot needs --dbc");
+  if (!plot.out_path.empty() && !plot.out_path.ends_with(".png")) throw CLI::ValidationError("-o " + plot.out_path + ": expected a .png file");
+  std::optional<dbc::Database> db;
+  if (!plot.dbc_path.empty()) db = dbc::load(plot.dbc_path);
   struct IdStats {
     uint64_t count = 0;
     int64_t first = 0, last = 0;
@@ -106,6 +118,30 @@ int run_stats(const std::string& in, const std::string& from, double window_s, i
     std::printf("\n");
   }
   if (dropped) std::printf("\n%llu frames dropped while recording\n", static_cast<unsigned long long>(dropped));
+  if (plot.out_path.empty()) return 0;
+  std::vector<tr::Panel> panels(1);
+  panels[0].title = "bus load (%, per " + std::to_string(window_s) + " s window)";
+  for (const auto& [iface, windows] : busy_ns) {
+    tr::Series s;
+    s.label = iface;
+    for (const auto& [w, ns] : windows) {
+      s.points.emplace_back((static_cast<double>(w) + 0.5) * window_s, 100.0 * static_cast<double>(ns) / static_cast<double>(window_ns));
+    }
+    panels[0].series.push_back(std::move(s));
+  }
+  if (!plot.signals.empty()) {
+    const auto all = tr::read_all(in, parse_format(from, "--from"));
+    const tr::SignalDecoder dec(*db);
+    for (const auto& sig : plot.signals) {
+      try {
+        panels.push_back(tr::signal_panel(dec, all.records, sig, t0));
+      } catch (const std::runtime_error& e) {
+        throw CLI::ValidationError(e.what());
+      }
+    }
+  }
+  tr::write_plot_png(plot.out_path, panels);
+  std::fprintf(stderr, "vcanoid trace stats: plot of %zu panels -> %s\n", panels.size(), plot.out_path.c_str());
   return 0;
 }
 
@@ -217,7 +253,7 @@ int cmd_trace(int argc, char** argv) {
   conv->add_option("--from", from, "input format (default: by extension)");
   conv->add_option("--to", to, "output format (default: by extension)");
 
-  auto* stats = app.add_subcommand("stats", "per ID counts, rates, gaps and jitter; bus load over time");
+  auto* stats = app.add_subcommand("stats", "per ID counts, rates, gaps and jitter; bus load over time; a PNG plot of bus load and signals");
   std::string stats_in;
   double window_s = 1.0;
   int64_t bitrate = 1'000'000, data_bitrate = 5'000'000;
@@ -226,6 +262,11 @@ int cmd_trace(int argc, char** argv) {
   stats->add_option("--window", window_s, "bus load window, seconds")->capture_default_str()->check(CLI::PositiveNumber);
   stats->add_option("--bitrate", bitrate, "nominal bit rate, bit/s")->capture_default_str()->check(CLI::PositiveNumber);
   stats->add_option("--data-bitrate", data_bitrate, "FD data bit rate, bit/s")->capture_default_str();
+  PlotRequest plot;
+  stats->add_option("--plot", plot.signals, "also plot these signals: SIGNAL, MESSAGE.SIGNAL or MESSAGE[node].SIGNAL (needs --dbc)")
+      ->expected(1, -1);
+  stats->add_option("--dbc", plot.dbc_path, "DBC for --plot")->check(CLI::ExistingFile);
+  stats->add_option("-o,--out", plot.out_path, "write a PNG of bus load over time (and the --plot signals)");
 
   auto* rep = app.add_subcommand("replay", "play a trace onto buses with its original timing (embedded bus in lockstep or "
                                           "paced, or SocketCAN)");
@@ -311,7 +352,10 @@ int cmd_trace(int argc, char** argv) {
     if (*rep) return run_replay(ro, rep_ids, rep_excludes, from, rep_dbc, rep_sender);
     if (*dec) return run_decode(dec_in, from, dec_dbc, dec_json);
     if (*dif) return run_diff(diff_a, diff_b, diff_dbc, diff_tols, dopt);
-    if (*stats) return run_stats(stats_in, from, window_s, bitrate, data_bitrate);
+    if (*stats) {
+      if (!plot.signals.empty() && plot.out_path.empty()) throw CLI::ValidationError("--plot needs -o FILE.png");
+      return run_stats(stats_in, from, window_s, bitrate, data_bitrate, plot);
+    }
   } catch (const CLI::ValidationError& e) {
     std::fprintf(stderr, "vcanoid trace: %s\n", e.what());
     return 2;
