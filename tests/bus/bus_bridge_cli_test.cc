@@ -10,9 +10,7 @@
 
 #include <chrono>
 #include <cstdlib>
-#include <fstream>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -21,24 +19,15 @@
 
 #include "bus/embedded_bus.h"
 #include "bus/embedded_channel.h"
+#include "text_file.h"
 
 namespace vcanoid::bus {
 namespace {
 
 const std::string kVcanoid = std::string(VCANOID_BIN_DIR) + "/vcanoid";
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-size_t count(const std::string& text, const std::string& what) {
-  size_t n = 0;
-  for (size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
-  return n;
-}
+using testing::count;
+using testing::slurp;
 
 // Starts argv with stdout and stderr to `out`; returns the pid.
 pid_t spawn(const std::vector<std::string>& argv, const std::string& out) {

@@ -14,8 +14,6 @@
 
 #include <chrono>
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 #include <vector>
 #include <memory>
 #include <string>
@@ -25,6 +23,7 @@
 
 #include "bus/embedded_bus.h"
 #include "bus/embedded_channel.h"
+#include "text_file.h"
 
 namespace vcanoid::bus {
 namespace {
@@ -159,18 +158,8 @@ TEST(Bridge, FramesCrossBothWaysExactlyOnce) {
   EXPECT_NE(text.find("-> embedded:classic@" + rig.path + " 301"), std::string::npos) << text;
 }
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-size_t count(const std::string& text, const std::string& what) {
-  size_t n = 0;
-  for (size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
-  return n;
-}
+using testing::count;
+using testing::slurp;
 
 TEST(BridgeVcan, CanUtilsOnVcanExchangeFramesWithTheEmbeddedBus) {
   const char* iface_env = std::getenv("VCANOID_BRIDGE_IFACE");
