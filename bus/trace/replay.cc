@@ -1,5 +1,7 @@
 #include "bus/trace/replay.h"
 
+#include <pthread.h>
+#include <sched.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -151,6 +153,12 @@ class Progress {
 
 }  // namespace
 
+bool make_thread_realtime(int priority) {
+  sched_param sp{};
+  sp.sched_priority = priority;
+  return ::pthread_setschedparam(::pthread_self(), SCHED_FIFO, &sp) == 0;
+}
+
 std::string parse_id_match(const std::string& text, IdMatch& out) {
   auto hex = [](const std::string& s, uint32_t& v) {
     if (s.empty() || s.size() > 8) return false;
@@ -295,6 +303,12 @@ ReplayStats replay(const ReplayOptions& o, const volatile bool* stop_flag) {
       clk->done();
     }
   } else {
+    int old_policy = SCHED_OTHER;
+    sched_param old_param{};
+    if (o.realtime) {
+      ::pthread_getschedparam(::pthread_self(), &old_policy, &old_param);
+      st.realtime = make_thread_realtime();
+    }
     const int64_t t0 = mono_ns() + 10'000'000;
     while (have && !stopped()) {
       const int64_t due = t0 + scaled(it.offset_ns);
@@ -306,6 +320,7 @@ ReplayStats replay(const ReplayOptions& o, const volatile bool* stop_flag) {
       progress.update(st.sent, static_cast<double>(sent_at - t0) / 1e9);
       have = sel.next(it);
     }
+    if (st.realtime) ::pthread_setschedparam(::pthread_self(), old_policy, &old_param);
   }
   progress.update(st.sent, 0, true);
   return st;

@@ -68,6 +68,9 @@ struct ReplayOptions {
   // seconds; < 0 = until the clock ends), so the others can answer.
   double linger_s = 0;
   bool progress = false;               // frames, rate and position on stderr
+  // Paced mode: run the pacing thread SCHED_FIFO when the system allows it,
+  // so a loaded machine does not preempt it between sleep and send.
+  bool realtime = false;
   // Paced mode: called after each frame is sent with its due time and the
   // time it went out (CLOCK_MONOTONIC ns); for timing measurements.
   std::function<void(const Frame&, int64_t due_ns, int64_t sent_ns)> on_sent;
@@ -80,7 +83,12 @@ struct ReplayStats {
   uint64_t send_retries = 0;   // kNoBufferSpace, retried
   uint64_t send_failed = 0;    // frames a channel refused (invalid, not supported)
   int64_t late_max_ns = 0;     // paced: worst lateness of a send after its due time
+  bool realtime = false;       // paced: the pacing thread ran SCHED_FIFO
 };
+
+// Makes the calling thread SCHED_FIFO at `priority`; false (and nothing
+// changed) when the system does not allow it.
+bool make_thread_realtime(int priority = 10);
 
 // The assignments as recorded interface -> channel spec (empty: play every
 // interface onto `<backend>:IFACE`). Throws std::runtime_error naming the

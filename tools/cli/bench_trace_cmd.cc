@@ -20,6 +20,7 @@
 
 #include "bus/channel.h"
 #include "bus/embedded_bus.h"
+#include "bus/trace/replay.h"
 #include "bus/trace/trace.h"
 #include "tools/cli/registry.h"
 
@@ -67,58 +68,79 @@ double percentile(std::vector<double> v, double p) {
   return v[i];
 }
 
-// Replays the first `frames` records paced in wall time onto an in-process
-// embedded bus and returns, per frame, |arrival offset - original offset| in
-// microseconds, offsets counted from the first frame (so the constant wire
-// time cancels).
-std::vector<double> replay_errors_us(const std::string& log, size_t frames) {
-  auto reader = tr::open_reader(log);
-  std::vector<tr::Record> recs;
-  tr::Record r;
-  while (recs.size() < frames && reader->next(r)) recs.push_back(r);
+// Replays the first `frames` records with `vcanoid trace replay`'s paced
+// loop (bus/trace/replay.h) onto an in-process embedded bus. Two errors per
+// frame, offsets counted from the first frame (so constant latency cancels):
+//   bus:  |bus daemon's receive timestamp offset - original offset|, what a
+//         node on the bus sees;
+//   send: |send time offset - original offset| in the replayer itself (its
+//         pacing alone, without the daemon's scheduling).
+struct ReplayErrors {
+  std::vector<double> bus_us, send_us;
+  bool realtime = false;  // replayer, daemon and probe threads all ran SCHED_FIFO
+};
+
+ReplayErrors replay_errors_us(const std::string& log, size_t frames) {
+  const std::string head = log + ".head.log";
+  {
+    auto reader = tr::open_reader(log);
+    auto w = tr::open_writer(head);
+    tr::Record r;
+    for (size_t i = 0; i < frames && reader->next(r); ++i) w->write(r);
+    w->close();
+  }
+  std::vector<int64_t> want;
+  for (const auto& r : tr::read_all(head).records) want.push_back(r.timestamp_ns);
   bus::BusDaemonConfig c;
   c.socket_path = "/tmp/vcanoid-bench-trace-" + std::to_string(::getpid()) + ".sock";
   c.log = false;
   bus::BusDaemon daemon(c);
-  std::thread dt([&] { daemon.run(); });
-  const std::string spec = "embedded:bench@" + c.socket_path;
-  bus::ChannelOptions so, ro;
-  so.node_name = "replay";
-  ro.node_name = "probe";
-  auto tx = bus::open_channel(spec, so);
-  auto rx = bus::open_channel(spec, ro);
-  std::vector<Clock::time_point> arrival(recs.size());
-  std::atomic<size_t> got{0};
-  std::thread rt([&] {
-    bus::Frame f;
-    while (got.load() < recs.size()) {
-      if (rx->receive(f, 2'000'000'000) != bus::ChannelError::kOk) break;
-      arrival[got.load()] = Clock::now();
-      got.fetch_add(1);
-    }
+  // Every thread on the replay path runs SCHED_FIFO when the system allows
+  // it: on a loaded machine the scheduler, not the pacing, sets the error.
+  std::atomic<bool> rt_daemon{false}, rt_probe{false};
+  std::thread dt([&] {
+    rt_daemon = tr::make_thread_realtime();
+    daemon.run();
   });
-  const auto start = Clock::now() + std::chrono::milliseconds(50);
-  for (const auto& rec : recs) {
-    const auto due = start + std::chrono::nanoseconds(rec.timestamp_ns - recs.front().timestamp_ns);
-    // Sleep to 200 us before the due time, then spin: the sleep alone is too coarse.
-    const auto wake = due - std::chrono::microseconds(200);
-    if (Clock::now() < wake) std::this_thread::sleep_until(wake);
-    while (Clock::now() < due) {
-    }
-    while (tx->send(rec.frame) == bus::ChannelError::kNoBufferSpace) std::this_thread::yield();
-  }
+  for (int i = 0; i < 500 && ::access(c.socket_path.c_str(), F_OK) != 0; ++i) ::usleep(10'000);
+  bus::ChannelOptions ro;
+  ro.node_name = "probe";
+  auto rx = bus::open_channel("embedded:can0@" + c.socket_path, ro);
+  std::vector<int64_t> bus_ts;
+  bus_ts.reserve(want.size());
+  std::thread rt([&] {
+    rt_probe = tr::make_thread_realtime();
+    bus::Frame f;
+    while (bus_ts.size() < want.size() && rx->receive(f, 2'000'000'000) == bus::ChannelError::kOk) bus_ts.push_back(f.timestamp_ns);
+  });
+  tr::ReplayOptions o;
+  o.path = head;
+  o.bus_socket = c.socket_path;
+  o.progress = false;
+  o.realtime = true;
+  std::vector<int64_t> sent, due;
+  sent.reserve(want.size());
+  due.reserve(want.size());
+  o.on_sent = [&](const bus::Frame&, int64_t due_ns, int64_t sent_ns) {
+    due.push_back(due_ns);
+    sent.push_back(sent_ns);
+  };
+  const tr::ReplayStats st = tr::replay(o);
   rt.join();
   daemon.request_stop();
   dt.join();
-  std::vector<double> err;
-  const size_t n = got.load();
-  for (size_t i = 1; i < n; ++i) {
-    const double want = static_cast<double>(recs[i].timestamp_ns - recs[0].timestamp_ns) / 1e3;
-    const double have = std::chrono::duration<double, std::micro>(arrival[i] - arrival[0]).count();
-    err.push_back(std::abs(have - want));
+  std::remove(head.c_str());
+  if (bus_ts.size() != want.size()) {
+    throw std::runtime_error("replay: probe received " + std::to_string(bus_ts.size()) + " of " + std::to_string(want.size()) + " frames");
   }
-  if (n != recs.size()) throw std::runtime_error("replay: probe received " + std::to_string(n) + " of " + std::to_string(recs.size()) + " frames");
-  return err;
+  ReplayErrors e;
+  e.realtime = st.realtime && rt_daemon && rt_probe;
+  for (size_t i = 1; i < want.size(); ++i) {
+    const double w = static_cast<double>(want[i] - want[0]) / 1e3;
+    e.bus_us.push_back(std::abs(static_cast<double>(bus_ts[i] - bus_ts[0]) / 1e3 - w));
+    e.send_us.push_back(std::abs(static_cast<double>(sent[i] - due[0]) / 1e3 - w));
+  }
+  return e;
 }
 
 int run_bench_trace(int argc, char** argv) {
@@ -150,7 +172,8 @@ int run_bench_trace(int argc, char** argv) {
   }
   const double t_ours = time_s([&] { tr::convert(log, dir + "/vcanoid.asc"); });
   const auto err = replay_errors_us(log, replay_frames);
-  const double p50 = percentile(err, 0.5), p99 = percentile(err, 0.99);
+  const double p50 = percentile(err.bus_us, 0.5), p99 = percentile(err.bus_us, 0.99);
+  const double send_p50 = percentile(err.send_us, 0.5), send_p99 = percentile(err.send_us, 0.99);
   const double ratio = t_log2asc > 0 ? t_log2asc / t_ours : 0.0;
   std::system(("rm -rf " + dir).c_str());
   if (json) {
@@ -160,13 +183,17 @@ int run_bench_trace(int argc, char** argv) {
                         {"log2asc_lines_per_s", t_log2asc > 0 ? static_cast<double>(lines) / t_log2asc : 0.0},
                         {"replay_frames", replay_frames},
                         {"replay_error_p50_us", p50},
-                        {"replay_error_p99_us", p99}};
+                        {"replay_error_p99_us", p99},
+                        {"replay_send_error_p50_us", send_p50},
+                        {"replay_send_error_p99_us", send_p99},
+                        {"replay_realtime", err.realtime}};
     std::printf("%s\n", j.dump().c_str());
   } else {
     std::printf("convert %zu lines candump -> ASC: vcanoid %.2f s, log2asc %.2f s: %.2fx log2asc (goal >= 1)\n", lines,
                 t_ours, t_log2asc, ratio);
-    std::printf("paced replay of %zu frames on the embedded bus: timing error p50 %.1f us, p99 %.1f us (goal p99 <= 100)\n",
-                replay_frames, p50, p99);
+    std::printf("paced replay of %zu frames on the embedded bus: timing error at the bus p50 %.1f us, p99 %.1f us (goal p99 <= 100);\n"
+                "  at the replayer's send p50 %.1f us, p99 %.1f us (threads SCHED_FIFO: %s)\n",
+                replay_frames, p50, p99, send_p50, send_p99, err.realtime ? "yes" : "no");
   }
   return 0;
 }

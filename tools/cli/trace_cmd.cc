@@ -296,6 +296,7 @@ int cmd_trace(int argc, char** argv) {
   std::string rep_dbc, rep_sender;
   rep->add_option("--dbc", rep_dbc, "DBC for --sender")->check(CLI::ExistingFile);
   rep->add_option("--sender", rep_sender, "play only the messages the DBC says NODE transmits (e.g. HOST)");
+  rep->add_flag("--realtime", ro.realtime, "paced: run the pacing thread SCHED_FIFO when allowed (tighter timing on a loaded machine)");
   rep->add_option("--clock", ro.clock_path, "lockstep: join this clock socket and play in virtual time");
   rep->add_option("--name", ro.name, "lockstep participant and bus node name")->capture_default_str();
   rep->add_flag("--original-time", ro.original_time,
