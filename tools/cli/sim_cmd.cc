@@ -2,6 +2,7 @@
 //   vcanoid sim check URDF           what the simulator makes of a URDF
 //   vcanoid sim push BODY FX FY FZ DURATION   push a running robot
 //   vcanoid sim snapshot OUT.png [--offline ...]   a third-person PNG
+//   vcanoid sim plot STATE.csv -o OUT.png --joint J...  joint tracking PNG
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -12,6 +13,8 @@
 
 #include "sim/control_socket.h"
 #include "sim/plant.h"
+#include "sim/plot.h"
+#include "sim/video.h"
 #include "sim/robot/robot_description.h"
 #include "sim/sim_runner.h"
 #include "sim/urdf_model.h"
@@ -95,6 +98,16 @@ int cmd_sim(int argc, char** argv) {
   snap->add_option("--time", snap_time_s, "with --offline: virtual seconds to simulate first (default 0.5)")
       ->check(CLI::NonNegativeNumber);
   snap->add_flag("--fixed-base", fixed_base, "with --offline: the robot on a stand");
+  std::string state_log, plot_png, pose = "stand", plot_robot = robot::default_robot_path();
+  std::vector<std::string> plot_joints;
+  auto* plot = app.add_subcommand("plot",
+                                  "joint tracking PNG from a vcanoid-sim --state-log: actual angle against the "
+                                  "commanded one (the robot.json pose the joints were told to hold)");
+  plot->add_option("STATE_CSV", state_log, "state log (vcanoid-sim --state-log)")->required();
+  plot->add_option("-o,--output", plot_png, "PNG to write")->required();
+  plot->add_option("--joint", plot_joints, "joint to plot (repeatable)")->required();
+  plot->add_option("--pose", pose, "commanded pose from robot.json (default stand)");
+  plot->add_option("--robot", plot_robot, "robot.json with the pose (default: the default robot)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -102,6 +115,17 @@ int cmd_sim(int argc, char** argv) {
   }
   try {
     if (*check) return sim_check(urdf, json_out);
+    if (*plot) {
+      const auto r = robot::load_robot(plot_robot);
+      std::vector<double> commanded;
+      for (const auto& j : plot_joints) {
+        if (!r.find_joint(j)) throw std::runtime_error(plot_robot + ": no joint \"" + j + "\"");
+        commanded.push_back(r.pose_angle_rad(pose, j));
+      }
+      sim::write_view_png(sim::tracking_plot(sim::tracking_from_state_log(state_log, plot_joints, commanded)), plot_png);
+      std::cout << "wrote " << plot_png << "\n";
+      return 0;
+    }
     if (*snap && offline) {
       sim::SimConfig cfg;
       cfg.robot_path = snap_robot;
@@ -143,7 +167,7 @@ int cmd_sim(int argc, char** argv) {
     return reply.find("unknown body") != std::string::npos ? 2 : 1;
   } catch (const std::exception& e) {
     std::cerr << "vcanoid sim: " << e.what() << "\n";
-    return (*check || (*snap && offline)) ? 2 : 1;
+    return (*check || *plot || (*snap && offline)) ? 2 : 1;
   }
 }
 
