@@ -12,10 +12,14 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <filesystem>
 #include <map>
+#include <optional>
+#include <sstream>
 #include <thread>
 #include <utility>
 
+#include "bus/channel.h"
 #include "dbc/vcanoid_protocol.h"
 #include "sim/robot/robot_description.h"
 #include "tests/hil/hil_support.h"
@@ -322,6 +326,114 @@ TEST(FirmwareHil, UpdateInterruptedHalfwayLeavesTheOldVersionRunning) {
     if (p::decode(e.frame.data, e.frame.len, hb) == p::CodecStatus::kOk && hb.state == 0) ++boots;
   }
   EXPECT_EQ(boots, 1);
+}
+
+// Parameter request to arm_l node 4 over a plain channel (the robot is
+// paced, so wall time is virtual time); the answer, or nullopt after 3 s.
+std::optional<p::ParamRsp> param_request(bus::Channel& can, p::ParamReqCommand command, uint16_t index, float value,
+                                         uint8_t seq) {
+  p::ParamReq r;
+  r.command = static_cast<uint8_t>(command);
+  r.index = index;
+  r.value = value;
+  r.seq = seq;
+  bus::Frame f;
+  f.can_id = p::ParamReq::id(4);
+  f.len = p::ParamReq::kLength;
+  f.flags = p::ParamReq::kFd ? (bus::kFdf | bus::kBrs) : 0;
+  p::encode(r, f.data, sizeof(f.data));
+  if (can.send(f) != bus::ChannelError::kOk) return std::nullopt;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+  while (std::chrono::steady_clock::now() < until) {
+    bus::Frame in;
+    if (can.receive(in, 50'000'000) != bus::ChannelError::kOk || in.id() != p::ParamRsp::id(4)) continue;
+    p::ParamRsp rsp;
+    if (p::decode(in.data, in.len, rsp) == p::CodecStatus::kOk && rsp.seq == seq) return rsp;
+  }
+  return std::nullopt;
+}
+
+// A parameter written and saved over CAN survives a SIGKILL of the joint's
+// process: the test restarts vcanoid-joint with its exact command line and
+// reads the value back over CAN from the new process.
+TEST(FirmwareHil, RestartedJointProcessComesBackWithItsParameters) {
+  RobotRun robot("fw-restart", "wait operational 2\nwait 20\n", {"--fixed-base", "--duration", "6"});
+  const std::string run_dir = robot.wait_for_clock();
+  ASSERT_FALSE(run_dir.empty());
+  // The joint's process: the vcanoid-joint whose command line names it and
+  // this run's clock.
+  pid_t pid = -1;
+  std::vector<std::string> argv;
+  for (int i = 0; i < 500 && pid < 0; ++i) {
+    for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+      const std::string n = e.path().filename().string();
+      if (n.empty() || n.find_first_not_of("0123456789") != std::string::npos) continue;
+      std::string cmdline;
+      try {
+        cmdline = read_file(e.path().string() + "/cmdline");
+      } catch (const std::exception&) {
+        continue;
+      }
+      std::vector<std::string> args;
+      for (size_t a = 0, b; a < cmdline.size(); a = b + 1) {
+        b = cmdline.find('\0', a);
+        if (b == std::string::npos) b = cmdline.size();
+        args.push_back(cmdline.substr(a, b - a));
+      }
+      bool named = false, ours = false;
+      for (size_t k = 0; k + 1 < args.size(); ++k) {
+        named |= args[k] == "--name" && args[k + 1] == kFlashed;
+        ours |= args[k] == "--clock" && args[k + 1] == run_dir + "/clock.sock";
+      }
+      if (named && ours && args[0].find("vcanoid-joint") != std::string::npos) {
+        pid = static_cast<pid_t>(std::stol(n));
+        argv = args;
+      }
+    }
+    if (pid < 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_GT(pid, 0) << "no vcanoid-joint for " << kFlashed;
+  ASSERT_GE(argv.size(), 3u);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // the robot is up (paced)
+
+  ::setenv("VCANOID_RUN_DIR", run_dir.c_str(), 1);
+  bus::ChannelOptions opts;
+  opts.node_name = "param-test";
+  opts.filters = {{p::ParamRsp::id(4), bus::kSffMask | bus::kEffFlag | bus::kRtrFlag, false}};
+  auto can = bus::open_channel(on_vcan() ? "socketcan:vcan2" : "embedded:arm_l", opts);
+  const auto w = param_request(*can, p::ParamReqCommand::kWrite, 9, 3.5f, 1);  // fault-reaction damping
+  ASSERT_TRUE(w.has_value());
+  EXPECT_EQ(w->abort, 0u);
+  const auto bad = param_request(*can, p::ParamReqCommand::kWrite, 9, -1.0f, 2);  // out of range: refused
+  ASSERT_TRUE(bad.has_value());
+  EXPECT_EQ(bad->abort, static_cast<uint8_t>(p::ParamRspAbort::kOutOfRange));
+  const auto saved = param_request(*can, p::ParamReqCommand::kSave, 0, 0, 3);
+  ASSERT_TRUE(saved.has_value());
+  EXPECT_EQ(saved->abort, 0u);
+
+  ASSERT_EQ(::kill(pid, SIGKILL), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const int log = ::open((robot.dir + "/restarted-joint.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  ASSERT_GE(log, 0);
+  const pid_t again = ::fork();
+  ASSERT_GE(again, 0);
+  if (again == 0) {
+    ::dup2(log, 1);
+    ::dup2(log, 2);
+    std::vector<char*> a;
+    for (auto& s : argv) a.push_back(s.data());
+    a.push_back(nullptr);
+    ::execv(a[0], a.data());
+    ::_exit(127);
+  }
+  ::close(log);
+  std::optional<p::ParamRsp> back;
+  for (int i = 0; i < 10 && !back; ++i) back = param_request(*can, p::ParamReqCommand::kRead, 9, 0, 10 + i);
+  ASSERT_TRUE(back.has_value()) << read_file(robot.dir + "/restarted-joint.log");
+  EXPECT_EQ(back->abort, 0u);
+  EXPECT_NEAR(back->value, 3.5, 1e-6) << "the restarted joint lost its saved parameter";
+  ASSERT_EQ(robot.finish(), 0) << robot.output();
+  EXPECT_EQ(wait_exit(again), 0) << read_file(robot.dir + "/restarted-joint.log");
 }
 
 }  // namespace
