@@ -88,19 +88,9 @@ class Rig {
  private:
   template <class Msg>
   void push(const Msg& m, uint32_t id) {
-    CanMessage f;
-    f.id = id;
-    f.fd = Msg::kFd;
-    f.len = Msg::kLength;
-    protocol::encode(m, f.data, sizeof(f.data));
-    hal_.rx.push(f);
+    push_message(hal_, m, id);
   }
-  void nmt_start() {
-    protocol::Nmt n;
-    n.command = static_cast<uint8_t>(protocol::NmtCommand::kStart);
-    n.node = kNode;
-    push(n, protocol::Nmt::kId);
-  }
+  void nmt_start() { push_nmt(hal_, protocol::NmtCommand::kStart, kNode); }
 
   FakeHal hal_;
   DriveModel drive_;

@@ -46,20 +46,6 @@ namespace {
 
 constexpr uint8_t kNode = 9;
 
-template <class Msg>
-void push(FakeHal& hal, Msg m, uint32_t id, uint8_t counter) {
-  CanMessage f;
-  f.id = id;
-  f.fd = Msg::kFd;
-  f.len = Msg::kLength;
-  if constexpr (Msg::kE2E) {
-    protocol::encode_e2e(m, id, counter & 0xF, f.data, sizeof(f.data));
-  } else {
-    protocol::encode(m, f.data, sizeof(f.data));
-  }
-  hal.rx.push(f);
-}
-
 TEST(FirmwareDiscipline, NoHeapAllocationAcross10000Ticks) {
   static FakeHal hal;  // fixed-size queues and flash: allocates nothing itself
   Config c;
@@ -73,11 +59,11 @@ TEST(FirmwareDiscipline, NoHeapAllocationAcross10000Ticks) {
   uint8_t counter = 0;
   const uint16_t bring_up[] = {kCwShutdown, kCwSwitchOn, kCwEnableOperation};
   for (int k = 0; k < 10'000; ++k) {
-    if (k == 1) push(hal, start, protocol::Nmt::kId, 0);
+    if (k == 1) push_message(hal, start, protocol::Nmt::kId, 0);
     if (k >= 2 && k < 5) {
       protocol::DriveCtrl d;
       d.controlword = bring_up[k - 2];
-      push(hal, d, protocol::DriveCtrl::id(kNode), 0);
+      push_message(hal, d, protocol::DriveCtrl::id(kNode), 0);
     }
     if (k >= 5 && k % 2 == 0) {
       protocol::JointCmd cmd;
@@ -86,14 +72,14 @@ TEST(FirmwareDiscipline, NoHeapAllocationAcross10000Ticks) {
       cmd.kp_Nm_rad = 40;
       cmd.kd_Nm_s_rad = 1;
       cmd.torque_ff_Nm = 0.5;
-      push(hal, cmd, protocol::JointCmd::id(kNode), counter++);
+      push_message(hal, cmd, protocol::JointCmd::id(kNode), counter++);
     }
     if (k % 500 == 0) {
       protocol::ParamReq r;
       r.command = static_cast<uint8_t>(k % 1000 == 0 ? protocol::ParamReqCommand::kRead
                                                      : protocol::ParamReqCommand::kSave);
       r.index = static_cast<uint16_t>(ParamId::kTorqueLimitNm);
-      push(hal, r, protocol::ParamReq::id(kNode), 0);
+      push_message(hal, r, protocol::ParamReq::id(kNode), 0);
     }
     hal.position_rad = 0.3 * std::sin((k - 3) * 1e-3);
     fw.step();

@@ -38,16 +38,7 @@ class JointFirmwareTest : public ::testing::Test {
       hal.now += 1'000'000;
     }
   }
-  void send_nmt(protocol::NmtCommand cmd, uint8_t node = kNode) {
-    protocol::Nmt m;
-    m.command = static_cast<uint8_t>(cmd);
-    m.node = node;
-    CanMessage f;
-    f.id = protocol::Nmt::kId;
-    f.len = protocol::Nmt::kLength;
-    ASSERT_EQ(protocol::encode(m, f.data, sizeof(f.data)), CodecStatus::kOk);
-    hal.rx.push(f);
-  }
+  void send_nmt(protocol::NmtCommand cmd, uint8_t node = kNode) { push_nmt(hal, cmd, node); }
   CanMessage command_frame(double pos, double kp = 40.0, double kd = 1.0, uint8_t mode = 1) {
     protocol::JointCmd m;
     m.mode = mode;
@@ -64,16 +55,7 @@ class JointFirmwareTest : public ::testing::Test {
   void send_command(double pos, double kp = 40.0, double kd = 1.0, uint8_t mode = 1) {
     hal.rx.push(command_frame(pos, kp, kd, mode));
   }
-  void send_controlword(uint16_t cw) {
-    protocol::DriveCtrl d;
-    d.controlword = cw;
-    CanMessage f;
-    f.id = protocol::DriveCtrl::id(kNode);
-    f.fd = true;
-    f.len = protocol::DriveCtrl::kLength;
-    ASSERT_EQ(protocol::encode(d, f.data, sizeof(f.data)), CodecStatus::kOk);
-    hal.rx.push(f);
-  }
+  void send_controlword(uint16_t cw) { push_controlword(hal, cw, kNode); }
   void make_nmt_operational() {
     tick();  // boot -> pre-operational
     send_nmt(protocol::NmtCommand::kStart);
