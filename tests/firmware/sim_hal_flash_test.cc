@@ -4,11 +4,14 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <string>
+#include <vector>
 
+#include "firmware/core/fw_image.h"
 #include "firmware/core/joint_firmware.h"
 #include "firmware/platform/sim_hal.h"
 
@@ -24,6 +27,8 @@ class SimHalFlashTest : public ::testing::Test {
     path_ = dir_ + "/knee.flash";
   }
   void TearDown() override {
+    for (uint8_t slot : {0, 1}) std::remove(slot_path(path_, slot).c_str());
+    std::remove(boot_record_path(path_).c_str());
     std::remove(path_.c_str());
     std::remove((path_ + ".tmp").c_str());
     ::rmdir(dir_.c_str());
@@ -110,6 +115,72 @@ TEST(DriveModel, CurrentToTorqueWithLimitsAndHeating) {
   for (int i = 0; i < 1000; ++i) m.advance(0.01, 25.0);  // 10 s
   const double expect = 25.0 + 20.0 * (1.0 - std::exp(-10.0 / 60.0));
   EXPECT_NEAR(m.temperature_C(), expect, 0.1);
+}
+
+// The boot loader's choice among the A/B slots (select_boot_image).
+std::vector<uint8_t> image(uint8_t minor, uint8_t node = 0) {
+  ImageHeader h;
+  h.minor = minor;
+  h.target_node = node;
+  h.build_id = 100 + minor;
+  const uint8_t payload[64] = {1, 2, 3};
+  uint8_t head[kImageHeaderSize];
+  write_image_header(h, payload, sizeof(payload), head);
+  std::vector<uint8_t> out(kImageHeaderSize + sizeof(payload));
+  std::copy(head, head + kImageHeaderSize, out.begin());
+  std::copy(payload, payload + sizeof(payload), out.begin() + kImageHeaderSize);
+  return out;
+}
+
+TEST_F(SimHalFlashTest, BootLoaderRunsTheActivatedSlotAndFallsBackWhenItIsBad) {
+  SimHal hal(nullptr, 1 << 18, {}, path_);
+  const BootImage builtin;
+  BootImage b = select_boot_image(path_, builtin, 4);  // nothing written: the built-in image
+  EXPECT_FALSE(b.from_file);
+  EXPECT_EQ(b.slot, 0);
+  EXPECT_EQ(b.minor, 0);
+
+  const auto v2 = image(2);
+  ASSERT_TRUE(hal.slot_write(1, v2.data(), v2.size()));
+  b = select_boot_image(path_, builtin, 4);  // written but not activated: still the built-in image
+  EXPECT_FALSE(b.from_file);
+  ASSERT_TRUE(hal.slot_activate(1));
+  b = select_boot_image(path_, builtin, 4);
+  EXPECT_TRUE(b.from_file);
+  EXPECT_EQ(b.slot, 1);
+  EXPECT_EQ(b.minor, 2);
+  EXPECT_EQ(b.build_id, 102u);
+
+  // Slot B corrupted on disk: the boot loader falls back to slot A.
+  std::ofstream(slot_path(path_, 1), std::ios::binary | std::ios::trunc) << "not an image";
+  b = select_boot_image(path_, builtin, 4);
+  EXPECT_EQ(b.slot, 0);
+  EXPECT_FALSE(b.from_file);
+  EXPECT_NE(b.note.find("slot B"), std::string::npos) << b.note;
+
+  // A slot A image for another node is not run either: the built-in image.
+  const auto other = image(3, 9);
+  ASSERT_TRUE(hal.slot_write(0, other.data(), other.size()));
+  ASSERT_TRUE(hal.slot_activate(0));
+  b = select_boot_image(path_, builtin, 4);
+  EXPECT_FALSE(b.from_file);
+  EXPECT_EQ(b.minor, 0);
+
+  // A corrupt boot record: slot A.
+  const auto v4 = image(4);
+  ASSERT_TRUE(hal.slot_write(0, v4.data(), v4.size()));
+  std::ofstream(boot_record_path(path_), std::ios::binary | std::ios::trunc) << "garbage!garbage!";
+  b = select_boot_image(path_, builtin, 4);
+  EXPECT_EQ(b.slot, 0);
+  EXPECT_EQ(b.minor, 4);
+  EXPECT_NE(b.note.find("boot record corrupt"), std::string::npos) << b.note;
+}
+
+TEST_F(SimHalFlashTest, WithoutAFlashDirSlotsCannotBeWritten) {
+  SimHal hal(nullptr, 1 << 18, {}, "");
+  const uint8_t b[4] = {};
+  EXPECT_FALSE(hal.slot_write(1, b, sizeof(b)));
+  EXPECT_FALSE(hal.slot_activate(1));
 }
 
 }  // namespace
