@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
 #include <sys/un.h>
 #include <time.h>
 #include <unistd.h>
@@ -17,6 +18,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <type_traits>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -31,6 +33,8 @@ constexpr size_t kNoBus = std::numeric_limits<size_t>::max();
 // Free-running: at most this many packets from one client per poll round, so
 // one flooding client cannot starve the others.
 constexpr int kMaxReadsPerRound = 256;
+// Frame packets taken from a client's socket per system call (recvmmsg).
+constexpr unsigned kReadAhead = 64;
 
 std::string errno_text(int err) { return std::strerror(err); }
 
@@ -106,6 +110,12 @@ struct Client {
   bool pending_bus_off = false;
   bool pending_restart = false;
   int64_t next_babble_ns = -1;
+  // Frame packets read ahead in one recvmmsg, handed out by read_frame().
+  std::vector<wire::FrameMsg> ahead;
+  std::vector<uint32_t> ahead_len;
+  size_t ahead_pos = 0;
+  size_t ahead_n = 0;
+  bool buffered() const { return ahead_pos < ahead_n; }
 };
 
 struct Pending {
@@ -336,6 +346,36 @@ struct BusDaemon::Impl {
     buses.push_back(std::move(b));
   }
 
+  // Like recv(2) of one packet, but takes up to kReadAhead packets from the
+  // socket per system call and hands them out one by one.
+  ssize_t recv_packet(Client& c, wire::FrameMsg& msg) {
+    if (!c.buffered()) {
+      if (c.ahead.empty()) {
+        c.ahead.resize(kReadAhead);
+        c.ahead_len.resize(kReadAhead);
+      }
+      struct mmsghdr m[kReadAhead];
+      struct iovec iov[kReadAhead];
+      std::memset(m, 0, sizeof(m));
+      for (unsigned i = 0; i < kReadAhead; ++i) {
+        iov[i].iov_base = &c.ahead[i];
+        iov[i].iov_len = sizeof(wire::FrameMsg);
+        m[i].msg_hdr.msg_iov = &iov[i];
+        m[i].msg_hdr.msg_iovlen = 1;
+      }
+      const int n = ::recvmmsg(c.fd, m, kReadAhead, MSG_DONTWAIT, nullptr);
+      if (n <= 0) return n;  // errno is recvmmsg's
+      for (int i = 0; i < n; ++i) {
+        // A packet larger than a frame message is garbage: say so by its length.
+        c.ahead_len[i] = (m[i].msg_hdr.msg_flags & MSG_TRUNC) != 0 ? sizeof(wire::FrameMsg) + 1 : m[i].msg_len;
+      }
+      c.ahead_pos = 0;
+      c.ahead_n = static_cast<size_t>(n);
+    }
+    msg = c.ahead[c.ahead_pos];
+    return static_cast<ssize_t>(c.ahead_len[c.ahead_pos++]);
+  }
+
   // Reads one frame packet. Returns 1 frame read, 0 nothing more now, -1 client dead.
   int read_frame(Client& c, Frame& f) {
     wire::FrameMsg msg;
@@ -345,7 +385,7 @@ struct BusDaemon::Impl {
     // us. Those frames are real: keep reading until the queue is empty.
     bool reset = false;
     for (;;) {
-      n = ::recv(c.fd, &msg, sizeof(msg), MSG_DONTWAIT);
+      n = recv_packet(c, msg);
       if (n < 0 && errno == EINTR) continue;
       if (n < 0 && errno == ECONNRESET && !reset) {
         reset = true;
@@ -1139,9 +1179,12 @@ void BusDaemon::run() {
       pfds.push_back({c->fd, static_cast<short>(POLLIN | (untold ? POLLOUT : 0)), 0});
       polled.push_back(c.get());
     }
+    // Frames already read ahead from a client need no wait.
+    bool buffered = false;
+    for (const Client* c : polled) buffered = buffered || c->buffered();
     int rc;
     do {
-      rc = ::poll(pfds.data(), pfds.size(), m.lockstep() ? -1 : 250);
+      rc = ::poll(pfds.data(), pfds.size(), buffered ? 0 : (m.lockstep() ? -1 : 250));
     } while (rc < 0 && errno == EINTR);
     if (rc < 0) throw std::runtime_error("vcanoid-bus: poll failed: " + errno_text(errno));
     if (pfds[0].revents != 0) {
@@ -1151,8 +1194,8 @@ void BusDaemon::run() {
     std::lock_guard<std::mutex> lock(m.mu);
     for (size_t i = 0; i < polled.size(); ++i) {
       const short ev = pfds[3 + i].revents;
-      if (ev == 0) continue;
       Client& c = *polled[i];
+      if (ev == 0 && !c.buffered()) continue;
       if (c.bus == kNoBus) {
         m.handle_hello(c);
       } else {
