@@ -189,7 +189,16 @@ FlashResult flash_joint(const FlashOptions& o) {
   int heartbeat_state = -1;
   bool have_info = false;
   int last_decile = -1;
-  auto give_back = [&] { nmt(p::NmtCommand::kStart); };
+  // NMT START, then a few more ticks so that the frame leaves before the
+  // channel closes.
+  auto give_back = [&] {
+    nmt(p::NmtCommand::kStart);
+    for (int i = 0; i < 10 && pacer.next(); ++i) {
+      bus::Frame drop;
+      while (can->receive(drop, 0) == bus::ChannelError::kOk) {
+      }
+    }
+  };
 
   while (pacer.next()) {
     const int64_t now = pacer.now_ns();

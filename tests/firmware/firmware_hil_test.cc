@@ -328,6 +328,41 @@ TEST(FirmwareHil, UpdateInterruptedHalfwayLeavesTheOldVersionRunning) {
   EXPECT_EQ(boots, 1);
 }
 
+// An image built for another node is refused with code 9 (the flasher
+// exits 1 and says why), nothing is written, and the joint goes back to
+// work on its old image.
+TEST(FirmwareHil, WrongTargetImageIsRefusedAndTheJointGoesBackToWork) {
+  const std::string work = scratch_dir("wrong-target");
+  const std::string image = pack(work, "1.2.0", "5");  // left_wrist is node 4
+  RobotRun robot("fw-wrong-target", "wait operational 2\nwait 20\n", {"--record", "rec.log", "--fixed-base", "--duration", "4"});
+  const std::string run_dir = robot.wait_for_clock();
+  ASSERT_FALSE(run_dir.empty());
+  const FlashRun f = run_flash({"--joint", kFlashed, image, "--run-dir", run_dir}, [](const std::string&) { return false; });
+  ASSERT_EQ(robot.finish(), 0) << robot.dir << "\n" << robot.output();
+  EXPECT_EQ(f.exit_code, 1) << f.output;
+  EXPECT_NE(f.output.find("refused the image: image built for another node (code 9)"), std::string::npos) << f.output;
+  EXPECT_FALSE(exists(run_dir + "/flash/" + std::string(kFlashed) + ".slotB"));
+  const auto log = read_candump(robot.dir + "/rec.log");
+  double t_refused = -1;
+  for (const auto& e : log) {
+    if (e.iface == "arm_l" && node_of(e, p::IsotpToHost::kId) == 4 && (e.frame.data[0] >> 4) == 0 && t_refused < 0) {
+      EXPECT_EQ(e.frame.data[1], 0x7F);
+      EXPECT_EQ(e.frame.data[2], 9);
+      t_refused = seconds(e);
+    }
+  }
+  ASSERT_GT(t_refused, 0);
+  for (const auto& s : fw_infos(log, "arm_l", 4)) EXPECT_EQ(s.info.version_minor, 0u);
+  bool back = false;
+  for (const auto& e : log) {
+    if (e.iface != "arm_l" || node_of(e, p::JointState::kId) != 4 || seconds(e) < t_refused) continue;
+    p::JointState st;
+    back |= p::decode(e.frame.data, e.frame.len, st) == p::CodecStatus::kOk &&
+            st.drive_state == static_cast<uint8_t>(p::JointStateDriveState::kOperationEnabled);
+  }
+  EXPECT_TRUE(back) << "the joint did not go back to operation enabled after the refusal";
+}
+
 // Parameter request to arm_l node 4 over a plain channel (the robot is
 // paced, so wall time is virtual time); the answer, or nullopt after 3 s.
 std::optional<p::ParamRsp> param_request(bus::Channel& can, p::ParamReqCommand command, uint16_t index, float value,
