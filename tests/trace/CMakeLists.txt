@@ -26,3 +26,9 @@ target_compile_definitions(trace_regression_hil_test PRIVATE VCANOID_BIN_DIR="${
   VCANOID_SOURCE_DIR="${VCANOID_SOURCE_DIR}")
 add_dependencies(trace_regression_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
 set_tests_properties(trace_regression_hil_test PROPERTIES TIMEOUT 900)
+# On real vcan (inside user-mode Linux here): canplayer -> trace record, trace replay -> candump.
+include(${VCANOID_SOURCE_DIR}/tests/vcan/vcan_test.cmake)
+vcanoid_add_vcan_test(trace_vcan
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/trace_vcan_test.sh $<TARGET_FILE:vcanoid> ${VCANOID_SOURCE_DIR}/dbc/vcanoid.dbc
+  IFACES vcan0
+  TIMEOUT 300)
