@@ -36,16 +36,6 @@ uint16_t next_controlword(int drive_state) {
   }
 }
 
-template <class Msg>
-bus::Frame make(const Msg& m, uint32_t id) {
-  bus::Frame f;
-  f.can_id = id;
-  f.len = Msg::kLength;
-  f.flags = Msg::kFd ? (bus::kFdf | bus::kBrs) : 0;
-  p::encode(m, f.data, sizeof(f.data));
-  return f;
-}
-
 }  // namespace
 
 CanMaster::CanMaster(const robot::RobotDescription& robot, SafetySupervisor& safety,
@@ -135,7 +125,7 @@ void CanMaster::reset_all(int64_t now_ns) {
   p::Nmt nmt;
   nmt.command = static_cast<uint8_t>(p::NmtCommand::kResetNode);
   nmt.node = 0;
-  for (size_t b = 0; b < channels_.size(); ++b) send(b, make(nmt, p::Nmt::kId));
+  for (size_t b = 0; b < channels_.size(); ++b) send(b, make_frame(nmt, p::Nmt::kId));
   for (auto& j : joints_) {
     j.setpoint_valid = false;
     j.last_nmt_ns = now_ns;
@@ -192,7 +182,7 @@ void CanMaster::tick(int64_t now_ns) {
       p::Nmt nmt;
       nmt.command = static_cast<uint8_t>(p::NmtCommand::kStart);
       nmt.node = j.node;
-      send(j.bus, make(nmt, p::Nmt::kId));
+      send(j.bus, make_frame(nmt, p::Nmt::kId));
       j.last_nmt_ns = now_ns;
     }
     if (j.state == kStateOperational && j.have_state && !drive_enabled(j.drive_state) &&
@@ -200,7 +190,7 @@ void CanMaster::tick(int64_t now_ns) {
       if (uint16_t cw = next_controlword(j.drive_state); cw != 0) {
         p::DriveCtrl d;
         d.controlword = cw;
-        send(j.bus, make(d, p::DriveCtrl::id(j.node)));
+        send(j.bus, make_frame(d, p::DriveCtrl::id(j.node)));
         j.last_controlword_ns = now_ns;
       }
     }

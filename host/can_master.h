@@ -15,10 +15,23 @@
 
 #include "bus/channel.h"
 #include "dbc/e2e.h"
+#include "dbc/vcanoid_protocol.h"
 #include "host/safety_supervisor.h"
 #include "sim/robot/robot_description.h"
 
 namespace vcanoid::host {
+
+// One protocol message as a bus frame, packed by the generated codec (no
+// E2E protection: JOINT_CMD and ESTOP are built where their counters live).
+template <class Msg>
+bus::Frame make_frame(const Msg& m, uint32_t id) {
+  bus::Frame f;
+  f.can_id = id;
+  f.len = Msg::kLength;
+  f.flags = Msg::kFd ? (bus::kFdf | bus::kBrs) : 0;
+  protocol::encode(m, f.data, sizeof(f.data));
+  return f;
+}
 
 // What the master knows of one joint.
 struct JointView {

@@ -12,6 +12,7 @@
 
 #include "bus/channel.h"
 #include "dbc/vcanoid_protocol.h"
+#include "host/can_master.h"
 #include "firmware/core/isotp.h"
 #include "sim/clock/clock.h"
 
@@ -117,16 +118,6 @@ class Pacer {
   bool in_tick_ = false;
   int64_t now_ns_ = 0;
 };
-
-template <class Msg>
-bus::Frame make_frame(const Msg& m, uint32_t id) {
-  bus::Frame f;
-  f.can_id = id;
-  f.len = Msg::kLength;
-  f.flags = Msg::kFd ? (bus::kFdf | bus::kBrs) : 0;
-  p::encode(m, f.data, sizeof(f.data));
-  return f;
-}
 
 bus::Frame pdu_frame(uint32_t id, const uint8_t (&pdu)[fw::isotp::kFrameLen]) {
   bus::Frame f;
