@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "bus/channel.h"
+#include "bus/trace/formats.h"
 #include "sim/clock/clock.h"
 
 namespace vcanoid::bus::trace {
@@ -164,10 +165,7 @@ std::string parse_id_match(const std::string& text, IdMatch& out) {
     if (s.empty() || s.size() > 8) return false;
     v = 0;
     for (char c : s) {
-      int d = -1;
-      if (c >= '0' && c <= '9') d = c - '0';
-      if (c >= 'a' && c <= 'f') d = c - 'a' + 10;
-      if (c >= 'A' && c <= 'F') d = c - 'A' + 10;
+      const int d = detail::hex_digit(c);
       if (d < 0) return false;
       v = v << 4 | static_cast<uint32_t>(d);
     }

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bus/candump_log.h"
+#include "bus/trace/formats.h"
 
 namespace vcanoid::bus::trace {
 namespace {
@@ -132,11 +133,7 @@ std::string decode_json(const SignalDecoder& d, const Record& r) {
   const auto m = d.find(r.frame);
   if (!m) {
     std::string hex;
-    static constexpr char kHex[] = "0123456789ABCDEF";
-    for (uint8_t i = 0; i < r.frame.len && i < kFdMaxLen; ++i) {
-      hex.push_back(kHex[r.frame.data[i] >> 4]);
-      hex.push_back(kHex[r.frame.data[i] & 0xF]);
-    }
+    for (uint8_t i = 0; i < r.frame.len && i < kFdMaxLen; ++i) detail::append_hex_byte(hex, r.frame.data[i]);
     j["message"] = nullptr;
     j["data"] = hex;
     return j.dump();
