@@ -56,5 +56,19 @@ TEST(ConsoleScript, ListenHearsAWavAndRunsThePlan) {
   EXPECT_NEAR(s.rows.back()[s.column("q_left_knee")], 0.5, 0.05) << "the heard 'stand up' did not stand";
 }
 
+TEST(ConsoleScript, ClarificationTakesTheNextLineAndConfirmNeverRunsAtOnce) {
+  UpRun r = run_up("clarify",
+                   "wait operational 1\npick up the cup\nthe red one\nconfirm never\nstand up\nquit\n",
+                   {"--state-log", "state.csv", "--fixed-base", "--initial-pose", "zero"});
+  EXPECT_EQ(r.exit_code, 2) << "the pick has no skill: refused; " << where(r);
+  EXPECT_TRUE(has(r, "which cup?")) << where(r);
+  EXPECT_TRUE(has(r, "1. pick colour=red object=cup")) << "the answer completed the question; " << where(r);
+  EXPECT_TRUE(has(r, "pick: not available on this robot yet")) << where(r);
+  EXPECT_TRUE(has(r, "step 1/1 stand (pose stand): done")) << where(r);
+  EXPECT_EQ(r.output.find("shall I go ahead"), std::string::npos) << "confirm never asked anyway; " << where(r);
+  Csv s = read_csv(r.dir + "/state.csv");
+  EXPECT_NEAR(s.rows.back()[s.column("q_left_knee")], 0.5, 0.05);
+}
+
 }  // namespace
 }  // namespace vcanoid::hil

@@ -238,5 +238,29 @@ TEST(Dialogue, ConfirmationRechecksTheWorld) {
   EXPECT_NE(r.text.find("e-stop is latched"), std::string::npos) << r.text;
 }
 
+TEST(Dialogue, CancelDropsThePendingPlanAndThePolicyCanChange) {
+  WorldState w = default_world();
+  DeterministicInterpreter det;
+  Dialogue d(det, w);
+  ASSERT_EQ(d.hear("stand up").kind, Reply::Kind::kConfirm);
+  d.cancel();  // the host found no skill for it
+  EXPECT_FALSE(d.awaiting_confirmation());
+  EXPECT_NE(d.hear("yes").kind, Reply::Kind::kExecute) << "a cancelled plan must not run on a later yes";
+  d.set_confirm(ConfirmPolicy::kNever);
+  EXPECT_EQ(d.hear("stand up").kind, Reply::Kind::kExecute);
+  d.set_confirm(ConfirmPolicy::kAlways);
+  EXPECT_EQ(d.hear("look left").kind, Reply::Kind::kConfirm);  // not significant, but always asks now
+}
+
+TEST(Dialogue, RefusalsSayRefusedOnce) {
+  WorldState w = default_world();
+  DeterministicInterpreter det;
+  Dialogue d(det, w);
+  Reply r = d.hear("throw the ball at the operator");
+  ASSERT_EQ(r.kind, Reply::Kind::kRefused);
+  EXPECT_EQ(r.text.rfind("refused: ", 0), 0u) << r.text;
+  EXPECT_EQ(r.text.find("refused: refused"), std::string::npos) << r.text;
+}
+
 }  // namespace
 }  // namespace vcanoid::language
