@@ -114,11 +114,14 @@ TEST_P(RecorderKill, FileReadsBackUpToTheLastFlushAndLossesAreCounted) {
       continue;
     }
     ASSERT_EQ(r.iface, "leg_l");
+    // The daemon reports the recorder's receive overflows as error frames
+    // (CAN_ERR_FLAG), recorded as they came: not the sender's frames.
+    if (r.frame.is_error()) continue;
     uint32_t seq = 0;
     std::memcpy(&seq, r.frame.data, sizeof(seq));
     ASSERT_GT(static_cast<int64_t>(seq), last_seq) << "frames out of order or repeated";
-    // A drop marker is written when the writer next runs, so it may follow
-    // a few frames that came after the gap it accounts for: compare totals.
+    // Drops between the daemon and the recorder (its socket) leave gaps
+    // with no marker; compare totals.
     gaps += static_cast<uint64_t>(static_cast<int64_t>(seq) - last_seq - 1);
     last_seq = seq;
     ++frames;
