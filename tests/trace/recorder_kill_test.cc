@@ -108,9 +108,11 @@ TEST_P(RecorderKill, FileReadsBackUpToTheLastFlushAndLossesAreCounted) {
   ASSERT_NO_THROW(got = bus::trace::read_all(out)) << "the killed recorder's file must read back";
   uint64_t frames = 0, dropped = 0, gaps = 0;
   int64_t last_seq = -1;
+  uint64_t marker_before = 0, misplaced = 0;  // drops marked since the last frame
   for (const auto& r : got.records) {
     if (r.is_drop()) {
       dropped += r.dropped;
+      marker_before += r.dropped;
       continue;
     }
     ASSERT_EQ(r.iface, "leg_l");
@@ -122,10 +124,16 @@ TEST_P(RecorderKill, FileReadsBackUpToTheLastFlushAndLossesAreCounted) {
     ASSERT_GT(static_cast<int64_t>(seq), last_seq) << "frames out of order or repeated";
     // Drops between the daemon and the recorder (its socket) leave gaps
     // with no marker; compare totals.
-    gaps += static_cast<uint64_t>(static_cast<int64_t>(seq) - last_seq - 1);
+    const uint64_t gap = static_cast<uint64_t>(static_cast<int64_t>(seq) - last_seq - 1);
+    gaps += gap;
+    // A marker stands where its gap is: the frames it counts were lost
+    // between the frame before it and the frame after it.
+    if (gap < marker_before) ++misplaced;
+    marker_before = 0;
     last_seq = seq;
     ++frames;
   }
+  EXPECT_EQ(misplaced, 0U) << "drop markers not followed by a gap of at least their count";
   EXPECT_LE(gaps, dropped + daemon_drops) << "gaps that neither the file's drop markers (" << dropped
                                           << ") nor the daemon's undelivered count (" << daemon_drops
                                           << ") account for";
