@@ -143,8 +143,8 @@ BusBenchResult run_bus_bench(const BusBenchOptions& options) {
       const ChannelError e = rx.receive(in, 2'000'000'000);
       if (e != ChannelError::kOk) break;  // timeout: frames were lost (counted below)
       ++received;
+      t_last = now_ns();  // the last frame's arrival, not the end of the timeout
     }
-    t_last = now_ns();
   });
   const int64_t t0 = now_ns();
   for (uint64_t i = 0; i < options.frames; ++i) {
@@ -164,25 +164,52 @@ BusBenchResult run_bus_bench(const BusBenchOptions& options) {
   r.frames_received = received;
   r.throughput_fps = static_cast<double>(received) * 1e9 / static_cast<double>(t_last - t0);
 
-  // Latency: tx pings, rx answers.
+  // Latency: tx pings, rx answers. The sender has not read during the
+  // throughput run, so whatever the daemon queued for it then (flow-control
+  // and drop reports) is read first: a full socket would make the daemon drop
+  // (and report) the first echo.
+  for (Frame in; tx.receive(in, 10'000'000) == ChannelError::kOk;) {
+  }
+  std::string echo_error;
   std::thread echo([&] {
     Frame in;
     for (uint32_t i = 0; i < options.pings; ++i) {
-      if (rx.receive(in, 2'000'000'000) != ChannelError::kOk) return;
-      while (rx.send(in) == ChannelError::kNoBufferSpace) ::sched_yield();
+      if (const ChannelError e = rx.receive(in, 2'000'000'000); e != ChannelError::kOk) {
+        echo_error = "echo receive of ping " + std::to_string(i) + ": " + to_string(e);
+        return;
+      }
+      ChannelError e;
+      while ((e = rx.send(in)) == ChannelError::kNoBufferSpace) ::sched_yield();
+      if (e != ChannelError::kOk) {
+        echo_error = "echo send of ping " + std::to_string(i) + ": " + to_string(e);
+        return;
+      }
     }
   });
   std::vector<int64_t> one_way;
   one_way.reserve(options.pings);
+  std::string ping_error;
   for (uint32_t i = 0; i < options.pings; ++i) {
     const int64_t s = now_ns();
-    if (tx.send(f) != ChannelError::kOk) break;
+    ChannelError e;
+    while ((e = tx.send(f)) == ChannelError::kNoBufferSpace) ::sched_yield();
+    if (e != ChannelError::kOk) {
+      ping_error = "send of ping " + std::to_string(i) + ": " + to_string(e);
+      break;
+    }
     Frame in;
-    if (tx.receive(in, 2'000'000'000) != ChannelError::kOk) break;
+    if (e = tx.receive(in, 2'000'000'000); e != ChannelError::kOk) {
+      ping_error = "receive of echo " + std::to_string(i) + ": " + to_string(e);
+      break;
+    }
     one_way.push_back((now_ns() - s) / 2);
   }
   echo.join();
-  if (one_way.size() != options.pings) throw std::runtime_error("bench bus: ping-pong lost a frame");
+  if (one_way.size() != options.pings)
+    throw std::runtime_error("bench bus: ping-pong lost a frame (" + ping_error +
+                             (echo_error.empty() ? "" : "; " + echo_error) +
+                             "; receive drops reported: tx " + std::to_string(tx.dropped()) +
+                             ", rx " + std::to_string(rx.dropped()) + ")");
   r.latency_p50_ns = percentile(one_way, 0.50);
   r.latency_p99_ns = percentile(one_way, 0.99);
   return r;
