@@ -70,13 +70,19 @@ double percentile(std::vector<double> v, double p) {
 
 // Replays the first `frames` records with `vcanoid trace replay`'s paced
 // loop (bus/trace/replay.h) onto an in-process embedded bus. Two errors per
-// frame, offsets counted from the first frame (so constant latency cancels):
-//   bus:  |bus daemon's receive timestamp offset - original offset|, what a
-//         node on the bus sees;
-//   send: |send time offset - original offset| in the replayer itself (its
-//         pacing alone, without the daemon's scheduling).
+// frame. Each frame's lag is (its time - its original offset); a constant
+// lag (the path's latency) does not change the trace's timing, so the error
+// of frame i is |lag_i - median lag|:
+//   bus:  from the bus daemon's receive timestamps, what a node on the bus
+//         sees;
+//   send: from the send times in the replayer itself (its pacing alone,
+//         without the daemon's scheduling).
+// bus_first_us measures the lag against the first frame's instead of the
+// median (the previous definition): one frame that happens to meet an
+// awake daemon then shifts every other frame's error by the daemon's
+// wake-up latency.
 struct ReplayErrors {
-  std::vector<double> bus_us, send_us;
+  std::vector<double> bus_us, send_us, bus_first_us;
   bool realtime = false;  // replayer, daemon and probe threads all ran SCHED_FIFO
 };
 
@@ -135,10 +141,17 @@ ReplayErrors replay_errors_us(const std::string& log, size_t frames) {
   }
   ReplayErrors e;
   e.realtime = st.realtime && rt_daemon && rt_probe;
-  for (size_t i = 1; i < want.size(); ++i) {
+  std::vector<double> bus_lag, send_lag;
+  for (size_t i = 0; i < want.size(); ++i) {
     const double w = static_cast<double>(want[i] - want[0]) / 1e3;
-    e.bus_us.push_back(std::abs(static_cast<double>(bus_ts[i] - bus_ts[0]) / 1e3 - w));
-    e.send_us.push_back(std::abs(static_cast<double>(sent[i] - due[0]) / 1e3 - w));
+    bus_lag.push_back(static_cast<double>(bus_ts[i] - bus_ts[0]) / 1e3 - w);
+    send_lag.push_back(static_cast<double>(sent[i] - due[0]) / 1e3 - w);
+  }
+  const double bus_ref = percentile(bus_lag, 0.5), send_ref = percentile(send_lag, 0.5);
+  for (size_t i = 0; i < want.size(); ++i) {
+    e.bus_us.push_back(std::abs(bus_lag[i] - bus_ref));
+    e.send_us.push_back(std::abs(send_lag[i] - send_ref));
+    if (i > 0) e.bus_first_us.push_back(std::abs(bus_lag[i]));
   }
   return e;
 }
@@ -184,6 +197,8 @@ int run_bench_trace(int argc, char** argv) {
                         {"replay_frames", replay_frames},
                         {"replay_error_p50_us", p50},
                         {"replay_error_p99_us", p99},
+                        {"replay_error_first_ref_p50_us", percentile(err.bus_first_us, 0.5)},
+                        {"replay_error_first_ref_p99_us", percentile(err.bus_first_us, 0.99)},
                         {"replay_send_error_p50_us", send_p50},
                         {"replay_send_error_p99_us", send_p99},
                         {"replay_realtime", err.realtime}};
