@@ -52,12 +52,7 @@ class Rig {
     m.velocity_rad_s = vel;
     m.kp_Nm_rad = kp;
     m.kd_Nm_s_rad = kd;
-    CanMessage f;
-    f.id = protocol::JointCmd::id(kNode);
-    f.fd = true;
-    f.len = protocol::JointCmd::kLength;
-    protocol::encode_e2e(m, f.id, counter_++ & 0xF, f.data, sizeof(f.data));
-    hal_.rx.push(f);
+    ASSERT_EQ(push_message(hal_, m, protocol::JointCmd::id(kNode), counter_++), protocol::CodecStatus::kOk);
   }
 
   // One 1 kHz tick: the firmware runs on the current state, then the plant

@@ -90,20 +90,28 @@ struct FakeHal {
   double torque_Nm() const { return current_A * output_Nm_per_A; }
 };
 
-// Queues one protocol message for the firmware, packed by the generated
-// codec (E2E-protected messages get `e2e_counter`).
-template <class Hal, class Msg>
-void push_message(Hal& hal, Msg m, uint32_t id, uint8_t e2e_counter = 0) {
-  CanMessage f;
+// Packs one protocol message into `f` with the generated codec
+// (E2E-protected messages get `e2e_counter`); returns the codec's status.
+template <class Msg>
+protocol::CodecStatus encode_message(Msg m, uint32_t id, uint8_t e2e_counter, CanMessage& f) {
+  f = CanMessage{};
   f.id = id;
   f.fd = Msg::kFd;
   f.len = Msg::kLength;
   if constexpr (Msg::kE2E) {
-    protocol::encode_e2e(m, id, e2e_counter & 0xF, f.data, sizeof(f.data));
+    return protocol::encode_e2e(m, id, e2e_counter & 0xF, f.data, sizeof(f.data));
   } else {
-    protocol::encode(m, f.data, sizeof(f.data));
+    return protocol::encode(m, f.data, sizeof(f.data));
   }
+}
+
+// Queues one protocol message for the firmware (see encode_message).
+template <class Hal, class Msg>
+protocol::CodecStatus push_message(Hal& hal, const Msg& m, uint32_t id, uint8_t e2e_counter = 0) {
+  CanMessage f;
+  const protocol::CodecStatus status = encode_message(m, id, e2e_counter, f);
   hal.rx.push(f);
+  return status;
 }
 
 // NMT command (CiA 301) to `node` (0: every node).

@@ -46,10 +46,7 @@ class JointFirmwareTest : public ::testing::Test {
     m.kp_Nm_rad = kp;
     m.kd_Nm_s_rad = kd;
     CanMessage f;
-    f.id = protocol::JointCmd::id(kNode);
-    f.fd = true;
-    f.len = protocol::JointCmd::kLength;
-    EXPECT_EQ(protocol::encode_e2e(m, f.id, counter++ & 0xF, f.data, sizeof(f.data)), CodecStatus::kOk);
+    EXPECT_EQ(encode_message(m, protocol::JointCmd::id(kNode), counter++, f), CodecStatus::kOk);
     return f;
   }
   void send_command(double pos, double kp = 40.0, double kd = 1.0, uint8_t mode = 1) {
@@ -339,12 +336,7 @@ class FirmwareFeatureTest : public JointFirmwareTest {
     protocol::Estop e;
     e.active = 1;
     e.category = category;
-    CanMessage f;
-    f.id = protocol::Estop::kId;
-    f.len = protocol::Estop::kLength;
-    f.fd = true;
-    ASSERT_EQ(protocol::encode_e2e(e, f.id, estop_counter_++ & 0xF, f.data, sizeof(f.data)), CodecStatus::kOk);
-    hal.rx.push(f);
+    ASSERT_EQ(push_message(hal, e, protocol::Estop::kId, estop_counter_++), CodecStatus::kOk);
   }
   void send_mode(uint8_t mode, double pos, double vel, double ff, double kp, double kd) {
     protocol::JointCmd m;
@@ -354,12 +346,7 @@ class FirmwareFeatureTest : public JointFirmwareTest {
     m.torque_ff_Nm = ff;
     m.kp_Nm_rad = kp;
     m.kd_Nm_s_rad = kd;
-    CanMessage f;
-    f.id = protocol::JointCmd::id(kNode);
-    f.fd = true;
-    f.len = protocol::JointCmd::kLength;
-    ASSERT_EQ(protocol::encode_e2e(m, f.id, counter++ & 0xF, f.data, sizeof(f.data)), CodecStatus::kOk);
-    hal.rx.push(f);
+    ASSERT_EQ(push_message(hal, m, protocol::JointCmd::id(kNode), counter++), CodecStatus::kOk);
   }
   uint8_t seq_ = 0;
   uint8_t estop_counter_ = 0;
