@@ -8,7 +8,7 @@
 
 #include "firmware/core/joint_firmware.h"
 #include "firmware/platform/drive_model.h"
-#include "tests/firmware/fake_hal.h"
+#include "firmware/platform/fake_hal.h"
 
 namespace vcanoid::firmware {
 namespace {

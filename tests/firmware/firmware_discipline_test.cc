@@ -16,7 +16,7 @@
 #include <filesystem>
 
 #include "firmware/core/joint_firmware.h"
-#include "tests/firmware/fake_hal.h"
+#include "firmware/platform/fake_hal.h"
 
 #if defined(__cpp_exceptions) || defined(__EXCEPTIONS)
 #error "firmware_discipline_test must be compiled with -fno-exceptions"

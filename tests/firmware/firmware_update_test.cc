@@ -10,7 +10,7 @@
 #include "firmware/core/fw_image.h"
 #include "firmware/core/isotp.h"
 #include "firmware/core/joint_firmware.h"
-#include "tests/firmware/fake_hal.h"
+#include "firmware/platform/fake_hal.h"
 
 namespace vcanoid::firmware {
 namespace {

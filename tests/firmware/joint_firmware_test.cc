@@ -6,7 +6,7 @@
 #include <cmath>
 #include <vector>
 
-#include "tests/firmware/fake_hal.h"
+#include "firmware/platform/fake_hal.h"
 
 namespace vcanoid::firmware {
 namespace {

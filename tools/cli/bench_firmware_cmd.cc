@@ -21,7 +21,7 @@
 
 #include "firmware/core/joint_firmware.h"
 #include "sim/clock/clock.h"
-#include "tests/firmware/fake_hal.h"
+#include "firmware/platform/fake_hal.h"
 #include "tools/cli/registry.h"
 #include "tools/launcher.h"
 

@@ -1,4 +1,5 @@
-// A fake HAL for the firmware core tests: fixed-capacity queues and an
+// A fake HAL for the firmware core tests and `vcanoid bench firmware`
+// (tick cost): fixed-capacity queues and an
 // in-memory flash, so it allocates nothing (the no-heap test uses it too).
 // The joint is ideal and rigid: the test sets the encoder angle.
 #pragma once
