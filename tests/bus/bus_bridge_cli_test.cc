@@ -67,7 +67,8 @@ bool wait_for(const std::string& path, const std::string& what, int seconds) {
 TEST(BridgeCli, BadUsageExitsTwoAndNamesTheInput) {
   if (::access(kVcanoid.c_str(), X_OK) != 0) GTEST_SKIP() << kVcanoid << " not built";
   EXPECT_EQ(run(kVcanoid + " bus bridge --help > /dev/null"), 0);
-  const std::string out = "/tmp/vcanoid-bridge-cli-" + std::to_string(::getpid()) + ".txt";
+  const testing::ScratchDir dir("bridge-cli-usage");
+  const std::string out = dir / "out.txt";
   EXPECT_EQ(run(kVcanoid + " bus bridge leg_l > " + out + " 2>&1"), 2);
   EXPECT_EQ(run(kVcanoid + " bus bridge 'a:b' socketcan:vcan0 > " + out + " 2>&1"), 2);
   EXPECT_NE(slurp(out).find("'a:b'"), std::string::npos) << slurp(out);
@@ -76,7 +77,6 @@ TEST(BridgeCli, BadUsageExitsTwoAndNamesTheInput) {
   // No daemon there: a failure (1) that names the socket.
   EXPECT_EQ(run(kVcanoid + " bus bridge leg_l socketcan:vcan0 --socket /nonexistent/bus.sock > " + out + " 2>&1"), 1);
   EXPECT_NE(slurp(out).find("/nonexistent/bus.sock"), std::string::npos) << slurp(out);
-  ::unlink(out.c_str());
 }
 
 TEST(BridgeCli, CanUtilsOnVcanExchangeFramesWithTheEmbeddedBus) {
@@ -84,10 +84,10 @@ TEST(BridgeCli, CanUtilsOnVcanExchangeFramesWithTheEmbeddedBus) {
   if (iface_env == nullptr) GTEST_SKIP() << "set VCANOID_BRIDGE_IFACE (ctest bus_bridge_vcan runs this on real vcan)";
   const std::string iface = iface_env;
   ASSERT_EQ(::access(kVcanoid.c_str(), X_OK), 0) << kVcanoid;
-  const std::string tag = std::to_string(::getpid());
-  const std::string sock = "/tmp/vcanoid-bridge-vcan-" + tag + ".sock";
-  const std::string bridge_log = "/tmp/vcanoid-bridge-vcan-" + tag + ".log";
-  const std::string dump = "/tmp/vcanoid-bridge-vcan-" + tag + ".dump";
+  const testing::ScratchDir dir("bridge-cli-vcan");
+  const std::string sock = dir / "bus.sock";
+  const std::string bridge_log = dir / "bridge.log";
+  const std::string dump = dir / "candump.log";
   BusDaemonConfig c;
   c.socket_path = sock;
   c.log = false;
@@ -154,7 +154,6 @@ TEST(BridgeCli, CanUtilsOnVcanExchangeFramesWithTheEmbeddedBus) {
                      " 2; dropped 0 and 0"),
             std::string::npos)
       << log;
-  for (const std::string& p : {bridge_log, dump}) ::unlink(p.c_str());
 }
 
 }  // namespace

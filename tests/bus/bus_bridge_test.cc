@@ -165,9 +165,9 @@ TEST(BridgeVcan, CanUtilsOnVcanExchangeFramesWithTheEmbeddedBus) {
   const char* iface_env = std::getenv("VCANOID_BRIDGE_IFACE");
   if (iface_env == nullptr) GTEST_SKIP() << "set VCANOID_BRIDGE_IFACE (ctest bus_bridge_vcan runs this on real vcan)";
   const std::string iface = iface_env;
-  const std::string tag = std::to_string(::getpid());
-  const std::string sock = "/tmp/vcanoid-bridge-vcan-" + tag + ".sock";
-  const std::string dump = "/tmp/vcanoid-bridge-vcan-" + tag + ".dump";
+  const testing::ScratchDir dir("bridge-vcan");
+  const std::string sock = dir / "bus.sock";
+  const std::string dump = dir / "candump.log";
   BusDaemonConfig c;
   c.socket_path = sock;
   c.log = false;
@@ -230,7 +230,6 @@ TEST(BridgeVcan, CanUtilsOnVcanExchangeFramesWithTheEmbeddedBus) {
   EXPECT_EQ(n.a_to_b, 1U);
   EXPECT_EQ(n.b_to_a, 2U);
   EXPECT_EQ(n.dropped_a_to_b + n.dropped_b_to_a, 0U);
-  ::unlink(dump.c_str());
 }
 
 }  // namespace
