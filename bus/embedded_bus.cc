@@ -577,10 +577,14 @@ struct BusDaemon::Impl {
         continue;
       }
       const uint32_t queued = static_cast<uint32_t>(c.txq.size());
-      if (c.out.empty() && c.reported_drained == c.drained_total && c.reported_queued == queued &&
-          c.reported_rx_drops == c.stats.rx_drops) {
-        continue;
-      }
+      // A batch with no frames is sent only to tell the client something it
+      // acts on: drops it has not heard of, or (lockstep only, where its
+      // send() counts the daemon's TX queue) that queued frames have moved.
+      // Free-running clients keep no such account, and a sender that never
+      // reads would otherwise get a status batch for every poll round, fill
+      // its socket and lose the frames that are meant for it.
+      const bool tx_news = lockstep() && (c.reported_drained != c.drained_total || c.reported_queued != queued);
+      if (c.out.empty() && !tx_news && c.reported_rx_drops == c.stats.rx_drops) continue;
       wire::BatchInfo info;
       info.drained_total = c.drained_total;
       info.tx_queued = queued;
