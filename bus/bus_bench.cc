@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
+#include <span>
 #include <string>
 #include <thread>
 #include <vector>
@@ -65,6 +66,9 @@ void must_recv(int fd, void* p, size_t n) {
   }
 }
 
+// Frames per sendmmsg(2) in both throughput runs.
+constexpr size_t kBatch = 64;
+
 double baseline_throughput(uint64_t frames) {
   Pair p;
   wire::FrameMsg msg;
@@ -72,8 +76,25 @@ double baseline_throughput(uint64_t frames) {
     wire::FrameMsg in;
     for (uint64_t i = 0; i < frames; ++i) must_recv(p.fd[1], &in, sizeof(in));
   });
+  // The sender hands the kernel kBatch packets per sendmmsg(2), as the
+  // embedded channel's send_batch() does.
+  struct iovec iov[kBatch];
+  struct mmsghdr mh[kBatch];
+  std::memset(mh, 0, sizeof(mh));
+  for (size_t i = 0; i < kBatch; ++i) {
+    iov[i].iov_base = &msg;
+    iov[i].iov_len = sizeof(msg);
+    mh[i].msg_hdr.msg_iov = &iov[i];
+    mh[i].msg_hdr.msg_iovlen = 1;
+  }
   const int64_t t0 = now_ns();
-  for (uint64_t i = 0; i < frames; ++i) must_send(p.fd[0], &msg, sizeof(msg));
+  for (uint64_t i = 0; i < frames;) {
+    const unsigned n = static_cast<unsigned>(std::min<uint64_t>(kBatch, frames - i));
+    const int k = ::sendmmsg(p.fd[0], mh, n, MSG_NOSIGNAL);
+    if (k < 0 && errno == EINTR) continue;
+    if (k <= 0) throw std::runtime_error(std::string("bench bus: baseline sendmmsg failed: ") + std::strerror(errno));
+    i += static_cast<uint64_t>(k);
+  }
   rx.join();
   return static_cast<double>(frames) * 1e9 / static_cast<double>(now_ns() - t0);
 }
@@ -116,6 +137,8 @@ BusBenchResult run_bus_bench(const BusBenchOptions& options) {
   BusDaemonConfig config;
   config.socket_path = temp_socket("daemon");
   config.log = false;
+  if (options.spin_ns >= 0) config.spin_ns = options.spin_ns;
+  r.spin_ns = config.spin_ns;
   BusDaemon daemon(config);
   std::thread serve([&] { daemon.run(); });
   struct Stop {
@@ -146,19 +169,20 @@ BusBenchResult run_bus_bench(const BusBenchOptions& options) {
       t_last = now_ns();  // the last frame's arrival, not the end of the timeout
     }
   });
+  const std::vector<Frame> batch(kBatch, f);
   const int64_t t0 = now_ns();
-  for (uint64_t i = 0; i < options.frames; ++i) {
-    for (;;) {
-      const ChannelError e = tx.send(f);
-      if (e == ChannelError::kOk) break;
-      if (e != ChannelError::kNoBufferSpace) {
-        listener.join();
-        throw std::runtime_error(std::string("bench bus: send failed: ") + to_string(e));
-      }
-      ++r.send_retries;
-      ::sched_yield();
+  while (r.frames_sent < options.frames) {
+    const size_t n = static_cast<size_t>(std::min<uint64_t>(kBatch, options.frames - r.frames_sent));
+    size_t sent = 0;
+    const ChannelError e = tx.send_batch(std::span<const Frame>(batch.data(), n), sent);
+    r.frames_sent += sent;
+    if (e == ChannelError::kOk) continue;
+    if (e != ChannelError::kNoBufferSpace) {
+      listener.join();
+      throw std::runtime_error(std::string("bench bus: send failed: ") + to_string(e));
     }
-    ++r.frames_sent;
+    ++r.send_retries;
+    ::sched_yield();
   }
   listener.join();
   r.frames_received = received;

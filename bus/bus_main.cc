@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   std::string clock_name = "bus";
   std::string stuffing = "worst";
   uint32_t tx_queue = 1024;
+  int64_t spin_us = BusDaemonConfig{}.spin_ns / 1000;
   bool quiet = false;
   app.add_option("--socket", socket_path,
                  "daemon socket (default: $VCANOID_BUS_SOCKET, else $VCANOID_RUN_DIR/bus.sock, "
@@ -50,6 +51,11 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"worst", "exact"}));
   app.add_option("--tx-queue", tx_queue, "TX queue capacity per node in frames (lockstep; default 1024)")
       ->check(CLI::Range(1U, 1U << 20));
+  app.add_option("--spin-us", spin_us,
+                 "free-running: keep polling this long after a busy round before sleeping, so a reply or "
+                 "the rest of a burst meets an awake daemon (costs CPU; 0 = always sleep)")
+      ->capture_default_str()
+      ->check(CLI::Range(int64_t{0}, int64_t{1'000'000}));
   app.add_flag("--quiet", quiet, "no log lines on stderr");
   try {
     app.parse(argc, argv);
@@ -66,6 +72,7 @@ int main(int argc, char** argv) {
   config.clock_name = clock_name;
   config.stuffing = stuffing == "exact" ? Stuffing::kExact : Stuffing::kWorstCase;
   config.tx_queue_frames = tx_queue;
+  config.spin_ns = spin_us * 1000;
   config.log = !quiet;
   try {
     for (const std::string& s : bus_specs) config.buses.push_back(parse_bus_spec(s));

@@ -61,6 +61,17 @@ class Channel {
 
   // Queues one frame for transmission. Never blocks.
   virtual ChannelError send(const Frame& frame) = 0;
+  // Queues frames in order, as send() would one by one, and stops at the
+  // first that send() would refuse. `sent` is how many were queued; the
+  // result is kOk when all were, else the refusal of frames[sent] (kOk with
+  // sent < size() does not happen). Backends that can hand several frames
+  // to the system at once (the embedded bus: one sendmmsg(2)) override it.
+  virtual ChannelError send_batch(std::span<const Frame> frames, size_t& sent) {
+    for (sent = 0; sent < frames.size(); ++sent) {
+      if (const ChannelError e = send(frames[sent]); e != ChannelError::kOk) return e;
+    }
+    return ChannelError::kOk;
+  }
   // Receives one frame. timeout_ns: 0 polls, < 0 waits forever.
   virtual ChannelError receive(Frame& out, int64_t timeout_ns) = 0;
   virtual ChannelError set_filters(std::span<const Filter> filters) = 0;

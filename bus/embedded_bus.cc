@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <poll.h>
+#include <sched.h>
 #include <sys/socket.h>
 #include <sys/uio.h>
 #include <sys/un.h>
@@ -37,6 +38,12 @@ constexpr int kMaxReadsPerRound = 256;
 constexpr unsigned kReadAhead = 64;
 
 std::string errno_text(int err) { return std::strerror(err); }
+
+int64_t now_ns() {
+  struct timespec ts {};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
 
 int64_t realtime_ns() {
   struct timespec ts {};
@@ -1167,6 +1174,9 @@ void BusDaemon::run() {
   m.log("listening on " + m.path + (m.lockstep() ? " (lockstep)" : " (free-running)"));
   std::vector<struct pollfd> pfds;
   std::vector<Client*> polled;
+  int64_t last_activity_ns = 0;
+  const int policy = ::sched_getscheduler(0);
+  const int64_t spin_ns = m.lockstep() || policy == SCHED_FIFO || policy == SCHED_RR ? 0 : m.config.spin_ns;
   for (;;) {
     pfds.clear();
     polled.clear();
@@ -1187,9 +1197,13 @@ void BusDaemon::run() {
     bool buffered = false;
     for (const Client* c : polled) buffered = buffered || c->buffered();
     int rc;
-    do {
-      rc = ::poll(pfds.data(), pfds.size(), buffered ? 0 : (m.lockstep() ? -1 : 250));
-    } while (rc < 0 && errno == EINTR);
+    for (;;) {
+      const bool spin = spin_ns > 0 && now_ns() - last_activity_ns < spin_ns;
+      rc = ::poll(pfds.data(), pfds.size(), buffered || spin ? 0 : (m.lockstep() ? -1 : 250));
+      if (rc < 0 && errno == EINTR) continue;
+      if (rc == 0 && spin && !buffered) continue;
+      break;
+    }
     if (rc < 0) throw std::runtime_error("vcanoid-bus: poll failed: " + errno_text(errno));
     if (pfds[0].revents != 0) {
       m.log("stopping");
@@ -1222,6 +1236,7 @@ void BusDaemon::run() {
     if (!m.lockstep()) m.deliver_free();
     m.flush();
     m.reap();
+    if (rc > 0 || buffered) last_activity_ns = now_ns();
   }
 }
 

@@ -102,6 +102,16 @@ struct BusDaemonConfig {
   uint32_t tx_queue_frames = 1024;
   bool log = true;               // log lines on stderr
   uint64_t fault_seed = 1;       // seeds the random draws of injected faults
+  // Free-running only: after a round that moved frames, the daemon keeps
+  // polling without sleeping for this long before it blocks again, so a
+  // frame that follows soon (a reply, the next of a burst) meets an awake
+  // daemon instead of paying a wake-up. Costs up to this much CPU after each
+  // burst; 0 = always block. Lockstep never spins (the clock drives it),
+  // and neither does a daemon whose thread runs a real-time policy
+  // (SCHED_FIFO/RR): it would keep the other real-time threads (a replayer,
+  // a receiver) off its core, which on two cores cost `vcanoid bench trace`'s
+  // replay p99 1000-1400 us instead of 33-42 us.
+  int64_t spin_ns = 50'000;
 };
 
 // Faults on a bus or on one node (see top of file).

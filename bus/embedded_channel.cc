@@ -119,34 +119,107 @@ uint64_t EmbeddedChannel::tx_in_flight() const {
   return (sent_total_ - drained_total_) + tx_queued_;
 }
 
-ChannelError EmbeddedChannel::send(const Frame& frame) {
+ChannelError EmbeddedChannel::check(const Frame& frame) const {
   if (validate(frame) != FrameError::kOk) return ChannelError::kInvalidFrame;
   if (frame.is_fd() && (!options_.fd || bitrate_.data_bps == 0)) return ChannelError::kNotSupported;
   if (disconnected_) return ChannelError::kDisconnected;
-  if (tx_capacity_ > 0 && tx_in_flight() >= tx_capacity_) {
+  return ChannelError::kOk;
+}
+
+uint64_t EmbeddedChannel::room() {
+  if (tx_capacity_ == 0) return UINT64_MAX;
+  if (tx_in_flight() >= tx_capacity_) {
     // Refresh the accounting from batches already waiting, then decide.
     while (read_message(0) == ChannelError::kOk) {
     }
-    if (tx_in_flight() >= tx_capacity_) return ChannelError::kNoBufferSpace;
   }
+  return tx_in_flight() >= tx_capacity_ ? 0 : tx_capacity_ - tx_in_flight();
+}
+
+ChannelError EmbeddedChannel::send_error(int err) {
+  last_errno_ = err;
+  if (err == EAGAIN || err == ENOBUFS) return ChannelError::kNoBufferSpace;
+  if (err == EPIPE || err == ECONNRESET || err == ENOTCONN) {
+    disconnected_ = true;
+    return ChannelError::kDisconnected;
+  }
+  return ChannelError::kIo;
+}
+
+namespace {
+wire::FrameMsg frame_msg(const Frame& frame) {
   wire::FrameMsg msg;
   msg.header.type = wire::MsgType::kFrame;
   msg.header.count = 1;
   msg.frame = frame;
   msg.frame.timestamp_ns = 0;
+  return msg;
+}
+}  // namespace
+
+ChannelError EmbeddedChannel::send(const Frame& frame) {
+  if (const ChannelError e = check(frame); e != ChannelError::kOk) return e;
+  if (room() == 0) return ChannelError::kNoBufferSpace;
+  const wire::FrameMsg msg = frame_msg(frame);
   for (;;) {
     const ssize_t n = ::send(fd_, &msg, sizeof(msg), MSG_NOSIGNAL | MSG_DONTWAIT);
     if (n == static_cast<ssize_t>(sizeof(msg))) break;
     if (n < 0 && errno == EINTR) continue;
-    last_errno_ = n < 0 ? errno : EIO;
-    if (last_errno_ == EAGAIN || last_errno_ == ENOBUFS) return ChannelError::kNoBufferSpace;
-    if (last_errno_ == EPIPE || last_errno_ == ECONNRESET || last_errno_ == ENOTCONN) {
-      disconnected_ = true;
-      return ChannelError::kDisconnected;
-    }
-    return ChannelError::kIo;
+    return send_error(n < 0 ? errno : EIO);
   }
   ++sent_total_;
+  return ChannelError::kOk;
+}
+
+ChannelError EmbeddedChannel::send_batch(std::span<const Frame> frames, size_t& sent) {
+  constexpr size_t kPerCall = 64;
+  sent = 0;
+  while (sent < frames.size()) {
+    // The next run of frames that may go: valid ones, as many as there is room for.
+    size_t n = 0;
+    ChannelError stop = ChannelError::kOk;
+    const uint64_t free = room();
+    while (n < kPerCall && sent + n < frames.size()) {
+      if (n == free) {
+        stop = ChannelError::kNoBufferSpace;
+        break;
+      }
+      if (const ChannelError e = check(frames[sent + n]); e != ChannelError::kOk) {
+        stop = e;
+        break;
+      }
+      ++n;
+    }
+    if (n > 0) {
+      wire::FrameMsg msgs[kPerCall];
+      struct iovec iov[kPerCall];
+      struct mmsghdr mh[kPerCall];
+      std::memset(mh, 0, sizeof(mh));
+      for (size_t i = 0; i < n; ++i) {
+        msgs[i] = frame_msg(frames[sent + i]);
+        iov[i].iov_base = &msgs[i];
+        iov[i].iov_len = sizeof(wire::FrameMsg);
+        mh[i].msg_hdr.msg_iov = &iov[i];
+        mh[i].msg_hdr.msg_iovlen = 1;
+      }
+      int k;
+      do {
+        k = ::sendmmsg(fd_, mh, static_cast<unsigned>(n), MSG_NOSIGNAL | MSG_DONTWAIT);
+      } while (k < 0 && errno == EINTR);
+      if (k < 0) return send_error(errno);
+      for (int i = 0; i < k; ++i) {
+        // A packet is sent whole or not at all (SOCK_SEQPACKET).
+        if (mh[i].msg_len != sizeof(wire::FrameMsg)) return send_error(EIO);
+        ++sent_total_;
+        ++sent;
+      }
+      if (static_cast<size_t>(k) < n) {
+        // The socket filled up part-way: the rest would block.
+        return send_error(EAGAIN);
+      }
+    }
+    if (stop != ChannelError::kOk) return stop;
+  }
   return ChannelError::kOk;
 }
 
@@ -165,28 +238,35 @@ bool EmbeddedChannel::passes(const wire::WireFrame& w) const {
 
 ChannelError EmbeddedChannel::read_message(int64_t timeout_ns) {
   if (disconnected_) return ChannelError::kDisconnected;
-  struct pollfd pfd {fd_, POLLIN, 0};
-  struct timespec ts {};
-  struct timespec* tsp = nullptr;
-  if (timeout_ns >= 0) {
-    ts.tv_sec = static_cast<time_t>(timeout_ns / 1'000'000'000);
-    ts.tv_nsec = static_cast<long>(timeout_ns % 1'000'000'000);
-    tsp = &ts;
-  }
-  int rc;
-  do {
-    rc = ::ppoll(&pfd, 1, tsp, nullptr);
-  } while (rc < 0 && errno == EINTR);
-  if (rc < 0) {
-    last_errno_ = errno;
-    return ChannelError::kIo;
-  }
-  if (rc == 0) return ChannelError::kTimeout;
   alignas(8) static thread_local unsigned char buf[wire::kMaxBatchBytes];
   ssize_t n;
+  // A batch already waiting is read at once; only an empty socket costs a
+  // ppoll (one system call per batch instead of two while frames stream in).
   do {
     n = ::recv(fd_, buf, sizeof(buf), MSG_DONTWAIT);
   } while (n < 0 && errno == EINTR);
+  if (n < 0 && errno == EAGAIN && timeout_ns != 0) {
+    struct pollfd pfd {fd_, POLLIN, 0};
+    struct timespec ts {};
+    struct timespec* tsp = nullptr;
+    if (timeout_ns > 0) {
+      ts.tv_sec = static_cast<time_t>(timeout_ns / 1'000'000'000);
+      ts.tv_nsec = static_cast<long>(timeout_ns % 1'000'000'000);
+      tsp = &ts;
+    }
+    int rc;
+    do {
+      rc = ::ppoll(&pfd, 1, tsp, nullptr);
+    } while (rc < 0 && errno == EINTR);
+    if (rc < 0) {
+      last_errno_ = errno;
+      return ChannelError::kIo;
+    }
+    if (rc == 0) return ChannelError::kTimeout;
+    do {
+      n = ::recv(fd_, buf, sizeof(buf), MSG_DONTWAIT);
+    } while (n < 0 && errno == EINTR);
+  }
   if (n < 0) {
     if (errno == EAGAIN) return ChannelError::kTimeout;
     last_errno_ = errno;

@@ -40,6 +40,8 @@ class EmbeddedChannel final : public Channel {
   // non-FD channel), kNoBufferSpace (the daemon's TX queue for this node is
   // full, or the socket buffer is), kDisconnected (daemon gone), kIo.
   ChannelError send(const Frame& frame) override;
+  // The same checks per frame; up to 64 frame packets per sendmmsg(2).
+  ChannelError send_batch(std::span<const Frame> frames, size_t& sent) override;
   // kTimeout, kDisconnected (daemon gone), kIo (malformed message from the daemon).
   ChannelError receive(Frame& out, int64_t timeout_ns) override;
   ChannelError set_filters(std::span<const Filter> filters) override;
@@ -63,6 +65,13 @@ class EmbeddedChannel final : public Channel {
   // message was read, kTimeout, kDisconnected or kIo.
   ChannelError read_message(int64_t timeout_ns);
   bool passes(const wire::WireFrame& w) const;
+  // Why `frame` cannot be sent at all (kOk when it can).
+  ChannelError check(const Frame& frame) const;
+  // Frames that may still be queued now: the TX queue's room (lockstep,
+  // after reading the batches already waiting), else unlimited.
+  uint64_t room();
+  // errno of a failed send(2)/sendmmsg(2) as a channel error.
+  ChannelError send_error(int err);
 
   std::string spec_;
   ChannelOptions options_;

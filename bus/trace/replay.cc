@@ -27,23 +27,6 @@ int64_t mono_ns() {
   return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
-// Sleeps (absolute, so no drift accumulates) to `spin_ns` before `due`, then
-// busy-waits: the kernel's wake-up latency on a loaded machine is far above
-// the timing the replay wants.
-void wait_until(int64_t due_ns) {
-  constexpr int64_t kSpinNs = 200'000;
-  if (due_ns - mono_ns() > kSpinNs) {
-    const int64_t wake = due_ns - kSpinNs;
-    struct timespec ts {};
-    ts.tv_sec = wake / 1'000'000'000;
-    ts.tv_nsec = wake % 1'000'000'000;
-    while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
-  }
-  while (mono_ns() < due_ns) {
-  }
-}
-
 bool has_spec(const std::string& s) { return s.find(':') != std::string::npos; }
 
 // One selected frame: where it goes and when (ns after the first selected
@@ -153,6 +136,23 @@ class Progress {
 };
 
 }  // namespace
+
+// Sleeps (absolute, so no drift accumulates) to `spin_ns` before `due`, then
+// busy-waits: the kernel's wake-up latency on a loaded machine is far above
+// the timing the replay wants.
+void pace_until(int64_t due_ns) {
+  constexpr int64_t kSpinNs = 200'000;
+  if (due_ns - mono_ns() > kSpinNs) {
+    const int64_t wake = due_ns - kSpinNs;
+    struct timespec ts {};
+    ts.tv_sec = wake / 1'000'000'000;
+    ts.tv_nsec = wake % 1'000'000'000;
+    while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+  }
+  while (mono_ns() < due_ns) {
+  }
+}
 
 bool make_thread_realtime(int priority) {
   sched_param sp{};
@@ -310,7 +310,7 @@ ReplayStats replay(const ReplayOptions& o, const volatile bool* stop_flag) {
     const int64_t t0 = mono_ns() + 10'000'000;
     while (have && !stopped()) {
       const int64_t due = t0 + scaled(it.offset_ns);
-      wait_until(due);
+      pace_until(due);
       const int64_t sent_at = mono_ns();
       send(it, true);
       st.late_max_ns = std::max(st.late_max_ns, sent_at - due);

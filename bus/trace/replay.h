@@ -90,6 +90,11 @@ struct ReplayStats {
 // changed) when the system does not allow it.
 bool make_thread_realtime(int priority = 10);
 
+// The paced loop's wait: sleeps to 200 us before `due_ns` (CLOCK_MONOTONIC),
+// then busy-waits to it. `vcanoid bench trace` times it alone as the
+// machine's own pacing floor.
+void pace_until(int64_t due_ns);
+
 // The assignments as recorded interface -> channel spec (empty: play every
 // interface onto `<backend>:IFACE`). Throws std::runtime_error naming the
 // bad assignment.

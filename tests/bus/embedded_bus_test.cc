@@ -12,6 +12,7 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -124,6 +125,35 @@ TEST(EmbeddedChannel, WithoutBusListBusesAreCreatedOnFirstUse) {
   EXPECT_FALSE(a.lockstep());
   ASSERT_EQ(d->stats().size(), 1U);
   EXPECT_EQ(d->stats()[0].name, "anything");
+}
+
+TEST(EmbeddedChannel, SendBatchDeliversEveryFrameInOrderFreeRunning) {
+  BusDaemonConfig c;
+  c.socket_path = tmp_sock("batch");
+  Daemon d(c);
+  EmbeddedChannel a("can0", c.socket_path, named("a"));
+  EmbeddedChannel b("can0", c.socket_path, named("b"));
+  // 200 frames: more than one sendmmsg call (64 per call).
+  std::vector<Frame> frames;
+  for (int i = 0; i < 200; ++i) frames.push_back(make_frame(0x100 + i % 7, std::string(1, static_cast<char>(i))));
+  size_t sent = 0;
+  ASSERT_EQ(a.send_batch(frames, sent), ChannelError::kOk);
+  EXPECT_EQ(sent, 200U);
+  for (int i = 0; i < 200; ++i) {
+    Frame f;
+    ASSERT_EQ(b.receive(f, 5'000'000'000), ChannelError::kOk) << i;
+    EXPECT_EQ(f.can_id, 0x100U + i % 7) << i;
+    EXPECT_EQ(f.data[0], static_cast<uint8_t>(i)) << i;
+  }
+  EXPECT_EQ(b.dropped(), 0U);
+  // An FD frame on a channel opened without FD: refused where it stands.
+  ChannelOptions classic = named("c");
+  classic.fd = false;
+  EmbeddedChannel cl("can0", c.socket_path, classic);
+  const uint8_t data[12] = {};
+  const std::vector<Frame> mixed{make_frame(0x1, "a"), make_fd_frame(0x2, data, 12), make_frame(0x3, "c")};
+  EXPECT_EQ(cl.send_batch(mixed, sent), ChannelError::kNotSupported);
+  EXPECT_EQ(sent, 1U);
 }
 
 TEST(BusDaemon, SecondDaemonOnTheSamePathIsRefusedAndTheSocketIsRemovedOnExit) {

@@ -188,6 +188,33 @@ TEST(LockstepBus, FullTxQueueSaysNoBufferSpaceAndDrainsWithTime) {
   EXPECT_EQ(ls.daemon().stats()[0].tx_overflows, 0U);
 }
 
+TEST(LockstepBus, SendBatchStopsAtTheFullTxQueueAndAtAnInvalidFrame) {
+  Lockstep ls(100'000, {BusConfig{"can0", kClassic1M}}, /*tx_queue=*/4);
+  auto a = ls.open("can0", "a");
+  auto b = ls.open("can0", "b");
+  // Six frames, room for four: four are queued, the fifth is refused.
+  std::vector<Frame> six;
+  for (uint8_t i = 0; i < 6; ++i) six.push_back(frame8(0x100 + i, i));
+  size_t sent = 99;
+  EXPECT_EQ(a->send_batch(six, sent), ChannelError::kNoBufferSpace);
+  EXPECT_EQ(sent, 4U);
+  for (int i = 0; i < 8; ++i) ls.tick();  // all four end (about 111 us each at 1 Mbit/s)
+  for (uint8_t i = 0; i < 4; ++i) {
+    Frame f;
+    ASSERT_EQ(b->receive(f, 0), ChannelError::kOk) << int{i};
+    EXPECT_EQ(f.can_id, 0x100U + i);
+    EXPECT_EQ(f.data[0], i);
+  }
+  Frame extra;
+  EXPECT_EQ(b->receive(extra, 0), ChannelError::kTimeout);
+  // An invalid frame (DLC 9 on classic) in the middle: the ones before it go.
+  std::vector<Frame> bad{frame8(0x200), frame8(0x201), frame8(0x202)};
+  bad[1].len = 9;
+  EXPECT_EQ(a->send_batch(bad, sent), ChannelError::kInvalidFrame);
+  EXPECT_EQ(sent, 1U);
+  EXPECT_EQ(ls.daemon().stats()[0].tx_overflows, 0U);
+}
+
 TEST(LockstepBus, FdFrameOnClassicBusIsNotSupported) {
   Lockstep ls(1'000'000, {BusConfig{"classic", kClassic1M}});
   auto a = ls.open("classic", "a");

@@ -18,12 +18,16 @@ int bench_bus(int argc, char** argv) {
   bool json = false;
   app.add_option("--frames", o.frames, "frames for the throughput run")->capture_default_str()->check(CLI::Range(1000, 100'000'000));
   app.add_option("--pings", o.pings, "ping-pongs for the latency run")->capture_default_str()->check(CLI::Range(100, 10'000'000));
+  int64_t spin_us = -1;
+  app.add_option("--spin-us", spin_us, "the daemon's free-running spin in us (default: vcanoid-bus's default; 0 = always sleep)")
+      ->check(CLI::Range(int64_t{0}, int64_t{1'000'000}));
   app.add_flag("--json", json, "print one JSON object");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
+  if (spin_us >= 0) o.spin_ns = spin_us * 1000;
   bus::BusBenchResult r;
   try {
     r = bus::run_bus_bench(o);
@@ -43,7 +47,8 @@ int bench_bus(int argc, char** argv) {
                      {"baseline_p99_ns", r.baseline_p99_ns},
                      {"frames_sent", r.frames_sent},
                      {"frames_received", r.frames_received},
-                     {"send_retries", r.send_retries}};
+                     {"send_retries", r.send_retries},
+                     {"daemon_spin_us", r.spin_ns / 1000}};
     std::printf("%s\n", j.dump().c_str());
     return 0;
   }
@@ -52,6 +57,7 @@ int bench_bus(int argc, char** argv) {
   std::printf("  %llu sent, %llu received, %llu send retries (TX queue / socket full)\n",
               static_cast<unsigned long long>(r.frames_sent), static_cast<unsigned long long>(r.frames_received),
               static_cast<unsigned long long>(r.send_retries));
+  std::printf("  daemon spin %lld us after a busy round (--spin-us)\n", static_cast<long long>(r.spin_ns / 1000));
   std::printf("one-way latency: p50 %.0f ns = %.2fx baseline (%.0f ns; goal <= 2x), p99 %.0f ns = %.2fx baseline (%.0f ns)\n",
               r.latency_p50_ns, r.latency_p50_ratio(), r.baseline_p50_ns, r.latency_p99_ns, r.latency_p99_ratio(),
               r.baseline_p99_ns);

@@ -61,6 +61,12 @@ double time_s(const std::function<void()>& fn) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+int64_t mono_ns() {
+  struct timespec ts {};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
@@ -82,9 +88,31 @@ double percentile(std::vector<double> v, double p) {
 // awake daemon then shifts every other frame's error by the daemon's
 // wake-up latency.
 struct ReplayErrors {
-  std::vector<double> bus_us, send_us, bus_first_us;
+  std::vector<double> bus_us, send_us, bus_first_us, baseline_us;
   bool realtime = false;  // replayer, daemon and probe threads all ran SCHED_FIFO
 };
+
+// The machine's own pacing floor, measured in the same run: the replay's
+// wait (tr::pace_until) alone, at SCHED_FIFO when allowed, on the same
+// frame offsets, with no file, channel or daemon. Error = lateness after
+// each due time. On a shared virtual machine this is where the
+// milliseconds come from: a real-time thread that only sleeps and spins
+// is still held off its CPU now and then.
+std::vector<double> pacing_baseline_us(const std::vector<int64_t>& want) {
+  std::vector<double> late;
+  late.reserve(want.size());
+  std::thread t([&] {
+    tr::make_thread_realtime();
+    const int64_t t0 = mono_ns() + 10'000'000;
+    for (const int64_t w : want) {
+      const int64_t due = t0 + (w - want[0]);
+      tr::pace_until(due);
+      late.push_back(static_cast<double>(mono_ns() - due) / 1e3);
+    }
+  });
+  t.join();
+  return late;
+}
 
 ReplayErrors replay_errors_us(const std::string& log, size_t frames) {
   const std::string head = log + ".head.log";
@@ -97,6 +125,7 @@ ReplayErrors replay_errors_us(const std::string& log, size_t frames) {
   }
   std::vector<int64_t> want;
   for (const auto& r : tr::read_all(head).records) want.push_back(r.timestamp_ns);
+  std::vector<double> baseline = pacing_baseline_us(want);
   bus::BusDaemonConfig c;
   c.socket_path = "/tmp/vcanoid-bench-trace-" + std::to_string(::getpid()) + ".sock";
   c.log = false;
@@ -140,6 +169,7 @@ ReplayErrors replay_errors_us(const std::string& log, size_t frames) {
     throw std::runtime_error("replay: probe received " + std::to_string(bus_ts.size()) + " of " + std::to_string(want.size()) + " frames");
   }
   ReplayErrors e;
+  e.baseline_us = std::move(baseline);
   e.realtime = st.realtime && rt_daemon && rt_probe;
   std::vector<double> bus_lag, send_lag;
   for (size_t i = 0; i < want.size(); ++i) {
@@ -176,6 +206,10 @@ int run_bench_trace(int argc, char** argv) {
   const std::string dir = tmpl;
   const std::string log = dir + "/gen.log";
   generate_log(log, lines);
+  // The generated log's pages are written back before the paced replay, not
+  // during it, and the replay runs before the conversions make more.
+  ::sync();
+  const auto err = replay_errors_us(log, replay_frames);
   double t_log2asc = -1.0;
   if (std::system("command -v log2asc >/dev/null 2>&1") == 0) {
     const std::string cmd = "log2asc -I " + log + " -O " + dir + "/log2asc.asc can0";
@@ -184,9 +218,9 @@ int run_bench_trace(int argc, char** argv) {
     });
   }
   const double t_ours = time_s([&] { tr::convert(log, dir + "/vcanoid.asc"); });
-  const auto err = replay_errors_us(log, replay_frames);
   const double p50 = percentile(err.bus_us, 0.5), p99 = percentile(err.bus_us, 0.99);
   const double send_p50 = percentile(err.send_us, 0.5), send_p99 = percentile(err.send_us, 0.99);
+  const double base_p50 = percentile(err.baseline_us, 0.5), base_p99 = percentile(err.baseline_us, 0.99);
   const double ratio = t_log2asc > 0 ? t_log2asc / t_ours : 0.0;
   std::system(("rm -rf " + dir).c_str());
   if (json) {
@@ -201,14 +235,19 @@ int run_bench_trace(int argc, char** argv) {
                         {"replay_error_first_ref_p99_us", percentile(err.bus_first_us, 0.99)},
                         {"replay_send_error_p50_us", send_p50},
                         {"replay_send_error_p99_us", send_p99},
+                        {"replay_pacing_baseline_p50_us", base_p50},
+                        {"replay_pacing_baseline_p99_us", base_p99},
+                        {"replay_error_p99_vs_baseline", base_p99 > 0 ? p99 / base_p99 : 0.0},
                         {"replay_realtime", err.realtime}};
     std::printf("%s\n", j.dump().c_str());
   } else {
     std::printf("convert %zu lines candump -> ASC: vcanoid %.2f s, log2asc %.2f s: %.2fx log2asc (goal >= 1)\n", lines,
                 t_ours, t_log2asc, ratio);
     std::printf("paced replay of %zu frames on the embedded bus: timing error at the bus p50 %.1f us, p99 %.1f us (goal p99 <= 100);\n"
-                "  at the replayer's send p50 %.1f us, p99 %.1f us (threads SCHED_FIFO: %s)\n",
-                replay_frames, p50, p99, send_p50, send_p99, err.realtime ? "yes" : "no");
+                "  at the replayer's send p50 %.1f us, p99 %.1f us (threads SCHED_FIFO: %s);\n"
+                "  this machine's pacing floor (the same wait alone, same run) p50 %.1f us, p99 %.1f us: p99 %.2fx it\n",
+                replay_frames, p50, p99, send_p50, send_p99, err.realtime ? "yes" : "no", base_p50, base_p99,
+                base_p99 > 0 ? p99 / base_p99 : 0.0);
   }
   return 0;
 }
