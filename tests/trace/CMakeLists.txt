@@ -32,3 +32,8 @@ vcanoid_add_vcan_test(trace_vcan
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/trace_vcan_test.sh $<TARGET_FILE:vcanoid> ${VCANOID_SOURCE_DIR}/dbc/vcanoid.dbc
   IFACES vcan0
   TIMEOUT 300)
+# `vcanoid trace stats --plot`: the PNG is read back and checked (OpenCV).
+vcanoid_add_test(trace_plot_test SOURCES trace_plot_test.cc
+  LIBS vcanoid_trace vcanoid_trace_plot ${OpenCV_LIBS} LABELS integration)
+target_include_directories(trace_plot_test PRIVATE ${VCANOID_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
+add_dependencies(trace_plot_test vcanoid)
