@@ -1,8 +1,11 @@
 // vcanoid-bus: the embedded CAN bus daemon. Parses arguments, runs BusDaemon.
+#include <sched.h>
 #include <signal.h>
 
 #include <CLI/CLI.hpp>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <string>
 #include <vector>
@@ -56,6 +59,14 @@ int main(int argc, char** argv) {
                  "the rest of a burst meets an awake daemon (costs CPU; 0 = always sleep)")
       ->capture_default_str()
       ->check(CLI::Range(int64_t{0}, int64_t{1'000'000}));
+  int rt_priority = 0;
+  int cpu = -1;
+  app.add_option("--realtime", rt_priority,
+                 "run SCHED_FIFO at this priority (1-99; needs CAP_SYS_NICE). A paced sender on the same --cpu at a "
+                 "lower priority (vcanoid trace replay --realtime --cpu N runs at 10) is then preempted at once "
+                 "by each frame it sends, instead of waking the daemon on another CPU. A real-time daemon never spins.")
+      ->check(CLI::Range(1, 99));
+  app.add_option("--cpu", cpu, "pin the daemon to this CPU")->check(CLI::Range(0, 1023));
   app.add_flag("--quiet", quiet, "no log lines on stderr");
   try {
     app.parse(argc, argv);
@@ -79,6 +90,24 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vcanoid-bus: %s\n", e.what());
     return 2;
+  }
+  if (cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cpu, &set);
+    if (::sched_setaffinity(0, sizeof(set), &set) != 0) {
+      std::fprintf(stderr, "vcanoid-bus: --cpu %d: %s\n", cpu, std::strerror(errno));
+      return 1;
+    }
+  }
+  if (rt_priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = rt_priority;
+    if (::sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+      std::fprintf(stderr, "vcanoid-bus: --realtime %d: SCHED_FIFO refused: %s (it needs CAP_SYS_NICE or an rtprio limit)\n",
+                   rt_priority, std::strerror(errno));
+      return 1;
+    }
   }
   try {
     BusDaemon daemon(config);

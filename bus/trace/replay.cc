@@ -154,10 +154,20 @@ void pace_until(int64_t due_ns) {
   }
 }
 
-bool make_thread_realtime(int priority) {
+bool make_thread_realtime(int priority, int cpu) {
+  cpu_set_t old_set;
+  if (cpu >= 0) {
+    if (cpu >= CPU_SETSIZE || ::pthread_getaffinity_np(::pthread_self(), sizeof(old_set), &old_set) != 0) return false;
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cpu, &set);
+    if (::pthread_setaffinity_np(::pthread_self(), sizeof(set), &set) != 0) return false;
+  }
   sched_param sp{};
   sp.sched_priority = priority;
-  return ::pthread_setschedparam(::pthread_self(), SCHED_FIFO, &sp) == 0;
+  if (::pthread_setschedparam(::pthread_self(), SCHED_FIFO, &sp) == 0) return true;
+  if (cpu >= 0) ::pthread_setaffinity_np(::pthread_self(), sizeof(old_set), &old_set);
+  return false;
 }
 
 std::string parse_id_match(const std::string& text, IdMatch& out) {
@@ -303,9 +313,11 @@ ReplayStats replay(const ReplayOptions& o, const volatile bool* stop_flag) {
   } else {
     int old_policy = SCHED_OTHER;
     sched_param old_param{};
+    cpu_set_t old_cpus;
+    ::pthread_getaffinity_np(::pthread_self(), sizeof(old_cpus), &old_cpus);
     if (o.realtime) {
       ::pthread_getschedparam(::pthread_self(), &old_policy, &old_param);
-      st.realtime = make_thread_realtime();
+      st.realtime = make_thread_realtime(10, o.cpu);
     }
     const int64_t t0 = mono_ns() + 10'000'000;
     while (have && !stopped()) {
@@ -318,7 +330,10 @@ ReplayStats replay(const ReplayOptions& o, const volatile bool* stop_flag) {
       progress.update(st.sent, static_cast<double>(sent_at - t0) / 1e9);
       have = sel.next(it);
     }
-    if (st.realtime) ::pthread_setschedparam(::pthread_self(), old_policy, &old_param);
+    if (st.realtime) {
+      ::pthread_setschedparam(::pthread_self(), old_policy, &old_param);
+      ::pthread_setaffinity_np(::pthread_self(), sizeof(old_cpus), &old_cpus);
+    }
   }
   progress.update(st.sent, 0, true);
   return st;

@@ -71,6 +71,11 @@ struct ReplayOptions {
   // Paced mode: run the pacing thread SCHED_FIFO when the system allows it,
   // so a loaded machine does not preempt it between sleep and send.
   bool realtime = false;
+  // With realtime: pin the pacing thread to this CPU (-1: any). Put the bus
+  // daemon on the same CPU at a higher SCHED_FIFO priority (vcanoid-bus
+  // --realtime 20 --cpu N) and each send is taken by the daemon at once, by
+  // preemption on this CPU, instead of by waking it on another (docs/traces.md).
+  int cpu = -1;
   // Paced mode: called after each frame is sent with its due time and the
   // time it went out (CLOCK_MONOTONIC ns); for timing measurements.
   std::function<void(const Frame&, int64_t due_ns, int64_t sent_ns)> on_sent;
@@ -86,9 +91,10 @@ struct ReplayStats {
   bool realtime = false;       // paced: the pacing thread ran SCHED_FIFO
 };
 
-// Makes the calling thread SCHED_FIFO at `priority`; false (and nothing
-// changed) when the system does not allow it.
-bool make_thread_realtime(int priority = 10);
+// Makes the calling thread SCHED_FIFO at `priority` and, when cpu >= 0,
+// pins it to that CPU; false (and nothing changed) when the system does not
+// allow it.
+bool make_thread_realtime(int priority = 10, int cpu = -1);
 
 // The paced loop's wait: sleeps to 200 us before `due_ns` (CLOCK_MONOTONIC),
 // then busy-waits to it. `vcanoid bench trace` times it alone as the

@@ -281,7 +281,8 @@ int run(const std::string& args, std::string* out = nullptr) {
 TEST(VcanoidBusExe, HelpDocumentsEveryOption) {
   std::string out;
   ASSERT_EQ(run("--help", &out), 0);
-  for (const char* opt : {"--socket", "--bus", "--clock", "--clock-name", "--stuffing", "--tx-queue", "--quiet"}) {
+  for (const char* opt : {"--socket", "--bus", "--clock", "--clock-name", "--stuffing", "--tx-queue", "--spin-us",
+                          "--realtime", "--cpu", "--quiet"}) {
     EXPECT_NE(out.find(opt), std::string::npos) << opt;
   }
 }
@@ -291,6 +292,10 @@ TEST(VcanoidBusExe, BadUsageExitsWith2) {
   EXPECT_EQ(run("--stuffing sometimes"), 2);
   EXPECT_EQ(run("--bus leg:fast"), 2);
   EXPECT_EQ(run("stray-argument"), 2);
+  EXPECT_EQ(run("--realtime 0"), 2);
+  EXPECT_EQ(run("--realtime 100"), 2);
+  EXPECT_EQ(run("--cpu -1"), 2);
+  EXPECT_EQ(run("--spin-us -5"), 2);
 }
 
 TEST(VcanoidBusExe, SigtermExitsCleanlyAndRemovesTheSocket) {

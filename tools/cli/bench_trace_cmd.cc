@@ -93,16 +93,16 @@ struct ReplayErrors {
 };
 
 // The machine's own pacing floor, measured in the same run: the replay's
-// wait (tr::pace_until) alone, at SCHED_FIFO when allowed, on the same
-// frame offsets, with no file, channel or daemon. Error = lateness after
+// wait (tr::pace_until) alone, at SCHED_FIFO on the replay's CPU when
+// allowed, on the same frame offsets, with no file, channel or daemon. Error = lateness after
 // each due time. On a shared virtual machine this is where the
 // milliseconds come from: a real-time thread that only sleeps and spins
 // is still held off its CPU now and then.
-std::vector<double> pacing_baseline_us(const std::vector<int64_t>& want) {
+std::vector<double> pacing_baseline_us(const std::vector<int64_t>& want, int cpu) {
   std::vector<double> late;
   late.reserve(want.size());
   std::thread t([&] {
-    tr::make_thread_realtime();
+    tr::make_thread_realtime(10, cpu);
     const int64_t t0 = mono_ns() + 10'000'000;
     for (const int64_t w : want) {
       const int64_t due = t0 + (w - want[0]);
@@ -125,16 +125,21 @@ ReplayErrors replay_errors_us(const std::string& log, size_t frames) {
   }
   std::vector<int64_t> want;
   for (const auto& r : tr::read_all(head).records) want.push_back(r.timestamp_ns);
-  std::vector<double> baseline = pacing_baseline_us(want);
+  constexpr int kCpu = 0;
+  std::vector<double> baseline = pacing_baseline_us(want, kCpu);
   bus::BusDaemonConfig c;
   c.socket_path = "/tmp/vcanoid-bench-trace-" + std::to_string(::getpid()) + ".sock";
   c.log = false;
   bus::BusDaemon daemon(c);
   // Every thread on the replay path runs SCHED_FIFO when the system allows
   // it: on a loaded machine the scheduler, not the pacing, sets the error.
+  // The daemon shares the replayer's CPU at a higher priority (as
+  // `vcanoid-bus --realtime 20 --cpu 0` with `trace replay --realtime --cpu
+  // 0`): each send preempts the replayer at once, where waking the daemon on
+  // the other CPU cost 150-250 us at p99 (docs/traces.md).
   std::atomic<bool> rt_daemon{false}, rt_probe{false};
   std::thread dt([&] {
-    rt_daemon = tr::make_thread_realtime();
+    rt_daemon = tr::make_thread_realtime(20, kCpu);
     daemon.run();
   });
   for (int i = 0; i < 500 && ::access(c.socket_path.c_str(), F_OK) != 0; ++i) ::usleep(10'000);
@@ -153,6 +158,7 @@ ReplayErrors replay_errors_us(const std::string& log, size_t frames) {
   o.bus_socket = c.socket_path;
   o.progress = false;
   o.realtime = true;
+  o.cpu = kCpu;
   std::vector<int64_t> sent, due;
   sent.reserve(want.size());
   due.reserve(want.size());

@@ -297,6 +297,11 @@ int cmd_trace(int argc, char** argv) {
   rep->add_option("--dbc", rep_dbc, "DBC for --sender")->check(CLI::ExistingFile);
   rep->add_option("--sender", rep_sender, "play only the messages the DBC says NODE transmits (e.g. HOST)");
   rep->add_flag("--realtime", ro.realtime, "paced: run the pacing thread SCHED_FIFO when allowed (tighter timing on a loaded machine)");
+  rep->add_option("--cpu", ro.cpu,
+                  "with --realtime: pin the pacing thread to this CPU; run the bus daemon there too at a higher "
+                  "priority (vcanoid-bus --realtime 20 --cpu N) so it takes each frame at once")
+      ->needs("--realtime")
+      ->check(CLI::Range(0, 1023));
   rep->add_option("--clock", ro.clock_path, "lockstep: join this clock socket and play in virtual time");
   rep->add_option("--name", ro.name, "lockstep participant and bus node name")->capture_default_str();
   rep->add_flag("--original-time", ro.original_time,
