@@ -186,6 +186,8 @@ BusBenchResult run_bus_bench(const BusBenchOptions& options) {
   }
   listener.join();
   r.frames_received = received;
+  // The listener learns of drops with its next batch; the ping-pong below
+  // reads on, so take the figure after it.
   r.throughput_fps = static_cast<double>(received) * 1e9 / static_cast<double>(t_last - t0);
 
   // Latency: tx pings, rx answers. The sender has not read during the
@@ -234,6 +236,7 @@ BusBenchResult run_bus_bench(const BusBenchOptions& options) {
                              (echo_error.empty() ? "" : "; " + echo_error) +
                              "; receive drops reported: tx " + std::to_string(tx.dropped()) +
                              ", rx " + std::to_string(rx.dropped()) + ")");
+  r.listener_dropped = rx.dropped();
   r.latency_p50_ns = percentile(one_way, 0.50);
   r.latency_p99_ns = percentile(one_way, 0.99);
   return r;

@@ -33,6 +33,10 @@ struct BusBenchResult {
   double baseline_p99_ns = 0;
   uint64_t frames_sent = 0;
   uint64_t frames_received = 0;
+  // Frames the daemon dropped for the listener (its socket was full) and
+  // told it of: frames_sent = frames_received + listener_dropped when
+  // nothing else went wrong.
+  uint64_t listener_dropped = 0;
   uint64_t send_retries = 0;  // kNoBufferSpace answers while sending unpaced
   int64_t spin_ns = 0;        // the daemon's spin in this run
   double latency_p50_ratio() const { return latency_p50_ns / baseline_p50_ns; }

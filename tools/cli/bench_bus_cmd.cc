@@ -47,6 +47,7 @@ int bench_bus(int argc, char** argv) {
                      {"baseline_p99_ns", r.baseline_p99_ns},
                      {"frames_sent", r.frames_sent},
                      {"frames_received", r.frames_received},
+                     {"listener_dropped", r.listener_dropped},
                      {"send_retries", r.send_retries},
                      {"daemon_spin_us", r.spin_ns / 1000}};
     std::printf("%s\n", j.dump().c_str());
@@ -54,8 +55,9 @@ int bench_bus(int argc, char** argv) {
   }
   std::printf("throughput to one listener: %.0f frames/s (goal >= 450000; raw socketpair %.0f frames/s, ratio %.3f)\n",
               r.throughput_fps, r.baseline_fps, r.throughput_fps / r.baseline_fps);
-  std::printf("  %llu sent, %llu received, %llu send retries (TX queue / socket full)\n",
+  std::printf("  %llu sent, %llu received, %llu dropped for the listener (its socket was full), %llu send retries (TX queue / socket full)\n",
               static_cast<unsigned long long>(r.frames_sent), static_cast<unsigned long long>(r.frames_received),
+              static_cast<unsigned long long>(r.listener_dropped),
               static_cast<unsigned long long>(r.send_retries));
   std::printf("  daemon spin %lld us after a busy round (--spin-us)\n", static_cast<long long>(r.spin_ns / 1000));
   std::printf("one-way latency: p50 %.0f ns = %.2fx baseline (%.0f ns; goal <= 2x), p99 %.0f ns = %.2fx baseline (%.0f ns)\n",
