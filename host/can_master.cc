@@ -195,9 +195,13 @@ void CanMaster::tick(int64_t now_ns) {
       }
     }
     if (j.state == kStateOperational && j.have_state && drive_enabled(j.drive_state) && !j.setpoint_valid) {
-      // Take over from where the joint is, so that nothing jumps.
+      // Take over from where the joint is, so that nothing jumps; a joint
+      // resting a hair past a limit (a knee on its stop under gravity) is
+      // held at the limit, or the safety supervisor would refuse every
+      // command and the joint would time out.
+      const robot::JointConfig& jc = robot_.joints[i];
       j.setpoint_valid = true;
-      j.goal_rad = j.setpoint_rad = j.position_rad;
+      j.goal_rad = j.setpoint_rad = std::clamp(j.position_rad, jc.lower_rad, jc.upper_rad);
       j.setpoint_velocity_rad_s = 0;
     }
     if (j.state == kStateOperational && j.setpoint_valid && (tick_count_ + j.node) % command_ticks_ == 0) {

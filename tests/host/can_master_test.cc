@@ -135,6 +135,19 @@ TEST_F(CanMasterTest, StreamsFromTheMeasuredPositionAndRampsToTheGoal) {
   EXPECT_NEAR(cmds.back().position_rad, 1.0, 1e-4);
 }
 
+TEST_F(CanMasterTest, AJointRestingPastItsLimitIsTakenOverAtTheLimit) {
+  // The knee's lower limit is -0.1 rad; gravity holds it 0.3 mrad past its
+  // stop. Taken over there, every command would be refused by the safety
+  // supervisor and the joint would time out.
+  heartbeat(2);
+  master.on_frame(0, state_frame(2, -0.1003), now);
+  tick(4);
+  const auto cmds = commands();
+  ASSERT_EQ(cmds.size(), 2u);
+  EXPECT_NEAR(cmds[0].position_rad, -0.1, 1e-4);
+  EXPECT_EQ(safety.refused_frames(), 0u);
+}
+
 TEST_F(CanMasterTest, LostHeartbeatTriggersEstopAndStopsCommands) {
   heartbeat(2);
   master.on_frame(0, state_frame(2, 0.2), now);
