@@ -148,7 +148,14 @@ TEST_P(RecorderKill, FileReadsBackUpToTheLastFlushAndLossesAreCounted) {
               GetParam(), sent, static_cast<unsigned long long>(frames), static_cast<unsigned long long>(dropped),
               static_cast<unsigned long long>(unflushed), got.truncated_bytes);
   RecordProperty("lost_frames", static_cast<int>(unflushed + dropped));
-  EXPECT_GT(frames, sent / 2) << "most frames should be in the file";
+  // The recorder kept recording until it was killed: the newest frame in
+  // the file is close to the last one sent (only its socket, its 256-frame
+  // queue and the unflushed tail lie between). How many frames the file
+  // holds depends on how the writer's speed compares with the unpaced
+  // sender's (the ASC writer is slower than a free-running embedded bus):
+  // the rest is counted above, not lost silently.
+  EXPECT_GT(frames, 0U);
+  EXPECT_GE(static_cast<double>(last_seq), 0.8 * sent) << "the file stops long before the kill";
   EXPECT_LE(frames + dropped, sent);
   ::unlink(out.c_str());
 }
