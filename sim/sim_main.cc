@@ -25,6 +25,9 @@ int main(int argc, char** argv) {
   app.add_option("--robot", cfg.robot_path, "robot.json (default: $VCANOID_ROBOT or the humanoid)");
   app.add_option("--clock", cfg.clock_path, "clock socket (default: $VCANOID_CLOCK or $VCANOID_RUN_DIR/clock.sock)");
   app.add_flag("--paced", cfg.paced, "hold virtual time to wall-clock speed (default: as fast as possible)");
+  app.add_flag("--free-running", cfg.free_running,
+               "wall-clock time without lockstep: ticks start on time and wait for no participant (a slow one "
+               "misses ticks); for buses with devices vcanoid does not control. Implies --paced; not deterministic");
   app.add_option("--duration", cfg.duration_s, "virtual seconds to run (default: until SIGTERM)");
   app.add_option("--expect", expect, "participants to wait for besides the joints, e.g. host,bus,recorder")
       ->delimiter(',');

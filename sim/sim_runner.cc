@@ -254,7 +254,11 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
     throw std::runtime_error("no clock socket: pass --clock PATH or set VCANOID_RUN_DIR");
   }
   std::unique_ptr<clock::ClockServer> server_owner;
-  if (!clockless) server_owner = std::make_unique<clock::ClockServer>(cfg.clock_path, period_ns);
+  if (!clockless) {
+    server_owner = std::make_unique<clock::ClockServer>(cfg.clock_path, period_ns);
+    server_owner->free_running = cfg.free_running;
+  }
+  const bool paced = cfg.paced || cfg.free_running;
 
   std::vector<std::string> names;
   if (!cfg.no_joint_processes) {
@@ -291,7 +295,7 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
     video->update(plant);
   }
   std::vector<bool> killed(cfg.kills.size(), false);
-  const int64_t start_ns = cfg.paced ? wall_now_ns() : 0;
+  const int64_t start_ns = paced ? wall_now_ns() : 0;
   const int64_t end_ns = cfg.duration_s < 0 ? INT64_MAX : static_cast<int64_t>(std::llround(cfg.duration_s * 1e9));
 
   std::vector<int> slot(plant.joint_count(), -1);
@@ -365,7 +369,7 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
       if (video) video->update(plant);
       for (const auto& d : server.take_departures()) std::cerr << "vcanoid-sim: participant left: " << d << "\n";
     }
-    if (cfg.paced) {
+    if (paced) {
       const int64_t deadline = start_ns + t_ns + period_ns;
       const int64_t late_ns = wall_now_ns() - deadline;
       if (late_ns > 0) {

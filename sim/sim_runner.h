@@ -28,6 +28,9 @@ struct SimConfig {
   std::string robot_path;
   std::string clock_path;
   bool paced = false;
+  // Wall-clock time without lockstep: the clock starts every tick on time
+  // and waits for nobody (clock::ClockServer::free_running). Implies paced.
+  bool free_running = false;
   double duration_s = -1;  // < 0: until stop is requested
   std::vector<std::string> expect;                     // participants besides the joints
   std::vector<std::pair<std::string, double>> kills;   // SIGKILL name at virtual time

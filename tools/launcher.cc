@@ -112,7 +112,10 @@ class Launcher {
     return "embedded:" + name;
   }
 
-  bool paced() const { return o_.pace.empty() ? o_.script_path.empty() : o_.pace == "paced"; }
+  bool paced() const { return o_.pace.empty() ? o_.script_path.empty() : o_.pace != "unpaced"; }
+  // Wall-clock time, no lockstep: the sim's clock waits for nobody, and the
+  // bus daemon and the recorder do not join it.
+  bool free_running() const { return o_.pace == "free"; }
 
   static std::string num(double v) {
     std::ostringstream s;
@@ -130,8 +133,8 @@ class Launcher {
     for (size_t b = 0; b < robot_.buses.size(); ++b) any_embedded |= spec_for(b).rfind("embedded:", 0) == 0;
 
     std::vector<std::string> expect = {"host"};
-    if (any_embedded) expect.push_back("bus");
-    if (!o_.record_path.empty()) expect.push_back("recorder");
+    if (any_embedded && !free_running()) expect.push_back("bus");
+    if (!o_.record_path.empty() && !free_running()) expect.push_back("recorder");
 
     // The sim: the clock.
     Child sim{"sim", "vcanoid-sim", {bin + "/vcanoid-sim", "--robot", o_.robot_path, "--clock", clock_path_}};
@@ -139,6 +142,7 @@ class Launcher {
     for (const auto& e : expect) ex += (ex.empty() ? "" : ",") + e;
     sim.argv.insert(sim.argv.end(), {"--expect", ex});
     if (paced()) sim.argv.push_back("--paced");
+    if (free_running()) sim.argv.push_back("--free-running");
     if (o_.duration_s > 0) sim.argv.insert(sim.argv.end(), {"--duration", num(o_.duration_s)});
     for (const auto& k : o_.kills) sim.argv.insert(sim.argv.end(), {"--kill", k});
     if (!o_.state_log_path.empty()) sim.argv.insert(sim.argv.end(), {"--state-log", o_.state_log_path});
@@ -148,7 +152,8 @@ class Launcher {
     wait_for_socket(clock_path_, children_.back());
 
     if (any_embedded) {
-      Child bus{"bus", "vcanoid-bus", {bin + "/vcanoid-bus", "--socket", bus_path_, "--clock", clock_path_}};
+      Child bus{"bus", "vcanoid-bus", {bin + "/vcanoid-bus", "--socket", bus_path_}};
+      if (!free_running()) bus.argv.insert(bus.argv.end(), {"--clock", clock_path_});
       for (const auto& b : robot_.buses) {
         std::string arg = b.name + ":" + std::to_string(b.bitrate);
         if (b.fd) arg += ":" + std::to_string(b.data_bitrate);
@@ -156,6 +161,21 @@ class Launcher {
       }
       spawn(bus);
       wait_for_socket(bus_path_, children_.back());
+    }
+
+    // The recorder before the nodes it records.
+    if (!o_.record_path.empty()) {
+      Child r{"recorder", "vcanoid trace record", {bin + "/vcanoid", "trace", "record", "--out", o_.record_path}};
+      if (!free_running()) r.argv.insert(r.argv.end(), {"--clock", clock_path_});
+      for (size_t b = 0; b < robot_.buses.size(); ++b) {
+        r.argv.insert(r.argv.end(), {"--bus", robot_.buses[b].name + "=" + spec_for(b)});
+      }
+      if (free_running()) ::unlink(o_.record_path.c_str());
+      spawn(r);
+      // Free-running nobody waits for the recorder: the robot starts only
+      // once it has joined every bus (it creates its file after that), so
+      // the trace misses nothing. In lockstep the clock waits for it.
+      if (free_running()) wait_for_path(o_.record_path, children_.back(), false);
     }
 
     for (const auto& j : robot_.joints) {
@@ -166,17 +186,11 @@ class Launcher {
                "--pos-max", num(j.upper_rad), "--vel-limit", num(j.velocity_limit_rad_s), "--control-rate",
                num(robot_.control_rate_hz), "--state-rate", num(robot_.state_rate_hz), "--heartbeat-rate",
                num(robot_.heartbeat_rate_hz), "--flash-dir", run_dir_ + "/flash"}};
+      // Free-running, the host OS schedules the ticks: a tick 100 periods
+      // late is the machine, not the firmware (lockstep keeps the default 2).
+      if (free_running()) c.argv.insert(c.argv.end(), {"--overrun-periods", "100"});
       c.essential = false;  // a dead joint is a fault the host must handle, not the end of the run
       spawn(c);
-    }
-
-    if (!o_.record_path.empty()) {
-      Child r{"recorder", "vcanoid trace record", {bin + "/vcanoid", "trace", "record", "--clock", clock_path_,
-                                                   "--out", o_.record_path}};
-      for (size_t b = 0; b < robot_.buses.size(); ++b) {
-        r.argv.insert(r.argv.end(), {"--bus", robot_.buses[b].name + "=" + spec_for(b)});
-      }
-      spawn(r);
     }
 
     Child host{"host", "vcanoid-host", {bin + "/vcanoid-host", "--robot", o_.robot_path, "--clock", clock_path_}};
@@ -218,10 +232,13 @@ class Launcher {
     children_.push_back(std::move(c));
   }
 
-  void wait_for_socket(const std::string& path, Child& c) {
+  void wait_for_socket(const std::string& path, Child& c) { wait_for_path(path, c, true); }
+
+  // Waits until `path` exists (a socket when `socket`), or `c` dies.
+  void wait_for_path(const std::string& path, Child& c, bool socket) {
     for (int i = 0; i < 2000; ++i) {  // up to 20 s: Simbody builds the model first
       struct stat st;
-      if (::stat(path.c_str(), &st) == 0 && S_ISSOCK(st.st_mode)) return;
+      if (::stat(path.c_str(), &st) == 0 && (socket ? S_ISSOCK(st.st_mode) : S_ISREG(st.st_mode))) return;
       int status;
       if (::waitpid(c.pid, &status, WNOHANG) == c.pid) {
         c.exited = true;
@@ -237,8 +254,9 @@ class Launcher {
 
   void print_table() {
     if (o_.quiet) return;
-    std::fprintf(stderr, "vcanoid up: robot %s: %zu joints on %zu buses, lockstep %s\n", robot_.name.c_str(),
-                 robot_.joints.size(), robot_.buses.size(), paced() ? "paced" : "unpaced");
+    std::fprintf(stderr, "vcanoid up: robot %s: %zu joints on %zu buses, %s\n", robot_.name.c_str(),
+                 robot_.joints.size(), robot_.buses.size(),
+                 free_running() ? "free-running (wall clock, no lockstep)" : paced() ? "lockstep paced" : "lockstep unpaced");
     std::fprintf(stderr, "  run dir  %s (logs in %s)\n", run_dir_.c_str(), log_dir_.c_str());
     for (const auto& c : children_) {
       std::string where;

@@ -17,7 +17,7 @@ namespace vcanoid::tools {
 struct UpOptions {
   std::string robot_path;                        // robot.json
   std::string script_path;                       // run a console script, then exit with its status
-  std::string pace;                              // "paced" or "unpaced"; "" = paced unless a script is given
+  std::string pace;                              // "paced", "unpaced" or "free"; "" = paced unless a script is given
   std::string run_dir;                           // sockets and logs; "" = a new /tmp/vcanoid-run-XXXXXX
   std::map<std::string, std::string> bus_specs;  // robot bus -> channel spec (default embedded:NAME)
   bool vcan = false;                             // map the robot's buses to vcan0.. in order

@@ -75,6 +75,11 @@ struct Config {
   double state_period_s = 0.002;       // JOINT_STATE
   double heartbeat_period_s = 0.05;
   double watchdog_timeout_s = 0.02;    // command timeout
+  // A control tick later than this many periods after the previous one is a
+  // timing overrun (a fault). 2 on hardware and in lockstep; free-running on
+  // a shared host the OS scheduler sets the tick times, so `vcanoid up --pace
+  // free` allows more (docs/time.md).
+  uint32_t overrun_periods = 2;
   SafeAction watchdog_action = SafeAction::kDamping;
   double torque_limit_Nm = 10.0;       // output torque limit, whatever the host asks
   double position_min_rad = -3.14;     // soft limits: setpoints are clamped here
@@ -113,7 +118,7 @@ constexpr ConfigError validate(const Config& c) {
   if (c.node_id < 1 || c.node_id > 63) return ConfigError::kBadNodeId;
   if (!(c.control_period_s > 0) || c.state_period_s < c.control_period_s ||
       c.heartbeat_period_s < c.control_period_s || !(c.watchdog_timeout_s >= c.control_period_s) ||
-      c.watchdog_timeout_s > 10.0) {
+      c.watchdog_timeout_s > 10.0 || c.overrun_periods < 2 || c.overrun_periods > 10000) {
     return ConfigError::kBadPeriod;
   }
   if (!(c.position_min_rad < c.position_max_rad) || !(c.torque_limit_Nm > 0) ||
@@ -249,7 +254,7 @@ class JointFirmware {
   void step() {
     const int64_t now = hal_.now_ns();
     read_encoder(now);
-    if (have_tick_ && now - last_tick_ns_ > 2 * period_ns()) {
+    if (have_tick_ && now - last_tick_ns_ > static_cast<int64_t>(config_.overrun_periods) * period_ns()) {
       safe_action_ = SafeAction::kTorqueOff;
       latch(NodeState::kFault, Fault::kTimingOverrun);
     }

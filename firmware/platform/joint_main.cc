@@ -72,6 +72,11 @@ int run(int argc, char** argv) {
   app.add_option("--state-rate", state_rate_hz, "JOINT_STATE rate, Hz")->capture_default_str();
   app.add_option("--heartbeat-rate", heartbeat_rate_hz, "heartbeat rate, Hz")->capture_default_str();
   app.add_option("--watchdog-ms", watchdog_ms, "command timeout, ms")->capture_default_str();
+  app.add_option("--overrun-periods", c.overrun_periods,
+                 "a control tick later than this many periods is a timing-overrun fault (2..10000; more only "
+                 "for free-running on a shared host)")
+      ->capture_default_str()
+      ->check(CLI::Range(2U, 10000U));
   app.add_option("--watchdog-action", watchdog_action, "what the watchdog does: damping, off or hold")
       ->check(CLI::IsMember({"damping", "off", "hold"}))->capture_default_str();
   app.add_option("--damping", c.damping_Nm_s_rad, "safe-state damping, N.m.s/rad")->capture_default_str();

@@ -38,6 +38,11 @@ struct Shared {
   std::atomic<uint32_t> seq[2];
   std::atomic<uint32_t> pending;
   std::atomic<uint32_t> stopped;
+  // Odd while the server writes index/time/next_time/slots' `in`: a
+  // free-running participant may read them while the server starts the next
+  // tick, and retries until it read one tick whole (a seqlock). In lockstep
+  // nobody reads while the server writes.
+  std::atomic<uint32_t> write_seq;
   uint64_t index;
   int64_t time_ns;
   int64_t next_time_ns;
@@ -52,7 +57,7 @@ namespace {
 // Wire format of the socket. Every message is one SEQPACKET record of a
 // fixed struct; version mismatches are refused at hello time.
 constexpr uint32_t kMagic = 0x4B4C4356;  // "VCLK"
-constexpr uint32_t kVersion = 2;
+constexpr uint32_t kVersion = 3;
 
 enum class MsgType : uint32_t { kHello = 1, kWelcome = 2, kTick = 3, kDone = 4 };
 
@@ -73,6 +78,8 @@ struct WelcomeMsg {
   int64_t period_ns = 0;
   uint32_t slot = 0;   // futex participants: its slot; the memfd rides along
   uint32_t seq[2] = {0, 0};  // the phase counters when it joined
+  uint32_t free_running = 0;  // 1: the server does not wait for answers
+  uint32_t pad = 0;
   char error[128] = {};
 };
 
@@ -116,7 +123,7 @@ sockaddr_un make_addr(const std::string& path) {
 }
 
 // Sends one record, optionally with a file descriptor; false when the peer is gone.
-bool send_record(int fd, const void* data, size_t len, int pass_fd = -1) {
+bool send_record(int fd, const void* data, size_t len, int pass_fd = -1, int flags = 0) {
   iovec iov{const_cast<void*>(data), len};
   msghdr msg{};
   msg.msg_iov = &iov;
@@ -132,7 +139,7 @@ bool send_record(int fd, const void* data, size_t len, int pass_fd = -1) {
     std::memcpy(CMSG_DATA(c), &pass_fd, sizeof(int));
   }
   for (;;) {
-    ssize_t n = ::sendmsg(fd, &msg, MSG_NOSIGNAL);
+    ssize_t n = ::sendmsg(fd, &msg, MSG_NOSIGNAL | flags);
     if (n == static_cast<ssize_t>(len)) return true;
     if (n < 0 && errno == EINTR) continue;
     return false;
@@ -226,6 +233,7 @@ ClockClient::ClockClient(const std::string& path, Role role, const std::string& 
     fail("refused '" + name + "': " + welcome.error);
   }
   period_ns_ = welcome.period_ns;
+  free_running_ = welcome.free_running != 0;
   if (wake_ == Wake::kFutex) {
     if (shm_fd < 0) fail("the welcome carried no tick area for '" + name + "'");
     void* p = ::mmap(nullptr, sizeof(Shared), PROT_READ | PROT_WRITE, MAP_SHARED, shm_fd, 0);
@@ -251,6 +259,12 @@ bool ClockClient::wait_tick(Tick& tick) {
   if (wake_ == Wake::kSocket) {
     TickMsg msg;
     if (recv_record(fd_, &msg, sizeof(msg)) != 1 || msg.type != MsgType::kTick) return false;
+    // Free-running: ticks that queued up while this participant was busy
+    // are stale; take the newest.
+    for (TickMsg newer; free_running_ && ::recv(fd_, &newer, sizeof(newer), MSG_DONTWAIT) == sizeof(newer);) {
+      if (newer.type != MsgType::kTick) return false;
+      msg = newer;
+    }
     tick = msg.tick;
   } else {
     std::atomic<uint32_t>& seq = shared_->seq[phase_];
@@ -265,10 +279,17 @@ bool ClockClient::wait_tick(Tick& tick) {
       // Bounded waits so that a server that died (SIGKILL) is noticed.
       if (!futex_wait(&seq, s, 200) && socket_hung_up(fd_)) return false;
     }
-    tick.index = shared_->index;
-    tick.time_ns = shared_->time_ns;
-    tick.next_time_ns = shared_->next_time_ns;
-    tick.plant = slot.in;
+    for (;;) {
+      const uint32_t w = shared_->write_seq.load(std::memory_order_acquire);
+      if (w & 1U) continue;  // the server is writing the next tick
+      tick.index = std::atomic_ref<uint64_t>(shared_->index).load(std::memory_order_relaxed);
+      tick.time_ns = std::atomic_ref<int64_t>(shared_->time_ns).load(std::memory_order_relaxed);
+      tick.next_time_ns = std::atomic_ref<int64_t>(shared_->next_time_ns).load(std::memory_order_relaxed);
+      tick.plant.position_rad = std::atomic_ref<double>(slot.in.position_rad).load(std::memory_order_relaxed);
+      tick.plant.temperature_C = std::atomic_ref<double>(slot.in.temperature_C).load(std::memory_order_relaxed);
+      std::atomic_thread_fence(std::memory_order_acquire);
+      if (shared_->write_seq.load(std::memory_order_relaxed) == w) break;
+    }
   }
   now_ns_ = tick.time_ns;
   index_ = tick.index;
@@ -286,7 +307,8 @@ void ClockClient::done(const PlantOut& out) {
   }
   SharedSlot& slot = shared_->slots[slot_];
   if (slot.evicted.load()) return;
-  slot.out = out;
+  // Atomic because a free-running server reads it whenever it likes.
+  std::atomic_ref<double>(slot.out.torque_Nm).store(out.torque_Nm, std::memory_order_relaxed);
   slot.answered.store(seen_seq_);
   if (shared_->pending.fetch_sub(1) == 1) futex_wake(&shared_->pending, 1);
 }
@@ -381,6 +403,7 @@ void ClockServer::accept_one(int fd) {
   s.in = PlantIn{};
   s.out = PlantOut{};
   welcome.slot = slot;
+  welcome.free_running = free_running ? 1 : 0;
   welcome.seq[0] = shared_->seq[0].load();
   welcome.seq[1] = shared_->seq[1].load();
   if (!send_record(fd, &welcome, sizeof(welcome), hello.wake == Wake::kFutex ? shm_fd_ : -1)) {
@@ -468,14 +491,19 @@ void ClockServer::drop_dead_sockets() {
 void ClockServer::send_phase(uint64_t index, int64_t time_ns, int64_t next_time_ns, bool bus_phase) {
   const uint32_t phase = bus_phase ? 1 : 0;
   uint32_t futex_count = 0;
+  shared_->write_seq.fetch_add(1, std::memory_order_relaxed);  // odd: writing
+  std::atomic_thread_fence(std::memory_order_release);
   for (auto& p : participants_) {
     if (!p.alive || (p.role == Role::kBus) != bus_phase || p.wake != Wake::kFutex) continue;
-    shared_->slots[p.slot].in = p.in;
+    PlantIn& in = shared_->slots[p.slot].in;
+    std::atomic_ref<double>(in.position_rad).store(p.in.position_rad, std::memory_order_relaxed);
+    std::atomic_ref<double>(in.temperature_C).store(p.in.temperature_C, std::memory_order_relaxed);
     ++futex_count;
   }
-  shared_->index = index;
-  shared_->time_ns = time_ns;
-  shared_->next_time_ns = next_time_ns;
+  std::atomic_ref<uint64_t>(shared_->index).store(index, std::memory_order_relaxed);
+  std::atomic_ref<int64_t>(shared_->time_ns).store(time_ns, std::memory_order_relaxed);
+  std::atomic_ref<int64_t>(shared_->next_time_ns).store(next_time_ns, std::memory_order_relaxed);
+  shared_->write_seq.fetch_add(1, std::memory_order_release);  // even: whole
   shared_->pending.store(futex_count);
   phase_seq_[phase] = shared_->seq[phase].fetch_add(1) + 1;
   if (futex_count > 0) futex_wake(&shared_->seq[phase], INT_MAX);
@@ -487,11 +515,50 @@ void ClockServer::send_phase(uint64_t index, int64_t time_ns, int64_t next_time_
   for (auto& p : participants_) {
     if (!p.alive || (p.role == Role::kBus) != bus_phase || p.wake != Wake::kSocket) continue;
     msg.tick.plant = p.in;
+    if (free_running) {
+      // A participant whose socket is full is behind: it misses this tick.
+      if (!send_record(p.fd, &msg, sizeof(msg), -1, MSG_DONTWAIT) && errno != EAGAIN && errno != EWOULDBLOCK) {
+        drop(p, "connection closed");
+      }
+      continue;
+    }
     if (!send_record(p.fd, &msg, sizeof(msg))) drop(p, "connection closed");
   }
 }
 
+// Free-running: nothing is awaited. Each participant's latest answer is
+// taken as it stands (from whatever tick it last finished); socket
+// participants' answers are drained without blocking.
+void ClockServer::collect_latest(bool bus_phase) {
+  for (auto& p : participants_) {
+    if (!p.alive || (p.role == Role::kBus) != bus_phase) continue;
+    if (p.wake == Wake::kFutex) {
+      p.out.torque_Nm = std::atomic_ref<double>(shared_->slots[p.slot].out.torque_Nm).load(std::memory_order_relaxed);
+      continue;
+    }
+    for (;;) {
+      DoneMsg done;
+      const ssize_t n = ::recv(p.fd, &done, sizeof(done), MSG_DONTWAIT);
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) break;
+      if (n == 0 || (n < 0 && errno == ECONNRESET)) {
+        drop(p, "connection closed");
+        break;
+      }
+      if (n != static_cast<ssize_t>(sizeof(done)) || done.type != MsgType::kDone) {
+        drop(p, "protocol error (bad done message)");
+        break;
+      }
+      p.out = done.plant;
+    }
+  }
+}
+
 void ClockServer::collect_phase(uint64_t index, bool bus_phase) {
+  if (free_running) {
+    collect_latest(bus_phase);
+    return;
+  }
   const uint32_t phase = bus_phase ? 1 : 0;
   const uint32_t seq = phase_seq_[phase];
   // Futex participants: wait for the counter, checking liveness whenever a

@@ -86,6 +86,9 @@ class ClockClient {
 
   int64_t now_ns() const { return now_ns_; }
   int64_t period_ns() const { return period_ns_; }
+  // The server runs free-running (ClockServer::free_running): ticks are not
+  // awaited, and wait_tick() skips to the newest.
+  bool free_running() const { return free_running_; }
   // The clock socket. With Wake::kSocket it becomes readable when a tick is
   // due; with Wake::kFutex it only reports the clock's end (hang-up).
   int fd() const { return fd_; }
@@ -100,6 +103,7 @@ class ClockClient {
   uint32_t slot_ = 0;
   uint32_t phase_ = 0;
   uint32_t seen_seq_ = 0;
+  bool free_running_ = false;
 };
 
 // Server side, used by vcanoid-sim.
@@ -157,12 +161,22 @@ class ClockServer {
   std::vector<std::string> take_departures();
 
   int answer_timeout_ms = 20000;
+  // Free-running (wall-clock) mode: tick() and its steps start each phase
+  // and return at once, without waiting for answers. A participant that is
+  // still busy with an older tick simply misses the ones in between (its
+  // next wait_tick() returns the newest), and its plant output is the one it
+  // gave last. Participants are dropped only when their socket closes. Used
+  // by `vcanoid-sim --free-running` (docs/time.md); the lockstep guarantees
+  // (every participant sees every tick, same inputs give the same trace) do
+  // not hold in this mode.
+  bool free_running = false;
 
  private:
   void accept_one(int fd);
   void drop(Participant& p, const std::string& reason);
   void send_phase(uint64_t index, int64_t time_ns, int64_t next_time_ns, bool bus_phase);
   void collect_phase(uint64_t index, bool bus_phase);
+  void collect_latest(bool bus_phase);
   void drop_dead_sockets();
 
   std::string path_;

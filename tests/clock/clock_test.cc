@@ -104,6 +104,65 @@ TEST(ClockTest, TicksCarryPlantDataAndBusesRunAfterEveryoneElse) {
   for (size_t k = 0; k < 10; ++k) EXPECT_LT(joint_seen[k], bus_seen[k]) << "tick " << k;
 }
 
+TEST(ClockTest, FreeRunningServerWaitsForNobodyAndALateParticipantGetsTheNewestTick) {
+  const std::string path = temp_socket("free");
+  auto server = std::make_unique<ClockServer>(path, 1'000'000);
+  server->free_running = true;
+  server->answer_timeout_ms = 100;
+  std::atomic<int> stage{0};
+  std::atomic<uint64_t> first_index{99}, second_index{0};
+  std::atomic<double> second_position{0};
+  std::atomic<bool> told_free{false}, got_first{false};
+  std::thread joint([&] {
+    ClockClient c(path, Role::kJoint, "joint");
+    told_free = c.free_running();
+    Tick t;
+    const auto first_two = [&] {
+      if (!c.wait_tick(t)) return;
+      first_index = t.index;
+      got_first = true;
+      // Busy with its first tick until the server has started 50 more. A
+      // lockstep server would wait for this answer (and drop the
+      // participant after answer_timeout_ms, which fails the test below).
+      while (stage.load() == 0) std::this_thread::yield();
+      c.done({1.5});
+      if (!c.wait_tick(t)) return;
+      second_index = t.index;
+      second_position = t.plant.position_rad;
+      c.done({2.5});
+    };
+    first_two();
+    got_first = true;
+    stage = 2;
+    while (c.wait_tick(t)) c.done({2.5});
+  });
+  server->wait_for({"joint"}, 5000);
+  const int j = server->find("joint");
+  ASSERT_GE(j, 0);
+  auto& p = server->participants()[static_cast<size_t>(j)];
+  for (uint64_t k = 0; k <= 50; ++k) {
+    p.in.position_rad = static_cast<double>(k);
+    server->tick(k, static_cast<int64_t>(k) * 1'000'000, static_cast<int64_t>(k + 1) * 1'000'000);
+    // Tick 0 is the participant's first; the rest come while it works on it.
+    while (k == 0 && !got_first.load()) std::this_thread::yield();
+  }
+  // 51 ticks started while the participant answered none of them.
+  EXPECT_TRUE(p.alive) << p.left_reason;
+  EXPECT_DOUBLE_EQ(p.out.torque_Nm, 0.0);
+  stage = 1;
+  while (stage.load() < 2) std::this_thread::yield();
+  // Its second wait_tick() skipped ticks 1..49 and got tick 50 whole.
+  EXPECT_EQ(first_index.load(), 0U);
+  EXPECT_EQ(second_index.load(), 50U);
+  EXPECT_DOUBLE_EQ(second_position.load(), 50.0);
+  server->tick(51, 51'000'000, 52'000'000);
+  EXPECT_DOUBLE_EQ(p.out.torque_Nm, 2.5);  // its latest answer
+  EXPECT_TRUE(told_free.load());
+  EXPECT_TRUE(p.alive) << p.left_reason;
+  server.reset();  // ends the clock: the participant's wait_tick() returns false
+  joint.join();
+}
+
 TEST(ClockTest, ParticipantThatLeavesIsDroppedAndReported) {
   const std::string path = temp_socket("leave");
   ClockServer server(path, 1'000'000);

@@ -289,6 +289,31 @@ TEST_F(JointFirmwareTest, LateTickLatchesTimingFault) {
   EXPECT_EQ(hal.torque_Nm(), 0.0);
 }
 
+TEST(JointFirmwareConfig, OverrunPeriodsMustBeAtLeastTwo) {
+  Config c = test_config();
+  c.overrun_periods = 1;
+  EXPECT_EQ(validate(c), ConfigError::kBadPeriod);
+  c.overrun_periods = 100;
+  EXPECT_EQ(validate(c), ConfigError::kOk);
+}
+
+TEST(JointFirmwareConfig, WiderOverrunToleranceAcceptsALateTickButNotALaterOne) {
+  // Free-running on a shared host (`vcanoid up --pace free`) a tick may come
+  // many periods late; with overrun_periods = 100 a 50-period gap is no
+  // fault, a 150-period one still is.
+  FakeHal hal;
+  Config c = test_config();
+  c.overrun_periods = 100;
+  JointFirmware<FakeHal> fw{hal, c};
+  fw.step();
+  hal.now += 50'000'000;
+  fw.step();
+  EXPECT_NE(fw.fault(), Fault::kTimingOverrun);
+  hal.now += 150'000'000;
+  fw.step();
+  EXPECT_EQ(fw.fault(), Fault::kTimingOverrun);
+}
+
 TEST_F(JointFirmwareTest, StateFramesAtTheirRateWithIncrementingCounter) {
   make_operational();
   hal.tx.clear();

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -36,7 +37,8 @@ UpRun run_up(const std::string& name, const std::string& script, const std::vect
   std::ofstream(r.dir + "/script.vcs") << script;
 
   std::vector<std::string> args = {std::string(VCANOID_BIN_DIR) + "/vcanoid", "up", "--script", "script.vcs",
-                                   "--pace", "unpaced", "--run-dir", r.dir + "/run"};
+                                   "--run-dir", r.dir + "/run"};
+  if (std::find(extra.begin(), extra.end(), std::string("--pace")) == extra.end()) args.insert(args.end(), {"--pace", "unpaced"});
   if (on_vcan()) args.push_back("--vcan");
   args.insert(args.end(), extra.begin(), extra.end());
   const std::string out_path = r.dir + "/output.txt";

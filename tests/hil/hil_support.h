@@ -17,8 +17,8 @@ struct UpRun {
   std::string output;  // stdout + stderr of vcanoid up
 };
 
-// Runs `vcanoid up --script SCRIPT EXTRA...` unpaced in a fresh folder named
-// after `name`. With VCANOID_HIL_BACKEND=vcan in the environment, adds
+// Runs `vcanoid up --script SCRIPT EXTRA...` unpaced (unless EXTRA has a
+// --pace) in a fresh folder named after `name`. With VCANOID_HIL_BACKEND=vcan in the environment, adds
 // --vcan (real vcan interfaces, e.g. inside user-mode Linux).
 UpRun run_up(const std::string& name, const std::string& script, const std::vector<std::string>& extra);
 

@@ -53,6 +53,28 @@ TEST(RobotHil, AllJointsReachOperationalWithinOneSecond) {
   }
 }
 
+// --pace free: wall-clock time, no lockstep. The same bring-up works: every
+// joint reports operational, the recorder (not on the clock) captures every
+// joint's state stream, and the run ends cleanly. Timing is whatever the
+// machine gives, so nothing here depends on it.
+TEST(RobotHil, FreeRunningBringUpReachesOperationalOnEveryJoint) {
+  auto robot = robot_desc();
+  UpRun r = run_up("free", "wait operational 5.0\nwait 0.5\nquit\n", {"--pace", "free", "--record", "rec.log", "--fixed-base"});
+  ASSERT_EQ(r.exit_code, 0) << where(r);
+  EXPECT_NE(r.output.find("free-running"), std::string::npos) << where(r);
+  std::map<std::pair<std::string, int>, bool> operational;
+  for (const auto& e : read_candump(r.dir + "/rec.log")) {
+    int node = node_of(e, p::JointState::kId);
+    if (node < 0) continue;
+    p::JointState s;
+    if (p::decode(e.frame.data, e.frame.len, s) != p::CodecStatus::kOk) continue;
+    if (s.state == kOperational) operational[{e.iface, node}] = true;
+  }
+  for (const auto& j : robot.joints) {
+    EXPECT_TRUE(operational[std::make_pair(j.bus, j.node)]) << j.name << " never reported operational; " << where(r);
+  }
+}
+
 TEST(RobotHil, KneeReachesItsTargetWithinOneSecond) {
   auto robot = robot_desc();
   const auto* knee = robot.find_joint("left_knee");

@@ -17,9 +17,10 @@ int cmd_up(int argc, char** argv) {
   std::vector<std::string> buses;
   app.add_option("--robot", o.robot_path, "robot description (robot.json)")->capture_default_str();
   app.add_option("--script", o.script_path, "console script to run; exit when it ends");
-  app.add_option("--pace", o.pace, "lockstep pacing: paced (wall-clock speed) or unpaced (as fast as possible); "
-                                   "default paced, unpaced with --script")
-      ->check(CLI::IsMember({"paced", "unpaced"}));
+  app.add_option("--pace", o.pace, "time: paced (lockstep at wall-clock speed), unpaced (lockstep, as fast as possible, "
+                                   "deterministic) or free (wall clock, no lockstep: nobody waits for a slow process; "
+                                   "for buses with devices vcanoid does not control); default paced, unpaced with --script")
+      ->check(CLI::IsMember({"paced", "unpaced", "free"}));
   app.add_option("--bus", buses, "NAME=SPEC: channel for a robot bus, e.g. leg_l=socketcan:vcan0 (repeatable)");
   app.add_flag("--vcan", o.vcan, "put the robot's buses on vcan0, vcan1, ... in order (needs kernel CAN)");
   app.add_option("--run-dir", o.run_dir, "folder for sockets and logs (default: a new /tmp/vcanoid-run-*)");
