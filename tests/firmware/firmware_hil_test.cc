@@ -17,6 +17,8 @@
 #include <optional>
 #include <sstream>
 #include <thread>
+#include <iterator>
+#include <string>
 #include <utility>
 
 #include "bus/channel.h"
@@ -142,6 +144,25 @@ class RobotRun {
     }
     return "";
   }
+  // Waits until the recording (--record rec.log) has reached virtual time
+  // t_s, i.e. the robot has run that long; false after 60 s of wall time.
+  bool wait_for_virtual_time(double t_s) const {
+    for (int i = 0; i < 6000; ++i) {
+      std::ifstream in(dir + "/rec.log", std::ios::ate);
+      if (in) {
+        const std::streamoff size = in.tellg();
+        const std::streamoff from = size > 4096 ? size - 4096 : 0;
+        in.seekg(from);
+        std::string tail((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        // The last whole line: "(SEC.USEC) IFACE ID#DATA".
+        const size_t end = tail.rfind('\n');
+        const size_t start = end == std::string::npos ? std::string::npos : tail.rfind('(', end);
+        if (start != std::string::npos && std::strtod(tail.c_str() + start + 1, nullptr) >= t_s) return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  }
   int finish() {
     const int rc = wait_exit(pid_);
     pid_ = -1;
@@ -230,6 +251,10 @@ TEST(FirmwareHil, UpdateOfOneJointSucceedsWhileTheRestHoldsItsPose) {
                  {"--record", "rec.log", "--state-log", "state.csv", "--fixed-base", "--duration", "6"});
   const std::string run_dir = robot.wait_for_clock();
   ASSERT_FALSE(run_dir.empty());
+  // The update begins once the robot has settled on its stand: in its first
+  // tenths of a second the joints still sag into their hold (28 mrad at the
+  // elbows), which is not the update's doing.
+  ASSERT_TRUE(robot.wait_for_virtual_time(1.0)) << "the robot never reached t = 1 s; " << robot.output();
   const FlashRun f = run_flash({"--joint", kFlashed, image, "--run-dir", run_dir}, [](const std::string&) { return false; });
   ASSERT_EQ(robot.finish(), 0) << robot.dir << "\n" << robot.output();
   EXPECT_EQ(f.exit_code, 0) << f.output;
@@ -337,6 +362,10 @@ TEST(FirmwareHil, WrongTargetImageIsRefusedAndTheJointGoesBackToWork) {
   RobotRun robot("fw-wrong-target", "wait operational 2\nwait 20\n", {"--record", "rec.log", "--fixed-base", "--duration", "4"});
   const std::string run_dir = robot.wait_for_clock();
   ASSERT_FALSE(run_dir.empty());
+  // The update begins once the robot has settled on its stand: in its first
+  // tenths of a second the joints still sag into their hold (28 mrad at the
+  // elbows), which is not the update's doing.
+  ASSERT_TRUE(robot.wait_for_virtual_time(1.0)) << "the robot never reached t = 1 s; " << robot.output();
   const FlashRun f = run_flash({"--joint", kFlashed, image, "--run-dir", run_dir}, [](const std::string&) { return false; });
   ASSERT_EQ(robot.finish(), 0) << robot.dir << "\n" << robot.output();
   EXPECT_EQ(f.exit_code, 1) << f.output;
