@@ -78,10 +78,9 @@ TEST(FirmwareHil, JointWhoseHostGoesSilentIsSafeWithin20ms) {
   }
 }
 
-// Starts BIN_DIR/vcanoid ARGS in `cwd` with stdout and stderr on `out_fd`.
-pid_t spawn_vcanoid(const std::vector<std::string>& args, const std::string& cwd, int out_fd) {
-  std::vector<std::string> argv_s = {std::string(VCANOID_BIN_DIR) + "/vcanoid"};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
+// Starts ARGV (argv[0] a path) in `cwd` with stdin from /dev/null and
+// stdout and stderr on `out_fd`.
+pid_t spawn(std::vector<std::string> argv_s, const std::string& cwd, int out_fd) {
   const pid_t pid = ::fork();
   if (pid < 0) throw std::runtime_error("fork failed");
   if (pid == 0) {
@@ -96,6 +95,13 @@ pid_t spawn_vcanoid(const std::vector<std::string>& args, const std::string& cwd
     ::_exit(127);
   }
   return pid;
+}
+
+// Starts BIN_DIR/vcanoid ARGS in `cwd` with stdout and stderr on `out_fd`.
+pid_t spawn_vcanoid(const std::vector<std::string>& args, const std::string& cwd, int out_fd) {
+  std::vector<std::string> argv = {std::string(VCANOID_BIN_DIR) + "/vcanoid"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return spawn(std::move(argv), cwd, out_fd);
 }
 
 int wait_exit(pid_t pid) {
@@ -362,10 +368,6 @@ TEST(FirmwareHil, WrongTargetImageIsRefusedAndTheJointGoesBackToWork) {
   RobotRun robot("fw-wrong-target", "wait operational 2\nwait 20\n", {"--record", "rec.log", "--fixed-base", "--duration", "4"});
   const std::string run_dir = robot.wait_for_clock();
   ASSERT_FALSE(run_dir.empty());
-  // The update begins once the robot has settled on its stand: in its first
-  // tenths of a second the joints still sag into their hold (28 mrad at the
-  // elbows), which is not the update's doing.
-  ASSERT_TRUE(robot.wait_for_virtual_time(1.0)) << "the robot never reached t = 1 s; " << robot.output();
   const FlashRun f = run_flash({"--joint", kFlashed, image, "--run-dir", run_dir}, [](const std::string&) { return false; });
   ASSERT_EQ(robot.finish(), 0) << robot.dir << "\n" << robot.output();
   EXPECT_EQ(f.exit_code, 1) << f.output;
@@ -479,17 +481,8 @@ TEST(FirmwareHil, RestartedJointProcessComesBackWithItsParameters) {
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   const int log = ::open((robot.dir + "/restarted-joint.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   ASSERT_GE(log, 0);
-  const pid_t again = ::fork();
+  const pid_t again = spawn(argv, robot.dir, log);
   ASSERT_GE(again, 0);
-  if (again == 0) {
-    ::dup2(log, 1);
-    ::dup2(log, 2);
-    std::vector<char*> a;
-    for (auto& s : argv) a.push_back(s.data());
-    a.push_back(nullptr);
-    ::execv(a[0], a.data());
-    ::_exit(127);
-  }
   ::close(log);
   std::optional<p::ParamRsp> back;
   for (int i = 0; i < 10 && !back; ++i) back = param_request(*can, p::ParamReqCommand::kRead, 9, 0, 10 + i);
