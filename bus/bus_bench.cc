@@ -190,12 +190,9 @@ BusBenchResult run_bus_bench(const BusBenchOptions& options) {
   // reads on, so take the figure after it.
   r.throughput_fps = static_cast<double>(received) * 1e9 / static_cast<double>(t_last - t0);
 
-  // Latency: tx pings, rx answers. The sender has not read during the
-  // throughput run, so whatever the daemon queued for it then (flow-control
-  // and drop reports) is read first: a full socket would make the daemon drop
-  // (and report) the first echo.
-  for (Frame in; tx.receive(in, 10'000'000) == ChannelError::kOk;) {
-  }
+  // Latency: tx pings, rx answers. (The daemon queues nothing for the
+  // sender during the throughput run: free-running clients get no
+  // status-only batches.)
   std::string echo_error;
   std::thread echo([&] {
     Frame in;
