@@ -1,0 +1,4 @@
+# The benchmark commands themselves: each runs (small) and prints the JSON
+# keys its issue names. Figures are not judged here.
+add_test(NAME bench_smoke_test COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/bench_smoke_test.sh $<TARGET_FILE:vcanoid>)
+set_tests_properties(bench_smoke_test PROPERTIES LABELS integration TIMEOUT 600)

@@ -1,0 +1,76 @@
+#!/bin/sh
+# Every `vcanoid bench X --json` runs, small, and prints one JSON object with
+# the figures its issue names, each a finite number, plus the invariants
+# that hold whatever the machine's speed. No figure is compared with a goal
+# here: the benchmarks measure, tests do not time.
+set -eu
+vcanoid="$1"
+work=$(mktemp -d "${TMPDIR:-/tmp}/vcanoid-bench-smoke-XXXXXX")
+trap 'rm -rf "$work"' EXIT
+fail=0
+
+run() {
+  name="$1"; shift
+  if ! "$vcanoid" bench "$name" --json "$@" >"$work/$name.json" 2>"$work/$name.err"; then
+    echo "FAIL: vcanoid bench $name --json $* exited non-zero:"; cat "$work/$name.err"; fail=1; return 1
+  fi
+}
+
+cat >"$work/check.py" <<'PY'
+import json, math, sys
+name, keys = sys.argv[1], sys.argv[2:]
+text = sys.stdin.read()
+try:
+    d = json.loads(text)
+except ValueError as e:
+    sys.exit(f"FAIL: bench {name}: not one JSON object ({e}): {text[:200]!r}")
+if not isinstance(d, dict):
+    sys.exit(f"FAIL: bench {name}: not a JSON object")
+bad = []
+for k in keys:
+    if k == "model":
+        if not isinstance(d.get(k), str) or not d[k]: bad.append(k)
+    elif not isinstance(d.get(k), (int, float)) or isinstance(d.get(k), bool) or not math.isfinite(d[k]):
+        bad.append(k)
+if bad:
+    sys.exit(f"FAIL: bench {name}: missing or not finite: {', '.join(bad)} in {d}")
+print(f"ok: bench {name}: " + ", ".join(f"{k}={d[k]}" for k in keys))
+PY
+# check NAME KEYS...: NAME's output is one object, each key a finite number
+# (a non-empty string for model).
+check() {
+  name="$1"; shift
+  python3 "$work/check.py" "$name" "$@" <"$work/$name.json" || fail=1
+}
+
+if run bus --frames 20000 --pings 200; then
+  check bus throughput_fps latency_p50_ratio latency_p99_ratio throughput_ratio
+  python3 -c '
+import json, sys
+d = json.load(open(sys.argv[1]))
+if d["frames_sent"] != 20000 or d["frames_received"] + d["listener_dropped"] != d["frames_sent"]:
+    sys.exit("FAIL: bench bus: sent %d, received %d + dropped %d" % (d["frames_sent"], d["frames_received"], d["listener_dropped"]))
+' "$work/bus.json" || fail=1
+fi
+if run trace --lines 20000 --replay-frames 200; then
+  check trace convert_vs_log2asc replay_error_p99_us replay_error_p50_us replay_pacing_baseline_p99_us
+  python3 -c '
+import json, sys
+d = json.load(open(sys.argv[1]))
+if d["lines"] != 20000 or d["replay_frames"] != 200 or d["convert_vs_log2asc"] <= 0:
+    sys.exit("FAIL: bench trace: %r" % d)
+' "$work/trace.json" || fail=1
+fi
+if run dbc --seconds 0.05; then
+  check dbc parse_ms generated_frames_per_s runtime_frames_per_s parse_ratio generated_ratio runtime_ratio
+fi
+if run firmware --duration 0.1; then
+  check firmware tick_cost_us rtf_20 rtf_30 rtf_60 rtf_sim_only
+fi
+if run sim --seconds 0.1; then
+  check sim steps_per_s cost_vs_mujoco model
+fi
+if run robot --duration 0.2; then
+  python3 "$work/check.py" robot <"$work/robot.json" || fail=1
+fi
+exit "$fail"
