@@ -72,6 +72,16 @@ class Channel {
     }
     return ChannelError::kOk;
   }
+  // Queues one frame to be delivered at `deliver_ns`: its transmission ends
+  // then (the timestamp receivers see), or as soon after as the bus allows.
+  // Only a lockstep embedded bus can schedule a frame in virtual time (see
+  // wire::kFrameDeliverAt); every other backend, and a free-running embedded
+  // bus, sends it at once, as send() does: the caller paces. Same errors as
+  // send().
+  virtual ChannelError send_at(const Frame& frame, int64_t deliver_ns) {
+    (void)deliver_ns;
+    return send(frame);
+  }
   // Receives one frame. timeout_ns: 0 polls, < 0 waits forever.
   virtual ChannelError receive(Frame& out, int64_t timeout_ns) = 0;
   virtual ChannelError set_filters(std::span<const Filter> filters) = 0;

@@ -92,13 +92,20 @@ std::unique_ptr<C> make_clock_client(const std::string& path, const std::string&
   }
 }
 
+// A frame in a node's TX queue. A timed frame (wire::kFrameDeliverAt) takes
+// no part in arbitration before start_ns.
+struct Queued {
+  Frame frame;
+  int64_t start_ns = INT64_MIN;
+};
+
 struct Client {
   int fd = -1;
   uint64_t conn_id = 0;
   size_t bus = kNoBus;  // kNoBus until the hello has been accepted
   bool dead = false;
   std::string dead_reason;
-  std::deque<Frame> txq;
+  std::deque<Queued> txq;
   uint64_t drained_total = 0;
   uint64_t reported_drained = 0;  // what the last batch told the client
   uint32_t reported_queued = 0;
@@ -384,7 +391,9 @@ struct BusDaemon::Impl {
   }
 
   // Reads one frame packet. Returns 1 frame read, 0 nothing more now, -1 client dead.
-  int read_frame(Client& c, Frame& f) {
+  // Reads one frame message. A timed frame's requested delivery time goes to
+  // *deliver_at (else INT64_MIN); f.timestamp_ns is always 0.
+  int read_frame(Client& c, Frame& f, int64_t* deliver_at = nullptr) {
     wire::FrameMsg msg;
     ssize_t n;
     // A peer that closes while frames we sent it are still unread makes the
@@ -430,6 +439,10 @@ struct BusDaemon::Impl {
     }
     ++c.drained_total;
     f = msg.frame;
+    f.timestamp_ns = 0;
+    if (deliver_at != nullptr) {
+      *deliver_at = (msg.header.reserved & wire::kFrameDeliverAt) != 0 ? msg.frame.timestamp_ns : INT64_MIN;
+    }
     return 1;
   }
 
@@ -715,9 +728,10 @@ struct BusDaemon::Impl {
     return order;
   }
 
-  bool enqueue(Client& c, Bus& b, const Frame& f) {
+  // start_ns: a timed frame's earliest start of transmission (INT64_MIN: at once).
+  bool enqueue(Client& c, Bus& b, const Frame& f, int64_t start_ns = INT64_MIN) {
     if (c.txq.size() < config.tx_queue_frames) {
-      c.txq.push_back(f);
+      c.txq.push_back(Queued{f, start_ns});
       return true;
     }
     ++c.overflow_this_tick;
@@ -730,7 +744,8 @@ struct BusDaemon::Impl {
     c.overflow_this_tick = 0;
     for (;;) {
       Frame f;
-      const int r = read_frame(c, f);
+      int64_t deliver_at = INT64_MIN;
+      const int r = read_frame(c, f, &deliver_at);
       if (r <= 0) break;
       Bus& b = buses[c.bus];
       if (c.faults.disconnected) {
@@ -739,7 +754,11 @@ struct BusDaemon::Impl {
       } else if (f.is_error()) {
         b.error_frames.emplace_back(f, c.conn_id);
       } else {
-        enqueue(c, b, f);
+        // Timed: start so that the transmission ends at the requested time
+        // (virtual time is >= 0; an earlier request means at once).
+        const int64_t eof = frame_eof_ns(f, b.config.bitrate, config.stuffing);
+        const int64_t start = deliver_at < eof ? INT64_MIN : deliver_at - eof;
+        enqueue(c, b, f, start);
       }
     }
   }
@@ -800,24 +819,32 @@ struct BusDaemon::Impl {
       uint32_t best = 0;
       for (Client* c : order) {
         if (c->dead || c->bus != bus_index || c->txq.empty() || c->fc.bus_off() || c->faults.disconnected) continue;
-        const uint32_t key = arbitration_key(c->txq.front());
+        // A timed frame not due yet. One that is due within a bit of this
+        // arbitration takes part in it: recorded timestamps are rounded
+        // (candump logs keep microseconds), and missing the arbitration by
+        // that rounding would let a later frame win it and reorder the trace.
+        if (c->txq.front().start_ns >= now + bit) continue;
+        const uint32_t key = arbitration_key(c->txq.front().frame);
         if (winner == nullptr || key < best) {
           winner = c;
           best = key;
         }
       }
       if (winner == nullptr) {
-        // Idle until a bus-off node comes back within this tick, if one does.
+        // Idle until a bus-off node comes back or a timed frame is due
+        // within this tick, if one does.
         int64_t next = t1;
         for (Client* c : order) {
-          if (!c->dead && c->bus == bus_index && c->fc.bus_off() && c->recovering) next = std::min(next, c->recover_at_ns);
+          if (c->dead || c->bus != bus_index) continue;
+          if (c->fc.bus_off() && c->recovering) next = std::min(next, c->recover_at_ns);
+          if (!c->txq.empty() && !c->fc.bus_off() && !c->faults.disconnected) next = std::min(next, c->txq.front().start_ns);
         }
         if (next >= t1) break;
         b.busy_until_ns = std::max(next, now);
         recover_due(b, bus_index, order, b.busy_until_ns);
         continue;
       }
-      const Frame f = winner->txq.front();
+      const Frame f = winner->txq.front().frame;
       if (roll(combine(b.faults.corrupt_probability, winner->faults.corrupt_probability))) {
         const int64_t error_at = now + error_at_ns(b, f);
         const bool passive = winner->fc.state() == NodeState::kErrorPassive;

@@ -157,10 +157,20 @@ wire::FrameMsg frame_msg(const Frame& frame) {
 }
 }  // namespace
 
-ChannelError EmbeddedChannel::send(const Frame& frame) {
+ChannelError EmbeddedChannel::send(const Frame& frame) { return send_msg(frame, frame_msg(frame)); }
+
+ChannelError EmbeddedChannel::send_at(const Frame& frame, int64_t deliver_ns) {
+  wire::FrameMsg msg = frame_msg(frame);
+  if (lockstep()) {
+    msg.header.reserved |= wire::kFrameDeliverAt;
+    msg.frame.timestamp_ns = deliver_ns;
+  }
+  return send_msg(frame, msg);
+}
+
+ChannelError EmbeddedChannel::send_msg(const Frame& frame, const wire::FrameMsg& msg) {
   if (const ChannelError e = check(frame); e != ChannelError::kOk) return e;
   if (room() == 0) return ChannelError::kNoBufferSpace;
-  const wire::FrameMsg msg = frame_msg(frame);
   for (;;) {
     const ssize_t n = ::send(fd_, &msg, sizeof(msg), MSG_NOSIGNAL | MSG_DONTWAIT);
     if (n == static_cast<ssize_t>(sizeof(msg))) break;

@@ -40,6 +40,11 @@ class EmbeddedChannel final : public Channel {
   // non-FD channel), kNoBufferSpace (the daemon's TX queue for this node is
   // full, or the socket buffer is), kDisconnected (daemon gone), kIo.
   ChannelError send(const Frame& frame) override;
+  // A timed frame (wire::kFrameDeliverAt): in lockstep the daemon delivers
+  // it at virtual time deliver_ns, or as soon after as the bus allows; it
+  // must reach the daemon before the tick in which its transmission starts
+  // (send it a tick ahead). Free-running: sent at once.
+  ChannelError send_at(const Frame& frame, int64_t deliver_ns) override;
   // The same checks per frame; up to 64 frame packets per sendmmsg(2).
   ChannelError send_batch(std::span<const Frame> frames, size_t& sent) override;
   // kTimeout, kDisconnected (daemon gone), kIo (malformed message from the daemon).
@@ -70,6 +75,8 @@ class EmbeddedChannel final : public Channel {
   // Frames that may still be queued now: the TX queue's room (lockstep,
   // after reading the batches already waiting), else unlimited.
   uint64_t room();
+  // send() and send_at(): one frame message.
+  ChannelError send_msg(const Frame& frame, const wire::FrameMsg& msg);
   // errno of a failed send(2)/sendmmsg(2) as a channel error.
   ChannelError send_error(int err);
 

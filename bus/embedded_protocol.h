@@ -1,6 +1,6 @@
 // Wire protocol between embedded-bus clients (EmbeddedChannel) and the bus
-// daemon (BusDaemon, the `vcanoid-bus` executable). Version 2 (2 added
-// BatchInfo::rx_drops).
+// daemon (BusDaemon, the `vcanoid-bus` executable). Version 3 (2 added
+// BatchInfo::rx_drops, 3 the timed frame, kFrameDeliverAt).
 //
 // Transport: one Unix SOCK_SEQPACKET connection per channel; every message is
 // exactly one packet, starting with a MsgHeader. Integers are host-endian
@@ -14,6 +14,9 @@
 //                               daemon closes the connection.
 //   client -> daemon   kFrame   header (count = 1) + one Frame (80 bytes).
 //                               The client has already validated it.
+//                               header.reserved bit kFrameDeliverAt: a timed
+//                               frame (below); otherwise frame.timestamp_ns
+//                               is ignored.
 //   daemon -> client   kBatch   header (count = N <= kMaxBatchFrames) +
 //                               BatchInfo + N WireFrame. Frames delivered on
 //                               the bus, oldest first, each stamped with the end
@@ -30,6 +33,23 @@
 // total and how many of them are still queued, so the client knows exactly how
 // many of its frames are in flight (sent - drained + queued) and can answer
 // kNoBufferSpace instead of overflowing the daemon's queue.
+//
+// Timed frames (lockstep): a kFrame with kFrameDeliverAt asks for the frame
+// to be delivered (its end of transmission, the timestamp every receiver
+// sees) at virtual time frame.timestamp_ns. The daemon keeps it at the head
+// of the node's TX queue, out of arbitration, until its transmission would
+// start at that time (the request minus the frame's own duration at the
+// bus's bit timing), then it arbitrates like any frame: on an idle bus it
+// ends exactly on time, on a busy one as soon after as the bus allows. An
+// arbitration that begins less than one nominal bit before its start
+// includes it (so it may end up to a bit early): recorded times are rounded
+// (candump logs keep microseconds), and missing an arbitration by the
+// rounding would let another frame win it and reorder the trace. A node's
+// queue stays first in, first out: frames behind a timed frame wait for it.
+// This is how `vcanoid trace replay` keeps a trace's timing finer than a
+// tick: it sends each frame a tick ahead with its recorded time. A
+// free-running daemon has no virtual time and sends timed frames at once
+// (the sender paces them).
 //
 // Receive drops: when a client's socket is full, the daemon cannot hand it a
 // batch and drops those frames (counted as rx_drops in the statistics).
@@ -54,7 +74,7 @@
 namespace vcanoid::bus::wire {
 
 inline constexpr uint32_t kMagic = 0x4243564EU;  // "NVCB"
-inline constexpr uint16_t kVersion = 2;
+inline constexpr uint16_t kVersion = 3;
 inline constexpr size_t kNameBytes = 64;  // bus and node names, NUL-terminated
 inline constexpr uint32_t kMaxBatchFrames = 128;
 inline constexpr uint32_t kMaxRejectText = 1024;
@@ -100,6 +120,9 @@ struct WelcomeMsg {
   uint32_t tx_queue_frames = 0;  // 0: not bounded by the daemon (free-running)
   uint64_t connection_id = 0;
 };
+
+// FrameMsg header.reserved bits.
+inline constexpr uint32_t kFrameDeliverAt = 1;  // timed frame: deliver at frame.timestamp_ns (lockstep)
 
 struct FrameMsg {
   MsgHeader header;

@@ -147,6 +147,85 @@ TEST(LockstepBus, LowerIdArrivingLaterWaitsForTheFrameOnTheWire) {
   EXPECT_EQ(got[2].timestamp_ns, 270'000 + 132'000);
 }
 
+// Timed frames (Channel::send_at, wire::kFrameDeliverAt): what trace replay
+// uses to keep a trace's timing finer than a tick.
+TEST(LockstepBus, TimedFrameEndsExactlyAtItsTimeWhileAnUntimedOneGoesAtTheTickStart) {
+  Lockstep ls(1'000'000, {BusConfig{"can0", kClassic1M}});
+  auto a = ls.open("can0", "a");
+  auto b = ls.open("can0", "b");
+  auto obs = ls.open("can0", "obs");
+  // Sent a tick ahead: due at 1.4567 ms, inside tick [1 ms, 2 ms).
+  ASSERT_EQ(a->send_at(frame8(0x100), 1'456'700), ChannelError::kOk);
+  ls.tick();  // [0, 1 ms): the timed frame waits
+  EXPECT_TRUE(Lockstep::drain(*obs).empty());
+  ASSERT_EQ(b->send(frame8(0x200)), ChannelError::kOk);
+  ls.tick();  // [1, 2 ms)
+  const auto got = Lockstep::drain(*obs);
+  ASSERT_EQ(got.size(), 2U);
+  EXPECT_EQ(got[0].id(), 0x200U);
+  EXPECT_EQ(got[0].timestamp_ns, 1'000'000 + 132'000);  // untimed: at the tick's start
+  EXPECT_EQ(got[1].id(), 0x100U);
+  EXPECT_EQ(got[1].timestamp_ns, 1'456'700);  // timed: ends on the nanosecond
+}
+
+TEST(LockstepBus, TimedFrameWaitsForTheBusAndHoldsItsNodesQueue) {
+  Lockstep ls(1'000'000, {BusConfig{"can0", kClassic1M}});
+  auto a = ls.open("can0", "a");
+  auto b = ls.open("can0", "b");
+  auto obs = ls.open("can0", "obs");
+  // a: timed 0x300 due at 1.2 ms (start 1.068 ms), then an untimed 0x301 behind it.
+  ASSERT_EQ(a->send_at(frame8(0x300), 1'200'000), ChannelError::kOk);
+  ASSERT_EQ(a->send(frame8(0x301)), ChannelError::kOk);
+  // b: timed 0x010 due at 1.15 ms (start 1.018 ms): still on the wire at
+  // 1.068 ms, so 0x300 waits for the bus to be free again, at 1.153 ms.
+  ASSERT_EQ(b->send_at(frame8(0x010), 1'150'000), ChannelError::kOk);
+  // A time that has passed: sent at once, like an untimed frame.
+  ASSERT_EQ(b->send_at(frame8(0x011), 0), ChannelError::kOk);
+  ls.tick();  // [0, 1 ms)
+  auto got = Lockstep::drain(*obs);
+  // b's queue is FIFO too: 0x011 waits behind 0x010.
+  EXPECT_TRUE(got.empty());
+  ls.tick();  // [1, 2 ms)
+  got = Lockstep::drain(*obs);
+  ASSERT_EQ(got.size(), 4U);
+  EXPECT_EQ(got[0].id(), 0x010U);
+  EXPECT_EQ(got[0].timestamp_ns, 1'150'000);
+  // At 1.153 ms both queues' heads may go: 0x011 beats 0x300 by ID.
+  EXPECT_EQ(got[1].id(), 0x011U);
+  EXPECT_EQ(got[1].timestamp_ns, 1'018'000 + 135'000 + 132'000);
+  EXPECT_EQ(got[2].id(), 0x300U);
+  EXPECT_EQ(got[2].timestamp_ns, 1'018'000 + 2 * 135'000 + 132'000);
+  EXPECT_EQ(got[3].id(), 0x301U);
+  EXPECT_EQ(got[3].timestamp_ns, 1'018'000 + 3 * 135'000 + 132'000);
+}
+
+TEST(LockstepBus, TimedFrameDueWithinABitOfAnArbitrationTakesPartInIt) {
+  Lockstep ls(1'000'000, {BusConfig{"can0", kClassic1M}});
+  auto a = ls.open("can0", "a");
+  auto b = ls.open("can0", "b");
+  auto obs = ls.open("can0", "obs");
+  // b's 0x050 is on the wire 1.000-1.135 ms (frame + interframe space).
+  ASSERT_EQ(b->send_at(frame8(0x050), 1'132'000), ChannelError::kOk);
+  ASSERT_EQ(b->send(frame8(0x400)), ChannelError::kOk);
+  // a's timed 0x100 would start 0.5 us after the bus is free (a recorded
+  // time rounded to the microsecond): it joins that arbitration, beats
+  // 0x400, and ends half a bit early.
+  ASSERT_EQ(a->send_at(frame8(0x100), 1'135'000 + 500 + 132'000), ChannelError::kOk);
+  // c's timed 0x001 would start one whole bit after: it misses it.
+  auto c = ls.open("can0", "c");
+  ASSERT_EQ(c->send_at(frame8(0x001), 1'135'000 + 1'000 + 132'000), ChannelError::kOk);
+  ls.tick();
+  ls.tick();
+  const auto got = Lockstep::drain(*obs);
+  ASSERT_EQ(got.size(), 4U);
+  EXPECT_EQ(got[0].id(), 0x050U);
+  EXPECT_EQ(got[1].id(), 0x100U);
+  EXPECT_EQ(got[1].timestamp_ns, 1'135'000 + 132'000);
+  EXPECT_EQ(got[2].id(), 0x001U);  // waits for 0x100, then beats 0x400
+  EXPECT_EQ(got[2].timestamp_ns, 1'270'000 + 132'000);
+  EXPECT_EQ(got[3].id(), 0x400U);
+}
+
 TEST(LockstepBus, SaturatedOneMegabitBusDeliversThePredictedFrameRate) {
   Lockstep ls(1'000'000, {BusConfig{"can0", kClassic1M}});
   auto a = ls.open("can0", "a");
