@@ -262,14 +262,14 @@ ReplayStats replay(const ReplayOptions& o, const volatile bool* stop_flag) {
       },
       st);
   Progress progress(o.progress && ::isatty(2));
-  auto send = [&](const Item& it, bool retry) {
+  auto send = [&](const Item& it) {
     for (int64_t waited = 0;;) {
       const ChannelError e = channels[it.channel]->send(it.frame);
       if (e == ChannelError::kOk) {
         ++st.sent;
         return;
       }
-      if (e == ChannelError::kNoBufferSpace && retry && waited < 2'000'000'000) {
+      if (e == ChannelError::kNoBufferSpace && waited < 2'000'000'000) {
         ++st.send_retries;
         ::usleep(50);
         waited += 50'000;
@@ -291,24 +291,39 @@ ReplayStats replay(const ReplayOptions& o, const volatile bool* stop_flag) {
     clock::Tick tick;
     bool started = false;
     int64_t base = 0, last_due = 0;
+    const int64_t period = clk->period_ns();
     while (!stopped() && clk->wait_tick(tick)) {
       if (!started) {
         started = true;
-        base = o.original_time ? sel.first_ns() : tick.time_ns;
+        base = o.original_time ? sel.first_ns() : tick.time_ns + (o.timed ? period : 0);
       }
-      const int64_t tick_end = tick.time_ns + clk->period_ns();
-      while (have && base + scaled(it.offset_ns) < tick_end) {
-        last_due = base + scaled(it.offset_ns);
-        send(it, false);  // the daemon reads its socket every tick: a full queue does not drain by waiting
+      // Timed: this tick sends what the bus puts on the wire in the next one.
+      const int64_t horizon = tick.time_ns + (o.timed ? 2 : 1) * period;
+      while (have && base + scaled(it.offset_ns) < horizon) {
+        const int64_t due = base + scaled(it.offset_ns);
+        Channel& ch = *channels[it.channel];
+        const ChannelError e = o.timed ? ch.send_at(it.frame, due) : ch.send(it.frame);
+        if (e == ChannelError::kNoBufferSpace) {
+          // The daemon's queue for this node is full; it drains as the bus
+          // runs, so the frame waits for the next tick (and goes late).
+          ++st.send_retries;
+          break;
+        }
+        if (e == ChannelError::kOk) {
+          ++st.sent;
+          if (o.on_sent) o.on_sent(it.frame, due, tick.time_ns);
+        } else if (e == ChannelError::kInvalidFrame || e == ChannelError::kNotSupported) {
+          ++st.send_failed;
+        } else {
+          throw std::runtime_error(ch.spec() + ": send failed: " + to_string(e));
+        }
+        last_due = due;
         have = sel.next(it);
       }
       progress.update(st.sent, static_cast<double>(tick.time_ns) / 1e9);
       const bool lingered = o.linger_s >= 0 && tick.time_ns >= last_due + static_cast<int64_t>(o.linger_s * 1e9);
-      if (!have && lingered) {
-        clk->done();
-        break;
-      }
       clk->done();
+      if (!have && lingered) break;
     }
   } else {
     int old_policy = SCHED_OTHER;
@@ -324,7 +339,7 @@ ReplayStats replay(const ReplayOptions& o, const volatile bool* stop_flag) {
       const int64_t due = t0 + scaled(it.offset_ns);
       pace_until(due);
       const int64_t sent_at = mono_ns();
-      send(it, true);
+      send(it);
       st.late_max_ns = std::max(st.late_max_ns, sent_at - due);
       if (o.on_sent) o.on_sent(it.frame, due, sent_at);
       progress.update(st.sent, static_cast<double>(sent_at - t0) / 1e9);

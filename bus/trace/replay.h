@@ -2,9 +2,15 @@
 //
 //   Timing: each frame goes out at its original offset from the first played
 //   frame, divided by `speed`. In lockstep (`clock_path` set) the replayer is
-//   a clock participant like the recorder: in the tick [t, t + period) it
-//   sends every frame due before t + period, so the bus daemon simulates it
-//   in that tick; the run is deterministic. Otherwise it paces in wall time
+//   a clock participant like the recorder. In the tick [t, t + period) it
+//   sends every frame due before t + 2 period as a timed frame
+//   (Channel::send_at, wire::kFrameDeliverAt): the bus daemon starts each
+//   one so that its transmission ends at its due time, the time a recorder
+//   stamped it with, to the nanosecond when the bus is free. Virtual time
+//   does not wait for the wall clock, so paced or not, the replayed frames
+//   keep the trace's timing exactly, and the run is deterministic. The first
+//   frame is due one tick after the replay joins (the lead a timed frame
+//   needs). Otherwise it paces in wall time
 //   (CLOCK_MONOTONIC, TIMER_ABSTIME sleep to ~200 us before the due time,
 //   then a busy wait) onto any backend: the embedded bus free-running, or
 //   SocketCAN.
@@ -64,6 +70,11 @@ struct ReplayOptions {
   // Lockstep: due times are the recorded timestamps themselves (a lockstep
   // recording's virtual times) instead of offsets from the first tick.
   bool original_time = false;
+  // Lockstep: timed frames, sent a tick ahead (above). false: each frame is
+  // sent in the tick that holds its due time and goes on the bus at that
+  // tick's start, up to a period early; `vcanoid bench trace` measures it as
+  // the baseline that timed frames improve on.
+  bool timed = true;
   // Lockstep: keep taking part for this long after the last frame (virtual
   // seconds; < 0 = until the clock ends), so the others can answer.
   double linger_s = 0;
@@ -76,8 +87,10 @@ struct ReplayOptions {
   // --realtime 20 --cpu N) and each send is taken by the daemon at once, by
   // preemption on this CPU, instead of by waking it on another (docs/traces.md).
   int cpu = -1;
-  // Paced mode: called after each frame is sent with its due time and the
-  // time it went out (CLOCK_MONOTONIC ns); for timing measurements.
+  // Called after each frame is sent with its due time and the time it went
+  // out: wall-clock pacing, both CLOCK_MONOTONIC ns; lockstep, both virtual
+  // (due: when the bus is to deliver it; sent: the tick it was sent in).
+  // For timing measurements.
   std::function<void(const Frame&, int64_t due_ns, int64_t sent_ns)> on_sent;
 };
 
@@ -85,7 +98,7 @@ struct ReplayStats {
   uint64_t sent = 0;
   uint64_t filtered = 0;       // not selected (ID filter, interface, Tx, time window)
   uint64_t drop_markers = 0;   // markers in the file, skipped
-  uint64_t send_retries = 0;   // kNoBufferSpace, retried
+  uint64_t send_retries = 0;   // kNoBufferSpace, retried (lockstep: in the next tick)
   uint64_t send_failed = 0;    // frames a channel refused (invalid, not supported)
   int64_t late_max_ns = 0;     // paced: worst lateness of a send after its due time
   bool realtime = false;       // paced: the pacing thread ran SCHED_FIFO

@@ -53,12 +53,21 @@ if d["frames_sent"] != 20000 or d["frames_received"] + d["listener_dropped"] != 
 ' "$work/bus.json" || fail=1
 fi
 if run trace --lines 20000 --replay-frames 200; then
-  check trace convert_vs_log2asc replay_error_p99_us replay_error_p50_us replay_pacing_baseline_p99_us
+  check trace convert_vs_log2asc replay_error_p99_us replay_error_p50_us replay_untimed_error_p99_us \
+    paced_tick_lag_p99_us free_replay_error_p99_us free_replay_pacing_baseline_p99_us
+  # Paced replay is lockstep: its virtual-time errors do not depend on the
+  # machine's speed. The generated frames are 200-800 us apart, so none waits
+  # for another: every timed frame ends on the wire at its due time, or less
+  # than a bit (1 us at the default 1 Mbit/s) early where it joins an
+  # arbitration just before its start (docs/bus.md), while the untimed
+  # baseline lands at tick starts, hundreds of us off.
   python3 -c '
 import json, sys
 d = json.load(open(sys.argv[1]))
 if d["lines"] != 20000 or d["replay_frames"] != 200 or d["convert_vs_log2asc"] <= 0:
     sys.exit("FAIL: bench trace: %r" % d)
+if not d["replay_error_max_us"] < 1.0 or d["replay_send_retries"] != 0 or not d["replay_untimed_error_p99_us"] > 100:
+    sys.exit("FAIL: bench trace: paced replay errors: %r" % d)
 ' "$work/trace.json" || fail=1
 fi
 if run dbc --seconds 0.05; then

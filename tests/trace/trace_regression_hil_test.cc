@@ -85,8 +85,8 @@ class TraceRegression : public ::testing::Test {
     return dir + "/replay.log";
   }
 
-  int diff(const std::string& replayed, const std::string& report) {
-    return sh(kBin + "/vcanoid trace diff " + rec_.dir + "/rec.log " + replayed + " --dbc " + kDbc + " --sender JOINT", report);
+  int diff(const std::string& replayed, const std::string& report, const std::string& how = "--sender JOINT") {
+    return sh(kBin + "/vcanoid trace diff " + rec_.dir + "/rec.log " + replayed + " --dbc " + kDbc + " " + how, report);
   }
 
   hil::UpRun rec_;
@@ -106,6 +106,13 @@ TEST_F(TraceRegression, SameFirmwareAnswersTheReplayedHostAsRecorded) {
   EXPECT_EQ(diff(replayed, report), 0) << hil::read_file(report);
   // The replay carried the host's frames only: the joints' answers are theirs.
   EXPECT_NE(hil::read_file(report).find("match:"), std::string::npos);
+  // And every frame, the replayed host's and the joints', is on the bus in
+  // the recorded order at its recorded time, to the log's resolution: the
+  // replay's timed frames (docs/bus.md) end when the recorded ones ended.
+  // (candump timestamps are whole microseconds, cut down, so a replayed
+  // frame can end up to 1 us before the original.)
+  const std::string timing = rec_.dir + "/same-timing.txt";
+  EXPECT_EQ(diff(replayed, timing, "--time-tol 0.000001"), 0) << hil::read_file(timing);
 }
 
 TEST_F(TraceRegression, AnAlteredRecordingFailsTheDiff) {

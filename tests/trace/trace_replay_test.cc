@@ -143,8 +143,10 @@ TEST(TraceReplay, MappingFiltersWindowTxAndLoopsSelectFrames) {
   EXPECT_EQ(ids(drain(*b)), (std::vector<uint32_t>{0x200}));
 }
 
-TEST(TraceReplay, LockstepSendsEachFrameInTheTickOfItsTimeDeterministically) {
-  const std::string clock_path = tmp_path("clock.sock");
+// Lockstep replay of the three can0 frames (at 0, 10 and 20 ms) on 1 ms
+// ticks; returns what a probe on the bus received.
+std::vector<Frame> replay_lockstep(bool timed, ReplayStats& st) {
+  const std::string clock_path = tmp_path(timed ? "clock-timed.sock" : "clock.sock");
   clock::ClockServer server(clock_path, 1'000'000);  // 1 ms ticks
   Daemon bus(clock_path);
   server.wait_for({"bus"}, 10'000);
@@ -156,18 +158,37 @@ TEST(TraceReplay, LockstepSendsEachFrameInTheTickOfItsTimeDeterministically) {
   o.mappings = {"can0=can0"};
   o.clock_path = clock_path;
   o.linger_s = 0.002;
-  ReplayStats st;
+  o.timed = timed;
   std::thread t([&] { st = replay(o); });
   server.wait_for({"replay"}, 10'000);
   for (uint64_t i = 0; i < 40; ++i) server.tick(i, static_cast<int64_t>(i) * 1'000'000, static_cast<int64_t>(i + 1) * 1'000'000);
   t.join();
+  return drain(*c0, 100'000'000);
+}
+
+TEST(TraceReplay, LockstepDeliversEachFrameAtItsTimeToTheNanosecond) {
+  ReplayStats st;
+  const auto got = replay_lockstep(true, st);
   EXPECT_EQ(st.sent, 3U);
-  const auto got = drain(*c0, 100'000'000);
+  EXPECT_EQ(st.send_retries, 0U);
+  ASSERT_EQ(ids(got), (std::vector<uint32_t>{0x100, 0x101, 0x300}));
+  // Timed frames, sent a tick ahead: the first is due one tick (1 ms) after
+  // the replay joined at t = 0, and each ends on the wire at its offset.
+  EXPECT_EQ(got[0].timestamp_ns, 1'000'000);
+  EXPECT_EQ(got[1].timestamp_ns, 11'000'000);
+  EXPECT_EQ(got[2].timestamp_ns, 21'000'000);
+}
+
+TEST(TraceReplay, LockstepUntimedSendsEachFrameInTheTickOfItsTime) {
+  ReplayStats st;
+  const auto got = replay_lockstep(false, st);
+  EXPECT_EQ(st.sent, 3U);
   ASSERT_EQ(ids(got), (std::vector<uint32_t>{0x100, 0x101, 0x300}));
   // Same-length frames sent at the start of ticks 0, 10 and 20 end on the
-  // wire the same time after their tick: virtual offsets are exact.
+  // wire the same time after their tick: a tick's resolution, no finer.
   EXPECT_EQ(got[1].timestamp_ns - got[0].timestamp_ns, 10'000'000);
   EXPECT_EQ(got[2].timestamp_ns - got[0].timestamp_ns, 20'000'000);
+  EXPECT_GT(got[0].timestamp_ns, 0);
   EXPECT_LT(got[0].timestamp_ns, 1'000'000);
 }
 

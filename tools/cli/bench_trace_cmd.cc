@@ -1,5 +1,7 @@
 // vcanoid bench trace: trace conversion throughput against can-utils log2asc,
-// and paced replay timing error on the embedded bus, in the same run.
+// and replay timing error on the embedded bus, in the same run: paced
+// (lockstep held to the wall clock; the goal), against its baseline without
+// timed frames, and free-running (wall-clock pacing) for comparison.
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -9,6 +11,8 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
+#include <memory>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -22,6 +26,7 @@
 #include "bus/embedded_bus.h"
 #include "bus/trace/replay.h"
 #include "bus/trace/trace.h"
+#include "sim/clock/clock.h"
 #include "tools/cli/registry.h"
 
 namespace vcanoid::cli {
@@ -74,21 +79,118 @@ double percentile(std::vector<double> v, double p) {
   return v[i];
 }
 
-// Replays the first `frames` records with `vcanoid trace replay`'s paced
-// loop (bus/trace/replay.h) onto an in-process embedded bus. Two errors per
-// frame. Each frame's lag is (its time - its original offset); a constant
-// lag (the path's latency) does not change the trace's timing, so the error
-// of frame i is |lag_i - median lag|:
+// The first `frames` records of the log, as their own file and their times.
+struct Head {
+  std::string path;
+  std::vector<int64_t> want;  // recorded timestamps, ns
+};
+
+Head write_head(const std::string& log, const std::string& dir, size_t frames) {
+  Head h;
+  h.path = dir + "/head.log";
+  {
+    auto reader = tr::open_reader(log);
+    auto w = tr::open_writer(h.path);
+    tr::Record r;
+    for (size_t i = 0; i < frames && reader->next(r); ++i) w->write(r);
+    w->close();
+  }
+  for (const auto& r : tr::read_all(h.path).records) h.want.push_back(r.timestamp_ns);
+  return h;
+}
+
+// Paced mode (DESIGN.md: lockstep, held to wall-clock speed): an in-process
+// clock server ticks every 1 ms and holds each tick to the wall clock as
+// vcanoid-sim --paced does; a lockstep bus daemon and `vcanoid trace
+// replay`'s lockstep loop (bus/trace/replay.h) take part, and a probe on the
+// bus reads the frames. Error of a frame = |its bus timestamp (the end of its
+// transmission, virtual time) - its due time|, both in the virtual time
+// every node on the bus sees. `timed` = false is the baseline: each frame
+// sent in the tick of its time and put on the bus at the tick's start.
+// Also returned: how late each tick started after its wall-clock time
+// (virtual time trailing the wall clock, which the frames' virtual timing
+// does not see but a person watching does).
+struct PacedErrors {
+  std::vector<double> error_us, tick_lag_us;
+  uint64_t send_retries = 0;
+};
+
+PacedErrors paced_replay(const Head& head, const std::string& dir, bool timed) {
+  constexpr int64_t kPeriod = 1'000'000;
+  const std::string tag = timed ? "timed" : "untimed";
+  const std::string clock_path = dir + "/clock-" + tag + ".sock";
+  auto server = std::make_unique<clock::ClockServer>(clock_path, kPeriod);
+  bus::BusDaemonConfig c;
+  c.socket_path = dir + "/bus-" + tag + ".sock";
+  c.clock_path = clock_path;
+  c.log = false;
+  bus::BusDaemon daemon(c);
+  std::thread dt([&] { daemon.run(); });
+  server->wait_for({"bus"}, 10'000);
+  for (int i = 0; i < 500 && ::access(c.socket_path.c_str(), F_OK) != 0; ++i) ::usleep(10'000);
+  bus::ChannelOptions ro;
+  ro.node_name = "probe";
+  auto rx = bus::open_channel("embedded:can0@" + c.socket_path, ro);
+  tr::ReplayOptions o;
+  o.path = head.path;
+  o.bus_socket = c.socket_path;
+  o.clock_path = clock_path;
+  o.linger_s = 0.01;
+  o.timed = timed;
+  std::vector<int64_t> due;
+  due.reserve(head.want.size());
+  o.on_sent = [&](const bus::Frame&, int64_t due_ns, int64_t) { due.push_back(due_ns); };
+  tr::ReplayStats st;
+  std::exception_ptr failed;
+  std::thread rt([&] {
+    try {
+      st = tr::replay(o);
+    } catch (...) {
+      failed = std::current_exception();
+    }
+  });
+  server->wait_for({"replay"}, 10'000);
+  PacedErrors e;
+  std::vector<int64_t> bus_ts;
+  bus_ts.reserve(head.want.size());
+  const int64_t wall0 = mono_ns();
+  // The replay leaves the clock 10 ms after its last frame; the clock runs
+  // on until the probe has every frame (or far past the trace's end).
+  const int64_t span = head.want.empty() ? 0 : head.want.back() - head.want.front();
+  for (uint64_t k = 0; bus_ts.size() < head.want.size() && static_cast<int64_t>(k) * kPeriod < span + 1'000'000'000; ++k) {
+    const int64_t t = static_cast<int64_t>(k) * kPeriod;
+    e.tick_lag_us.push_back(static_cast<double>(mono_ns() - (wall0 + t)) / 1e3);
+    server->tick(k, t, t + kPeriod);
+    bus::Frame f;
+    while (rx->receive(f, 0) == bus::ChannelError::kOk) bus_ts.push_back(f.timestamp_ns);
+    // Paced as vcanoid-sim --paced: the next tick starts at its wall time,
+    // or at once when this one ran late.
+    tr::pace_until(wall0 + t + kPeriod);
+  }
+  server.reset();  // the clock ends: the daemon's run() and the replay return
+  rt.join();
+  dt.join();
+  if (failed) std::rethrow_exception(failed);
+  if (bus_ts.size() != head.want.size() || due.size() != head.want.size()) {
+    throw std::runtime_error("paced replay (" + tag + "): sent " + std::to_string(due.size()) + ", probe received " +
+                             std::to_string(bus_ts.size()) + " of " + std::to_string(head.want.size()) + " frames");
+  }
+  for (size_t i = 0; i < bus_ts.size(); ++i) e.error_us.push_back(std::abs(static_cast<double>(bus_ts[i] - due[i])) / 1e3);
+  e.send_retries = st.send_retries;
+  return e;
+}
+
+// Free-running, for comparison: the first `frames` records with `vcanoid
+// trace replay`'s wall-clock pacing onto a free-running embedded bus. Two
+// errors per frame. Each frame's lag is (its time - its original offset); a
+// constant lag (the path's latency) does not change the trace's timing, so
+// the error of frame i is |lag_i - median lag|:
 //   bus:  from the bus daemon's receive timestamps, what a node on the bus
 //         sees;
 //   send: from the send times in the replayer itself (its pacing alone,
 //         without the daemon's scheduling).
-// bus_first_us measures the lag against the first frame's instead of the
-// median (the previous definition): one frame that happens to meet an
-// awake daemon then shifts every other frame's error by the daemon's
-// wake-up latency.
-struct ReplayErrors {
-  std::vector<double> bus_us, send_us, bus_first_us, baseline_us;
+struct FreeErrors {
+  std::vector<double> bus_us, send_us, baseline_us;
   bool realtime = false;  // replayer, daemon and probe threads all ran SCHED_FIFO
 };
 
@@ -114,21 +216,12 @@ std::vector<double> pacing_baseline_us(const std::vector<int64_t>& want, int cpu
   return late;
 }
 
-ReplayErrors replay_errors_us(const std::string& log, size_t frames) {
-  const std::string head = log + ".head.log";
-  {
-    auto reader = tr::open_reader(log);
-    auto w = tr::open_writer(head);
-    tr::Record r;
-    for (size_t i = 0; i < frames && reader->next(r); ++i) w->write(r);
-    w->close();
-  }
-  std::vector<int64_t> want;
-  for (const auto& r : tr::read_all(head).records) want.push_back(r.timestamp_ns);
+FreeErrors free_replay_errors_us(const Head& head, const std::string& dir) {
+  const std::vector<int64_t>& want = head.want;
   constexpr int kCpu = 0;
   std::vector<double> baseline = pacing_baseline_us(want, kCpu);
   bus::BusDaemonConfig c;
-  c.socket_path = "/tmp/vcanoid-bench-trace-" + std::to_string(::getpid()) + ".sock";
+  c.socket_path = dir + "/bus-free.sock";
   c.log = false;
   bus::BusDaemon daemon(c);
   // Every thread on the replay path runs SCHED_FIFO when the system allows
@@ -154,7 +247,7 @@ ReplayErrors replay_errors_us(const std::string& log, size_t frames) {
     while (bus_ts.size() < want.size() && rx->receive(f, 2'000'000'000) == bus::ChannelError::kOk) bus_ts.push_back(f.timestamp_ns);
   });
   tr::ReplayOptions o;
-  o.path = head;
+  o.path = head.path;
   o.bus_socket = c.socket_path;
   o.progress = false;
   o.realtime = true;
@@ -170,11 +263,10 @@ ReplayErrors replay_errors_us(const std::string& log, size_t frames) {
   rt.join();
   daemon.request_stop();
   dt.join();
-  std::remove(head.c_str());
   if (bus_ts.size() != want.size()) {
-    throw std::runtime_error("replay: probe received " + std::to_string(bus_ts.size()) + " of " + std::to_string(want.size()) + " frames");
+    throw std::runtime_error("free-running replay: probe received " + std::to_string(bus_ts.size()) + " of " + std::to_string(want.size()) + " frames");
   }
-  ReplayErrors e;
+  FreeErrors e;
   e.baseline_us = std::move(baseline);
   e.realtime = st.realtime && rt_daemon && rt_probe;
   std::vector<double> bus_lag, send_lag;
@@ -187,7 +279,6 @@ ReplayErrors replay_errors_us(const std::string& log, size_t frames) {
   for (size_t i = 0; i < want.size(); ++i) {
     e.bus_us.push_back(std::abs(bus_lag[i] - bus_ref));
     e.send_us.push_back(std::abs(send_lag[i] - send_ref));
-    if (i > 0) e.bus_first_us.push_back(std::abs(bus_lag[i]));
   }
   return e;
 }
@@ -215,7 +306,10 @@ int run_bench_trace(int argc, char** argv) {
   // The generated log's pages are written back before the paced replay, not
   // during it, and the replay runs before the conversions make more.
   ::sync();
-  const auto err = replay_errors_us(log, replay_frames);
+  const Head head = write_head(log, dir, replay_frames);
+  const PacedErrors paced = paced_replay(head, dir, true);
+  const PacedErrors untimed = paced_replay(head, dir, false);
+  const FreeErrors free = free_replay_errors_us(head, dir);
   double t_log2asc = -1.0;
   if (std::system("command -v log2asc >/dev/null 2>&1") == 0) {
     const std::string cmd = "log2asc -I " + log + " -O " + dir + "/log2asc.asc can0";
@@ -224,36 +318,51 @@ int run_bench_trace(int argc, char** argv) {
     });
   }
   const double t_ours = time_s([&] { tr::convert(log, dir + "/vcanoid.asc"); });
-  const double p50 = percentile(err.bus_us, 0.5), p99 = percentile(err.bus_us, 0.99);
-  const double send_p50 = percentile(err.send_us, 0.5), send_p99 = percentile(err.send_us, 0.99);
-  const double base_p50 = percentile(err.baseline_us, 0.5), base_p99 = percentile(err.baseline_us, 0.99);
-  const double ratio = t_log2asc > 0 ? t_log2asc / t_ours : 0.0;
   std::system(("rm -rf " + dir).c_str());
+  const double ratio = t_log2asc > 0 ? t_log2asc / t_ours : 0.0;
+  const double p50 = percentile(paced.error_us, 0.5), p99 = percentile(paced.error_us, 0.99);
+  const double u_p50 = percentile(untimed.error_us, 0.5), u_p99 = percentile(untimed.error_us, 0.99);
+  const double lag_p50 = percentile(paced.tick_lag_us, 0.5), lag_p99 = percentile(paced.tick_lag_us, 0.99);
+  const double f_p50 = percentile(free.bus_us, 0.5), f_p99 = percentile(free.bus_us, 0.99);
+  const double fs_p50 = percentile(free.send_us, 0.5), fs_p99 = percentile(free.send_us, 0.99);
+  const double base_p50 = percentile(free.baseline_us, 0.5), base_p99 = percentile(free.baseline_us, 0.99);
   if (json) {
     nlohmann::json j = {{"lines", lines},
                         {"convert_vs_log2asc", ratio},
                         {"vcanoid_convert_lines_per_s", static_cast<double>(lines) / t_ours},
                         {"log2asc_lines_per_s", t_log2asc > 0 ? static_cast<double>(lines) / t_log2asc : 0.0},
-                        {"replay_frames", replay_frames},
+                        {"replay_frames", head.want.size()},
                         {"replay_error_p50_us", p50},
                         {"replay_error_p99_us", p99},
-                        {"replay_error_first_ref_p50_us", percentile(err.bus_first_us, 0.5)},
-                        {"replay_error_first_ref_p99_us", percentile(err.bus_first_us, 0.99)},
-                        {"replay_send_error_p50_us", send_p50},
-                        {"replay_send_error_p99_us", send_p99},
-                        {"replay_pacing_baseline_p50_us", base_p50},
-                        {"replay_pacing_baseline_p99_us", base_p99},
-                        {"replay_error_p99_vs_baseline", base_p99 > 0 ? p99 / base_p99 : 0.0},
-                        {"replay_realtime", err.realtime}};
+                        {"replay_error_max_us", percentile(paced.error_us, 1.0)},
+                        {"replay_untimed_error_p50_us", u_p50},
+                        {"replay_untimed_error_p99_us", u_p99},
+                        {"replay_error_p99_vs_untimed", u_p99 > 0 ? p99 / u_p99 : 0.0},
+                        {"replay_send_retries", paced.send_retries},
+                        {"paced_tick_lag_p50_us", lag_p50},
+                        {"paced_tick_lag_p99_us", lag_p99},
+                        {"free_replay_error_p50_us", f_p50},
+                        {"free_replay_error_p99_us", f_p99},
+                        {"free_replay_send_error_p50_us", fs_p50},
+                        {"free_replay_send_error_p99_us", fs_p99},
+                        {"free_replay_pacing_baseline_p50_us", base_p50},
+                        {"free_replay_pacing_baseline_p99_us", base_p99},
+                        {"free_replay_error_p99_vs_baseline", base_p99 > 0 ? f_p99 / base_p99 : 0.0},
+                        {"free_replay_realtime", free.realtime}};
     std::printf("%s\n", j.dump().c_str());
   } else {
     std::printf("convert %zu lines candump -> ASC: vcanoid %.2f s, log2asc %.2f s: %.2fx log2asc (goal >= 1)\n", lines,
                 t_ours, t_log2asc, ratio);
-    std::printf("paced replay of %zu frames on the embedded bus: timing error at the bus p50 %.1f us, p99 %.1f us (goal p99 <= 100);\n"
-                "  at the replayer's send p50 %.1f us, p99 %.1f us (threads SCHED_FIFO: %s);\n"
-                "  this machine's pacing floor (the same wait alone, same run) p50 %.1f us, p99 %.1f us: p99 %.2fx it\n",
-                replay_frames, p50, p99, send_p50, send_p99, err.realtime ? "yes" : "no", base_p50, base_p99,
-                base_p99 > 0 ? p99 / base_p99 : 0.0);
+    std::printf("paced replay of %zu frames on the embedded bus (lockstep, 1 ms ticks held to the wall clock), error in\n"
+                "  virtual time: p50 %.1f us, p99 %.1f us (goal p99 <= 100); baseline without timed frames (a tick's\n"
+                "  resolution) p50 %.1f us, p99 %.1f us: p99 %.3fx it. Ticks started after their wall-clock time by\n"
+                "  p50 %.1f us, p99 %.1f us.\n",
+                head.want.size(), p50, p99, u_p50, u_p99, u_p99 > 0 ? p99 / u_p99 : 0.0, lag_p50, lag_p99);
+    std::printf("free-running replay (wall-clock pacing, threads SCHED_FIFO: %s): error at the bus p50 %.1f us, p99 %.1f us;\n"
+                "  at the replayer's send p50 %.1f us, p99 %.1f us; this machine's pacing floor (the same wait alone,\n"
+                "  same run) p50 %.1f us, p99 %.1f us: p99 %.2fx it\n",
+                free.realtime ? "yes" : "no", f_p50, f_p99, fs_p50, fs_p99, base_p50, base_p99,
+                base_p99 > 0 ? f_p99 / base_p99 : 0.0);
   }
   return 0;
 }

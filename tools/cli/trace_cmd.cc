@@ -217,6 +217,9 @@ int run_replay(tr::ReplayOptions o, const std::vector<std::string>& ids, const s
                static_cast<unsigned long long>(st.filtered));
   if (st.drop_markers) std::fprintf(stderr, ", %llu drop markers skipped", static_cast<unsigned long long>(st.drop_markers));
   if (o.clock_path.empty()) std::fprintf(stderr, ", latest send %.1f us after its time", static_cast<double>(st.late_max_ns) / 1e3);
+  if (!o.clock_path.empty() && st.send_retries) {
+    std::fprintf(stderr, ", %llu sends waited a tick for a full TX queue", static_cast<unsigned long long>(st.send_retries));
+  }
   std::fprintf(stderr, "\n");
   if (st.send_failed) {
     std::fprintf(stderr, "vcanoid trace replay: %llu frames refused by the bus\n", static_cast<unsigned long long>(st.send_failed));
@@ -302,7 +305,7 @@ int cmd_trace(int argc, char** argv) {
                   "priority (vcanoid-bus --realtime 20 --cpu N) so it takes each frame at once")
       ->needs("--realtime")
       ->check(CLI::Range(0, 1023));
-  rep->add_option("--clock", ro.clock_path, "lockstep: join this clock socket and play in virtual time");
+  rep->add_option("--clock", ro.clock_path, "lockstep (paced or not): join this clock socket; each frame is delivered at its time in virtual time");
   rep->add_option("--name", ro.name, "lockstep participant and bus node name")->capture_default_str();
   rep->add_flag("--original-time", ro.original_time,
                 "lockstep: play at the recorded (virtual) timestamps instead of from the first tick");
