@@ -24,12 +24,13 @@
 #include "bus/embedded_bus.h"
 #include "bus/embedded_channel.h"
 #include "text_file.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::bus {
 namespace {
 
 struct Rig {
-  std::string path = "/tmp/vcanoid-bridge-test-" + std::to_string(::getpid()) + ".sock";
+  std::string path = vcanoid::testing::scratch_path("bridge.sock");
   std::unique_ptr<BusDaemon> daemon;
   std::thread daemon_thread;
   std::unique_ptr<Bridge> bridge;

@@ -18,6 +18,7 @@
 
 #include "bus/channel.h"
 #include "bus/embedded_bus.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::bus {
 namespace {
@@ -32,7 +33,7 @@ class ChannelContract : public ::testing::Test {
       return;
     }
     BusDaemonConfig config;
-    config.socket_path = "/tmp/vcanoid-contract-" + std::to_string(::getpid()) + ".sock";
+    config.socket_path = vcanoid::testing::scratch_path("contract.sock");
     config.log = false;
     daemon_ = std::make_unique<BusDaemon>(config);
     thread_ = std::thread([this] { daemon_->run(); });

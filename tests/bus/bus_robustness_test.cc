@@ -16,6 +16,7 @@
 #include "bus/embedded_bus.h"
 #include "bus/embedded_channel.h"
 #include "bus/embedded_protocol.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::bus {
 namespace {
@@ -25,7 +26,7 @@ struct Daemon {
   std::unique_ptr<BusDaemon> d;
   std::thread t;
   explicit Daemon(const std::string& what, std::vector<BusConfig> buses = {}) {
-    config.socket_path = "/tmp/vcanoid-robust-" + std::to_string(::getpid()) + "-" + what + ".sock";
+    config.socket_path = vcanoid::testing::scratch_path(what + ".sock");
     config.buses = std::move(buses);
     config.log = false;
     d = std::make_unique<BusDaemon>(config);

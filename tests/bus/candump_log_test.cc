@@ -11,11 +11,13 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/support/scratch.h"
+
 namespace vcanoid::bus {
 namespace {
 
 std::string tmp_path(const std::string& name) {
-  return "/tmp/vcanoid-candump-" + std::to_string(::getpid()) + "-" + name;
+  return vcanoid::testing::scratch_path(name);
 }
 
 std::string read_all(const std::string& path) {

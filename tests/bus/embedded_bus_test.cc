@@ -19,12 +19,13 @@
 #include "bus/channel.h"
 #include "bus/embedded_bus.h"
 #include "bus/embedded_channel.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::bus {
 namespace {
 
 std::string tmp_sock(const std::string& name) {
-  return "/tmp/vcanoid-ebt-" + std::to_string(::getpid()) + "-" + name + ".sock";
+  return vcanoid::testing::scratch_path(name + ".sock");
 }
 
 std::string what_of(const std::function<void()>& f) {

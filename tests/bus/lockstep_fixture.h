@@ -16,6 +16,7 @@
 #include "bus/embedded_bus.h"
 #include "bus/embedded_channel.h"
 #include "sim/clock/clock.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::bus {
 
@@ -25,8 +26,7 @@ class Lockstep {
            Stuffing stuffing = Stuffing::kWorstCase, uint64_t fault_seed = 1)
       : period_ns_(period_ns) {
     static int instance = 0;
-    const std::string base = "/tmp/vcanoid-lockstep-" + std::to_string(::getpid()) + "-" +
-                             std::to_string(instance++);
+    const std::string base = vcanoid::testing::scratch_path("lockstep-" + std::to_string(instance++));
     clock_path_ = base + ".clock";
     server_ = std::make_unique<clock::ClockServer>(clock_path_, period_ns);
     BusDaemonConfig config;

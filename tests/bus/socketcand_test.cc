@@ -16,12 +16,13 @@
 
 #include "bus/embedded_bus.h"
 #include "bus/embedded_channel.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::bus {
 namespace {
 
 struct Rig {
-  std::string path = "/tmp/vcanoid-socketcand-test-" + std::to_string(::getpid()) + ".sock";
+  std::string path = vcanoid::testing::scratch_path("socketcand.sock");
   std::unique_ptr<BusDaemon> daemon;
   std::unique_ptr<SocketcandServer> server;
   std::thread daemon_thread;

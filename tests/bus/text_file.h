@@ -14,6 +14,8 @@
 #include <sstream>
 #include <string>
 
+#include "tests/support/scratch.h"
+
 namespace vcanoid::bus::testing {
 
 // The whole file, "" when it cannot be read.
@@ -31,30 +33,7 @@ inline size_t count(const std::string& text, const std::string& what) {
   return n;
 }
 
-// A new, empty directory under $TMPDIR (or /tmp) for one test's files,
-// made by mkdtemp and removed with everything in it when this goes out of
-// scope (declare it before whatever writes there). Never name scratch files
-// by pid alone: inside user-mode Linux /tmp is the host's /tmp and every UML
-// boots to the same pids, so two vcan tests running at once would share (and
-// truncate) each other's files.
-class ScratchDir {
- public:
-  explicit ScratchDir(const std::string& name) {
-    const char* tmp = std::getenv("TMPDIR");
-    path_ = std::string(tmp != nullptr && *tmp != '\0' ? tmp : "/tmp") + "/vcanoid-" + name + "-XXXXXX";
-    if (::mkdtemp(path_.data()) == nullptr) throw std::runtime_error("mkdtemp " + path_ + ": " + std::strerror(errno));
-  }
-  ~ScratchDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  ScratchDir(const ScratchDir&) = delete;
-  ScratchDir& operator=(const ScratchDir&) = delete;
-  const std::string& path() const { return path_; }
-  std::string operator/(const std::string& file) const { return path_ + "/" + file; }
-
- private:
-  std::string path_;
-};
+// Scratch directories: tests/support/scratch.h.
+using vcanoid::testing::ScratchDir;
 
 }  // namespace vcanoid::bus::testing

@@ -14,11 +14,13 @@
 #include <thread>
 #include <vector>
 
+#include "tests/support/scratch.h"
+
 namespace vcanoid::clock {
 namespace {
 
 std::string temp_socket(const char* tag) {
-  return "/tmp/vcanoid-clock-test-" + std::to_string(::getpid()) + "-" + tag + ".sock";
+  return vcanoid::testing::scratch_path(std::string(tag) + ".sock");
 }
 
 TEST(ClockTest, ClientFailsClearlyWithoutServer) {

@@ -25,6 +25,7 @@
 #include "dbc/vcanoid_protocol.h"
 #include "sim/robot/robot_description.h"
 #include "tests/hil/hil_support.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::hil {
 namespace {
@@ -110,22 +111,13 @@ int wait_exit(pid_t pid) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
-std::string scratch_dir(const std::string& name) {
-  const char* tmp = std::getenv("TMPDIR");
-  std::string tmpl = std::string(tmp && *tmp ? tmp : "/tmp") + "/vcanoid-fw-" + name + "-XXXXXX";
-  std::vector<char> buf(tmpl.begin(), tmpl.end());
-  buf.push_back('\0');
-  if (::mkdtemp(buf.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-  return buf.data();
-}
-
 // A whole robot (vcanoid up) running while the test talks to it. Paced, so
 // that a tool the test starts meets the robot early in its run whatever the
 // machine's speed (run_up() is unpaced and returns only at the end).
 class RobotRun {
  public:
   RobotRun(const std::string& name, const std::string& script, const std::vector<std::string>& extra)
-      : dir(scratch_dir(name)) {
+      : scratch("fw-" + name), dir(scratch.path()) {
     std::ofstream(dir + "/script.vcs") << script;
     std::vector<std::string> args = {"up", "--script", "script.vcs", "--pace", "paced", "--run-dir", dir + "/run",
                                      "--quiet"};
@@ -176,6 +168,7 @@ class RobotRun {
   }
   std::string output() const { return read_file(dir + "/output.txt"); }
 
+  const vcanoid::testing::ScratchDir scratch;  // removed after the run unless a test failed
   const std::string dir;
 
  private:
@@ -251,7 +244,8 @@ constexpr const char* kFlashed = "left_wrist";  // arm_l node 4
 // takes the image, restarts into slot B and reports 1.2.0; the host brings
 // it back; every other joint holds its pose throughout.
 TEST(FirmwareHil, UpdateOfOneJointSucceedsWhileTheRestHoldsItsPose) {
-  const std::string work = scratch_dir("update");
+  const vcanoid::testing::ScratchDir work_dir("fw-update");
+  const std::string& work = work_dir.path();
   const std::string image = pack(work, "1.2.0");
   RobotRun robot("fw-update", "wait operational 2\nwait 20\n",
                  {"--record", "rec.log", "--state-log", "state.csv", "--fixed-base", "--duration", "6"});
@@ -320,7 +314,8 @@ TEST(FirmwareHil, UpdateOfOneJointSucceedsWhileTheRestHoldsItsPose) {
 // times out, it refuses the transfer (code 12), never restarts, and keeps
 // reporting the old version; no slot is written or activated.
 TEST(FirmwareHil, UpdateInterruptedHalfwayLeavesTheOldVersionRunning) {
-  const std::string work = scratch_dir("interrupt");
+  const vcanoid::testing::ScratchDir work_dir("fw-interrupt");
+  const std::string& work = work_dir.path();
   const std::string image = pack(work, "1.2.0");
   RobotRun robot("fw-interrupt", "wait operational 2\nwait 20\n",
                  {"--record", "rec.log", "--fixed-base", "--duration", "6"});
@@ -363,7 +358,8 @@ TEST(FirmwareHil, UpdateInterruptedHalfwayLeavesTheOldVersionRunning) {
 // exits 1 and says why), nothing is written, and the joint goes back to
 // work on its old image.
 TEST(FirmwareHil, WrongTargetImageIsRefusedAndTheJointGoesBackToWork) {
-  const std::string work = scratch_dir("wrong-target");
+  const vcanoid::testing::ScratchDir work_dir("fw-wrong-target");
+  const std::string& work = work_dir.path();
   const std::string image = pack(work, "1.2.0", "5");  // left_wrist is node 4
   RobotRun robot("fw-wrong-target", "wait operational 2\nwait 20\n", {"--record", "rec.log", "--fixed-base", "--duration", "4"});
   const std::string run_dir = robot.wait_for_clock();

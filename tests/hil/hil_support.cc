@@ -28,12 +28,8 @@ std::string read_file(const std::string& path) {
 
 UpRun run_up(const std::string& name, const std::string& script, const std::vector<std::string>& extra) {
   UpRun r;
-  const char* tmp = std::getenv("TMPDIR");
-  std::string tmpl = std::string(tmp && *tmp ? tmp : "/tmp") + "/vcanoid-hil-" + name + "-XXXXXX";
-  std::vector<char> buf(tmpl.begin(), tmpl.end());
-  buf.push_back('\0');
-  if (::mkdtemp(buf.data()) == nullptr) throw std::runtime_error("mkdtemp " + tmpl + ": " + std::strerror(errno));
-  r.dir = buf.data();
+  r.scratch = std::make_shared<const testing::ScratchDir>("hil-" + name);
+  r.dir = r.scratch->path();
   std::ofstream(r.dir + "/script.vcs") << script;
 
   std::vector<std::string> args = {std::string(VCANOID_BIN_DIR) + "/vcanoid", "up", "--script", "script.vcs",

@@ -4,16 +4,21 @@
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "bus/candump_log.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::hil {
 
 struct UpRun {
   int exit_code = -1;
-  std::string dir;     // the run's working folder (script, logs, outputs)
+  // The run's working folder (script, logs, outputs): removed with the last
+  // copy of this UpRun unless a test failed (tests/support/scratch.h).
+  std::shared_ptr<const testing::ScratchDir> scratch;
+  std::string dir;
   std::string output;  // stdout + stderr of vcanoid up
 };
 

@@ -18,12 +18,14 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "dbc/vcanoid_protocol.h"
 #include "sim/robot/robot_description.h"
 #include "tests/hil/hil_support.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::hil {
 namespace {
@@ -125,6 +127,8 @@ double stamp_before(const std::string& out, size_t marker_end) {
 }
 
 struct ConsoleRun {
+  // The run's folder: removed at the end of the test process unless a test failed.
+  std::shared_ptr<const vcanoid::testing::ScratchDir> scratch;
   std::string dir;
   std::string output;
   int exit_code = -1;
@@ -135,12 +139,8 @@ struct ConsoleRun {
 ConsoleRun& console_run() {
   static ConsoleRun run = [] {
     ConsoleRun r;
-    const char* tmp = std::getenv("TMPDIR");
-    std::string tmpl = std::string(tmp && *tmp ? tmp : "/tmp") + "/vcanoid-pty-XXXXXX";
-    std::vector<char> buf(tmpl.begin(), tmpl.end());
-    buf.push_back('\0');
-    if (::mkdtemp(buf.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    r.dir = buf.data();
+    r.scratch = std::make_shared<const vcanoid::testing::ScratchDir>("pty");
+    r.dir = r.scratch->path();
     PtyConsole c(r.dir, {std::string(VCANOID_BIN_DIR) + "/vcanoid", "up", "--run-dir", r.dir + "/run", "--quiet",
                          "--record", "rec.log", "--state-log", "state.csv", "--fixed-base", "--initial-pose", "zero"});
     auto need = [&](const std::string& text, double timeout_s = 60) {

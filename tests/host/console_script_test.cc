@@ -9,6 +9,7 @@
 
 #include "host/language/voice.h"
 #include "tests/hil/hil_support.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::hil {
 namespace {
@@ -37,9 +38,8 @@ TEST(ConsoleScript, PushMovesTheFreeBodyAndABadBodyIsNamed) {
 }
 
 TEST(ConsoleScript, ListenHearsAWavAndRunsThePlan) {
-  const std::string dir = ::testing::TempDir();
   // The wav is written before the run; the script names it by absolute path.
-  const std::string wav = dir + "/vcanoid-listen-stand.wav";
+  const std::string wav = vcanoid::testing::scratch_path("listen-stand.wav");
   language::write_wav(wav, language::synthesize("stand up"));
   UpRun r = run_up("listen",
                    "wait operational 1\nlisten " + wav + "\nyes\nlisten /nonexistent/x.wav\nlisten mic\nquit\n",

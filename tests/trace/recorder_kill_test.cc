@@ -21,6 +21,7 @@
 #include "bus/embedded_bus.h"
 #include "bus/trace/trace.h"
 #include "tools/recorder.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid {
 namespace {
@@ -44,9 +45,9 @@ pid_t spawn(const std::function<void()>& body) {
 class RecorderKill : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(RecorderKill, FileReadsBackUpToTheLastFlushAndLossesAreCounted) {
-  const std::string tag = std::to_string(::getpid()) + "_" + GetParam();
-  const std::string sock = "/tmp/vcanoid-reckill-" + tag + ".sock";
-  const std::string out = "/tmp/vcanoid-reckill-" + tag + "." + GetParam();
+  const vcanoid::testing::ScratchDir dir(std::string("reckill-") + GetParam());
+  const std::string sock = dir / "bus.sock";
+  const std::string out = dir / (std::string("rec.") + GetParam());
   const pid_t daemon = spawn([&] {
     bus::BusDaemonConfig c;
     c.socket_path = sock;

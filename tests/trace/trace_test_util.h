@@ -8,12 +8,11 @@
 #include <vector>
 
 #include "bus/trace/trace.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::bus::trace::testing {
 
-inline std::string tmp_path(const std::string& name) {
-  return "/tmp/vcanoid_trace_test_" + std::to_string(::getpid()) + "_" + name;
-}
+inline std::string tmp_path(const std::string& name) { return vcanoid::testing::scratch_path(name); }
 
 inline Record rec(int64_t ts_ns, const std::string& iface, Frame f, bool tx = false) {
   Record r;

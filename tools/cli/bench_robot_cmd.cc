@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <stdexcept>
 #include <string>
@@ -50,6 +51,7 @@ double timed_run(const std::string& robot, double virtual_s) {
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     throw std::runtime_error("bench run of " + std::to_string(virtual_s) + " s failed; see " + dir + "/up.log and " + dir + "/run/logs");
   }
+  std::filesystem::remove_all(dir);  // kept above, for its logs, when the run failed
   return std::chrono::duration<double>(t1 - t0).count();
 }
 
