@@ -41,10 +41,13 @@ cv::Mat tracking_plot(const std::vector<TrackingSeries>& series, int width, int 
     }
     const int y0 = static_cast<int>(k) * panel_height;
     const double t0 = s.time_s.front(), t1 = s.time_s.back();
-    double lo = std::min(*std::min_element(s.actual_rad.begin(), s.actual_rad.end()),
-                         *std::min_element(s.commanded_rad.begin(), s.commanded_rad.end()));
-    double hi = std::max(*std::max_element(s.actual_rad.begin(), s.actual_rad.end()),
-                         *std::max_element(s.commanded_rad.begin(), s.commanded_rad.end()));
+    double lo = *std::min_element(s.actual_rad.begin(), s.actual_rad.end());
+    double hi = *std::max_element(s.actual_rad.begin(), s.actual_rad.end());
+    for (const double q : s.commanded_rad) {
+      if (std::isnan(q)) continue;
+      lo = std::min(lo, q);
+      hi = std::max(hi, q);
+    }
     const double pad = std::max(1e-3, 0.1 * (hi - lo));
     lo -= pad;
     hi += pad;
@@ -56,16 +59,23 @@ cv::Mat tracking_plot(const std::vector<TrackingSeries>& series, int width, int 
     cv::rectangle(img, cv::Rect(left, y0 + top, pw, ph), cv::Scalar(120, 120, 120), 1);
     std::vector<cv::Point> actual, commanded;
     double se = 0;
+    size_t n_cmd = 0;
     for (size_t i = 0; i < s.time_s.size(); ++i) {
       actual.push_back(at(s.time_s[i], s.actual_rad[i]));
+      if (std::isnan(s.commanded_rad[i])) continue;  // nothing commanded yet
       commanded.push_back(at(s.time_s[i], s.commanded_rad[i]));
       se += (s.actual_rad[i] - s.commanded_rad[i]) * (s.actual_rad[i] - s.commanded_rad[i]);
+      ++n_cmd;
     }
     dashed_polyline(img, commanded, cv::Scalar(0, 0, 220));
     cv::polylines(img, actual, false, cv::Scalar(200, 80, 0), 2, cv::LINE_AA);
     char text[160];
-    std::snprintf(text, sizeof(text), "%s: actual (blue) vs commanded (red), RMS error %.4f rad", s.joint.c_str(),
-                  std::sqrt(se / static_cast<double>(s.time_s.size())));
+    if (n_cmd > 0) {
+      std::snprintf(text, sizeof(text), "%s: actual (blue) vs commanded (red), RMS error %.4f rad", s.joint.c_str(),
+                    std::sqrt(se / static_cast<double>(n_cmd)));
+    } else {
+      std::snprintf(text, sizeof(text), "%s: actual (blue); no command in this time", s.joint.c_str());
+    }
     cv::putText(img, text, cv::Point(left, y0 + 18), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     for (double q : {lo, hi}) {
       std::snprintf(text, sizeof(text), "%.3f", q);
@@ -82,7 +92,18 @@ cv::Mat tracking_plot(const std::vector<TrackingSeries>& series, int width, int 
 
 std::vector<TrackingSeries> tracking_from_state_log(const std::string& path, const std::vector<std::string>& joints,
                                                     const std::vector<double>& commanded_rad) {
-  if (joints.size() != commanded_rad.size()) throw std::logic_error("tracking_from_state_log: one command per joint");
+  std::vector<CommandSteps> steps;
+  for (const double q : commanded_rad) steps.push_back(CommandSteps{{-INFINITY}, {q}});
+  return tracking_with_commands(path, joints, steps);
+}
+
+std::vector<TrackingSeries> tracking_with_commands(const std::string& path, const std::vector<std::string>& joints,
+                                                   const std::vector<CommandSteps>& commanded) {
+  if (joints.size() != commanded.size()) throw std::logic_error("tracking_with_commands: one command per joint");
+  for (const CommandSteps& c : commanded) {
+    if (c.time_s.size() != c.value_rad.size()) throw std::logic_error("tracking_with_commands: one value per step time");
+  }
+  std::vector<size_t> next(joints.size(), 0);  // per joint: the first step not yet in force
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open the state log");
   std::string line;
@@ -118,9 +139,11 @@ std::vector<TrackingSeries> tracking_from_state_log(const std::string& path, con
     };
     const double t = number(t_col);
     for (size_t j = 0; j < joints.size(); ++j) {
+      const CommandSteps& c = commanded[j];
+      while (next[j] < c.time_s.size() && c.time_s[next[j]] <= t) ++next[j];
       out[j].time_s.push_back(t);
       out[j].actual_rad.push_back(number(cols[j]));
-      out[j].commanded_rad.push_back(commanded_rad[j]);
+      out[j].commanded_rad.push_back(next[j] == 0 ? NAN : c.value_rad[next[j] - 1]);
     }
   }
   return out;

@@ -2,9 +2,13 @@
 // joint process, the sim, the bus and the host, as an engineer runs it.
 // Each test checks what the robot did from the outside: the recorded CAN
 // trace (decoded with the generated codecs) and the sim's state log.
+#include <sys/wait.h>
+
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
 #include <map>
 #include <set>
 
@@ -105,6 +109,20 @@ TEST(RobotHil, KneeReachesItsTargetWithinOneSecond) {
     ++checked;
   }
   EXPECT_GT(checked, 100u) << "the run ended too soon after the move";
+  // The tracking plot of this run, its command from the recording: the
+  // host's JOINT_CMD positions (docs/sim.md).
+  const std::string plot = r.dir + "/knee.png";
+  const std::string cmd = std::string(VCANOID_BIN_DIR) + "/vcanoid sim plot " + r.dir + "/state.csv -o " + plot +
+                          " --joint left_knee --trace " + r.dir + "/rec.log > " + r.dir + "/plot.txt 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << read_file(r.dir + "/plot.txt");
+  EXPECT_GT(read_file(plot).size(), 1000u);
+  // A recording without the joint's commands is refused, naming it.
+  std::ofstream(r.dir + "/other.log") << "(0.001000) leg_l 123#00\n";
+  const std::string bad = std::string(VCANOID_BIN_DIR) + "/vcanoid sim plot " + r.dir + "/state.csv -o " + r.dir +
+                          "/bad.png --joint left_knee --trace " + r.dir + "/other.log > " + r.dir + "/bad.txt 2>&1";
+  EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), 2);
+  EXPECT_NE(read_file(r.dir + "/bad.txt").find("no JOINT_CMD["), std::string::npos) << read_file(r.dir + "/bad.txt");
+  EXPECT_FALSE(std::ifstream(r.dir + "/bad.png").good());
 }
 
 TEST(RobotHil, StandsUprightForFiveSecondsAfterPoseStand) {

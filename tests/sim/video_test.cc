@@ -153,5 +153,36 @@ TEST_F(Video, TrackingPlotFromAStateLogDrawsBothCurvesPerJoint) {
   }
 }
 
+TEST_F(Video, TrackingPlotWithATimeVaryingCommandHoldsEachStepAndStartsAtTheFirst) {
+  const std::string log = dir_ + "/state.csv";
+  {
+    std::ofstream out(log);
+    out << "time_s,q_a\n";
+    for (int k = 0; k <= 100; ++k) out << k * 0.01 << "," << (k < 50 ? 0.0 : 0.4) << "\n";
+  }
+  // Nothing commanded before 0.2 s, 0.1 rad from 0.2 s, 0.4 rad from 0.5 s.
+  const auto series = tracking_with_commands(log, {"a"}, {CommandSteps{{0.2, 0.5}, {0.1, 0.4}}});
+  ASSERT_EQ(series.size(), 1u);
+  const auto& c = series[0].commanded_rad;
+  ASSERT_EQ(c.size(), 101u);
+  EXPECT_TRUE(std::isnan(c[19]));
+  EXPECT_DOUBLE_EQ(c[20], 0.1);
+  EXPECT_DOUBLE_EQ(c[49], 0.1);
+  EXPECT_DOUBLE_EQ(c[50], 0.4);
+  EXPECT_DOUBLE_EQ(c[100], 0.4);
+  // The red command line starts where the command does: no red in the
+  // first fifth of the plot area (0.2 s of 1 s after its left edge at x 70).
+  const cv::Mat img = tracking_plot(series);
+  int red_early = 0, red_late = 0;
+  for (int r = 0; r < img.rows; ++r) {
+    for (int col = 0; col < img.cols; ++col) {
+      if (img.at<cv::Vec3b>(r, col) != cv::Vec3b(0, 0, 220)) continue;
+      (col < 70 + (900 - 90) / 5 - 2 ? red_early : red_late) += 1;
+    }
+  }
+  EXPECT_EQ(red_early, 0);
+  EXPECT_GT(red_late, 300);
+}
+
 }  // namespace
 }  // namespace vcanoid::sim

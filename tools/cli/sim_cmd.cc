@@ -2,7 +2,9 @@
 //   vcanoid sim check URDF           what the simulator makes of a URDF
 //   vcanoid sim push BODY FX FY FZ DURATION   push a running robot
 //   vcanoid sim snapshot OUT.png [--offline ...]   a third-person PNG
-//   vcanoid sim plot STATE.csv -o OUT.png --joint J...  joint tracking PNG
+//   vcanoid sim plot STATE.csv -o OUT.png --joint J... [--trace REC.log]  joint tracking PNG
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -11,6 +13,11 @@
 
 #include <CLI/CLI.hpp>
 
+#include "bus/trace/plot.h"
+#include "bus/trace/signals.h"
+#include "bus/trace/trace.h"
+#include "dbc/bus_load.h"
+#include "dbc/dbc.h"
 #include "sim/control_socket.h"
 #include "sim/plant.h"
 #include "sim/plot.h"
@@ -22,6 +29,38 @@
 
 namespace vcanoid::cli {
 namespace {
+
+// Each joint's commanded position over time from a recording of the same
+// lockstep run: the POSITION of the host's JOINT_CMD[node] frames on the
+// joint's bus, each holding until the next. The recording's timestamps are
+// the run's virtual time, as the state log's are.
+std::vector<sim::CommandSteps> commands_from_trace(const std::string& trace_path, const std::string& dbc_path,
+                                                   const robot::RobotDescription& r,
+                                                   const std::vector<std::string>& joints) {
+  const dbc::Database db = dbc::load(dbc_path);
+  const bus::trace::SignalDecoder d(db);
+  const std::vector<bus::trace::Record> records = bus::trace::read_all(trace_path).records;
+  std::vector<sim::CommandSteps> out;
+  for (const auto& j : joints) {
+    const robot::JointConfig* jc = r.find_joint(j);
+    const std::string message = "JOINT_CMD[" + std::to_string(jc->node) + "]";
+    const bus::trace::Panel p = bus::trace::signal_panel(d, records, message + ".POSITION", 0);
+    sim::CommandSteps steps;
+    for (const auto& series : p.series) {
+      if (series.label != jc->bus + " " + message) continue;
+      for (const auto& [t, v] : series.points) {
+        steps.time_s.push_back(t);
+        steps.value_rad.push_back(v);
+      }
+    }
+    if (steps.time_s.empty()) {
+      throw std::runtime_error(trace_path + ": no " + message + " on bus " + jc->bus + " for joint \"" + j +
+                               "\" (is this the recording of the same run, and did the host command it?)");
+    }
+    out.push_back(std::move(steps));
+  }
+  return out;
+}
 
 int sim_check(const std::string& path, bool json_out) {
   sim::Plant p(path);  // floating base, zero pose, lowest point on the ground
@@ -99,15 +138,21 @@ int cmd_sim(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   snap->add_flag("--fixed-base", fixed_base, "with --offline: the robot on a stand");
   std::string state_log, plot_png, pose = "stand", plot_robot = robot::default_robot_path();
+  std::string plot_trace, plot_dbc = dbc::default_dbc_path();
   std::vector<std::string> plot_joints;
   auto* plot = app.add_subcommand("plot",
                                   "joint tracking PNG from a vcanoid-sim --state-log: actual angle against the "
-                                  "commanded one (the robot.json pose the joints were told to hold)");
+                                  "commanded one (the robot.json pose the joints were told to hold, or with --trace the host's "
+                                  "JOINT_CMD positions over time)");
   plot->add_option("STATE_CSV", state_log, "state log (vcanoid-sim --state-log)")->required();
   plot->add_option("-o,--output", plot_png, "PNG to write")->required();
   plot->add_option("--joint", plot_joints, "joint to plot (repeatable)")->required();
   plot->add_option("--pose", pose, "commanded pose from robot.json (default stand)");
-  plot->add_option("--robot", plot_robot, "robot.json with the pose (default: the default robot)");
+  plot->add_option("--robot", plot_robot, "robot.json with the pose, buses and node ids (default: the default robot)");
+  plot->add_option("--trace", plot_trace, "recording of the same lockstep run (vcanoid up --record): the commanded "
+                                          "position is each joint's JOINT_CMD POSITION over time")
+      ->check(CLI::ExistingFile);
+  plot->add_option("--dbc", plot_dbc, "DBC for --trace")->check(CLI::ExistingFile)->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -120,9 +165,20 @@ int cmd_sim(int argc, char** argv) {
       std::vector<double> commanded;
       for (const auto& j : plot_joints) {
         if (!r.find_joint(j)) throw std::runtime_error(plot_robot + ": no joint \"" + j + "\"");
-        commanded.push_back(r.pose_angle_rad(pose, j));
+        if (plot_trace.empty()) commanded.push_back(r.pose_angle_rad(pose, j));
       }
-      sim::write_view_png(sim::tracking_plot(sim::tracking_from_state_log(state_log, plot_joints, commanded)), plot_png);
+      const std::vector<sim::TrackingSeries> series =
+          plot_trace.empty() ? sim::tracking_from_state_log(state_log, plot_joints, commanded)
+                             : sim::tracking_with_commands(state_log, plot_joints,
+                                                           commands_from_trace(plot_trace, plot_dbc, r, plot_joints));
+      for (const auto& s : series) {
+        if (!plot_trace.empty() && std::all_of(s.commanded_rad.begin(), s.commanded_rad.end(), [](double q) { return std::isnan(q); })) {
+          throw std::runtime_error(plot_trace + ": no command for joint \"" + s.joint + "\" within the state log's " +
+                                   std::to_string(s.time_s.empty() ? 0.0 : s.time_s.back()) +
+                                   " s: record the same lockstep run (its times are virtual, from 0)");
+        }
+      }
+      sim::write_view_png(sim::tracking_plot(series), plot_png);
       std::cout << "wrote " << plot_png << "\n";
       return 0;
     }
