@@ -160,9 +160,14 @@ int run(int argc, char** argv) {
                   {DriveCtrl::id(c.node_id), exact, false},
                   {ParamReq::id(c.node_id), exact, false},
                   {IsotpToJoint::id(c.node_id), exact, false}};
+  // Clock first: a node is powered on from the tick it joins, and only then
+  // on the bus. A power-cycled joint (vcanoid-sim --power-cycle) is held at
+  // the clock until its power comes back; on the bus earlier, it would find
+  // whatever frames had piled up in its socket meanwhile, a different
+  // number in every run.
+  auto clock = join_clock(clock_path, name);
   auto can = vcanoid::bus::open_channel(can_spec, opts);
   hal.attach(*can);
-  auto clock = join_clock(clock_path, name);
 
   vcanoid::clock::Tick tick;
   while (clock->wait_tick(tick)) {

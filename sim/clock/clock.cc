@@ -344,6 +344,7 @@ ClockServer::~ClockServer() {
   for (auto& p : participants_) {
     if (p.fd >= 0) ::close(p.fd);
   }
+  for (const Waiting& w : waiting_) ::close(w.fd);
   if (listen_fd_ >= 0) ::close(listen_fd_);
   ::unlink(path_.c_str());
   ::munmap(shared_, sizeof(Shared));
@@ -357,18 +358,23 @@ int ClockServer::find(const std::string& name) const {
   return -1;
 }
 
+namespace {
+// Answers a hello with a refusal naming `why`, and hangs up.
+void refuse_participant(int fd, int64_t period_ns, const std::string& why) {
+  WelcomeMsg welcome;
+  welcome.period_ns = period_ns;
+  welcome.status = 1;
+  std::snprintf(welcome.error, sizeof(welcome.error), "%s", why.c_str());
+  send_record(fd, &welcome, sizeof(welcome));
+  ::close(fd);
+}
+}  // namespace
+
 void ClockServer::accept_one(int fd) {
   // The hello is sent right after connect; give a slow peer a moment.
   pollfd pfd{fd, POLLIN, 0};
   HelloMsg hello;
-  WelcomeMsg welcome;
-  welcome.period_ns = period_ns_;
-  auto refuse = [&](const std::string& why) {
-    welcome.status = 1;
-    std::snprintf(welcome.error, sizeof(welcome.error), "%s", why.c_str());
-    send_record(fd, &welcome, sizeof(welcome));
-    ::close(fd);
-  };
+  auto refuse = [&](const std::string& why) { refuse_participant(fd, period_ns_, why); };
   if (::poll(&pfd, 1, 5000) != 1 || recv_record(fd, &hello, sizeof(hello)) != 1) {
     ::close(fd);
     return;
@@ -387,6 +393,19 @@ void ClockServer::accept_one(int fd) {
     default: return refuse("unknown role " + std::to_string(static_cast<uint32_t>(hello.role)));
   }
   if (hello.wake != Wake::kFutex && hello.wake != Wake::kSocket) return refuse("unknown wake mode");
+  if (held_.count(name) != 0) {
+    waiting_.push_back(Waiting{fd, name, hello.role, hello.wake});  // welcomed by release(name)
+    return;
+  }
+  admit(Waiting{fd, name, hello.role, hello.wake});
+}
+
+void ClockServer::admit(const Waiting& w) {
+  const int fd = w.fd;
+  const std::string& name = w.name;
+  auto refuse = [&](const std::string& why) { refuse_participant(fd, period_ns_, why); };
+  WelcomeMsg welcome;
+  welcome.period_ns = period_ns_;
   auto free_slot = std::find(slot_used_.begin(), slot_used_.end(), false);
   if (free_slot == slot_used_.end()) return refuse("no free slot (at most " + std::to_string(kMaxSlots) + " participants)");
   const uint32_t slot = static_cast<uint32_t>(free_slot - slot_used_.begin());
@@ -406,15 +425,15 @@ void ClockServer::accept_one(int fd) {
   welcome.free_running = free_running ? 1 : 0;
   welcome.seq[0] = shared_->seq[0].load();
   welcome.seq[1] = shared_->seq[1].load();
-  if (!send_record(fd, &welcome, sizeof(welcome), hello.wake == Wake::kFutex ? shm_fd_ : -1)) {
+  if (!send_record(fd, &welcome, sizeof(welcome), w.wake == Wake::kFutex ? shm_fd_ : -1)) {
     ::close(fd);
     return;
   }
   *free_slot = true;
   Participant p;
   p.name = name;
-  p.role = hello.role;
-  p.wake = hello.wake;
+  p.role = w.role;
+  p.wake = w.wake;
   p.slot = slot;
   p.pid = pid;
   p.fd = fd;
@@ -423,6 +442,23 @@ void ClockServer::accept_one(int fd) {
                              [](const Participant& a, const Participant& b) { return a.name < b.name; });
   participants_.insert(it, std::move(p));
   ++generation_;
+}
+
+void ClockServer::hold(const std::string& name) { held_.insert(name); }
+
+void ClockServer::release(const std::string& name) {
+  held_.erase(name);
+  std::vector<Waiting> still;
+  for (Waiting& w : waiting_) {
+    if (w.name != name) {
+      still.push_back(w);
+    } else if (find(name) >= 0) {
+      refuse_participant(w.fd, period_ns_, "a participant named '" + name + "' is already connected");
+    } else {
+      admit(w);
+    }
+  }
+  waiting_.swap(still);
 }
 
 void ClockServer::accept_pending() {

@@ -33,6 +33,7 @@
 #include <sys/types.h>
 
 #include <cstdint>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -153,6 +154,13 @@ class ClockServer {
   // Sends SIGKILL to a participant's process (fault injection) and drops it.
   // Returns false when no live participant has that name.
   bool kill(const std::string& name);
+  // A participant that connects under a held name is kept waiting (its
+  // ClockClient constructor blocks) until release(name), which welcomes it;
+  // wait_for() then sees it. With kill() this is a deterministic power
+  // cycle: the restarted process joins at the tick the sim releases it,
+  // however fast it came back.
+  void hold(const std::string& name);
+  void release(const std::string& name);
 
   std::vector<Participant>& participants() { return participants_; }
   // Index of a live participant by name, or -1.
@@ -172,7 +180,14 @@ class ClockServer {
   bool free_running = false;
 
  private:
+  struct Waiting {
+    int fd = -1;
+    std::string name;
+    Role role = Role::kObserver;
+    Wake wake = Wake::kFutex;
+  };
   void accept_one(int fd);
+  void admit(const Waiting& w);
   void drop(Participant& p, const std::string& reason);
   void send_phase(uint64_t index, int64_t time_ns, int64_t next_time_ns, bool bus_phase);
   void collect_phase(uint64_t index, bool bus_phase);
@@ -188,6 +203,8 @@ class ClockServer {
   int shm_fd_ = -1;
   struct Shared* shared_ = nullptr;
   std::vector<bool> slot_used_;
+  std::set<std::string> held_;
+  std::vector<Waiting> waiting_;  // connected under a held name, not welcomed yet
   uint32_t phase_seq_[2] = {0, 0};  // the seq value of the running/last phase
 };
 

@@ -210,5 +210,40 @@ TEST(ClockTest, KillSendsSigkillToTheParticipantsProcess) {
   EXPECT_NE(gone[0].find("fault injection"), std::string::npos);
 }
 
+TEST(ClockTest, AHeldNameWaitsUnwelcomedUntilReleasedThenTakesPartFromThatTick) {
+  const std::string path = temp_socket("hold");
+  auto server = std::make_unique<ClockServer>(path, 1'000'000);
+  server->hold("joint");
+  std::atomic<bool> joined{false};
+  std::atomic<uint64_t> first_tick{UINT64_MAX};
+  std::thread late([&] {
+    ClockClient c(path, Role::kJoint, "joint");  // blocks until released
+    joined = true;
+    Tick t;
+    if (c.wait_tick(t)) {
+      first_tick = t.index;
+      c.done();
+    }
+    while (c.wait_tick(t)) c.done();
+  });
+  // Ticks run without it, however long it has been waiting.
+  for (uint64_t k = 0; k < 20; ++k) {
+    server->accept_pending();
+    server->tick(k, static_cast<int64_t>(k) * 1'000'000, static_cast<int64_t>(k + 1) * 1'000'000);
+    ::usleep(2000);
+  }
+  EXPECT_FALSE(joined);
+  EXPECT_EQ(server->find("joint"), -1);
+  server->release("nobody");  // a name nobody waits under: nothing happens
+  EXPECT_FALSE(joined);
+  server->release("joint");
+  server->wait_for({"joint"}, 5000);
+  server->tick(20, 20'000'000, 21'000'000);
+  EXPECT_EQ(first_tick, 20u);
+  EXPECT_TRUE(joined);
+  server.reset();  // the clock ends: the participant's wait_tick() returns false
+  late.join();
+}
+
 }  // namespace
 }  // namespace vcanoid::clock
