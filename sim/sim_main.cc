@@ -18,7 +18,7 @@ int main(int argc, char** argv) {
   vcanoid::sim::SimConfig cfg;
   cfg.robot_path = vcanoid::robot::default_robot_path();
   cfg.clock_path = vcanoid::clock::default_clock_path();
-  std::vector<std::string> expect, kills, pushes;
+  std::vector<std::string> expect, kills, pushes, power_cycles;
   if (const char* rd = std::getenv("VCANOID_RUN_DIR"); rd && *rd) cfg.control_socket_path = std::string(rd) + "/sim.sock";
 
   CLI::App app{"vcanoid-sim: simulates the robot's body (Simbody) and owns the lockstep clock"};
@@ -32,6 +32,9 @@ int main(int argc, char** argv) {
   app.add_option("--expect", expect, "participants to wait for besides the joints, e.g. host,bus,recorder")
       ->delimiter(',');
   app.add_option("--kill", kills, "SIGKILL participant NAME at virtual time T (NAME@T; repeatable)");
+  app.add_option("--power-cycle", power_cycles,
+                 "NAME@T[+OFF]: SIGKILL participant NAME at virtual time T, then at T+OFF (default 0.1 s) wait for "
+                 "it to join again (vcanoid up restarts it); repeatable");
   app.add_option("--state-log", cfg.state_log_path, "CSV: time_s, base x y z, q_/qd_/tau_ per joint");
   app.add_option("--sensor-log", cfg.sensor_log_path,
                  "CSV of the body sensors (robot.json \"sensors\"): time_s, sensor, 6 values per reading");
@@ -57,6 +60,7 @@ int main(int argc, char** argv) {
   try {
     cfg.expect = expect;
     for (const auto& k : kills) cfg.kills.push_back(vcanoid::sim::parse_kill(k));
+    for (const auto& k : power_cycles) cfg.power_cycles.push_back(vcanoid::sim::parse_power_cycle(k));
     if (const char* env = std::getenv("VCANOID_SIM_PUSH"); env && *env) {
       std::string all = env;
       for (size_t b = 0; b <= all.size();) {

@@ -151,6 +151,32 @@ std::pair<std::string, double> parse_kill(const std::string& spec) {
   return {spec.substr(0, at), t};
 }
 
+SimConfig::PowerCycle parse_power_cycle(const std::string& spec) {
+  const size_t plus = spec.find('+', spec.rfind('@') == std::string::npos ? 0 : spec.rfind('@'));
+  SimConfig::PowerCycle pc;
+  try {
+    const auto k = parse_kill(spec.substr(0, plus));
+    pc.name = k.first;
+    pc.at_s = k.second;
+  } catch (const std::runtime_error&) {
+    throw std::runtime_error("--power-cycle \"" + spec + "\": expected NAME@SECONDS or NAME@SECONDS+OFF_SECONDS");
+  }
+  if (plus != std::string::npos) {
+    size_t used = 0;
+    double off = 0;
+    try {
+      off = std::stod(spec.substr(plus + 1), &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != spec.size() - plus - 1 || !(off > 0) || !std::isfinite(off)) {
+      throw std::runtime_error("--power-cycle \"" + spec + "\": the time off (after '+') must be a number of seconds > 0");
+    }
+    pc.off_s = off;
+  }
+  return pc;
+}
+
 ScheduledPush parse_push(const std::string& spec) {
   auto bad = [&](const std::string& why) {
     return std::runtime_error("--push \"" + spec + "\": " + why + " (expected BODY:FX,FY,FZ@T+DURATION)");
@@ -295,6 +321,7 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
     video->update(plant);
   }
   std::vector<bool> killed(cfg.kills.size(), false);
+  std::vector<int> cycle_state(cfg.power_cycles.size(), 0);  // 0 on, 1 off, 2 back
   const int64_t start_ns = paced ? wall_now_ns() : 0;
   const int64_t end_ns = cfg.duration_s < 0 ? INT64_MAX : static_cast<int64_t>(std::llround(cfg.duration_s * 1e9));
 
@@ -311,6 +338,23 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
         if (!server_owner || !server_owner->kill(cfg.kills[i].first)) {
           std::cerr << "vcanoid-sim: --kill " << cfg.kills[i].first << ": no live participant of that name\n";
         }
+      }
+    }
+    for (size_t i = 0; i < cfg.power_cycles.size(); ++i) {
+      const auto& pc = cfg.power_cycles[i];
+      if (!server_owner) break;
+      if (cycle_state[i] == 0 && t_ns >= static_cast<int64_t>(std::llround(pc.at_s * 1e9))) {
+        cycle_state[i] = 1;
+        server_owner->hold(pc.name);
+        if (!server_owner->kill(pc.name)) {
+          std::cerr << "vcanoid-sim: --power-cycle " << pc.name << ": no live participant of that name\n";
+        }
+      }
+      if (cycle_state[i] == 1 && t_ns >= static_cast<int64_t>(std::llround((pc.at_s + pc.off_s) * 1e9))) {
+        cycle_state[i] = 2;
+        server_owner->release(pc.name);
+        server_owner->wait_for({pc.name}, static_cast<int>(cfg.join_timeout_s * 1000));
+        std::cerr << "vcanoid-sim: " << pc.name << " powered on again at t=" << static_cast<double>(t_ns) * 1e-9 << " s\n";
       }
     }
     for (size_t i = 0; i < cfg.pushes.size(); ++i) {

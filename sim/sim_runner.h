@@ -34,6 +34,16 @@ struct SimConfig {
   double duration_s = -1;  // < 0: until stop is requested
   std::vector<std::string> expect;                     // participants besides the joints
   std::vector<std::pair<std::string, double>> kills;   // SIGKILL name at virtual time
+  // Power cycles (fault injection): SIGKILL the participant at at_s, then at
+  // at_s + off_s wait for it to join again (whoever restarts it: vcanoid up
+  // does) and go on. It cannot join earlier (ClockServer::hold), so the run
+  // stays deterministic however fast the process came back.
+  struct PowerCycle {
+    std::string name;
+    double at_s = 0;
+    double off_s = 0.1;
+  };
+  std::vector<PowerCycle> power_cycles;
   std::string state_log_path;
   // Body sensors (robot.json "sensors": IMU, force/torque), one CSV row per
   // reading at each sensor's own rate; empty: not sampled.
@@ -72,6 +82,9 @@ std::string handle_control_request(Plant& plant, const std::string& line);
 
 // Parses "NAME@T" (T in virtual seconds). Throws std::runtime_error on bad input.
 std::pair<std::string, double> parse_kill(const std::string& spec);
+// Parses "NAME@T" or "NAME@T+OFF" (virtual seconds; OFF defaults to 0.1,
+// and must be > 0). Throws std::runtime_error on bad input.
+SimConfig::PowerCycle parse_power_cycle(const std::string& spec);
 
 // Runs until duration or until *stop becomes true. Returns the number of ticks
 // run. Throws std::runtime_error with context on errors (bad robot file,

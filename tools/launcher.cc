@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <deque>
+#include <map>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -32,6 +33,7 @@ struct Child {
   pid_t pid = -1;
   bool essential = true;     // the robot cannot run without it
   bool kill_expected = false;  // fault injection will SIGKILL it
+  bool append_log = false;     // a restart (power cycle): its log goes on
   bool exited = false;
   int status = 0;
 };
@@ -128,6 +130,13 @@ class Launcher {
     for (const auto& [name, _] : o_.bus_specs) {
       if (robot_.find_bus(name) == nullptr) throw std::runtime_error("--bus " + name + ": the robot has no bus of that name");
     }
+    for (const auto& spec : o_.power_cycles) {
+      const std::string name = spec.substr(0, spec.find('@'));  // the syntax: vcanoid up / vcanoid-sim
+      if (robot_.find_joint(name) == nullptr) {
+        throw std::runtime_error("--power-cycle " + spec + ": the robot has no joint \"" + name + "\" (only joints can be power-cycled)");
+      }
+      ++restarts_left_[name];
+    }
     const std::string bin = binary_dir();
     bool any_embedded = false;
     for (size_t b = 0; b < robot_.buses.size(); ++b) any_embedded |= spec_for(b).rfind("embedded:", 0) == 0;
@@ -145,6 +154,7 @@ class Launcher {
     if (free_running()) sim.argv.push_back("--free-running");
     if (o_.duration_s > 0) sim.argv.insert(sim.argv.end(), {"--duration", num(o_.duration_s)});
     for (const auto& k : o_.kills) sim.argv.insert(sim.argv.end(), {"--kill", k});
+    for (const auto& k : o_.power_cycles) sim.argv.insert(sim.argv.end(), {"--power-cycle", k});
     if (!o_.state_log_path.empty()) sim.argv.insert(sim.argv.end(), {"--state-log", o_.state_log_path});
     if (o_.fixed_base) sim.argv.push_back("--fixed-base");
     if (!o_.initial_pose.empty()) sim.argv.insert(sim.argv.end(), {"--initial-pose", o_.initial_pose});
@@ -207,6 +217,7 @@ class Launcher {
     for (const auto& k : o_.kills) {
       if (k.substr(0, k.find('@')) == c.name) c.kill_expected = true;
     }
+    if (restarts_left_.count(c.name) != 0) c.kill_expected = true;
     if (c.name != "host") c.log_path = log_dir_ + "/" + c.name + ".log";
     const pid_t parent = ::getpid();
     pid_t pid = ::fork();
@@ -218,7 +229,7 @@ class Launcher {
       if (!c.log_path.empty()) {
         ::setpgid(0, 0);  // Ctrl-C at the terminal reaches the host, not every child
         int in = ::open("/dev/null", O_RDONLY);
-        int out = ::open(c.log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+        int out = ::open(c.log_path.c_str(), O_WRONLY | O_CREAT | (c.append_log ? O_APPEND : O_TRUNC) | O_CLOEXEC, 0644);
         if (in < 0 || out < 0 || ::dup2(in, 0) < 0 || ::dup2(out, 1) < 0 || ::dup2(out, 2) < 0) ::_exit(126);
       }
       std::vector<char*> argv;
@@ -305,6 +316,16 @@ class Launcher {
         if (clean && WEXITSTATUS(status) == 0 && sim_ended_cleanly()) return host_status_or(0);
         if (c->kill_expected && WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) {
           std::fprintf(stderr, "vcanoid up: %s (pid %d) killed by fault injection, as scheduled\n", c->name.c_str(), pid);
+          if (auto it = restarts_left_.find(c->name); it != restarts_left_.end() && it->second > 0) {
+            // A power cycle: start the image again now; the sim holds it at
+            // the clock until its power is back.
+            --it->second;
+            Child again{c->name, c->kind, c->argv};
+            again.append_log = true;
+            spawn(std::move(again));  // invalidates c
+            std::fprintf(stderr, "vcanoid up: %s restarted (pid %d), powered on by the sim as scheduled\n",
+                         children_.back().name.c_str(), children_.back().pid);
+          }
           continue;
         }
         std::fprintf(stderr, "vcanoid up: %s %s (pid %d) %s\n", c->kind.c_str(), c->name.c_str(), pid,
@@ -387,6 +408,7 @@ class Launcher {
   robot::RobotDescription robot_;
   std::string run_dir_, log_dir_, clock_path_, bus_path_;
   std::vector<Child> children_;
+  std::map<std::string, int> restarts_left_;  // power cycles still to come, by joint
   sigset_t old_mask_{};
 };
 

@@ -24,6 +24,11 @@ struct UpOptions {
   std::string record_path;                       // standalone recorder of every bus (candump log)
   std::string state_log_path;                    // the sim's state log (CSV)
   std::vector<std::string> kills;                // NAME@T: SIGKILL a participant at virtual time T
+  // NAME@T[+OFF]: cut a joint's power at virtual time T and restore it at
+  // T+OFF (default 0.1 s): its process is SIGKILLed, restarted at once, and
+  // held at the clock until T+OFF (vcanoid-sim --power-cycle), so the run
+  // stays deterministic. The restarted image boots as on power-on.
+  std::vector<std::string> power_cycles;
   double duration_s = -1;                        // stop after this much virtual time
   bool fixed_base = false;
   std::string initial_pose;                      // sim's initial pose ("" = its default)

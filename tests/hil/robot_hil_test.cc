@@ -195,6 +195,60 @@ TEST(RobotHil, TwoRunsOfTheSameScriptGiveByteIdenticalLogs) {
   EXPECT_TRUE(la == lb) << "traces differ: " << a.dir << "/trace.log vs " << b.dir << "/trace.log";
 }
 
+// Fault injection: a joint loses power for 50 ms (vcanoid up --power-cycle).
+// Its process is killed and started again; it is silent while off, boots
+// (heartbeat STATE 0), and the host brings it back to operation-enabled;
+// the outage is shorter than the host's heartbeat timeout (3 periods of
+// 50 ms), so nothing e-stops. Two runs give the same trace byte for byte:
+// the restarted image joins the clock at the tick its power comes back,
+// however fast the machine restarted it. An outage longer than the
+// heartbeat timeout e-stops the robot, naming the joint.
+TEST(RobotHil, PowerCycledJointBootsAgainAndTheHostBringsItBack) {
+  if (on_vcan()) GTEST_SKIP() << "determinism is a property of the embedded bus";
+  auto robot = robot_desc();
+  const auto* knee = robot.find_joint("left_knee");
+  ASSERT_NE(knee, nullptr);
+  const std::string script = "record start trace.log\nwait operational 1\nwait 1.5\nrecord stop\nquit\n";
+  const std::vector<std::string> cycle = {"--fixed-base", "--power-cycle", "left_knee@1.0+0.05"};
+  UpRun a = run_up("power-cycle-a", script, cycle);
+  UpRun b = run_up("power-cycle-b", script, cycle);
+  ASSERT_EQ(a.exit_code, 0) << where(a);
+  ASSERT_EQ(b.exit_code, 0) << where(b);
+  EXPECT_NE(a.output.find("left_knee restarted"), std::string::npos) << where(a);
+  EXPECT_EQ(a.output.find("EMERGENCY STOP"), std::string::npos) << where(a);
+  const std::string la = read_file(a.dir + "/trace.log"), lb = read_file(b.dir + "/trace.log");
+  EXPECT_TRUE(la == lb) << "traces differ: " << a.dir << "/trace.log vs " << b.dir << "/trace.log";
+
+  double last_before = -1, first_after = -1, boot_at = -1, enabled_at = -1;
+  for (const auto& e : read_candump(a.dir + "/trace.log")) {
+    if (e.iface != knee->bus) continue;
+    const double t = seconds(e);
+    const bool from_knee = node_of(e, p::Heartbeat::kId) == knee->node || node_of(e, p::JointState::kId) == knee->node;
+    if (from_knee && t < 1.0) last_before = t;
+    if (from_knee && t >= 1.0 && first_after < 0) first_after = t;
+    if (node_of(e, p::Heartbeat::kId) == knee->node && t >= 1.0 && boot_at < 0) {
+      p::Heartbeat hb;
+      ASSERT_EQ(p::decode(e.frame.data, e.frame.len, hb), p::CodecStatus::kOk);
+      if (hb.state == static_cast<uint8_t>(p::HeartbeatState::kBoot)) boot_at = t;
+    }
+    if (node_of(e, p::JointState::kId) == knee->node && boot_at >= 0 && enabled_at < 0) {
+      p::JointState s;
+      ASSERT_EQ(p::decode(e.frame.data, e.frame.len, s), p::CodecStatus::kOk);
+      if (s.state == kOperational && s.drive_state == static_cast<uint8_t>(p::JointStateDriveState::kOperationEnabled)) {
+        enabled_at = t;
+      }
+    }
+  }
+  EXPECT_GT(last_before, 0.99) << "the knee was silent before its power went; " << where(a);
+  EXPECT_GE(first_after, 1.05) << "the knee sent a frame while its power was off; " << where(a);
+  EXPECT_NEAR(boot_at, 1.05, 0.005) << "no boot-up heartbeat when the power came back; " << where(a);
+  EXPECT_GT(enabled_at, boot_at) << "the host never brought the knee back; " << where(a);
+  EXPECT_LT(enabled_at, 1.3) << where(a);
+
+  UpRun c = run_up("power-cycle-long", script, {"--fixed-base", "--power-cycle", "left_knee@1.0+0.3"});
+  EXPECT_NE(c.output.find("EMERGENCY STOP: heartbeat lost from left_knee"), std::string::npos) << where(c);
+}
+
 TEST(RobotHil, BadConsoleInputIsRefusedAndNothingIsSent) {
   auto robot = robot_desc();
   const auto* knee = robot.find_joint("left_knee");

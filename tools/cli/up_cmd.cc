@@ -2,6 +2,7 @@
 
 #include "bus/channel.h"
 #include "sim/robot/robot_description.h"
+#include "sim/sim_runner.h"
 #include "tools/cli/registry.h"
 #include "tools/launcher.h"
 
@@ -27,6 +28,9 @@ int cmd_up(int argc, char** argv) {
   app.add_option("--record", o.record_path, "record every bus into FILE (candump log, virtual time)");
   app.add_option("--state-log", o.state_log_path, "the sim's state log (CSV)");
   app.add_option("--kill", o.kills, "NAME@T: SIGKILL process NAME (host, a joint) at virtual time T (repeatable)");
+  app.add_option("--power-cycle", o.power_cycles,
+                 "JOINT@T[+OFF]: cut the joint's power at virtual time T and restore it at T+OFF (default 0.1 s): "
+                 "its process is killed and started again, booting as on power-on (repeatable)");
   app.add_option("--duration", o.duration_s, "stop after this many virtual seconds");
   app.add_flag("--fixed-base", o.fixed_base, "bolt the pelvis to the world (robot on a stand)");
   app.add_option("--initial-pose", o.initial_pose, "pose the sim starts in");
@@ -44,6 +48,14 @@ int cmd_up(int argc, char** argv) {
     auto at = k.find('@');
     if (at == std::string::npos || at == 0) {
       std::fprintf(stderr, "vcanoid up: --kill %s: expected NAME@SECONDS, e.g. host@2.0\n", k.c_str());
+      return 2;
+    }
+  }
+  for (const auto& k : o.power_cycles) {
+    try {
+      sim::parse_power_cycle(k);
+    } catch (const std::runtime_error& e) {
+      std::fprintf(stderr, "vcanoid up: %s, e.g. left_knee@2.0+0.05\n", e.what());
       return 2;
     }
   }
