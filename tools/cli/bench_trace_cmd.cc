@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <functional>
 #include <memory>
 #include <random>
 #include <stdexcept>
@@ -72,6 +73,13 @@ int64_t mono_ns() {
   return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
+// Runs `f` when the scope ends, also when it ends by an exception: threads
+// are stopped and joined before their std::thread objects go away.
+struct Finally {
+  std::function<void()> f;
+  ~Finally() { f(); }
+};
+
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
@@ -125,24 +133,32 @@ PacedErrors paced_replay(const Head& head, const std::string& dir, bool timed) {
   c.clock_path = clock_path;
   c.log = false;
   bus::BusDaemon daemon(c);
-  std::thread dt([&] { daemon.run(); });
+  // Everything the threads use lives longer than they do (declared before
+  // stop_all), also when this ends by an exception.
+  tr::ReplayOptions o;
+  std::vector<int64_t> due;
+  tr::ReplayStats st;
+  std::exception_ptr failed;
+  std::thread dt, rt;
+  const Finally stop_all{[&] {
+    server.reset();  // the clock ends: the daemon's run() and the replay return
+    if (rt.joinable()) rt.join();
+    if (dt.joinable()) dt.join();
+  }};
+  dt = std::thread([&] { daemon.run(); });
   server->wait_for({"bus"}, 10'000);
   for (int i = 0; i < 500 && ::access(c.socket_path.c_str(), F_OK) != 0; ++i) ::usleep(10'000);
   bus::ChannelOptions ro;
   ro.node_name = "probe";
   auto rx = bus::open_channel("embedded:can0@" + c.socket_path, ro);
-  tr::ReplayOptions o;
   o.path = head.path;
   o.bus_socket = c.socket_path;
   o.clock_path = clock_path;
   o.linger_s = 0.01;
   o.timed = timed;
-  std::vector<int64_t> due;
   due.reserve(head.want.size());
   o.on_sent = [&](const bus::Frame&, int64_t due_ns, int64_t) { due.push_back(due_ns); };
-  tr::ReplayStats st;
-  std::exception_ptr failed;
-  std::thread rt([&] {
+  rt = std::thread([&] {
     try {
       st = tr::replay(o);
     } catch (...) {
@@ -167,9 +183,7 @@ PacedErrors paced_replay(const Head& head, const std::string& dir, bool timed) {
     // or at once when this one ran late.
     tr::pace_until(wall0 + t + kPeriod);
   }
-  server.reset();  // the clock ends: the daemon's run() and the replay return
-  rt.join();
-  dt.join();
+  stop_all.f();
   if (failed) std::rethrow_exception(failed);
   if (bus_ts.size() != head.want.size() || due.size() != head.want.size()) {
     throw std::runtime_error("paced replay (" + tag + "): sent " + std::to_string(due.size()) + ", probe received " +
@@ -231,17 +245,24 @@ FreeErrors free_replay_errors_us(const Head& head, const std::string& dir) {
   // 0`): each send preempts the replayer at once, where waking the daemon on
   // the other CPU cost 150-250 us at p99 (docs/traces.md).
   std::atomic<bool> rt_daemon{false}, rt_probe{false};
-  std::thread dt([&] {
+  std::unique_ptr<bus::Channel> rx;
+  std::vector<int64_t> bus_ts;
+  bus_ts.reserve(want.size());
+  std::thread dt, rt;
+  const Finally stop_all{[&] {
+    if (rt.joinable()) rt.join();  // the probe stops 2 s after the last frame
+    daemon.request_stop();
+    if (dt.joinable()) dt.join();
+  }};
+  dt = std::thread([&] {
     rt_daemon = tr::make_thread_realtime(20, kCpu);
     daemon.run();
   });
   for (int i = 0; i < 500 && ::access(c.socket_path.c_str(), F_OK) != 0; ++i) ::usleep(10'000);
   bus::ChannelOptions ro;
   ro.node_name = "probe";
-  auto rx = bus::open_channel("embedded:can0@" + c.socket_path, ro);
-  std::vector<int64_t> bus_ts;
-  bus_ts.reserve(want.size());
-  std::thread rt([&] {
+  rx = bus::open_channel("embedded:can0@" + c.socket_path, ro);
+  rt = std::thread([&] {
     rt_probe = tr::make_thread_realtime();
     bus::Frame f;
     while (bus_ts.size() < want.size() && rx->receive(f, 2'000'000'000) == bus::ChannelError::kOk) bus_ts.push_back(f.timestamp_ns);
@@ -260,9 +281,7 @@ FreeErrors free_replay_errors_us(const Head& head, const std::string& dir) {
     sent.push_back(sent_ns);
   };
   const tr::ReplayStats st = tr::replay(o);
-  rt.join();
-  daemon.request_stop();
-  dt.join();
+  stop_all.f();
   if (bus_ts.size() != want.size()) {
     throw std::runtime_error("free-running replay: probe received " + std::to_string(bus_ts.size()) + " of " + std::to_string(want.size()) + " frames");
   }
