@@ -60,6 +60,11 @@ std::string tail_of(const std::string& path, size_t lines) {
   return out;
 }
 
+// An option that names something the robot does not have: exit status 2.
+struct BadOption : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 class Launcher {
  public:
   explicit Launcher(const UpOptions& o) : o_(o), robot_(robot::load_robot(o.robot_path)) {}
@@ -77,6 +82,9 @@ class Launcher {
     try {
       start_all();
       rc = supervise(mask);
+    } catch (const BadOption& e) {
+      std::fprintf(stderr, "vcanoid up: %s\n", e.what());
+      rc = 2;
     } catch (const std::exception& e) {
       std::fprintf(stderr, "vcanoid up: %s\n", e.what());
       rc = 1;
@@ -128,12 +136,12 @@ class Launcher {
 
   void start_all() {
     for (const auto& [name, _] : o_.bus_specs) {
-      if (robot_.find_bus(name) == nullptr) throw std::runtime_error("--bus " + name + ": the robot has no bus of that name");
+      if (robot_.find_bus(name) == nullptr) throw BadOption("--bus " + name + ": the robot has no bus of that name");
     }
     for (const auto& spec : o_.power_cycles) {
       const std::string name = spec.substr(0, spec.find('@'));  // the syntax: vcanoid up / vcanoid-sim
       if (robot_.find_joint(name) == nullptr) {
-        throw std::runtime_error("--power-cycle " + spec + ": the robot has no joint \"" + name + "\" (only joints can be power-cycled)");
+        throw BadOption("--power-cycle " + spec + ": the robot has no joint \"" + name + "\" (only joints can be power-cycled)");
       }
       ++restarts_left_[name];
     }

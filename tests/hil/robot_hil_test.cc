@@ -247,6 +247,10 @@ TEST(RobotHil, PowerCycledJointBootsAgainAndTheHostBringsItBack) {
 
   UpRun c = run_up("power-cycle-long", script, {"--fixed-base", "--power-cycle", "left_knee@1.0+0.3"});
   EXPECT_NE(c.output.find("EMERGENCY STOP: heartbeat lost from left_knee"), std::string::npos) << where(c);
+  // Only the robot's joints can be power-cycled: bad input, exit 2.
+  UpRun d = run_up("power-cycle-bad", "quit\n", {"--power-cycle", "no_such_joint@1"});
+  EXPECT_EQ(d.exit_code, 2) << where(d);
+  EXPECT_NE(d.output.find("no joint \"no_such_joint\""), std::string::npos) << where(d);
 }
 
 TEST(RobotHil, BadConsoleInputIsRefusedAndNothingIsSent) {
