@@ -20,6 +20,7 @@
 #include "bus/embedded_bus.h"
 #include "bus/embedded_channel.h"
 #include "text_file.h"
+#include "tests/support/process.h"
 
 namespace vcanoid::bus {
 namespace {
@@ -29,26 +30,8 @@ const std::string kVcanoid = std::string(VCANOID_BIN_DIR) + "/vcanoid";
 using testing::count;
 using testing::slurp;
 
-// Starts argv with stdout and stderr to `out`; returns the pid.
-pid_t spawn(const std::vector<std::string>& argv, const std::string& out) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int fd = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd < 0 || ::dup2(fd, 1) < 0 || ::dup2(fd, 2) < 0) ::_exit(126);
-    std::vector<char*> args;
-    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    ::execvp(args[0], args.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-
-int wait_exit(pid_t pid) {
-  int status = 0;
-  if (::waitpid(pid, &status, 0) != pid) return -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
+using vcanoid::testing::spawn;
+using vcanoid::testing::wait_exit;
 
 int run(const std::string& cmd) {
   const int s = std::system(cmd.c_str());

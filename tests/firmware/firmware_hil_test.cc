@@ -26,6 +26,7 @@
 #include "sim/robot/robot_description.h"
 #include "tests/hil/hil_support.h"
 #include "tests/support/scratch.h"
+#include "tests/support/process.h"
 
 namespace vcanoid::hil {
 namespace {
@@ -79,37 +80,14 @@ TEST(FirmwareHil, JointWhoseHostGoesSilentIsSafeWithin20ms) {
   }
 }
 
-// Starts ARGV (argv[0] a path) in `cwd` with stdin from /dev/null and
-// stdout and stderr on `out_fd`.
-pid_t spawn(std::vector<std::string> argv_s, const std::string& cwd, int out_fd) {
-  const pid_t pid = ::fork();
-  if (pid < 0) throw std::runtime_error("fork failed");
-  if (pid == 0) {
-    const int in = ::open("/dev/null", O_RDONLY);
-    if (in < 0 || ::chdir(cwd.c_str()) != 0 || ::dup2(in, 0) < 0 || ::dup2(out_fd, 1) < 0 || ::dup2(out_fd, 2) < 0) {
-      ::_exit(126);
-    }
-    std::vector<char*> argv;
-    for (auto& a : argv_s) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-
 // Starts BIN_DIR/vcanoid ARGS in `cwd` with stdout and stderr on `out_fd`.
 pid_t spawn_vcanoid(const std::vector<std::string>& args, const std::string& cwd, int out_fd) {
   std::vector<std::string> argv = {std::string(VCANOID_BIN_DIR) + "/vcanoid"};
   argv.insert(argv.end(), args.begin(), args.end());
-  return spawn(std::move(argv), cwd, out_fd);
+  return vcanoid::testing::spawn(argv, out_fd, cwd);
 }
 
-int wait_exit(pid_t pid) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
+using vcanoid::testing::wait_exit;
 
 // A whole robot (vcanoid up) running while the test talks to it. Paced, so
 // that a tool the test starts meets the robot early in its run whatever the
@@ -477,7 +455,7 @@ TEST(FirmwareHil, RestartedJointProcessComesBackWithItsParameters) {
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   const int log = ::open((robot.dir + "/restarted-joint.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   ASSERT_GE(log, 0);
-  const pid_t again = spawn(argv, robot.dir, log);
+  const pid_t again = vcanoid::testing::spawn(argv, log, robot.dir);
   ASSERT_GE(again, 0);
   ::close(log);
   std::optional<p::ParamRsp> back;

@@ -1,4 +1,5 @@
 #include "tests/hil/hil_support.h"
+#include "tests/support/process.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -38,25 +39,7 @@ UpRun run_up(const std::string& name, const std::string& script, const std::vect
   if (on_vcan()) args.push_back("--vcan");
   args.insert(args.end(), extra.begin(), extra.end());
   const std::string out_path = r.dir + "/output.txt";
-  pid_t pid = ::fork();
-  if (pid < 0) throw std::runtime_error("fork failed");
-  if (pid == 0) {
-    if (::chdir(r.dir.c_str()) != 0) ::_exit(126);
-    int in = ::open("/dev/null", O_RDONLY);
-    int out = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (in < 0 || out < 0) ::_exit(126);
-    ::dup2(in, 0);
-    ::dup2(out, 1);
-    ::dup2(out, 2);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.exit_code = testing::wait_exit(testing::spawn(args, out_path, r.dir));
   r.output = read_file(out_path);
   return r;
 }
