@@ -226,6 +226,26 @@ TEST(LockstepBus, TimedFrameDueWithinABitOfAnArbitrationTakesPartInIt) {
   EXPECT_EQ(got[3].id(), 0x400U);
 }
 
+TEST(LockstepBus, TimedFramesWithExtremeTimesNeitherOverflowNorStallOtherNodes) {
+  Lockstep ls(1'000'000, {BusConfig{"can0", kClassic1M}});
+  auto a = ls.open("can0", "a");
+  auto b = ls.open("can0", "b");
+  auto c = ls.open("can0", "c");
+  auto obs = ls.open("can0", "obs");
+  ASSERT_EQ(a->send_at(frame8(0x100), INT64_MIN), ChannelError::kOk);  // long past: at once
+  ASSERT_EQ(b->send_at(frame8(0x001), INT64_MAX), ChannelError::kOk);  // never due
+  ASSERT_EQ(b->send(frame8(0x002)), ChannelError::kOk);                // waits behind it (FIFO)
+  ASSERT_EQ(c->send(frame8(0x300)), ChannelError::kOk);
+  for (int i = 0; i < 3; ++i) ls.tick();
+  const auto got = Lockstep::drain(*obs);
+  ASSERT_EQ(got.size(), 2U);
+  EXPECT_EQ(got[0].id(), 0x100U);
+  EXPECT_EQ(got[0].timestamp_ns, 132'000);
+  EXPECT_EQ(got[1].id(), 0x300U);
+  Lockstep::drain(*b);  // b reads the daemon's account of its queue
+  EXPECT_EQ(b->tx_in_flight(), 2U);  // both of b's frames still queued there
+}
+
 TEST(LockstepBus, SaturatedOneMegabitBusDeliversThePredictedFrameRate) {
   Lockstep ls(1'000'000, {BusConfig{"can0", kClassic1M}});
   auto a = ls.open("can0", "a");
