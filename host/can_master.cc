@@ -128,6 +128,7 @@ void CanMaster::reset_all(int64_t now_ns) {
   for (size_t b = 0; b < channels_.size(); ++b) send(b, make_frame(nmt, p::Nmt::kId));
   for (auto& j : joints_) {
     j.setpoint_valid = false;
+    j.goal_valid = false;  // after a reset nothing moves until commanded
     j.last_nmt_ns = now_ns;
   }
   estop_announced_ = false;
@@ -201,8 +202,11 @@ void CanMaster::tick(int64_t now_ns) {
       // command and the joint would time out.
       const robot::JointConfig& jc = robot_.joints[i];
       j.setpoint_valid = true;
-      j.goal_rad = j.setpoint_rad = std::clamp(j.position_rad, jc.lower_rad, jc.upper_rad);
+      j.setpoint_rad = std::clamp(j.position_rad, jc.lower_rad, jc.upper_rad);
       j.setpoint_velocity_rad_s = 0;
+      // A joint that rebooted goes back to its goal, ramped as any move.
+      if (!j.goal_valid) j.goal_rad = j.setpoint_rad;
+      j.goal_valid = true;
     }
     if (j.state == kStateOperational && j.setpoint_valid && (tick_count_ + j.node) % command_ticks_ == 0) {
       stream_command(i, j);

@@ -49,6 +49,10 @@ struct JointView {
   bool watchdog = false, limit = false, torque_limited = false, estop = false;
   // Motion: goal from the operator, setpoint ramping towards it.
   bool setpoint_valid = false;
+  // The goal outlives a reboot of the joint (a brown-out, a firmware
+  // update): taken over again at its measured position, the setpoint ramps
+  // back to it. reset_all() (the operator's `reset`) drops every goal.
+  bool goal_valid = false;
   double goal_rad = 0, setpoint_rad = 0, setpoint_velocity_rad_s = 0;
   e2e::E2EReceiver state_rx{100'000'000};
   uint8_t cmd_counter = 0;

@@ -135,6 +135,48 @@ TEST_F(CanMasterTest, StreamsFromTheMeasuredPositionAndRampsToTheGoal) {
   EXPECT_NEAR(cmds.back().position_rad, 1.0, 1e-4);
 }
 
+TEST_F(CanMasterTest, AJointThatRebootsIsTakenOverWhereItIsAndRampsBackToItsGoal) {
+  heartbeat(2);
+  master.on_frame(0, state_frame(2, 0.7), now);
+  tick(2);
+  ASSERT_TRUE(master.set_goal(0, 1.0));
+  for (int i = 0; i < 400; ++i) {
+    if (i % 40 == 0) heartbeat(2);
+    if (i % 2 == 0) master.on_frame(0, state_frame(2, 1.0), now);
+    tick();
+  }
+  ASSERT_NEAR(commands().back().position_rad, 1.0, 1e-4);
+  // Power lost and back: it boots pre-operational, sagged to 0.8 rad.
+  heartbeat(1);
+  master.on_frame(0, state_frame(1, 0.8), now);
+  channel.sent.clear();
+  tick(2);
+  EXPECT_TRUE(commands().empty()) << "no command to a joint that is not operational";
+  heartbeat(2);
+  master.on_frame(0, state_frame(2, 0.8), now);
+  for (int i = 0; i < 300; ++i) {
+    if (i % 40 == 0) heartbeat(2);
+    tick();
+  }
+  auto cmds = commands();
+  ASSERT_GT(cmds.size(), 100u);
+  EXPECT_NEAR(cmds[0].position_rad, 0.8, 1.5 * 0.002 + 1e-4);  // no jump: one ramp step from where it is
+  for (size_t i = 1; i < cmds.size(); ++i) {
+    EXPECT_LE(std::fabs(cmds[i].position_rad - cmds[i - 1].position_rad), 1.5 * 0.002 + 1e-4) << i;
+  }
+  EXPECT_NEAR(cmds.back().position_rad, 1.0, 1e-4);  // back at its goal
+  // After the operator's reset the goal is gone: taken over where it is.
+  master.reset_all(now);
+  heartbeat(2);
+  master.on_frame(0, state_frame(2, 0.6), now);
+  channel.sent.clear();
+  for (int i = 0; i < 100; ++i) tick();
+  cmds = commands();
+  ASSERT_FALSE(cmds.empty());
+  EXPECT_NEAR(cmds.front().position_rad, 0.6, 1e-4);
+  EXPECT_NEAR(cmds.back().position_rad, 0.6, 1e-4);
+}
+
 TEST_F(CanMasterTest, AJointRestingPastItsLimitIsTakenOverAtTheLimit) {
   // The knee's lower limit is -0.1 rad; gravity holds it 0.3 mrad past its
   // stop. Taken over there, every command would be refused by the safety
