@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <memory>
+#include <optional>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -131,6 +132,19 @@ class SensorLog {
   std::unique_ptr<BodySensors> sensors_;
 };
 
+// The whole of `text` as a finite number; nullopt when it is not one.
+std::optional<double> parse_number(const std::string& text) {
+  size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  if (text.empty() || used != text.size() || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
 }  // namespace
 
 std::pair<std::string, double> parse_kill(const std::string& spec) {
@@ -138,17 +152,9 @@ std::pair<std::string, double> parse_kill(const std::string& spec) {
   if (at == std::string::npos || at == 0 || at + 1 == spec.size()) {
     throw std::runtime_error("--kill \"" + spec + "\": expected NAME@SECONDS");
   }
-  size_t used = 0;
-  double t = 0;
-  try {
-    t = std::stod(spec.substr(at + 1), &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != spec.size() - at - 1 || !(t >= 0) || !std::isfinite(t)) {
-    throw std::runtime_error("--kill \"" + spec + "\": time must be a number of seconds >= 0");
-  }
-  return {spec.substr(0, at), t};
+  const std::optional<double> t = parse_number(spec.substr(at + 1));
+  if (!t || !(*t >= 0)) throw std::runtime_error("--kill \"" + spec + "\": time must be a number of seconds >= 0");
+  return {spec.substr(0, at), *t};
 }
 
 SimConfig::PowerCycle parse_power_cycle(const std::string& spec) {
@@ -162,17 +168,11 @@ SimConfig::PowerCycle parse_power_cycle(const std::string& spec) {
     throw std::runtime_error("--power-cycle \"" + spec + "\": expected NAME@SECONDS or NAME@SECONDS+OFF_SECONDS");
   }
   if (plus != std::string::npos) {
-    size_t used = 0;
-    double off = 0;
-    try {
-      off = std::stod(spec.substr(plus + 1), &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used == 0 || used != spec.size() - plus - 1 || !(off > 0) || !std::isfinite(off)) {
+    const std::optional<double> off = parse_number(spec.substr(plus + 1));
+    if (!off || !(*off > 0)) {
       throw std::runtime_error("--power-cycle \"" + spec + "\": the time off (after '+') must be a number of seconds > 0");
     }
-    pc.off_s = off;
+    pc.off_s = *off;
   }
   return pc;
 }
@@ -189,15 +189,9 @@ ScheduledPush parse_push(const std::string& spec) {
   ScheduledPush p;
   p.body = spec.substr(0, colon);
   auto num = [&](const std::string& text, const char* what) {
-    size_t used = 0;
-    double v = 0;
-    try {
-      v = std::stod(text, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (text.empty() || used != text.size() || !std::isfinite(v)) throw bad(std::string(what) + " is not a number");
-    return v;
+    const std::optional<double> v = parse_number(text);
+    if (!v) throw bad(std::string(what) + " is not a number");
+    return *v;
   };
   std::stringstream fs(spec.substr(colon + 1, at - colon - 1));
   std::string cell;

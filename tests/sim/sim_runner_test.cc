@@ -29,6 +29,20 @@ TEST(ParseKill, RejectsMalformedSpecs) {
   EXPECT_DOUBLE_EQ(k.second, 1.5);
 }
 
+TEST(ParsePowerCycle, ReadsNameTimeAndTimeOffAndRejectsMalformedSpecs) {
+  auto pc = parse_power_cycle("left_knee@1.5+0.05");
+  EXPECT_EQ(pc.name, "left_knee");
+  EXPECT_DOUBLE_EQ(pc.at_s, 1.5);
+  EXPECT_DOUBLE_EQ(pc.off_s, 0.05);
+  pc = parse_power_cycle("left_knee@2");
+  EXPECT_DOUBLE_EQ(pc.at_s, 2);
+  EXPECT_DOUBLE_EQ(pc.off_s, 0.1);  // the default
+  for (const char* bad : {"", "knee", "@1", "knee@", "knee@x", "knee@-1", "knee@1+", "knee@1+0", "knee@1+-1",
+                          "knee@1+x", "knee@1+0.1s", "knee@1+inf"}) {
+    EXPECT_THROW(parse_power_cycle(bad), std::runtime_error) << bad;
+  }
+}
+
 TEST(ParsePush, ReadsBodyForceTimeAndDuration) {
   auto p = parse_push("pelvis:40,0,-1.5@3+0.1");
   EXPECT_EQ(p.body, "pelvis");
