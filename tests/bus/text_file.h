@@ -1,16 +1,8 @@
 // Small helpers for bus tests that read what a child process wrote.
 #pragma once
 
-#include <stdlib.h>
-
-#include <cerrno>
 #include <cstddef>
-#include <cstdlib>
-#include <cstring>
-#include <filesystem>
 #include <fstream>
-#include <stdexcept>
-#include <system_error>
 #include <sstream>
 #include <string>
 

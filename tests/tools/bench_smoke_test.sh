@@ -80,6 +80,6 @@ if run sim --seconds 0.1; then
   check sim steps_per_s cost_vs_mujoco model
 fi
 if run robot --duration 0.2; then
-  python3 "$work/check.py" robot <"$work/robot.json" || fail=1
+  check robot real_time_factor joints buses
 fi
 exit "$fail"
