@@ -42,9 +42,11 @@ add_library(vcanoid_sim_control control_socket.cc)
 target_include_directories(vcanoid_sim_control PUBLIC ${PROJECT_SOURCE_DIR})
 
 # The vcanoid-sim loop (library, so tests drive it without the CLI) and its CLI.
+add_library(vcanoid_fault_specs fault_specs.cc)
+target_include_directories(vcanoid_fault_specs PUBLIC ${PROJECT_SOURCE_DIR})
 add_library(vcanoid_sim_runner sim_runner.cc)
 target_include_directories(vcanoid_sim_runner PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(vcanoid_sim_runner PUBLIC vcanoid_plant vcanoid_clock vcanoid_sim_control vcanoid_video)
+target_link_libraries(vcanoid_sim_runner PUBLIC vcanoid_fault_specs vcanoid_plant vcanoid_clock vcanoid_sim_control vcanoid_video)
 add_executable(vcanoid-sim sim_main.cc)
 target_link_libraries(vcanoid-sim PRIVATE vcanoid_sim_runner CLI11::CLI11)
 install(TARGETS vcanoid-sim RUNTIME DESTINATION bin)

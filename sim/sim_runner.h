@@ -13,16 +13,9 @@
 #include <utility>
 #include <vector>
 
-namespace vcanoid::sim {
+#include "sim/fault_specs.h"
 
-// A push planned in virtual time (tests, --push): force_N on body's centre
-// of mass from at_s for duration_s.
-struct ScheduledPush {
-  std::string body;
-  std::array<double, 3> force_N{0, 0, 0};
-  double at_s = 0;
-  double duration_s = 0;
-};
+namespace vcanoid::sim {
 
 struct SimConfig {
   std::string robot_path;
@@ -34,15 +27,7 @@ struct SimConfig {
   double duration_s = -1;  // < 0: until stop is requested
   std::vector<std::string> expect;                     // participants besides the joints
   std::vector<std::pair<std::string, double>> kills;   // SIGKILL name at virtual time
-  // Power cycles (fault injection): SIGKILL the participant at at_s, then at
-  // at_s + off_s wait for it to join again (whoever restarts it: vcanoid up
-  // does) and go on. It cannot join earlier (ClockServer::hold), so the run
-  // stays deterministic however fast the process came back.
-  struct PowerCycle {
-    std::string name;
-    double at_s = 0;
-    double off_s = 0.1;
-  };
+  // Power cycles (fault injection; sim/fault_specs.h).
   std::vector<PowerCycle> power_cycles;
   std::string state_log_path;
   // Body sensors (robot.json "sensors": IMU, force/torque), one CSV row per
@@ -72,19 +57,12 @@ struct SimConfig {
   std::string snapshot_path;
 };
 
-// Parses "BODY:FX,FY,FZ@T+DURATION" (N, virtual s). Throws std::runtime_error.
-ScheduledPush parse_push(const std::string& spec);
 
 // Answers one control socket request line against a running plant (see
 // sim/control_socket.h for the protocol). Exposed for tests.
 class Plant;
 std::string handle_control_request(Plant& plant, const std::string& line);
 
-// Parses "NAME@T" (T in virtual seconds). Throws std::runtime_error on bad input.
-std::pair<std::string, double> parse_kill(const std::string& spec);
-// Parses "NAME@T" or "NAME@T+OFF" (virtual seconds; OFF defaults to 0.1,
-// and must be > 0). Throws std::runtime_error on bad input.
-SimConfig::PowerCycle parse_power_cycle(const std::string& spec);
 
 // Runs until duration or until *stop becomes true. Returns the number of ticks
 // run. Throws std::runtime_error with context on errors (bad robot file,

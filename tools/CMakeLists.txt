@@ -5,7 +5,7 @@ target_include_directories(vcanoid_vcan PUBLIC ${VCANOID_SOURCE_DIR})
 
 add_library(vcanoid_tools STATIC launcher.cc recorder.cc)
 target_include_directories(vcanoid_tools PUBLIC ${VCANOID_SOURCE_DIR})
-target_link_libraries(vcanoid_tools PUBLIC vcanoid_robot vcanoid_channel vcanoid_candump_log vcanoid_clock
+target_link_libraries(vcanoid_tools PUBLIC vcanoid_fault_specs vcanoid_robot vcanoid_channel vcanoid_candump_log vcanoid_clock
   vcanoid_vcan)
 
 # Every tools/cli/*_cmd.cc registers its own subcommand (cli/registry.h).

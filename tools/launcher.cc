@@ -18,6 +18,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "sim/fault_specs.h"
 #include "sim/robot/robot_description.h"
 
 namespace vcanoid::tools {
@@ -70,6 +71,13 @@ class Launcher {
   explicit Launcher(const UpOptions& o) : o_(o), robot_(robot::load_robot(o.robot_path)) {}
 
   int run() {
+    // Bad options change nothing: checked before the run dir exists.
+    try {
+      check_options();
+    } catch (const BadOption& e) {
+      std::fprintf(stderr, "vcanoid up: %s\n", e.what());
+      return 2;
+    }
     setup_run_dir();
     sigset_t mask;
     sigemptyset(&mask);
@@ -82,9 +90,6 @@ class Launcher {
     try {
       start_all();
       rc = supervise(mask);
-    } catch (const BadOption& e) {
-      std::fprintf(stderr, "vcanoid up: %s\n", e.what());
-      rc = 2;
     } catch (const std::exception& e) {
       std::fprintf(stderr, "vcanoid up: %s\n", e.what());
       rc = 1;
@@ -95,6 +100,25 @@ class Launcher {
   }
 
  private:
+  // Options that name what the robot lacks, or say it badly: BadOption.
+  void check_options() {
+    for (const auto& [name, _] : o_.bus_specs) {
+      if (robot_.find_bus(name) == nullptr) throw BadOption("--bus " + name + ": the robot has no bus of that name");
+    }
+    for (const auto& spec : o_.power_cycles) {
+      std::string name;
+      try {
+        name = sim::parse_power_cycle(spec).name;
+      } catch (const std::runtime_error& e) {
+        throw BadOption(std::string(e.what()) + ", e.g. left_knee@2.0+0.05");
+      }
+      if (robot_.find_joint(name) == nullptr) {
+        throw BadOption("--power-cycle " + spec + ": the robot has no joint \"" + name + "\" (only joints can be power-cycled)");
+      }
+      ++restarts_left_[name];
+    }
+  }
+
   void setup_run_dir() {
     if (o_.run_dir.empty()) {
       char tmpl[] = "/tmp/vcanoid-run-XXXXXX";
@@ -135,16 +159,6 @@ class Launcher {
   }
 
   void start_all() {
-    for (const auto& [name, _] : o_.bus_specs) {
-      if (robot_.find_bus(name) == nullptr) throw BadOption("--bus " + name + ": the robot has no bus of that name");
-    }
-    for (const auto& spec : o_.power_cycles) {
-      const std::string name = spec.substr(0, spec.find('@'));  // the syntax: vcanoid up / vcanoid-sim
-      if (robot_.find_joint(name) == nullptr) {
-        throw BadOption("--power-cycle " + spec + ": the robot has no joint \"" + name + "\" (only joints can be power-cycled)");
-      }
-      ++restarts_left_[name];
-    }
     const std::string bin = binary_dir();
     bool any_embedded = false;
     for (size_t b = 0; b < robot_.buses.size(); ++b) any_embedded |= spec_for(b).rfind("embedded:", 0) == 0;

@@ -3,6 +3,7 @@
 // Each test checks what the robot did from the outside: the recorded CAN
 // trace (decoded with the generated codecs) and the sim's state log.
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
@@ -251,6 +252,7 @@ TEST(RobotHil, PowerCycledJointBootsAgainAndTheHostBringsItBack) {
   UpRun d = run_up("power-cycle-bad", "quit\n", {"--power-cycle", "no_such_joint@1"});
   EXPECT_EQ(d.exit_code, 2) << where(d);
   EXPECT_NE(d.output.find("no joint \"no_such_joint\""), std::string::npos) << where(d);
+  EXPECT_NE(::access((d.dir + "/run").c_str(), F_OK), 0) << "bad input made a run dir; " << where(d);
 }
 
 TEST(RobotHil, BadConsoleInputIsRefusedAndNothingIsSent) {

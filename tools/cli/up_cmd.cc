@@ -2,7 +2,6 @@
 
 #include "bus/channel.h"
 #include "sim/robot/robot_description.h"
-#include "sim/sim_runner.h"
 #include "tools/cli/registry.h"
 #include "tools/launcher.h"
 
@@ -48,14 +47,6 @@ int cmd_up(int argc, char** argv) {
     auto at = k.find('@');
     if (at == std::string::npos || at == 0) {
       std::fprintf(stderr, "vcanoid up: --kill %s: expected NAME@SECONDS, e.g. host@2.0\n", k.c_str());
-      return 2;
-    }
-  }
-  for (const auto& k : o.power_cycles) {
-    try {
-      sim::parse_power_cycle(k);
-    } catch (const std::runtime_error& e) {
-      std::fprintf(stderr, "vcanoid up: %s, e.g. left_knee@2.0+0.05\n", e.what());
       return 2;
     }
   }

@@ -1,0 +1,40 @@
+// Fault-injection and perturbation specs of vcanoid-sim and vcanoid up
+// (--kill, --power-cycle, --push): one parser for each, shared by the sim,
+// which carries them out, and the launcher, which checks them against the
+// robot and restarts power-cycled joints. Times are virtual seconds.
+#pragma once
+
+#include <array>
+#include <string>
+#include <utility>
+
+namespace vcanoid::sim {
+
+// A push planned in virtual time (tests, --push): force_N on body's centre
+// of mass from at_s for duration_s.
+struct ScheduledPush {
+  std::string body;
+  std::array<double, 3> force_N{0, 0, 0};
+  double at_s = 0;
+  double duration_s = 0;
+};
+
+// Power cycle (fault injection): SIGKILL the participant at at_s, then at
+// at_s + off_s wait for it to join again (whoever restarts it: vcanoid up
+// does) and go on. It cannot join earlier (ClockServer::hold), so the run
+// stays deterministic however fast the process came back.
+struct PowerCycle {
+  std::string name;
+  double at_s = 0;
+  double off_s = 0.1;
+};
+
+// Parses "NAME@T" (T in virtual seconds). Throws std::runtime_error on bad input.
+std::pair<std::string, double> parse_kill(const std::string& spec);
+// Parses "NAME@T" or "NAME@T+OFF" (virtual seconds; OFF defaults to 0.1,
+// and must be > 0). Throws std::runtime_error on bad input.
+PowerCycle parse_power_cycle(const std::string& spec);
+// Parses "BODY:FX,FY,FZ@T+DURATION" (N, virtual s). Throws std::runtime_error.
+ScheduledPush parse_push(const std::string& spec);
+
+}  // namespace vcanoid::sim
