@@ -14,7 +14,7 @@ add_library(vcanoid_embedded_protocol STATIC embedded_protocol.cc)
 target_link_libraries(vcanoid_embedded_protocol PUBLIC vcanoid_frame)
 
 add_library(vcanoid_embedded_channel STATIC embedded_channel.cc)
-target_link_libraries(vcanoid_embedded_channel PUBLIC vcanoid_embedded_protocol vcanoid_bit_timing)
+target_link_libraries(vcanoid_embedded_channel PUBLIC vcanoid_embedded_protocol vcanoid_bit_timing PRIVATE vcanoid_common)
 
 # open_channel(): the spec factory over every backend.
 add_library(vcanoid_channel STATIC channel.cc)
@@ -27,19 +27,19 @@ target_link_libraries(vcanoid_fault_confinement PUBLIC vcanoid_frame)
 # The embedded bus daemon library and its executable.
 add_library(vcanoid_bus_daemon STATIC embedded_bus.cc)
 target_link_libraries(vcanoid_bus_daemon PUBLIC vcanoid_embedded_protocol vcanoid_bit_timing vcanoid_clock
-  vcanoid_fault_confinement PRIVATE nlohmann_json::nlohmann_json)
+  vcanoid_fault_confinement PRIVATE vcanoid_common nlohmann_json::nlohmann_json)
 
 # Client of the daemon's control messages (vcanoid bus stats / fault).
 add_library(vcanoid_bus_control STATIC bus_control.cc)
-target_link_libraries(vcanoid_bus_control PUBLIC vcanoid_embedded_protocol)
+target_link_libraries(vcanoid_bus_control PUBLIC vcanoid_embedded_protocol PRIVATE vcanoid_common)
 
 # socketcand endpoint (vcanoid bus socketcand).
 add_library(vcanoid_socketcand_server STATIC socketcand.cc)
-target_link_libraries(vcanoid_socketcand_server PUBLIC vcanoid_channel)
+target_link_libraries(vcanoid_socketcand_server PUBLIC vcanoid_channel PRIVATE vcanoid_common)
 
 # vcanoid bench bus.
 add_library(vcanoid_bus_bench STATIC bus_bench.cc)
-target_link_libraries(vcanoid_bus_bench PUBLIC vcanoid_bus_daemon vcanoid_channel Threads::Threads)
+target_link_libraries(vcanoid_bus_bench PUBLIC vcanoid_bus_daemon vcanoid_channel Threads::Threads PRIVATE vcanoid_common)
 
 add_executable(vcanoid-bus bus_main.cc)
 target_link_libraries(vcanoid-bus PRIVATE vcanoid_bus_daemon CLI11::CLI11)
@@ -49,4 +49,3 @@ target_link_libraries(vcanoid_candump_log PUBLIC vcanoid_frame)
 # vcanoid bus bridge: forwards between two channels (embedded bus <-> SocketCAN).
 add_library(vcanoid_bus_bridge STATIC bridge.cc)
 target_link_libraries(vcanoid_bus_bridge PUBLIC vcanoid_channel)
-add_subdirectory(trace)

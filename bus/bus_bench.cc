@@ -17,16 +17,13 @@
 #include "bus/embedded_bus.h"
 #include "bus/embedded_channel.h"
 #include "bus/embedded_protocol.h"
+#include "common/os.h"
 
 namespace vcanoid::bus {
 
 namespace {
 
-int64_t now_ns() {
-  struct timespec ts {};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+int64_t now_ns() { return common::monotonic_ns(); }
 
 double percentile(std::vector<int64_t> v, double p) {
   if (v.empty()) return 0;

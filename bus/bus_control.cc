@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "bus/embedded_protocol.h"
+#include "common/os.h"
 
 namespace vcanoid::bus {
 
@@ -18,12 +19,7 @@ std::string bus_control(const std::string& socket_path, const std::string& reque
   if (request.size() > wire::kMaxControlText) {
     throw std::runtime_error("bus control request too long (" + std::to_string(request.size()) + " bytes)");
   }
-  struct sockaddr_un addr {};
-  addr.sun_family = AF_UNIX;
-  if (socket_path.size() >= sizeof(addr.sun_path)) {
-    throw std::runtime_error("bus daemon socket path too long: " + socket_path);
-  }
-  std::memcpy(addr.sun_path, socket_path.c_str(), socket_path.size() + 1);
+  sockaddr_un addr = common::unix_address(socket_path, "bus daemon socket");
   const int fd = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);
   if (fd < 0) throw std::runtime_error(std::string("socket(AF_UNIX) failed: ") + std::strerror(errno));
   auto fail = [&](const std::string& why) {

@@ -12,7 +12,7 @@
 
 #include "bus/embedded_bus.h"
 #include "bus/embedded_protocol.h"
-#include "sim/clock/clock.h"
+#include "clock/clock.h"
 
 namespace {
 

@@ -24,7 +24,8 @@
 #include <nlohmann/json.hpp>
 
 #include "bus/embedded_protocol.h"
-#include "sim/clock/clock.h"
+#include "clock/clock.h"
+#include "common/os.h"
 
 namespace vcanoid::bus {
 
@@ -37,19 +38,9 @@ constexpr int kMaxReadsPerRound = 256;
 // Frame packets taken from a client's socket per system call (recvmmsg).
 constexpr unsigned kReadAhead = 64;
 
-std::string errno_text(int err) { return std::strerror(err); }
-
-int64_t now_ns() {
-  struct timespec ts {};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-int64_t realtime_ns() {
-  struct timespec ts {};
-  ::clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+using common::errno_text;
+using common::realtime_ns;
+int64_t now_ns() { return common::monotonic_ns(); }
 
 int64_t parse_bitrate(const std::string& text, const std::string& spec) {
   size_t pos = 0;
@@ -1138,13 +1129,7 @@ BusDaemon::BusDaemon(BusDaemonConfig config) : impl_(std::make_unique<Impl>()) {
   }
   m.path = m.config.socket_path.empty() ? wire::default_socket_path() : m.config.socket_path;
   socket_path_ = m.path;
-  struct sockaddr_un addr {};
-  addr.sun_family = AF_UNIX;
-  if (m.path.size() >= sizeof(addr.sun_path)) {
-    throw std::runtime_error("vcanoid-bus: socket path too long (" + std::to_string(m.path.size()) +
-                             " bytes, max " + std::to_string(sizeof(addr.sun_path) - 1) + "): " + m.path);
-  }
-  std::memcpy(addr.sun_path, m.path.c_str(), m.path.size() + 1);
+  sockaddr_un addr = common::unix_address(m.path, "vcanoid-bus: socket");
   // A live daemon on this path answers connect(); a stale socket file does not.
   {
     const int probe = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);

@@ -13,24 +13,15 @@
 #include <vector>
 
 #include "bus/can_error.h"
+#include "common/os.h"
 
 namespace vcanoid::bus {
 
 namespace {
 
-std::string errno_text(int err) { return std::strerror(err); }
-
-int64_t monotonic_ns() {
-  struct timespec ts {};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-int64_t realtime_ns() {
-  struct timespec ts {};
-  ::clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+using common::errno_text;
+using common::monotonic_ns;
+using common::realtime_ns;
 
 bool filter_matches(const Filter& f, uint32_t can_id) {
   const bool match = (can_id & f.mask) == (f.id & f.mask);
@@ -53,13 +44,7 @@ EmbeddedChannel::EmbeddedChannel(const std::string& bus, const std::string& sock
                              std::to_string(wire::kNameBytes - 1) + " characters: '" +
                              options_.node_name + "'");
   }
-  struct sockaddr_un addr {};
-  addr.sun_family = AF_UNIX;
-  if (path.size() >= sizeof(addr.sun_path)) {
-    throw std::runtime_error(spec_ + ": socket path too long (" + std::to_string(path.size()) +
-                             " bytes, max " + std::to_string(sizeof(addr.sun_path) - 1) + "): " + path);
-  }
-  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+  sockaddr_un addr = common::unix_address(path, spec_ + ": socket");
   fd_ = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);
   if (fd_ < 0) throw std::runtime_error(spec_ + ": socket(AF_UNIX) failed: " + errno_text(errno));
   if (::connect(fd_, reinterpret_cast<struct sockaddr*>(&addr), sizeof(addr)) != 0) {

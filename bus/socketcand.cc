@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "bus/embedded_channel.h"
+#include "common/os.h"
 
 namespace vcanoid::bus {
 
@@ -24,11 +25,7 @@ namespace {
 constexpr size_t kMaxMessage = 1024;
 constexpr int64_t kRawmodeGraceNs = 50'000'000;
 
-int64_t monotonic_ns() {
-  struct timespec ts {};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+int64_t monotonic_ns() { return common::monotonic_ns(); }
 
 bool parse_hex(const std::string& s, uint32_t max, uint32_t& out) {
   if (s.empty() || s.size() > 8) return false;

@@ -39,10 +39,8 @@ target_compile_options(vcanoid_protocol PRIVATE -fno-exceptions)
 
 # Worst-case bus load from the DBC and the robot's topology (vcanoid dbc load).
 add_library(vcanoid_dbc_load STATIC bus_load.cc)
-target_link_libraries(vcanoid_dbc_load PUBLIC vcanoid_dbc vcanoid_robot vcanoid_bit_timing)
-target_compile_definitions(vcanoid_dbc_load PRIVATE VCANOID_SOURCE_DIR="${VCANOID_SOURCE_DIR}")
+target_link_libraries(vcanoid_dbc_load PUBLIC vcanoid_dbc vcanoid_robot vcanoid_bit_timing PRIVATE vcanoid_common)
 
 # vcanoid bench dbc: parse time and decode throughput (generated vs runtime).
 add_library(vcanoid_dbc_bench STATIC dbc_bench.cc)
 target_link_libraries(vcanoid_dbc_bench PUBLIC vcanoid_dbc vcanoid_protocol)
-target_compile_definitions(vcanoid_dbc_bench PRIVATE VCANOID_SHARED_DIR="${VCANOID_SHARED_DIR}")

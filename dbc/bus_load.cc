@@ -6,6 +6,7 @@
 
 #include "bus/bit_timing.h"
 #include "bus/frame.h"
+#include "common/resource.h"
 
 namespace vcanoid::dbc {
 namespace {
@@ -105,7 +106,7 @@ LoadReport bus_load(const Database& db, const robot::RobotDescription& robot) {
 
 std::string default_dbc_path() {
   if (const char* env = std::getenv("VCANOID_DBC"); env != nullptr && *env != '\0') return env;
-  return std::string(VCANOID_SOURCE_DIR) + "/dbc/vcanoid.dbc";
+  return common::find_resource("dbc/vcanoid.dbc");
 }
 
 }  // namespace vcanoid::dbc

@@ -22,7 +22,7 @@
 #include <vector>
 
 #include "dbc/dbc.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 
 namespace vcanoid::dbc {
 

@@ -3,6 +3,8 @@
 // the same run. Never pass/fail on time.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <string>
 
 namespace vcanoid::dbc {
@@ -23,10 +25,19 @@ struct BenchResult {
   double runtime_vs_generated = 0;    // runtime / generated
 };
 
-// `parse_file`: the DBC to time (the largest shared test file by default);
+// A large, valid DBC text made from `seed` alone (same seed, same text): the
+// default input of `vcanoid bench dbc`, so the bench needs no file outside
+// the repository. Shaped like a real powertrain DBC (ford_lincoln_base_pt
+// is 800 kB): standard and extended ids, CAN FD frames of 64 bytes with
+// VFrameFormat, Intel and Motorola, signed and scaled signals, value
+// tables, comments and attributes.
+std::string generate_large_dbc(uint32_t seed, size_t messages);
+inline constexpr uint32_t kGeneratedSeed = 20261218;
+inline constexpr size_t kGeneratedMessages = 900;
+
+// `parse_file`: the DBC to time; "" (the default) times the generated one;
 // `vcanoid_dbc`: the robot's DBC, whose JOINT_STATE the runtime codec decodes.
 // `seconds`: time budget per decode measurement.
-// The largest shared test file, ford_lincoln_base_pt.dbc.
 std::string default_parse_file();
 
 BenchResult run_bench(const std::string& parse_file, const std::string& vcanoid_dbc,

@@ -17,7 +17,7 @@
 #include "dbc/e2e.h"
 #include "dbc/vcanoid_protocol.h"
 #include "host/safety_supervisor.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 
 namespace vcanoid::host {
 

@@ -14,7 +14,7 @@
 #include "dbc/vcanoid_protocol.h"
 #include "host/can_master.h"
 #include "firmware/core/isotp.h"
-#include "sim/clock/clock.h"
+#include "clock/clock.h"
 
 namespace vcanoid::host {
 

@@ -28,9 +28,9 @@
 #include "host/language/skills.h"
 #include "host/language/voice.h"
 #include "host/safety_supervisor.h"
-#include "sim/clock/clock.h"
+#include "clock/clock.h"
 #include "sim/control_socket.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 
 namespace vcanoid::host {
 namespace {

@@ -7,8 +7,8 @@
 
 #include "bus/channel.h"
 #include "host/host_app.h"
-#include "sim/clock/clock.h"
-#include "sim/robot/robot_description.h"
+#include "clock/clock.h"
+#include "robot/robot_description.h"
 
 int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);

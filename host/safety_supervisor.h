@@ -10,7 +10,7 @@
 #include <cstdint>
 #include <string>
 
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 
 namespace vcanoid::host {
 

@@ -1,22 +1,9 @@
-add_subdirectory(clock)
-
 # sim component targets
-
-# The robot description (robot.json + URDF). Links urdfdom, not Simbody: the
-# host and the launcher use it too.
-add_library(vcanoid_robot robot/robot_description.cc)
-target_include_directories(vcanoid_robot PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(vcanoid_robot
-  PUBLIC urdfdom::urdfdom_model
-  PRIVATE nlohmann_json::nlohmann_json)
-target_compile_definitions(vcanoid_robot PRIVATE VCANOID_SOURCE_DIR="${VCANOID_SOURCE_DIR}")
-install(DIRECTORY models/ DESTINATION share/vcanoid/models FILES_MATCHING PATTERN "*.urdf" PATTERN "*.json")
 
 # The simulated body: URDF -> Simbody, contact, fixed-step integration.
 add_library(vcanoid_plant urdf_model.cc plant.cc scene.cc sensors.cc)
 target_include_directories(vcanoid_plant PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(vcanoid_plant PUBLIC vcanoid_robot PRIVATE SimTKsimbody SimTKmath SimTKcommon nlohmann_json::nlohmann_json)
-target_compile_definitions(vcanoid_plant PRIVATE VCANOID_SOURCE_DIR="${VCANOID_SOURCE_DIR}")
+target_link_libraries(vcanoid_plant PUBLIC vcanoid_robot PRIVATE vcanoid_common SimTKsimbody SimTKmath SimTKcommon nlohmann_json::nlohmann_json)
 # Simbody 3.7's headers do not compile as C++20: ContactGeometry.h's
 # TypeId operator== becomes ambiguous with C++20's rewritten comparisons.
 # The sources that include Simbody are C++17; their headers stay Simbody-free.
@@ -40,13 +27,13 @@ target_link_libraries(vcanoid_video PUBLIC vcanoid_camera ${OpenCV_LIBS})
 # host console can push the body without linking the plant.
 add_library(vcanoid_sim_control control_socket.cc)
 target_include_directories(vcanoid_sim_control PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vcanoid_sim_control PRIVATE vcanoid_common)
 
 # The vcanoid-sim loop (library, so tests drive it without the CLI) and its CLI.
 add_library(vcanoid_fault_specs fault_specs.cc)
 target_include_directories(vcanoid_fault_specs PUBLIC ${PROJECT_SOURCE_DIR})
 add_library(vcanoid_sim_runner sim_runner.cc)
 target_include_directories(vcanoid_sim_runner PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(vcanoid_sim_runner PUBLIC vcanoid_fault_specs vcanoid_plant vcanoid_clock vcanoid_sim_control vcanoid_video)
+target_link_libraries(vcanoid_sim_runner PRIVATE vcanoid_common PUBLIC vcanoid_fault_specs vcanoid_plant vcanoid_clock vcanoid_sim_control vcanoid_video)
 add_executable(vcanoid-sim sim_main.cc)
 target_link_libraries(vcanoid-sim PRIVATE vcanoid_sim_runner CLI11::CLI11)
-install(TARGETS vcanoid-sim RUNTIME DESTINATION bin)

@@ -1,4 +1,5 @@
 #include "sim/control_socket.h"
+#include "common/os.h"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -17,16 +18,7 @@ namespace {
   throw std::runtime_error("control socket " + path + ": " + call + ": " + std::strerror(errno));
 }
 
-sockaddr_un address(const std::string& path) {
-  sockaddr_un a{};
-  a.sun_family = AF_UNIX;
-  if (path.size() >= sizeof(a.sun_path)) {
-    throw std::runtime_error("control socket " + path + ": path longer than " + std::to_string(sizeof(a.sun_path) - 1) +
-                             " bytes");
-  }
-  std::memcpy(a.sun_path, path.c_str(), path.size() + 1);
-  return a;
-}
+sockaddr_un address(const std::string& path) { return common::unix_address(path, "control socket"); }
 
 bool write_all(int fd, const std::string& s) {
   size_t off = 0;

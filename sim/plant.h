@@ -20,7 +20,7 @@
 #include <string_view>
 #include <vector>
 
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 #include "sim/scene.h"
 #include "sim/urdf_model.h"
 

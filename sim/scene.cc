@@ -1,4 +1,5 @@
 #include "sim/scene.h"
+#include "common/resource.h"
 
 #include <cmath>
 #include <filesystem>
@@ -156,13 +157,7 @@ Scene load_scene(const std::string& path, int64_t seed_override) {
 }
 
 std::string default_scene_path() {
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    auto installed = exe.parent_path() / ".." / "share" / "vcanoid" / "models" / "scenes" / "default.json";
-    if (std::filesystem::exists(installed, ec)) return installed.lexically_normal().string();
-  }
-  return std::string(VCANOID_SOURCE_DIR) + "/sim/models/scenes/default.json";
+  return common::find_resource("models/scenes/default.json");
 }
 
 }  // namespace vcanoid::sim

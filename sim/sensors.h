@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 
 namespace vcanoid::sim {
 

@@ -5,8 +5,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include "sim/clock/clock.h"
-#include "sim/robot/robot_description.h"
+#include "clock/clock.h"
+#include "robot/robot_description.h"
 #include "sim/sim_runner.h"
 
 namespace {

@@ -13,36 +13,21 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "sim/clock/clock.h"
+#include "clock/clock.h"
 #include "sim/control_socket.h"
 #include "sim/plant.h"
 #include "sim/scene.h"
 #include "sim/sensors.h"
 #include "sim/video.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
+#include "common/os.h"
 
 namespace vcanoid::sim {
 namespace {
 
 // The one place this process reads the wall clock (only when paced).
-int64_t wall_now_ns() {
-  timespec ts{};
-  if (::clock_gettime(CLOCK_MONOTONIC, &ts) != 0) {
-    throw std::runtime_error(std::string("clock_gettime(CLOCK_MONOTONIC): ") + std::strerror(errno));
-  }
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
-
-void sleep_until_ns(int64_t deadline_ns) {
-  timespec ts{};
-  ts.tv_sec = deadline_ns / 1000000000;
-  ts.tv_nsec = deadline_ns % 1000000000;
-  int r;
-  do {
-    r = ::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
-  } while (r == EINTR);
-  if (r != 0) throw std::runtime_error(std::string("clock_nanosleep: ") + std::strerror(r));
-}
+int64_t wall_now_ns() { return common::monotonic_ns(); }
+void sleep_until_ns(int64_t deadline_ns) { common::sleep_until_monotonic_ns(deadline_ns); }
 
 // A text file written line by line, every failure named (`what` and path).
 class CsvOut {

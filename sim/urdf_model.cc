@@ -7,7 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 
 namespace vcanoid::sim {
 namespace {

@@ -3,16 +3,36 @@
 # inside user-mode Linux through tools/uml-run (see docs/testing.md).
 include(GoogleTest)
 
-# vcanoid_add_test(NAME SOURCES... LIBS ... LABELS ...)
+# Tests over third-party data (VCANOID_TESTDATA_DIR, top-level CMakeLists)
+# are gtest suites whose full name starts with "External" (a suite
+# ExternalFoo, or an instantiation External/Foo). vcanoid_add_test registers
+# them apart, as NAME_external with the label `external`; without the data
+# that test is disabled, and tools/test lists it with how to enable it.
+if(VCANOID_TESTDATA_DIR AND IS_DIRECTORY "${VCANOID_TESTDATA_DIR}")
+  set(VCANOID_HAVE_TESTDATA ON)
+else()
+  set(VCANOID_HAVE_TESTDATA OFF)
+endif()
+
+# vcanoid_add_test(NAME [EXTERNAL] SOURCES... LIBS ... LABELS ...)
 function(vcanoid_add_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "EXTERNAL" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
-    VCANOID_SHARED_DIR="${VCANOID_SHARED_DIR}"
+    VCANOID_TESTDATA_DIR="${VCANOID_TESTDATA_DIR}"
     VCANOID_SOURCE_DIR="${VCANOID_SOURCE_DIR}"
     VCANOID_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-  add_test(NAME ${name} COMMAND ${name})
+  if(T_EXTERNAL)
+    add_test(NAME ${name} COMMAND ${name} --gtest_filter=-External*)
+    add_test(NAME ${name}_external COMMAND ${name} --gtest_filter=External*)
+    set_tests_properties(${name}_external PROPERTIES LABELS "external")
+    if(NOT VCANOID_HAVE_TESTDATA)
+      set_tests_properties(${name}_external PROPERTIES DISABLED TRUE)
+    endif()
+  else()
+    add_test(NAME ${name} COMMAND ${name})
+  endif()
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABELS}")
 endfunction()
 

@@ -11,7 +11,7 @@ target_link_libraries(vcanoid_tools PUBLIC vcanoid_fault_specs vcanoid_robot vca
 # Every tools/cli/*_cmd.cc registers its own subcommand (cli/registry.h).
 file(GLOB VCANOID_CLI_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_cmd.cc)
 add_executable(vcanoid cli/main.cc cli/registry.cc ${VCANOID_CLI_COMMANDS})
-target_link_libraries(vcanoid PRIVATE vcanoid_tools CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(vcanoid PRIVATE vcanoid_tools vcanoid_common CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_link_libraries(vcanoid PRIVATE vcanoid_dbc_load vcanoid_dbc_bench)
 target_link_libraries(vcanoid PRIVATE vcanoid_language vcanoid_language_llm vcanoid_voice)
 target_link_libraries(vcanoid_tools PUBLIC vcanoid_trace vcanoid_bus_daemon)

@@ -19,7 +19,7 @@
 #include <stdexcept>
 
 #include "sim/fault_specs.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 
 namespace vcanoid::tools {
 namespace {

@@ -18,8 +18,8 @@
 #include <vector>
 
 #include "bus/channel.h"
-#include "bus/trace/trace.h"
-#include "sim/clock/clock.h"
+#include "trace/trace.h"
+#include "clock/clock.h"
 
 namespace vcanoid::tools {
 namespace {
@@ -27,7 +27,7 @@ namespace {
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
-namespace tr = bus::trace;
+namespace tr = trace;
 using Clock = std::chrono::steady_clock;
 
 // The bounded buffer between the receive thread and the writer.

@@ -16,7 +16,7 @@
 #include "bus/channel.h"
 #include "firmware/core/joint_firmware.h"
 #include "firmware/platform/sim_hal.h"
-#include "sim/clock/clock.h"
+#include "clock/clock.h"
 
 namespace {
 

@@ -12,7 +12,7 @@
 #include "bus/channel.h"
 #include "firmware/core/hal.h"
 #include "firmware/platform/drive_model.h"
-#include "sim/clock/clock.h"
+#include "clock/clock.h"
 
 namespace vcanoid::firmware {
 

@@ -8,8 +8,7 @@ target_link_libraries(vcanoid_language PUBLIC nlohmann_json::nlohmann_json)
 add_library(vcanoid_language_llm STATIC llm_interpreter.cc)
 find_library(VCANOID_HTTPLIB_LIBRARY cpp-httplib REQUIRED)
 target_link_libraries(vcanoid_language_llm PUBLIC vcanoid_language ${VCANOID_HTTPLIB_LIBRARY} Threads::Threads)
-target_compile_definitions(vcanoid_language PRIVATE
-  VCANOID_LANGUAGE_EVAL_SET="${VCANOID_SOURCE_DIR}/tests/language/eval_set.jsonl")
+target_link_libraries(vcanoid_language PRIVATE vcanoid_common)
 
 # Voice: pocketsphinx (speech in), espeak-ng (speech out).
 # (Debian's sphinxbase.pc names an include folder that does not exist, so no pkg-config.)
@@ -23,8 +22,7 @@ target_include_directories(vcanoid_voice PRIVATE ${VCANOID_POCKETSPHINX_INCLUDE}
   ${VCANOID_SPHINXBASE_INCLUDE}/..)
 target_link_libraries(vcanoid_voice PUBLIC vcanoid_language PRIVATE ${VCANOID_POCKETSPHINX_LIBRARY}
   ${VCANOID_SPHINXBASE_LIBRARY} ${VCANOID_ESPEAK_NG_LIBRARY})
-target_compile_definitions(vcanoid_voice PRIVATE
-  VCANOID_LANGUAGE_VOICE_SET="${VCANOID_SOURCE_DIR}/tests/language/voice_commands.txt")
+target_link_libraries(vcanoid_voice PRIVATE vcanoid_common)
 
 # What the host can do for each step (poses, joint trajectories, hold, e-stop).
 add_library(vcanoid_skills STATIC skills.cc)

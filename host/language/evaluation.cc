@@ -6,10 +6,11 @@
 #include <stdexcept>
 
 #include "host/language/validator.h"
+#include "common/resource.h"
 
 namespace vcanoid::language {
 
-std::string default_eval_set_path() { return VCANOID_LANGUAGE_EVAL_SET; }
+std::string default_eval_set_path() { return common::find_resource("language/eval_set.jsonl"); }
 
 std::vector<EvalItem> load_eval_set(const std::string& path) {
   std::ifstream in(path);

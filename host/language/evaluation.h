@@ -1,5 +1,5 @@
 // The language evaluation: an utterance set with expected plans (JSON
-// lines, tests/language/eval_set.jsonl), run through an interpreter and the
+// lines, host/language/data/eval_set.jsonl), run through an interpreter and the
 // validator. One line:
 //
 //   {"category": "multi_step", "text": "stand up and wave", "context": ["..."],
@@ -55,7 +55,7 @@ struct EvalResult {
   nlohmann::json to_json() const;
 };
 
-// The set in the source tree: tests/language/eval_set.jsonl.
+// The shipped set (resource language/eval_set.jsonl, common/resource.h).
 std::string default_eval_set_path();
 
 // Runs every item with a fresh context and the default world.

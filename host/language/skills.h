@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "host/language/plan.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 
 namespace vcanoid::language {
 

@@ -275,10 +275,11 @@ Audio synthesize(const std::string& text, const std::string& voice, int rate_wpm
 }  // namespace vcanoid::language
 
 #include "host/language/interpreter.h"
+#include "common/resource.h"
 
 namespace vcanoid::language {
 
-std::string default_voice_set_path() { return VCANOID_LANGUAGE_VOICE_SET; }
+std::string default_voice_set_path() { return common::find_resource("language/voice_commands.txt"); }
 
 VoiceEvalResult evaluate_voice(const std::string& path, const std::string& wav_dir) {
   std::ifstream in(path);

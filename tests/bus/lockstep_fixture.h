@@ -15,7 +15,7 @@
 #include "bus/bit_timing.h"
 #include "bus/embedded_bus.h"
 #include "bus/embedded_channel.h"
-#include "sim/clock/clock.h"
+#include "clock/clock.h"
 #include "tests/support/scratch.h"
 
 namespace vcanoid::bus {

@@ -1,5 +1,5 @@
 // The lockstep clock: tick/done round trips, phase order, failures.
-#include "sim/clock/clock.h"
+#include "clock/clock.h"
 
 #include <gtest/gtest.h>
 #include <memory>

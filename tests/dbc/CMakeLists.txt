@@ -1,13 +1,13 @@
 # Tests of the dbc component (label "unit").
-vcanoid_add_test(dbc_test SOURCES dbc_test.cc LIBS vcanoid_dbc LABELS unit)
+vcanoid_add_test(dbc_test EXTERNAL SOURCES dbc_test.cc LIBS vcanoid_dbc LABELS unit)
 vcanoid_add_test(e2e_test SOURCES e2e_test.cc LIBS vcanoid_e2e LABELS unit)
 vcanoid_add_test(protocol_test SOURCES protocol_test.cc LIBS vcanoid_protocol vcanoid_dbc LABELS unit)
 
 # The generator must also produce working code for real-world DBCs: generate
 # header-only codecs for two shared test files (Motorola signals, value
 # tables; multiplexing, an unflagged 29-bit id) and compile them into the
-# test. Skipped when the shared test data is absent.
-set(_testdbc "${VCANOID_SHARED_DIR}/testdata/dbc")
+# test (ExternalDbcGen, label external). Left out when the data is absent.
+set(_testdbc "${VCANOID_TESTDATA_DIR}/dbc")
 set(_testgen_dir "${CMAKE_CURRENT_BINARY_DIR}/generated")
 set(_testgen_headers "")
 if(EXISTS "${_testdbc}/ESR.dbc" AND EXISTS "${_testdbc}/fca_giorgio.dbc")
@@ -38,14 +38,14 @@ add_custom_command(
   COMMENT "Generating test codec extmux.h from extended_mux.dbc"
   VERBATIM)
 list(APPEND _testgen_extra "${_extmux_out}")
-vcanoid_add_test(dbcgen_test SOURCES ${_testgen_extra} dbcgen_test.cc ${_testgen_headers}
+vcanoid_add_test(dbcgen_test EXTERNAL SOURCES ${_testgen_extra} dbcgen_test.cc ${_testgen_headers}
                  LIBS vcanoid_dbcgen vcanoid_e2e LABELS unit)
 target_include_directories(dbcgen_test PRIVATE "${_testgen_dir}")
 if(_testgen_headers)
   target_compile_definitions(dbcgen_test PRIVATE VCANOID_HAVE_TESTGEN=1)
 endif()
-vcanoid_add_test(dbc_writer_test SOURCES dbc_writer_test.cc LIBS vcanoid_dbc LABELS unit)
-vcanoid_add_test(dbc_check_test SOURCES dbc_check_test.cc LIBS vcanoid_dbc LABELS unit)
+vcanoid_add_test(dbc_writer_test EXTERNAL SOURCES dbc_writer_test.cc LIBS vcanoid_dbc LABELS unit)
+vcanoid_add_test(dbc_check_test EXTERNAL SOURCES dbc_check_test.cc LIBS vcanoid_dbc LABELS unit)
 vcanoid_add_test(bus_load_test SOURCES bus_load_test.cc LIBS vcanoid_dbc_load LABELS unit)
 
 # Fuzz targets (tests/CMakeLists.txt: NAME_replay with gcc, NAME_fuzz with clang).

@@ -11,7 +11,7 @@
 namespace vcanoid::dbc {
 namespace {
 
-const std::string kTestDbcDir = std::string(VCANOID_SHARED_DIR) + "/testdata/dbc";
+const std::string kTestDbcDir = std::string(VCANOID_TESTDATA_DIR) + "/dbc";
 const std::string kVcanoidDbc = std::string(VCANOID_SOURCE_DIR) + "/dbc/vcanoid.dbc";
 
 constexpr const char* kHeader =
@@ -146,9 +146,8 @@ TEST(DbcCheck, VcanoidDbcIsClean) {
 
 // The findings on the shared files, as docs/dbc.md lists them. A change in
 // the checks or the files shows up here.
-TEST(DbcCheck, SharedFilesReportOnlyTheKnownFindings) {
-  if (!std::filesystem::is_directory(kTestDbcDir))
-    GTEST_SKIP() << "shared test DBCs not found at " << kTestDbcDir;
+TEST(ExternalDbcCheck, SharedFilesReportOnlyTheKnownFindings) {
+  ASSERT_TRUE(std::filesystem::is_directory(kTestDbcDir)) << "test data missing: " << kTestDbcDir;
   const auto count = [&](const std::string& name, const std::string& kind) {
     size_t n = 0;
     for (const auto& x : check(load(kTestDbcDir + "/" + name)))

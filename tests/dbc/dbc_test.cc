@@ -17,7 +17,7 @@
 namespace vcanoid::dbc {
 namespace {
 
-const std::string kTestDbcDir = std::string(VCANOID_SHARED_DIR) + "/testdata/dbc";
+const std::string kTestDbcDir = std::string(VCANOID_TESTDATA_DIR) + "/dbc";
 const std::string kVcanoidDbc = std::string(VCANOID_SOURCE_DIR) + "/dbc/vcanoid.dbc";
 
 // The message of the ParseError thrown by parsing `text` as file "t.dbc".
@@ -348,9 +348,8 @@ void count_lines(const std::string& path, size_t& messages, size_t& signals) {
   }
 }
 
-TEST(DbcSharedFiles, EveryTestDbcParsesCompletely) {
-  if (!std::filesystem::is_directory(kTestDbcDir))
-    GTEST_SKIP() << "shared test DBCs not found at " << kTestDbcDir;
+TEST(ExternalDbcFiles, EveryTestDbcParsesCompletely) {
+  ASSERT_TRUE(std::filesystem::is_directory(kTestDbcDir)) << "test data missing: " << kTestDbcDir;
   size_t files = 0;
   for (const auto& entry : std::filesystem::directory_iterator(kTestDbcDir)) {
     if (entry.path().extension() != ".dbc") continue;
@@ -370,9 +369,9 @@ TEST(DbcSharedFiles, EveryTestDbcParsesCompletely) {
   EXPECT_GE(files, 1U);
 }
 
-TEST(DbcSharedFiles, RealFileDetailsSurvive) {
+TEST(ExternalDbcFiles, RealFileDetailsSurvive) {
   const std::string ford = kTestDbcDir + "/ford_lincoln_base_pt.dbc";
-  if (!std::filesystem::exists(ford)) GTEST_SKIP() << "missing " << ford;
+  ASSERT_TRUE(std::filesystem::exists(ford)) << "test data missing: " << ford;
   const Database db = load(ford);
   size_t extra_tx = 0, extended = 0, described = 0;
   for (const auto& m : db.messages) {
@@ -412,9 +411,9 @@ const Signal& find(const Database& db, const char* message, const char* signal) 
   return *s;
 }
 
-TEST(DbcPacking, MotorolaUnalignedSignalsOfEsrTarget64) {
+TEST(ExternalDbcPacking, MotorolaUnalignedSignalsOfEsrTarget64) {
   const std::string path = kTestDbcDir + "/ESR.dbc";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << "missing " << path;
+  ASSERT_TRUE(std::filesystem::exists(path)) << "test data missing: " << path;
   const Database db = load(path);
   // CAN_TX_TRACK_RANGE_RATE : 53|14@0- (0.01,0): MSB is byte 6 bit 5; bits
   // 13..8 are byte 6 bits 5..0, bits 7..0 are byte 7. -1.00 m/s = raw -100 =
@@ -436,9 +435,9 @@ TEST(DbcPacking, MotorolaUnalignedSignalsOfEsrTarget64) {
   EXPECT_NEAR(decode_physical(d2, 8, angle), 12.3, 1e-12);
 }
 
-TEST(DbcPacking, IntelUnalignedSignalOfHyundaiMdps11) {
+TEST(ExternalDbcPacking, IntelUnalignedSignalOfHyundaiMdps11) {
   const std::string path = kTestDbcDir + "/hyundai_2015_ccan.dbc";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << "missing " << path;
+  ASSERT_TRUE(std::filesystem::exists(path)) << "test data missing: " << path;
   const Database db = load(path);
   // CR_Mdps_DrvTq : 11|12@1+ (0.01,-20.48): bits 11..22. 1.00 Nm = raw 2148
   // = 0x864: bits 0..4 (0x04) -> byte 1 bits 3..7 = 0x20; bits 5..11 (0x43)
@@ -531,8 +530,8 @@ TEST(DbcPacking, SegmentsOfIntelAndMotorolaSignals) {
 
 // Every signal of every shared file: a seeded random raw value inserted over
 // random other bits reads back, and no bit outside the signal changes.
-TEST(DbcPacking, RandomRawRoundTripOverEverySharedSignal) {
-  if (!std::filesystem::is_directory(kTestDbcDir)) GTEST_SKIP() << "missing " << kTestDbcDir;
+TEST(ExternalDbcPacking, RandomRawRoundTripOverEverySharedSignal) {
+  ASSERT_TRUE(std::filesystem::is_directory(kTestDbcDir)) << "test data missing: " << kTestDbcDir;
   std::mt19937_64 rng(0x5EED'DBC);
   size_t checked = 0;
   for (const auto& entry : std::filesystem::directory_iterator(kTestDbcDir)) {

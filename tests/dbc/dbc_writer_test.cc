@@ -12,7 +12,7 @@
 namespace vcanoid::dbc {
 namespace {
 
-const std::string kTestDbcDir = std::string(VCANOID_SHARED_DIR) + "/testdata/dbc";
+const std::string kTestDbcDir = std::string(VCANOID_TESTDATA_DIR) + "/dbc";
 const std::string kVcanoidDbc = std::string(VCANOID_SOURCE_DIR) + "/dbc/vcanoid.dbc";
 
 // Every construct the writer must keep, in one file.
@@ -173,9 +173,8 @@ TEST(DbcWriter, RefusesAStringEndingInABackslash) {
 
 TEST(DbcWriter, RoundTripsVcanoidDbc) { expect_round_trip(load(kVcanoidDbc)); }
 
-TEST(DbcWriter, RoundTripsEverySharedFile) {
-  if (!std::filesystem::is_directory(kTestDbcDir))
-    GTEST_SKIP() << "shared test DBCs not found at " << kTestDbcDir;
+TEST(ExternalDbcWriter, RoundTripsEverySharedFile) {
+  ASSERT_TRUE(std::filesystem::is_directory(kTestDbcDir)) << "test data missing: " << kTestDbcDir;
   std::vector<std::string> files;
   for (const auto& e : std::filesystem::directory_iterator(kTestDbcDir))
     if (e.path().extension() == ".dbc") files.push_back(e.path().string());

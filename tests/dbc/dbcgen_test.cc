@@ -156,9 +156,9 @@ TEST(DbcGen, HeaderOnlyModeEmitsInlineDefinitions) {
 
 #ifdef VCANOID_HAVE_TESTGEN
 
-const std::string kTestDbcDir = std::string(VCANOID_SHARED_DIR) + "/testdata/dbc";
+const std::string kTestDbcDir = std::string(VCANOID_TESTDATA_DIR) + "/dbc";
 
-TEST(DbcGenShared, EsrMotorolaSignalsMatchTheRuntimeDecoder) {
+TEST(ExternalDbcGen, EsrMotorolaSignalsMatchTheRuntimeDecoder) {
   const Database db = load(kTestDbcDir + "/ESR.dbc");
   const Message& m = *db.find_message("Target64");
   namespace g = testgen::esr;
@@ -186,7 +186,7 @@ TEST(DbcGenShared, EsrMotorolaSignalsMatchTheRuntimeDecoder) {
   }
 }
 
-TEST(DbcGenShared, EsrGoldenMotorolaRangeRate) {
+TEST(ExternalDbcGen, EsrGoldenMotorolaRangeRate) {
   namespace g = testgen::esr;
   g::Target64 t;
   t.can_tx_track_range_rate_m_s = -1.0;  // raw -100 -> byte 6 = 0x3F, byte 7 = 0x9C
@@ -197,7 +197,7 @@ TEST(DbcGenShared, EsrGoldenMotorolaRangeRate) {
   EXPECT_EQ(d, want);
 }
 
-TEST(DbcGenShared, FcaMultiplexedSignalsFollowTheMultiplexor) {
+TEST(ExternalDbcGen, FcaMultiplexedSignalsFollowTheMultiplexor) {
   namespace g = testgen::fca_giorgio;
   g::NewMsg416 m;
   m.mux = 1;
@@ -223,8 +223,8 @@ TEST(DbcGenShared, FcaMultiplexedSignalsFollowTheMultiplexor) {
 
 // Every message the generator made from the shared files round-trips
 // seeded random in-range values (for_each_message picks them all up).
-TEST(DbcGenShared, EveryEsrAndFcaMessageRoundTrips) {
-  const std::string dir = std::string(VCANOID_SHARED_DIR) + "/testdata/dbc/";
+TEST(ExternalDbcGen, EveryEsrAndFcaMessageRoundTrips) {
+  const std::string dir = std::string(VCANOID_TESTDATA_DIR) + "/dbc/";
   std::mt19937_64 rng(0xD8C6E17);
   size_t covered = 0;
   const Database esr = load(dir + "ESR.dbc");

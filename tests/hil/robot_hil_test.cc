@@ -14,7 +14,7 @@
 #include <set>
 
 #include "dbc/vcanoid_protocol.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 #include "tests/hil/hil_support.h"
 
 namespace vcanoid::hil {

@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "dbc/vcanoid_protocol.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 #include "tests/hil/hil_support.h"
 #include "tests/support/scratch.h"
 

@@ -1,14 +1,9 @@
-vcanoid_add_test(robot_description_test
-  SOURCES robot_description_test.cc
-  LIBS vcanoid_robot
-  LABELS unit)
-
 vcanoid_add_test(urdf_model_test
   SOURCES urdf_model_test.cc
   LIBS vcanoid_plant
   LABELS unit)
 
-vcanoid_add_test(plant_test
+vcanoid_add_test(plant_test EXTERNAL
   SOURCES plant_test.cc
   LIBS vcanoid_plant
   LABELS integration)
@@ -18,7 +13,7 @@ vcanoid_add_test(sim_runner_test
   LIBS vcanoid_sim_runner Threads::Threads
   LABELS integration)
 
-vcanoid_add_test(sim_hil_test SOURCES sim_hil_test.cc LIBS vcanoid_hil_support LABELS hil)
+vcanoid_add_test(sim_hil_test EXTERNAL SOURCES sim_hil_test.cc LIBS vcanoid_hil_support LABELS hil)
 add_dependencies(sim_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
 set_tests_properties(sim_hil_test PROPERTIES TIMEOUT 900)
 

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "sim/plant.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 
 namespace vcanoid::sim {
 namespace {

@@ -139,8 +139,8 @@ TEST(Plant, JointTorqueMovesTheJoint) {
 class RealUrdf : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(RealUrdf, LoadsWithWarningsAndSimulates) {
-  const std::string path = std::string(VCANOID_SHARED_DIR) + "/testdata/robots/" + GetParam();
-  if (!fs::exists(path)) GTEST_SKIP() << "test data missing: " << path;
+  const std::string path = std::string(VCANOID_TESTDATA_DIR) + "/robots/" + GetParam();
+  ASSERT_TRUE(fs::exists(path)) << "test data missing: " << path;
   Plant p(path);
   EXPECT_GT(p.joint_count(), 10u);
   EXPECT_FALSE(p.warnings().empty()) << "package:// meshes cannot resolve here";
@@ -173,8 +173,8 @@ void run_sane(Plant& p, double seconds, const robot::RobotDescription* pd, const
 }
 
 TEST_P(RealUrdf, FloatingStandsOnTheGroundAndFallsSanelyUnpowered) {
-  const std::string path = std::string(VCANOID_SHARED_DIR) + "/testdata/robots/" + GetParam();
-  if (!fs::exists(path)) GTEST_SKIP() << "test data missing: " << path;
+  const std::string path = std::string(VCANOID_TESTDATA_DIR) + "/robots/" + GetParam();
+  ASSERT_TRUE(fs::exists(path)) << "test data missing: " << path;
   Plant p(path);
   EXPECT_NEAR(p.lowest_contact_z_m(), 0.0, 1e-9) << "starts with its lowest point on the ground";
   const double h0 = p.pelvis_height_m();
@@ -187,8 +187,8 @@ TEST_P(RealUrdf, FloatingStandsOnTheGroundAndFallsSanelyUnpowered) {
 }
 
 TEST_P(RealUrdf, FixedBaseHangsOnTheStand) {
-  const std::string path = std::string(VCANOID_SHARED_DIR) + "/testdata/robots/" + GetParam();
-  if (!fs::exists(path)) GTEST_SKIP() << "test data missing: " << path;
+  const std::string path = std::string(VCANOID_TESTDATA_DIR) + "/robots/" + GetParam();
+  ASSERT_TRUE(fs::exists(path)) << "test data missing: " << path;
   PlantOptions o;
   o.fixed_base = true;
   Plant p(path, o);
@@ -199,7 +199,7 @@ TEST_P(RealUrdf, FixedBaseHangsOnTheStand) {
   EXPECT_EQ(p.contact_forces().max_point_N, 0.0) << "hangs clear of the floor";
 }
 
-INSTANTIATE_TEST_SUITE_P(Unitree, RealUrdf, ::testing::Values("unitree_h1/h1.urdf", "unitree_g1/g1_29dof.urdf"));
+INSTANTIATE_TEST_SUITE_P(External, RealUrdf, ::testing::Values("unitree_h1/h1.urdf", "unitree_g1/g1_29dof.urdf"));
 
 
 // A turntable on a stand: a disk (2 kg, r 0.2 m: I = 0.04 kg m^2) on a

@@ -9,7 +9,7 @@
 #include <map>
 
 #include "dbc/vcanoid_protocol.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 #include "tests/hil/hil_support.h"
 
 namespace vcanoid::hil {
@@ -25,8 +25,8 @@ class UnitreeBringUp : public ::testing::TestWithParam<const char*> {};
 // assigned automatically; every joint reports operational.
 TEST_P(UnitreeBringUp, EveryJointOfABareUrdfReachesOperational) {
   if (on_vcan()) GTEST_SKIP() << "covered on the embedded bus";
-  const std::string path = std::string(VCANOID_SHARED_DIR) + "/testdata/robots/" + GetParam();
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << "test data missing: " << path;
+  const std::string path = std::string(VCANOID_TESTDATA_DIR) + "/robots/" + GetParam();
+  ASSERT_TRUE(std::filesystem::exists(path)) << "test data missing: " << path;
   const auto robot = robot::load_robot(path);
   const std::string name = std::filesystem::path(path).stem().string();
   UpRun r = run_up("bringup-" + name, "wait operational 2\nquit\n",
@@ -53,7 +53,7 @@ TEST_P(UnitreeBringUp, EveryJointOfABareUrdfReachesOperational) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Unitree, UnitreeBringUp, ::testing::Values("unitree_h1/h1.urdf", "unitree_g1/g1_29dof.urdf"));
+INSTANTIATE_TEST_SUITE_P(External, UnitreeBringUp, ::testing::Values("unitree_h1/h1.urdf", "unitree_g1/g1_29dof.urdf"));
 
 // The default robot stands 10 s under the firmware's joint PD and stays
 // standing after a 40 N x 0.1 s push to the pelvis at t = 5 s.

@@ -12,7 +12,7 @@
 #include <string>
 #include <thread>
 
-#include "sim/clock/clock.h"
+#include "clock/clock.h"
 #include "sim/control_socket.h"
 
 namespace vcanoid::sim {

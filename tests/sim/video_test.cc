@@ -13,7 +13,7 @@
 #include "sim/camera.h"
 #include "sim/plant.h"
 #include "sim/plot.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 #include "sim/sim_runner.h"
 
 namespace vcanoid::sim {

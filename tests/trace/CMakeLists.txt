@@ -3,7 +3,7 @@ vcanoid_add_test(trace_test SOURCES trace_test.cc LIBS vcanoid_trace LABELS unit
 target_include_directories(trace_test PRIVATE ${VCANOID_SOURCE_DIR})
 vcanoid_add_test(trace_interop_test SOURCES trace_interop_test.cc LIBS vcanoid_trace LABELS integration)
 target_include_directories(trace_interop_test PRIVATE ${VCANOID_SOURCE_DIR})
-# One fuzz target per reader (Format numbers in bus/trace/trace.h).
+# One fuzz target per reader (Format numbers in trace/trace.h).
 set(trace_fuzz_formats candump asc blf pcap pcapng csv)
 foreach(fmt IN LISTS trace_fuzz_formats)
   list(FIND trace_fuzz_formats ${fmt} fmt_number)

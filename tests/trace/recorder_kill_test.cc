@@ -19,7 +19,7 @@
 
 #include "bus/channel.h"
 #include "bus/embedded_bus.h"
-#include "bus/trace/trace.h"
+#include "trace/trace.h"
 #include "tools/recorder.h"
 #include "tests/support/scratch.h"
 
@@ -105,8 +105,8 @@ TEST_P(RecorderKill, FileReadsBackUpToTheLastFlushAndLossesAreCounted) {
   ::kill(daemon, SIGTERM);
   ::waitpid(daemon, &status, 0);
 
-  bus::trace::ReadResult got;
-  ASSERT_NO_THROW(got = bus::trace::read_all(out)) << "the killed recorder's file must read back";
+  trace::ReadResult got;
+  ASSERT_NO_THROW(got = trace::read_all(out)) << "the killed recorder's file must read back";
   uint64_t frames = 0, dropped = 0, gaps = 0;
   int64_t last_seq = -1;
   uint64_t marker_before = 0, misplaced = 0;  // drops marked since the last frame

@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
-#include "bus/trace/trace.h"
+#include "trace/trace.h"
 #include "tests/trace/trace_test_util.h"
 
-namespace vcanoid::bus::trace {
+namespace vcanoid::trace {
 namespace {
 
 using testing::sample_records;
@@ -203,4 +203,4 @@ INSTANTIATE_TEST_SUITE_P(Formats, Tshark, ::testing::Values("pcap", "pcapng"),
                          [](const auto& info) { return std::string(info.param); });
 
 }  // namespace
-}  // namespace vcanoid::bus::trace
+}  // namespace vcanoid::trace

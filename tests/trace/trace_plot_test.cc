@@ -12,12 +12,12 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "bus/trace/plot.h"
-#include "bus/trace/trace.h"
+#include "trace/plot.h"
+#include "trace/trace.h"
 #include "tests/bus/text_file.h"
 #include "tests/trace/trace_test_util.h"
 
-namespace vcanoid::bus::trace {
+namespace vcanoid::trace {
 namespace {
 
 using testing::rec;
@@ -129,4 +129,4 @@ TEST(TracePlot, BadPlotRequestsNameWhatIsWrong) {
 }
 
 }  // namespace
-}  // namespace vcanoid::bus::trace
+}  // namespace vcanoid::trace

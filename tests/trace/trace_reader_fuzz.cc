@@ -5,10 +5,10 @@
 #include <cstdint>
 #include <string>
 
-#include "bus/trace/trace.h"
+#include "trace/trace.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  using namespace vcanoid::bus::trace;
+  using namespace vcanoid::trace;
   const Format f = static_cast<Format>(TRACE_FUZZ_FORMAT);
   std::string bytes(reinterpret_cast<const char*>(data), size);
   try {

@@ -1,6 +1,6 @@
 // trace replay onto an in-process embedded bus: selection, interface
 // mapping, loops and speed (paced), and exact virtual timing in lockstep.
-#include "bus/trace/replay.h"
+#include "trace/replay.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -9,10 +9,10 @@
 
 #include "bus/channel.h"
 #include "bus/embedded_bus.h"
-#include "sim/clock/clock.h"
+#include "clock/clock.h"
 #include "tests/trace/trace_test_util.h"
 
-namespace vcanoid::bus::trace {
+namespace vcanoid::trace {
 namespace {
 
 using testing::rec;
@@ -193,4 +193,4 @@ TEST(TraceReplay, LockstepUntimedSendsEachFrameInTheTickOfItsTime) {
 }
 
 }  // namespace
-}  // namespace vcanoid::bus::trace
+}  // namespace vcanoid::trace

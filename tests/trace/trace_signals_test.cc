@@ -1,5 +1,5 @@
-// Signal-level decode and diff of traces through a DBC (bus/trace/signals.h).
-#include "bus/trace/signals.h"
+// Signal-level decode and diff of traces through a DBC (trace/signals.h).
+#include "trace/signals.h"
 
 #include <gtest/gtest.h>
 
@@ -7,7 +7,7 @@
 
 #include "tests/trace/trace_test_util.h"
 
-namespace vcanoid::bus::trace {
+namespace vcanoid::trace {
 namespace {
 
 using testing::rec;
@@ -158,4 +158,4 @@ TEST(TraceDiff, SenderSelectsMessagesByTheirDbcTransmitter) {
 }
 
 }  // namespace
-}  // namespace vcanoid::bus::trace
+}  // namespace vcanoid::trace

@@ -1,4 +1,4 @@
-#include "bus/trace/trace.h"
+#include "trace/trace.h"
 
 #include <gtest/gtest.h>
 
@@ -6,10 +6,10 @@
 #include <fstream>
 #include <random>
 
-#include "bus/trace/formats.h"
+#include "trace/formats.h"
 #include "tests/trace/trace_test_util.h"
 
-namespace vcanoid::bus::trace {
+namespace vcanoid::trace {
 namespace {
 
 using testing::rec;
@@ -346,4 +346,4 @@ TEST(TraceErrors, PcapngTimesBeyondInt64NanosecondsNameTheByte) {
 }
 
 }  // namespace
-}  // namespace vcanoid::bus::trace
+}  // namespace vcanoid::trace

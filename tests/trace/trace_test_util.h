@@ -7,10 +7,10 @@
 #include <string>
 #include <vector>
 
-#include "bus/trace/trace.h"
+#include "trace/trace.h"
 #include "tests/support/scratch.h"
 
-namespace vcanoid::bus::trace::testing {
+namespace vcanoid::trace::testing {
 
 inline std::string tmp_path(const std::string& name) { return vcanoid::testing::scratch_path(name); }
 
@@ -52,4 +52,4 @@ inline std::vector<Record> sample_records() {
   return v;
 }
 
-}  // namespace vcanoid::bus::trace::testing
+}  // namespace vcanoid::trace::testing

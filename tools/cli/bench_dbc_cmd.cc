@@ -20,7 +20,7 @@ int bench_dbc(int argc, char** argv) {
   std::string dbc_path = dbc::default_dbc_path();
   double seconds = 0.3;
   bool json = false;
-  app.add_option("--file", file, "DBC whose parse is timed")->capture_default_str();
+  app.add_option("--file", file, "DBC whose parse is timed (default: a large DBC generated from a fixed seed)");
   app.add_option("--dbc", dbc_path, "robot DBC (JOINT_STATE is decoded)")->capture_default_str();
   app.add_option("--seconds", seconds, "time per decode measurement")->capture_default_str()->check(CLI::Range(0.01, 60.0));
   app.add_flag("--json", json, "print one JSON object");

@@ -20,7 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "firmware/core/joint_firmware.h"
-#include "sim/clock/clock.h"
+#include "clock/clock.h"
 #include "firmware/platform/fake_hal.h"
 #include "tools/cli/registry.h"
 #include "tools/launcher.h"

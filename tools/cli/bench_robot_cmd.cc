@@ -14,7 +14,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 #include "tools/cli/registry.h"
 #include "tools/launcher.h"
 

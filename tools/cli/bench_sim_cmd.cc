@@ -23,7 +23,7 @@
 #include <CLI/CLI.hpp>
 
 #include "sim/plant.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 #include "tools/cli/registry.h"
 
 namespace vcanoid::cli {

@@ -25,15 +25,16 @@
 
 #include "bus/channel.h"
 #include "bus/embedded_bus.h"
-#include "bus/trace/replay.h"
-#include "bus/trace/trace.h"
-#include "sim/clock/clock.h"
+#include "trace/replay.h"
+#include "trace/trace.h"
+#include "clock/clock.h"
 #include "tools/cli/registry.h"
+#include "common/os.h"
 
 namespace vcanoid::cli {
 namespace {
 
-namespace tr = bus::trace;
+namespace tr = trace;
 using Clock = std::chrono::steady_clock;
 
 // A seeded candump log of `lines` frames: classic 11-bit, 29-bit and FD.
@@ -67,11 +68,7 @@ double time_s(const std::function<void()>& fn) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-int64_t mono_ns() {
-  struct timespec ts {};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+int64_t mono_ns() { return common::monotonic_ns(); }
 
 // Runs `f` when the scope ends, also when it ends by an exception: threads
 // are stopped and joined before their std::thread objects go away.
@@ -110,7 +107,7 @@ Head write_head(const std::string& log, const std::string& dir, size_t frames) {
 // Paced mode (DESIGN.md: lockstep, held to wall-clock speed): an in-process
 // clock server ticks every 1 ms and holds each tick to the wall clock as
 // vcanoid-sim --paced does; a lockstep bus daemon and `vcanoid trace
-// replay`'s lockstep loop (bus/trace/replay.h) take part, and a probe on the
+// replay`'s lockstep loop (trace/replay.h) take part, and a probe on the
 // bus reads the frames. Error of a frame = |its bus timestamp (the end of its
 // transmission, virtual time) - its due time|, both in the virtual time
 // every node on the bus sees. `timed` = false is the baseline: each frame

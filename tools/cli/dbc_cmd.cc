@@ -11,7 +11,7 @@
 #include "dbc/dbc.h"
 #include "dbc/dbc_check.h"
 #include "dbc/dbc_writer.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 #include "tools/cli/registry.h"
 
 namespace vcanoid::cli {

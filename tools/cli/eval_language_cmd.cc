@@ -1,5 +1,5 @@
 // `vcanoid eval language [--json]`: the language interpreter against the
-// evaluation set (tests/language/eval_set.jsonl): intent exact-match
+// evaluation set (host/language/data/eval_set.jsonl): intent exact-match
 // accuracy and slot F1 on in-grammar utterances, unsafe-request rejection
 // rate, false-refusal rate on safe ones.
 #include <cstdio>

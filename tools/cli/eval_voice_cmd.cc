@@ -1,5 +1,5 @@
 // `vcanoid eval voice [--json]`: espeak-ng says each command of
-// tests/language/voice_commands.txt, pocketsphinx hears it against the
+// host/language/data/voice_commands.txt, pocketsphinx hears it against the
 // generated grammar, the interpreter plans it; accuracy is the fraction of
 // spoken commands whose plan equals the plan of the written text (the
 // baseline, measured in the same run).

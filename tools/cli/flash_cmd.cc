@@ -10,7 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include "host/firmware_update.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 #include "tools/cli/registry.h"
 
 namespace vcanoid::cli {

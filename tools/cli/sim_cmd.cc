@@ -13,16 +13,16 @@
 
 #include <CLI/CLI.hpp>
 
-#include "bus/trace/plot.h"
-#include "bus/trace/signals.h"
-#include "bus/trace/trace.h"
+#include "trace/plot.h"
+#include "trace/signals.h"
+#include "trace/trace.h"
 #include "dbc/bus_load.h"
 #include "dbc/dbc.h"
 #include "sim/control_socket.h"
 #include "sim/plant.h"
 #include "sim/plot.h"
 #include "sim/video.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 #include "sim/sim_runner.h"
 #include "sim/urdf_model.h"
 #include "tools/cli/registry.h"
@@ -38,13 +38,13 @@ std::vector<sim::CommandSteps> commands_from_trace(const std::string& trace_path
                                                    const robot::RobotDescription& r,
                                                    const std::vector<std::string>& joints) {
   const dbc::Database db = dbc::load(dbc_path);
-  const bus::trace::SignalDecoder d(db);
-  const std::vector<bus::trace::Record> records = bus::trace::read_all(trace_path).records;
+  const trace::SignalDecoder d(db);
+  const std::vector<trace::Record> records = trace::read_all(trace_path).records;
   std::vector<sim::CommandSteps> out;
   for (const auto& j : joints) {
     const robot::JointConfig* jc = r.find_joint(j);
     const std::string message = "JOINT_CMD[" + std::to_string(jc->node) + "]";
-    const bus::trace::Panel p = bus::trace::signal_panel(d, records, message + ".POSITION", 0);
+    const trace::Panel p = trace::signal_panel(d, records, message + ".POSITION", 0);
     sim::CommandSteps steps;
     for (const auto& series : p.series) {
       if (series.label != jc->bus + " " + message) continue;

@@ -1,4 +1,4 @@
-// vcanoid trace: record, convert, decode and summarise CAN traces (bus/trace/trace.h).
+// vcanoid trace: record, convert, decode and summarise CAN traces (trace/trace.h).
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -11,18 +11,18 @@
 
 #include "bus/bit_timing.h"
 #include "bus/channel.h"
-#include "bus/trace/plot.h"
-#include "bus/trace/replay.h"
-#include "bus/trace/signals.h"
+#include "trace/plot.h"
+#include "trace/replay.h"
+#include "trace/signals.h"
 #include "dbc/dbc.h"
-#include "bus/trace/trace.h"
+#include "trace/trace.h"
 #include "tools/cli/registry.h"
 #include "tools/recorder.h"
 
 namespace vcanoid::cli {
 namespace {
 
-namespace tr = bus::trace;
+namespace tr = trace;
 
 std::optional<tr::Format> parse_format(const std::string& name, const char* what) {
   if (name.empty()) return std::nullopt;

@@ -1,7 +1,7 @@
 #include <CLI/CLI.hpp>
 
 #include "bus/channel.h"
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 #include "tools/cli/registry.h"
 #include "tools/launcher.h"
 

@@ -5,9 +5,9 @@
 #include <map>
 #include <vector>
 
-#include "bus/trace/formats.h"
+#include "trace/formats.h"
 
-namespace vcanoid::bus::trace::detail {
+namespace vcanoid::trace::detail {
 namespace {
 
 constexpr uint32_t kAscEdl = 0x1000, kAscBrs = 0x2000, kAscEsi = 0x4000, kAscRemote = 0x10;
@@ -396,4 +396,4 @@ std::unique_ptr<Writer> make_asc_writer(const std::string& path, WriterOptions o
   return std::make_unique<AscWriter>(path, o);
 }
 
-}  // namespace vcanoid::bus::trace::detail
+}  // namespace vcanoid::trace::detail

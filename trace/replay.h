@@ -39,9 +39,9 @@
 #include <string>
 #include <vector>
 
-#include "bus/trace/trace.h"
+#include "trace/trace.h"
 
-namespace vcanoid::bus::trace {
+namespace vcanoid::trace {
 
 struct IdMatch {
   uint32_t id = 0;
@@ -125,4 +125,4 @@ std::string spec_for_name(const ReplayOptions& o, const std::string& name);
 // channel. Stops early (returns what was done) when `stop_flag` becomes true.
 ReplayStats replay(const ReplayOptions& o, const volatile bool* stop_flag = nullptr);
 
-}  // namespace vcanoid::bus::trace
+}  // namespace vcanoid::trace

@@ -6,9 +6,9 @@
 #include <string>
 #include <string_view>
 
-#include "bus/trace/trace.h"
+#include "trace/trace.h"
 
-namespace vcanoid::bus::trace::detail {
+namespace vcanoid::trace::detail {
 
 std::unique_ptr<Reader> make_candump_reader(std::string bytes, std::string name);
 std::unique_ptr<Reader> make_csv_reader(std::string bytes, std::string name);
@@ -91,4 +91,4 @@ std::string encode_socketcan_packet(const Frame& f);
 // Decodes a packet; returns an error message or "" on success.
 std::string decode_socketcan_packet(const unsigned char* p, size_t n, Frame& out);
 
-}  // namespace vcanoid::bus::trace::detail
+}  // namespace vcanoid::trace::detail

@@ -1,4 +1,5 @@
-#include "sim/clock/clock.h"
+#include "clock/clock.h"
+#include "common/os.h"
 
 #include <linux/futex.h>
 #include <poll.h>
@@ -111,16 +112,7 @@ bool futex_wait(std::atomic<uint32_t>* word, uint32_t expected, int timeout_ms) 
 
 void futex_wake(std::atomic<uint32_t>* word, int count) { futex(word, FUTEX_WAKE, static_cast<uint32_t>(count), nullptr); }
 
-sockaddr_un make_addr(const std::string& path) {
-  sockaddr_un addr{};
-  addr.sun_family = AF_UNIX;
-  if (path.size() >= sizeof(addr.sun_path)) {
-    throw std::runtime_error("clock socket path too long (" + std::to_string(path.size()) + " bytes, max " +
-                             std::to_string(sizeof(addr.sun_path) - 1) + "): " + path);
-  }
-  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
-  return addr;
-}
+sockaddr_un make_addr(const std::string& path) { return common::unix_address(path, "clock socket"); }
 
 // Sends one record, optionally with a file descriptor; false when the peer is gone.
 bool send_record(int fd, const void* data, size_t len, int pass_fd = -1, int flags = 0) {

@@ -34,10 +34,10 @@
 #include <string>
 #include <vector>
 
-#include "bus/trace/trace.h"
+#include "trace/trace.h"
 #include "dbc/dbc.h"
 
-namespace vcanoid::bus::trace {
+namespace vcanoid::trace {
 
 class SignalDecoder {
  public:
@@ -97,4 +97,4 @@ DiffResult diff_traces(const SignalDecoder& d, const std::vector<Record>& a, con
 // (BO_ ... NODE or BO_TX_BU_). Unknown frames: false.
 bool sent_by(const SignalDecoder& d, const Frame& f, const std::string& node);
 
-}  // namespace vcanoid::bus::trace
+}  // namespace vcanoid::trace

@@ -79,7 +79,11 @@
 
 #include "bus/frame.h"
 
-namespace vcanoid::bus::trace {
+namespace vcanoid::trace {
+
+// The trace layer sits on the bus layer: its frame model and candump codec
+// are this namespace's vocabulary.
+using namespace vcanoid::bus;
 
 struct Record {
   int64_t timestamp_ns = 0;
@@ -192,4 +196,4 @@ ConvertResult convert(const std::string& in, const std::string& out, std::option
 std::optional<uint16_t> channel_of_canonical_name(std::string_view iface);
 std::string canonical_name_of_channel(unsigned channel);
 
-}  // namespace vcanoid::bus::trace
+}  // namespace vcanoid::trace

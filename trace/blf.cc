@@ -8,9 +8,9 @@
 #include <limits>
 #include <map>
 
-#include "bus/trace/formats.h"
+#include "trace/formats.h"
 
-namespace vcanoid::bus::trace::detail {
+namespace vcanoid::trace::detail {
 namespace {
 
 constexpr uint32_t kCanMessage = 1, kLogContainer = 10, kCanErrorExt = 73, kCanMessage2 = 86, kCanFdMessage = 100,
@@ -422,4 +422,4 @@ std::unique_ptr<Writer> make_blf_writer(const std::string& path, WriterOptions o
   return std::make_unique<BlfWriter>(path, o);
 }
 
-}  // namespace vcanoid::bus::trace::detail
+}  // namespace vcanoid::trace::detail

@@ -1,14 +1,14 @@
-# CAN trace formats: candump, ASC, BLF, pcap, pcapng, CSV (bus/trace/trace.h).
+# CAN trace formats: candump, ASC, BLF, pcap, pcapng, CSV (trace/trace.h).
 find_package(ZLIB REQUIRED)
 add_library(vcanoid_trace STATIC trace.cc asc.cc blf.cc pcap.cc)
 target_link_libraries(vcanoid_trace PUBLIC vcanoid_candump_log vcanoid_frame PRIVATE ZLIB::ZLIB)
-# Replay onto live buses (bus/trace/replay.h): lockstep, paced, SocketCAN.
+# Replay onto live buses (trace/replay.h): lockstep, paced, SocketCAN.
 add_library(vcanoid_trace_replay STATIC replay.cc)
-target_link_libraries(vcanoid_trace_replay PUBLIC vcanoid_trace vcanoid_channel PRIVATE vcanoid_clock)
-# Signal-level decode and diff through a DBC (bus/trace/signals.h).
+target_link_libraries(vcanoid_trace_replay PUBLIC vcanoid_trace vcanoid_channel PRIVATE vcanoid_clock vcanoid_common)
+# Signal-level decode and diff through a DBC (trace/signals.h).
 add_library(vcanoid_trace_signals STATIC signals.cc)
 target_link_libraries(vcanoid_trace_signals PUBLIC vcanoid_trace vcanoid_dbc PRIVATE nlohmann_json::nlohmann_json)
-# PNG plots of bus load and signals (bus/trace/plot.h).
+# PNG plots of bus load and signals (trace/plot.h).
 add_library(vcanoid_trace_plot STATIC plot.cc)
 target_include_directories(vcanoid_trace_plot PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(vcanoid_trace_plot PUBLIC vcanoid_trace_signals PRIVATE ${OpenCV_LIBS})

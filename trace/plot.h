@@ -7,10 +7,10 @@
 #include <utility>
 #include <vector>
 
-#include "bus/trace/signals.h"
-#include "bus/trace/trace.h"
+#include "trace/signals.h"
+#include "trace/trace.h"
 
-namespace vcanoid::bus::trace {
+namespace vcanoid::trace {
 
 struct Series {
   std::string label;
@@ -32,4 +32,4 @@ Panel signal_panel(const SignalDecoder& d, const std::vector<Record>& records, c
 // naming the path when it cannot be written, or when there is nothing to draw.
 void write_plot_png(const std::string& path, const std::vector<Panel>& panels, int width_px = 1200);
 
-}  // namespace vcanoid::bus::trace
+}  // namespace vcanoid::trace

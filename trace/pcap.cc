@@ -7,9 +7,9 @@
 #include <map>
 #include <vector>
 
-#include "bus/trace/formats.h"
+#include "trace/formats.h"
 
-namespace vcanoid::bus::trace::detail {
+namespace vcanoid::trace::detail {
 namespace {
 
 constexpr uint32_t kLinktypeSocketcan = 227;
@@ -442,4 +442,4 @@ std::unique_ptr<Writer> make_pcapng_writer(const std::string& path, WriterOption
   return std::make_unique<PcapngWriter>(path, o);
 }
 
-}  // namespace vcanoid::bus::trace::detail
+}  // namespace vcanoid::trace::detail

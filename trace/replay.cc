@@ -1,4 +1,4 @@
-#include "bus/trace/replay.h"
+#include "trace/replay.h"
 
 #include <pthread.h>
 #include <sched.h>
@@ -15,17 +15,14 @@
 #include <stdexcept>
 
 #include "bus/channel.h"
-#include "bus/trace/formats.h"
-#include "sim/clock/clock.h"
+#include "trace/formats.h"
+#include "clock/clock.h"
+#include "common/os.h"
 
-namespace vcanoid::bus::trace {
+namespace vcanoid::trace {
 namespace {
 
-int64_t mono_ns() {
-  struct timespec ts {};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+int64_t mono_ns() { return common::monotonic_ns(); }
 
 bool has_spec(const std::string& s) { return s.find(':') != std::string::npos; }
 
@@ -143,12 +140,7 @@ class Progress {
 void pace_until(int64_t due_ns) {
   constexpr int64_t kSpinNs = 200'000;
   if (due_ns - mono_ns() > kSpinNs) {
-    const int64_t wake = due_ns - kSpinNs;
-    struct timespec ts {};
-    ts.tv_sec = wake / 1'000'000'000;
-    ts.tv_nsec = wake % 1'000'000'000;
-    while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
+    common::sleep_until_monotonic_ns(due_ns - kSpinNs);
   }
   while (mono_ns() < due_ns) {
   }
@@ -354,4 +346,4 @@ ReplayStats replay(const ReplayOptions& o, const volatile bool* stop_flag) {
   return st;
 }
 
-}  // namespace vcanoid::bus::trace
+}  // namespace vcanoid::trace

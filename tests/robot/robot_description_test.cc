@@ -1,4 +1,4 @@
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -286,10 +286,10 @@ TEST_F(TempDir, BareUrdfWithoutDrivableJointsIsAnError) {
   EXPECT_THROW(load_robot(dir_ + "/missing.urdf"), std::runtime_error);
 }
 
-TEST(Unitree, BareUrdfsLoadAsRobots) {
+TEST(ExternalUnitree, BareUrdfsLoadAsRobots) {
   for (const char* f : {"unitree_h1/h1.urdf", "unitree_g1/g1_29dof.urdf"}) {
-    const std::string path = std::string(VCANOID_SHARED_DIR) + "/testdata/robots/" + f;
-    if (!std::filesystem::exists(path)) GTEST_SKIP() << "test data missing: " << path;
+    const std::string path = std::string(VCANOID_TESTDATA_DIR) + "/robots/" + f;
+    ASSERT_TRUE(std::filesystem::exists(path)) << "test data missing: " << path;
     RobotDescription r = load_robot(path);
     EXPECT_GE(r.joints.size(), 19u) << f;
     for (const auto& b : r.buses) {

@@ -1,4 +1,4 @@
-#include "bus/trace/trace.h"
+#include "trace/trace.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -9,9 +9,9 @@
 #include <cstring>
 
 #include "bus/candump_log.h"
-#include "bus/trace/formats.h"
+#include "trace/formats.h"
 
-namespace vcanoid::bus::trace {
+namespace vcanoid::trace {
 
 const char* to_string(Format f) {
   switch (f) {
@@ -472,4 +472,4 @@ std::unique_ptr<Writer> make_csv_writer(const std::string& path, WriterOptions o
 }
 
 }  // namespace detail
-}  // namespace vcanoid::bus::trace
+}  // namespace vcanoid::trace

@@ -37,20 +37,12 @@
 #include <string>
 #include <vector>
 
+#include "clock/plant_link.h"
+
 namespace vcanoid::clock {
 
 enum class Role : uint32_t { kJoint = 1, kHost = 2, kBus = 3, kObserver = 4 };
 const char* to_string(Role r);
-
-// Plant link, sim -> joint. The joint's HAL turns these into sensor readings.
-struct PlantIn {
-  double position_rad = 0.0;   // joint angle at the output shaft
-  double temperature_C = 25.0; // motor winding temperature
-};
-// Plant link, joint -> sim.
-struct PlantOut {
-  double torque_Nm = 0.0;      // motor torque at the output shaft
-};
 
 struct Tick {
   uint64_t index = 0;

@@ -1,4 +1,4 @@
-#include "bus/trace/signals.h"
+#include "trace/signals.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,9 +10,9 @@
 #include <nlohmann/json.hpp>
 
 #include "bus/candump_log.h"
-#include "bus/trace/formats.h"
+#include "trace/formats.h"
 
-namespace vcanoid::bus::trace {
+namespace vcanoid::trace {
 namespace {
 
 constexpr unsigned kMaxNode = 63;
@@ -318,4 +318,4 @@ DiffResult diff_traces(const SignalDecoder& d, const std::vector<Record>& a, con
   return res;
 }
 
-}  // namespace vcanoid::bus::trace
+}  // namespace vcanoid::trace

@@ -1,4 +1,4 @@
-#include "bus/trace/plot.h"
+#include "trace/plot.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-namespace vcanoid::bus::trace {
+namespace vcanoid::trace {
 namespace {
 
 const cv::Scalar kColors[] = {{200, 80, 30}, {40, 150, 40}, {30, 30, 200}, {150, 60, 160}, {0, 140, 200},
@@ -138,4 +138,4 @@ void write_plot_png(const std::string& path, const std::vector<Panel>& panels, i
   if (!ok) throw std::runtime_error(path + ": cannot write the plot (is the extension .png and the folder writable?)");
 }
 
-}  // namespace vcanoid::bus::trace
+}  // namespace vcanoid::trace

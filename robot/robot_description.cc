@@ -1,4 +1,5 @@
-#include "sim/robot/robot_description.h"
+#include "robot/robot_description.h"
+#include "common/resource.h"
 
 #include <unistd.h>
 
@@ -103,14 +104,6 @@ const char* joint_type_name(int type) {
     case urdf::Joint::FIXED: return "fixed";
     default: return "unknown";
   }
-}
-
-std::string exe_dir() {
-  char buf[PATH_MAX];
-  ssize_t n = ::readlink("/proc/self/exe", buf, sizeof(buf) - 1);
-  if (n <= 0) return {};
-  buf[n] = '\0';
-  return fs::path(buf).parent_path().string();
 }
 
 }  // namespace
@@ -516,14 +509,7 @@ RobotDescription load_robot(const std::string& json_path) {
 
 std::string default_robot_path() {
   if (const char* env = std::getenv("VCANOID_ROBOT"); env && *env) return env;
-  const std::string rel = "models/vcanoid_humanoid/robot.json";
-  std::string dir = exe_dir();
-  if (!dir.empty()) {
-    fs::path installed = fs::path(dir) / ".." / "share" / "vcanoid" / rel;
-    std::error_code ec;
-    if (fs::exists(installed, ec)) return installed.lexically_normal().string();
-  }
-  return std::string(VCANOID_SOURCE_DIR) + "/sim/" + rel;
+  return common::find_resource("models/vcanoid_humanoid/robot.json");
 }
 
 }  // namespace vcanoid::robot

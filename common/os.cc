@@ -1,0 +1,49 @@
+#include "common/os.h"
+
+#include <time.h>
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+
+namespace vcanoid::common {
+namespace {
+
+int64_t read_clock(clockid_t id, const char* name) {
+  timespec ts{};
+  if (::clock_gettime(id, &ts) != 0) {
+    throw std::runtime_error(std::string("clock_gettime(") + name + "): " + errno_text(errno));
+  }
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+}  // namespace
+
+int64_t monotonic_ns() { return read_clock(CLOCK_MONOTONIC, "CLOCK_MONOTONIC"); }
+int64_t realtime_ns() { return read_clock(CLOCK_REALTIME, "CLOCK_REALTIME"); }
+
+void sleep_until_monotonic_ns(int64_t deadline_ns) {
+  timespec ts{};
+  ts.tv_sec = deadline_ns / 1'000'000'000;
+  ts.tv_nsec = deadline_ns % 1'000'000'000;
+  int r;
+  do {
+    r = ::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+  } while (r == EINTR);
+  if (r != 0) throw std::runtime_error("clock_nanosleep: " + errno_text(r));
+}
+
+sockaddr_un unix_address(const std::string& path, const std::string& what) {
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  if (path.size() >= sizeof(addr.sun_path)) {
+    throw std::runtime_error(what + " path too long (" + std::to_string(path.size()) + " bytes, max " +
+                             std::to_string(sizeof(addr.sun_path) - 1) + "): " + path);
+  }
+  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+  return addr;
+}
+
+std::string errno_text(int err) { return std::strerror(err); }
+
+}  // namespace vcanoid::common
