@@ -77,7 +77,9 @@ class TraceRegression : public ::testing::Test {
     EXPECT_EQ(::mkdir(dir.c_str(), 0755), 0);
     const std::string bin = replay_bin_dir(dir, rec_.dir + "/rec.log", joint_args);
     EXPECT_FALSE(bin.empty()) << "cannot link the binaries into " << dir;
-    const int rc = sh("cd " + dir + " && " + bin + "/vcanoid up --pace unpaced --quiet --run-dir " + dir +
+    // The binaries are linked into another folder: their shipped data is
+    // the build tree's (common/resource.h).
+    const int rc = sh("cd " + dir + " && VCANOID_DATA_DIR=" + kBin + "/../share/vcanoid " + bin + "/vcanoid up --pace unpaced --quiet --run-dir " + dir +
                           "/run --record " + dir + "/replay.log --fixed-base --initial-pose zero --duration " + kDuration +
                           " < /dev/null",
                       dir + "/up.txt");
