@@ -2,3 +2,7 @@
 # keys its issue names. Figures are not judged here.
 add_test(NAME bench_smoke_test COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/bench_smoke_test.sh $<TARGET_FILE:vcanoid>)
 set_tests_properties(bench_smoke_test PROPERTIES LABELS integration TIMEOUT 600)
+
+# cmake --install gives a tree that works with the source folder out of sight.
+add_test(NAME install_test COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${VCANOID_SOURCE_DIR})
+set_tests_properties(install_test PROPERTIES LABELS integration TIMEOUT 600)
