@@ -102,23 +102,34 @@ uint32_t crc_bits(const uint8_t* bits, size_t n, uint32_t poly, unsigned width, 
   return crc & mask;
 }
 
-uint32_t count_stuff_bits(const uint8_t* bits, size_t n) {
-  uint32_t stuffed = 0;
-  uint8_t last = 2;
+namespace {
+
+// Dynamic bit stuffing: after five equal bits the transmitter inserts one of
+// the opposite level, which starts a new run. push() takes the next bit and
+// returns the stuff bit to insert after it, or -1 when none is due.
+struct Stuffer {
+  uint8_t last = 2;  // no bit yet
   unsigned run = 0;
-  for (size_t i = 0; i < n; ++i) {
-    if (bits[i] == last) {
+  int push(uint8_t bit) {
+    if (bit == last) {
       ++run;
     } else {
-      last = bits[i];
+      last = bit;
       run = 1;
     }
-    if (run == 5) {
-      ++stuffed;
-      last = static_cast<uint8_t>(1U - last);  // the stuff bit starts a new run
-      run = 1;
-    }
+    if (run < 5) return -1;
+    last = static_cast<uint8_t>(1U - last);
+    run = 1;
+    return last;
   }
+};
+
+}  // namespace
+
+uint32_t count_stuff_bits(const uint8_t* bits, size_t n) {
+  uint32_t stuffed = 0;
+  Stuffer stuffer;
+  for (size_t i = 0; i < n; ++i) stuffed += stuffer.push(bits[i]) >= 0 ? 1 : 0;
   return stuffed;
 }
 
@@ -132,23 +143,14 @@ void encode_wire_bits(const Frame& f, WireBits& out) {
     if (out.n < WireBits::kMaxBits) out.bit[out.n++] = bit;
   };
   // Dynamic stuffing of `bits`, continuing the run state across calls.
-  uint8_t last = 2;
-  unsigned run = 0;
+  Stuffer stuffer;
   auto stuff = [&](const uint8_t* bits, size_t n, size_t mark_index, bool mark) {
     for (size_t i = 0; i < n; ++i) {
       if (mark && i == mark_index) out.data_phase_begin = out.n;
       emit(bits[i]);
-      if (bits[i] == last) {
-        ++run;
-      } else {
-        last = bits[i];
-        run = 1;
-      }
-      if (run == 5) {
-        last = static_cast<uint8_t>(1U - last);
-        emit(last);
+      if (const int extra = stuffer.push(bits[i]); extra >= 0) {
+        emit(static_cast<uint8_t>(extra));
         ++out.stuff_bits;
-        run = 1;
       }
     }
   };
