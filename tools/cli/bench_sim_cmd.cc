@@ -202,8 +202,8 @@ int bench_sim(int argc, char** argv) {
   app.add_flag("--json", json_out, "print one JSON object");
   app.add_option("--seconds", seconds, "virtual seconds per model (default 5)")->check(CLI::PositiveNumber);
   app.add_option("--model", models,
-                 "robot.json or .urdf (repeatable; default: the default robot and "
-                 "shared/testdata/robots/unitree_h1/h1.urdf)");
+                 "robot.json or .urdf (repeatable; default: the default robot; e.g. add "
+                 "--model path/to/h1.urdf for a Unitree H1)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -211,27 +211,6 @@ int bench_sim(int argc, char** argv) {
   }
   if (models.empty()) {
     models.push_back(robot::default_robot_path());
-    // The H1 from shared/testdata: $VCANOID_SHARED_DIR, else a shared/ next
-    // to the checkout that holds this binary, else ../shared.
-    const std::string rel = "testdata/robots/unitree_h1/h1.urdf";
-    std::vector<fs::path> candidates;
-    if (const char* env = std::getenv("VCANOID_SHARED_DIR"); env && *env) candidates.push_back(fs::path(env) / rel);
-    std::error_code ec;
-    const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-    for (fs::path d = exe.parent_path(); !ec && !d.empty() && d != d.root_path(); d = d.parent_path()) {
-      candidates.push_back(d / "shared" / rel);
-      candidates.push_back(d.parent_path() / "shared" / rel);
-    }
-    candidates.push_back(fs::path("../shared") / rel);
-    bool found = false;
-    for (const auto& c : candidates) {
-      if (fs::exists(c, ec)) {
-        models.push_back(fs::absolute(c).lexically_normal().string());
-        found = true;
-        break;
-      }
-    }
-    if (!found) std::cerr << "vcanoid bench sim: shared/" << rel << " not found (set VCANOID_SHARED_DIR); default robot only\n";
   }
   char tmpl[] = "/tmp/vcanoid-bench-sim.XXXXXX";
   if (!::mkdtemp(tmpl)) {
