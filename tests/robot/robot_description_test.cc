@@ -1,4 +1,5 @@
 #include "robot/robot_description.h"
+#include "tests/support/scratch.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -45,14 +46,7 @@ const char* kGoodJson = R"({
 class TempDir : public ::testing::Test {
  protected:
   void SetUp() override {
-    char tmpl[] = "/tmp/vcanoid_robot_test.XXXXXX";
-    ASSERT_NE(::mkdtemp(tmpl), nullptr);
-    dir_ = tmpl;
     write("two.urdf", kUrdf);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
   }
   std::string write(const std::string& name, const std::string& text) {
     std::string p = dir_ + "/" + name;
@@ -75,7 +69,8 @@ class TempDir : public ::testing::Test {
     if (at != std::string::npos) s.replace(at, from.size(), to);
     return s;
   }
-  std::string dir_;
+  vcanoid::testing::ScratchDir scratch_{"robot-test"};
+  std::string dir_ = scratch_.path();
 };
 
 using RobotDescriptionTest = TempDir;

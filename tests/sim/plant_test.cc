@@ -1,5 +1,6 @@
 #include "sim/plant.h"
 #include "sim/sensors.h"
+#include "tests/support/scratch.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -207,9 +208,6 @@ INSTANTIATE_TEST_SUITE_P(External, RealUrdf, ::testing::Values("unitree_h1/h1.ur
 class Actuator : public ::testing::Test {
  protected:
   void SetUp() override {
-    char tmpl[] = "/tmp/vcanoid-actuator-XXXXXX";
-    ASSERT_NE(::mkdtemp(tmpl), nullptr);
-    dir_ = tmpl;
     std::ofstream(dir_ + "/table.urdf") << R"(<robot name="turntable">
   <link name="base"><inertial><mass value="20"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>
     <collision><geometry><box size="0.3 0.3 0.1"/></geometry></collision></link>
@@ -218,7 +216,6 @@ class Actuator : public ::testing::Test {
     <axis xyz="0 0 1"/><limit lower="-1000" upper="1000" effort="50" velocity="100"/></joint>
 </robot>)";
   }
-  void TearDown() override { fs::remove_all(dir_); }
   Plant make(const std::string& actuator_json) {
     std::ofstream(dir_ + "/robot.json") << R"({"name": "turntable", "urdf": "table.urdf", "control_rate_hz": 1000,
       "command_rate_hz": 500, "state_rate_hz": 500, "heartbeat_rate_hz": 20,
@@ -230,7 +227,8 @@ class Actuator : public ::testing::Test {
     return Plant(robot::load_robot(dir_ + "/robot.json"), o);
   }
   static constexpr double kDiskInertia = 0.04;
-  std::string dir_;
+  vcanoid::testing::ScratchDir scratch_{"actuator"};
+  std::string dir_ = scratch_.path();
 };
 
 TEST_F(Actuator, ArmatureIsRotorInertiaTimesGearSquaredOnTheJoint) {

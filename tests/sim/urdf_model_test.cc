@@ -1,4 +1,5 @@
 #include "sim/urdf_model.h"
+#include "tests/support/scratch.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -27,15 +28,6 @@ std::string joint(const std::string& name, const std::string& type, const std::s
 
 class UrdfModelTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    char tmpl[] = "/tmp/vcanoid_urdf_test.XXXXXX";
-    ASSERT_NE(::mkdtemp(tmpl), nullptr);
-    dir_ = tmpl;
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
   std::string write(const std::string& body) {
     std::string p = dir_ + "/r.urdf";
     std::ofstream(p) << "<?xml version=\"1.0\"?><robot name=\"r\">" << body << "</robot>";
@@ -52,7 +44,8 @@ class UrdfModelTest : public ::testing::Test {
     }
     return "";
   }
-  std::string dir_;
+  vcanoid::testing::ScratchDir scratch_{"urdf-test"};
+  std::string dir_ = scratch_.path();
 };
 
 TEST_F(UrdfModelTest, MovedLinkWithoutInertialIsAnError) {

@@ -15,6 +15,7 @@
 #include "sim/plot.h"
 #include "robot/robot_description.h"
 #include "sim/sim_runner.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::sim {
 namespace {
@@ -25,13 +26,8 @@ std::string humanoid_json() { return std::string(VCANOID_SOURCE_DIR) + "/sim/mod
 
 class Video : public ::testing::Test {
  protected:
-  void SetUp() override {
-    char tmpl[] = "/tmp/vcanoid-video-XXXXXX";
-    ASSERT_NE(::mkdtemp(tmpl), nullptr);
-    dir_ = tmpl;
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string dir_;
+  vcanoid::testing::ScratchDir scratch_{"video"};
+  std::string dir_ = scratch_.path();
 };
 
 TEST_F(Video, Mp4HasOneFramePerPeriodAndReadsBack) {
