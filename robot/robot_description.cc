@@ -1,5 +1,4 @@
 #include "robot/robot_description.h"
-#include "common/resource.h"
 
 #include <unistd.h>
 
@@ -21,6 +20,8 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+
+#include "common/resource.h"
 
 namespace vcanoid::robot {
 namespace {
@@ -224,6 +225,56 @@ void set_urdf_actuator_defaults(JointConfig& jc, const urdf::Joint& uj) {
   jc.torque_limit_Nm = jc.effort_limit_Nm;
 }
 
+// The inertia about a joint's axis of `link`, whose frame is at `rotation`,
+// `position` in the joint's frame: its own inertia turned into that frame
+// plus m (|c|^2 - (a.c)^2) for its centre of mass c (the parallel-axis
+// rule), and the same for every link beyond it.
+double subtree_inertia_about_axis_kg_m2(const urdf::Link& link, const urdf::Rotation& rotation,
+                                        const urdf::Vector3& position, const urdf::Vector3& a) {
+  double J = 0.0;
+  if (link.inertial) {
+    const urdf::Inertial& in = *link.inertial;
+    const urdf::Vector3 b = (rotation * in.origin.rotation).GetInverse() * a;  // the axis in the inertia frame
+    const double own = in.ixx * b.x * b.x + in.iyy * b.y * b.y + in.izz * b.z * b.z +
+                       2.0 * (in.ixy * b.x * b.y + in.ixz * b.x * b.z + in.iyz * b.y * b.z);
+    const urdf::Vector3 r = rotation * in.origin.position;
+    const urdf::Vector3 c(position.x + r.x, position.y + r.y, position.z + r.z);
+    const double along = a.x * c.x + a.y * c.y + a.z * c.z;
+    J += std::max(0.0, own) + in.mass * std::max(0.0, c.x * c.x + c.y * c.y + c.z * c.z - along * along);
+  }
+  for (const urdf::LinkSharedPtr& child : link.child_links) {
+    if (!child || !child->parent_joint) continue;
+    const urdf::Pose& t = child->parent_joint->parent_to_joint_origin_transform;
+    const urdf::Vector3 d = rotation * t.position;
+    J += subtree_inertia_about_axis_kg_m2(*child, rotation * t.rotation,
+                                          urdf::Vector3(position.x + d.x, position.y + d.y, position.z + d.z), a);
+  }
+  return J;
+}
+
+// The protective-mode gains a joint's image gets (docs/robot.md). J is the
+// inertia the joint moves about its axis: the links beyond it in the zero
+// configuration, plus the rotor. A velocity damping kd acting on a velocity
+// estimate one control period dt old, on an inertia J, rings once kd dt / J
+// nears 1 and diverges past it; the hold's stiffness adds kp dt^2 / J. The
+// gains are capped at a quarter of those limits (room for the configuration
+// changing J), so the light links (wrists, the head) stay stable in SAFE at
+// the 1 kHz step, while the heavy ones keep the firmware's defaults.
+void set_protective_gains(JointConfig& jc, const urdf::Joint& uj, const urdf::ModelInterface& model,
+                          double control_rate_hz) {
+  const urdf::LinkConstSharedPtr child = model.getLink(uj.child_link_name);
+  const double n = std::sqrt(uj.axis.x * uj.axis.x + uj.axis.y * uj.axis.y + uj.axis.z * uj.axis.z);
+  double J = 0.0;
+  if (child && n > 0) {
+    const urdf::Vector3 a(uj.axis.x / n, uj.axis.y / n, uj.axis.z / n);
+    J = subtree_inertia_about_axis_kg_m2(*child, urdf::Rotation(), urdf::Vector3(0, 0, 0), a);
+  }
+  jc.inertia_kg_m2 = J + jc.armature_kg_m2();
+  const double dt = 1.0 / control_rate_hz;
+  jc.safe_damping_Nm_s_rad = std::min(kSafeDampingNmSRad, kProtectiveGainMargin * jc.inertia_kg_m2 / dt);
+  jc.hold_kp_Nm_rad = std::min(kHoldKpNmRad, kProtectiveGainMargin * jc.inertia_kg_m2 / (dt * dt));
+}
+
 void read_actuator(const json& a, JointConfig& jc, const std::string& file, const std::string& where) {
   if (!a.is_object()) fail(file, where + " must be an object");
   static const std::set<std::string> known = {"rotor_inertia_kg_m2", "gear_ratio", "coulomb_friction_Nm",
@@ -287,6 +338,7 @@ RobotDescription robot_from_urdf(const std::string& urdf_path, int joints_per_bu
       jc.kp_Nm_rad = 4.0 * jc.effort_limit_Nm;
       jc.kd_Nm_s_rad = jc.kp_Nm_rad / 100.0;
       set_urdf_actuator_defaults(jc, uj);
+      set_protective_gains(jc, uj, *model, r.control_rate_hz);
       const size_t i = r.joints.size();
       jc.bus = "bus" + std::to_string(i / static_cast<size_t>(joints_per_bus));
       jc.node = static_cast<uint8_t>(i % static_cast<size_t>(joints_per_bus) + 1);
@@ -477,6 +529,7 @@ RobotDescription load_robot(const std::string& json_path) {
     }
     set_urdf_actuator_defaults(jc, *uj);
     if (j.contains("actuator")) read_actuator(j["actuator"], jc, file, where + ".actuator");
+    set_protective_gains(jc, *uj, *model, r.control_rate_hz);
     r.joints.push_back(jc);
   }
 

@@ -52,7 +52,21 @@ struct JointConfig {
   // The rotor's inertia reflected through the gear: added to the joint's
   // diagonal of the mass matrix.
   double armature_kg_m2() const { return rotor_inertia_kg_m2 * gear_ratio * gear_ratio; }
+  // The inertia the joint moves about its axis: every link beyond it, in
+  // the URDF's zero configuration, plus the armature. Computed at load.
+  double inertia_kg_m2 = 0.0;
+  // The protective modes' gains the joint's image gets (vcanoid-joint
+  // --damping and --hold-kp): the firmware defaults, capped by
+  // inertia_kg_m2 so that the discrete loop stays stable (docs/robot.md).
+  double safe_damping_Nm_s_rad = 0.0;
+  double hold_kp_Nm_rad = 0.0;
 };
+
+// Firmware defaults of the protective gains, and the share of the discrete
+// stability limit (kd dt / J < 1, kp dt^2 / J < 1) they may use on a light link.
+inline constexpr double kSafeDampingNmSRad = 2.0;
+inline constexpr double kHoldKpNmRad = 50.0;
+inline constexpr double kProtectiveGainMargin = 0.25;
 
 // Body sensors the simulator samples (robot.json "sensors", docs/robot.md).
 // Each has its own rate and noise; all noise comes from `seed`.

@@ -217,7 +217,8 @@ class Launcher {
                "--clock", clock_path_, "--torque-limit", num(j.effort_limit_Nm), "--pos-min", num(j.lower_rad),
                "--pos-max", num(j.upper_rad), "--vel-limit", num(j.velocity_limit_rad_s), "--control-rate",
                num(robot_.control_rate_hz), "--state-rate", num(robot_.state_rate_hz), "--heartbeat-rate",
-               num(robot_.heartbeat_rate_hz), "--flash-dir", run_dir_ + "/flash"}};
+               num(robot_.heartbeat_rate_hz), "--damping", num(j.safe_damping_Nm_s_rad), "--hold-kp",
+               num(j.hold_kp_Nm_rad), "--flash-dir", run_dir_ + "/flash"}};
       // Free-running, the host OS schedules the ticks: a tick 100 periods
       // late is the machine, not the firmware (lockstep keeps the default 2).
       if (free_running()) c.argv.insert(c.argv.end(), {"--overrun-periods", "100"});

@@ -80,6 +80,8 @@ int run(int argc, char** argv) {
   app.add_option("--watchdog-action", watchdog_action, "what the watchdog does: damping, off or hold")
       ->check(CLI::IsMember({"damping", "off", "hold"}))->capture_default_str();
   app.add_option("--damping", c.damping_Nm_s_rad, "safe-state damping, N.m.s/rad")->capture_default_str();
+  app.add_option("--hold-kp", c.hold_kp_Nm_rad, "safe-state hold stiffness (ESTOP category 2), N.m/rad")
+      ->capture_default_str();
   app.add_option("--encoder-cpr", c.encoder_counts_per_rev, "encoder counts per revolution")->capture_default_str();
   double max_current_A = 0;
   std::string flash_dir;

@@ -18,3 +18,8 @@ vcanoid_add_vcan_test(robot_hil_on_vcan
   IFACES vcan0,vcan1,vcan2,vcan3
   MEM 2G
   TIMEOUT 1500)
+
+# SAFE after a fall comes to rest on every robot (docs/robot.md: protective gains).
+vcanoid_add_test(safe_stability_hil_test EXTERNAL SOURCES safe_stability_hil_test.cc LIBS vcanoid_hil_support LABELS hil)
+add_dependencies(safe_stability_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
+set_tests_properties(safe_stability_hil_test PROPERTIES TIMEOUT 900)
