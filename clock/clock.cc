@@ -33,6 +33,7 @@ struct SharedSlot {
   PlantOut out;
   std::atomic<uint32_t> answered{0};  // seq of the phase it last answered
   std::atomic<uint32_t> evicted{0};   // set when the server dropped it
+  std::atomic<uint32_t> end_run{0};   // its done() asked to end the run
 };
 
 struct Shared {
@@ -58,7 +59,7 @@ namespace {
 // Wire format of the socket. Every message is one SEQPACKET record of a
 // fixed struct; version mismatches are refused at hello time.
 constexpr uint32_t kMagic = 0x4B4C4356;  // "VCLK"
-constexpr uint32_t kVersion = 3;
+constexpr uint32_t kVersion = 4;
 
 enum class MsgType : uint32_t { kHello = 1, kWelcome = 2, kTick = 3, kDone = 4 };
 
@@ -92,7 +93,7 @@ struct TickMsg {
 
 struct DoneMsg {
   MsgType type = MsgType::kDone;
-  uint32_t pad = 0;
+  uint32_t end_run = 0;  // 1: end the run with this tick (ClockClient::request_end)
   uint64_t index = 0;
   PlantOut plant;
 };
@@ -293,6 +294,7 @@ void ClockClient::done(const PlantOut& out) {
     DoneMsg msg;
     msg.index = index_;
     msg.plant = out;
+    msg.end_run = end_requested_ ? 1 : 0;
     // A failed send means the clock is gone; the next wait_tick() reports it.
     send_record(fd_, &msg, sizeof(msg));
     return;
@@ -301,6 +303,7 @@ void ClockClient::done(const PlantOut& out) {
   if (slot.evicted.load()) return;
   // Atomic because a free-running server reads it whenever it likes.
   std::atomic_ref<double>(slot.out.torque_Nm).store(out.torque_Nm, std::memory_order_relaxed);
+  if (end_requested_) slot.end_run.store(1);
   slot.answered.store(seen_seq_);
   if (shared_->pending.fetch_sub(1) == 1) futex_wake(&shared_->pending, 1);
 }
@@ -411,6 +414,7 @@ void ClockServer::admit(const Waiting& w) {
   SharedSlot& s = shared_->slots[slot];
   s.evicted.store(0);
   s.answered.store(0);
+  s.end_run.store(0);
   s.in = PlantIn{};
   s.out = PlantOut{};
   welcome.slot = slot;
@@ -562,6 +566,7 @@ void ClockServer::collect_latest(bool bus_phase) {
     if (!p.alive || (p.role == Role::kBus) != bus_phase) continue;
     if (p.wake == Wake::kFutex) {
       p.out.torque_Nm = std::atomic_ref<double>(shared_->slots[p.slot].out.torque_Nm).load(std::memory_order_relaxed);
+      note_end_request(p, shared_->slots[p.slot].end_run.load() != 0);
       continue;
     }
     for (;;) {
@@ -578,6 +583,7 @@ void ClockServer::collect_latest(bool bus_phase) {
         break;
       }
       p.out = done.plant;
+      note_end_request(p, done.end_run != 0);
     }
   }
 }
@@ -612,6 +618,7 @@ void ClockServer::collect_phase(uint64_t index, bool bus_phase) {
     if (!p.alive || (p.role == Role::kBus) != bus_phase) continue;
     if (p.wake == Wake::kFutex) {
       p.out = shared_->slots[p.slot].out;
+      note_end_request(p, shared_->slots[p.slot].end_run.load() != 0);
       continue;
     }
     DoneMsg done;
@@ -627,8 +634,13 @@ void ClockServer::collect_phase(uint64_t index, bool bus_phase) {
       drop(p, "protocol error (bad done message at tick " + std::to_string(index) + ")");
     } else {
       p.out = done.plant;
+      note_end_request(p, done.end_run != 0);
     }
   }
+}
+
+void ClockServer::note_end_request(const Participant& p, bool requested) {
+  if (requested && end_requested_by_.empty()) end_requested_by_ = p.name;
 }
 
 void ClockServer::run_participants(uint64_t index, int64_t time_ns, int64_t next_time_ns) {

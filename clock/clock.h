@@ -76,6 +76,12 @@ class ClockClient {
   bool wait_tick(Tick& tick);
   // Ends this participant's part of the current tick.
   void done(const PlantOut& out = {});
+  // Asks the clock to end the run with the current tick: the next done()
+  // carries the request, the server finishes this tick (both phases) and
+  // starts no other. The run thus ends at a tick chosen in virtual time
+  // (the host at the end of its script), not when some process noticed an
+  // exit, so the same script gives the same trace to the last frame.
+  void request_end() { end_requested_ = true; }
 
   int64_t now_ns() const { return now_ns_; }
   int64_t period_ns() const { return period_ns_; }
@@ -97,6 +103,7 @@ class ClockClient {
   uint32_t phase_ = 0;
   uint32_t seen_seq_ = 0;
   bool free_running_ = false;
+  bool end_requested_ = false;
 };
 
 // Server side, used by vcanoid-sim.
@@ -159,6 +166,10 @@ class ClockServer {
   int find(const std::string& name) const;
   // Names of participants that left since the last call (for logging).
   std::vector<std::string> take_departures();
+  // The participant whose done() asked to end the run
+  // (ClockClient::request_end), "" while nobody has; set when the tick's
+  // phase that carried the request is collected.
+  const std::string& end_requested_by() const { return end_requested_by_; }
 
   int answer_timeout_ms = 20000;
   // Free-running (wall-clock) mode: tick() and its steps start each phase
@@ -184,6 +195,7 @@ class ClockServer {
   void send_phase(uint64_t index, int64_t time_ns, int64_t next_time_ns, bool bus_phase);
   void collect_phase(uint64_t index, bool bus_phase);
   void collect_latest(bool bus_phase);
+  void note_end_request(const Participant& p, bool requested);
   void drop_dead_sockets();
 
   std::string path_;
@@ -198,6 +210,7 @@ class ClockServer {
   std::set<std::string> held_;
   std::vector<Waiting> waiting_;  // connected under a held name, not welcomed yet
   uint32_t phase_seq_[2] = {0, 0};  // the seq value of the running/last phase
+  std::string end_requested_by_;
 };
 
 }  // namespace vcanoid::clock

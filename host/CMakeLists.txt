@@ -3,6 +3,7 @@ find_library(READLINE_LIBRARY readline REQUIRED)
 
 add_library(vcanoid_console STATIC console_parser.cc)
 target_include_directories(vcanoid_console PUBLIC ${VCANOID_SOURCE_DIR})
+target_link_libraries(vcanoid_console PUBLIC vcanoid_fault_specs)  # push bounds
 
 add_library(vcanoid_host STATIC safety_supervisor.cc can_master.cc host_app.cc firmware_update.cc)
 target_link_libraries(vcanoid_host PUBLIC vcanoid_console vcanoid_robot vcanoid_protocol vcanoid_e2e

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "sim/fault_specs.h"
+
 namespace vcanoid::host {
 namespace {
 
@@ -101,8 +103,9 @@ ParseResult parse_console_line(std::string_view line) {
         return fail(std::string("push: ") + axis[i] + " '" + w[2 + i] + "' is not a number (newtons)");
       }
     }
-    if (!parse_number(w[5], c.duration_s) || c.duration_s <= 0 || c.duration_s > 60) {
-      return fail("push: SECONDS '" + w[5] + "' is not a duration in (0, 60] seconds");
+    if (!parse_number(w[5], c.duration_s)) return fail("push: SECONDS '" + w[5] + "' is not a number (seconds)");
+    if (std::string e = sim::check_push_bounds({c.fx_N, c.fy_N, c.fz_N}, c.duration_s); !e.empty()) {
+      return fail("push " + c.body + ": " + e);
     }
     return {c, ""};
   }

@@ -265,6 +265,7 @@ class Host {
       advance_plan();
       run_console();
       master_->tick(now_);
+      if (quit_) clock_->request_end();  // the run ends with this tick, in every run the same
       clock_->done();
       if (quit_) break;
     }

@@ -1,10 +1,12 @@
 // The sim's control socket: $VCANOID_RUN_DIR/sim.sock, a Unix stream socket
-// that tools (vcanoid sim push, later the host console) use to act on the
+// that tools (vcanoid sim push, the host console's push) use to act on the
 // running body. One request per line, one reply line per request:
 //
 //   push BODY FX FY FZ DURATION   force in N (ground frame) on BODY's centre
 //                                 of mass for DURATION virtual seconds,
-//                                 starting at the next tick
+//                                 starting at the next tick; refused
+//                                 outside |F| <= 2000 N, 0 < DURATION <= 2 s
+//                                 (sim/fault_specs.h check_push_bounds)
 //   ping                          liveness
 //
 // Replies: "ok <virtual time s>" or "error: <what was wrong>". The sim polls

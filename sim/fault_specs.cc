@@ -1,6 +1,7 @@
 #include "sim/fault_specs.h"
 
 #include <cmath>
+#include <cstdio>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -22,6 +23,23 @@ std::optional<double> parse_number(const std::string& text) {
 }
 
 }  // namespace
+
+std::string check_push_bounds(const std::array<double, 3>& force_N, double duration_s) {
+  char bounds[96];
+  std::snprintf(bounds, sizeof(bounds), "(bounds: |F| <= %g N, 0 < duration <= %g s)", kMaxPushForce_N,
+                kMaxPushDuration_s);
+  const double magnitude_N = std::sqrt(force_N[0] * force_N[0] + force_N[1] * force_N[1] + force_N[2] * force_N[2]);
+  char what[160];
+  if (!std::isfinite(magnitude_N) || magnitude_N > kMaxPushForce_N) {
+    std::snprintf(what, sizeof(what), "force of %.6g N is out of range %s", magnitude_N, bounds);
+    return what;
+  }
+  if (!std::isfinite(duration_s) || !(duration_s > 0) || duration_s > kMaxPushDuration_s) {
+    std::snprintf(what, sizeof(what), "duration of %.6g s is out of range %s", duration_s, bounds);
+    return what;
+  }
+  return "";
+}
 
 std::pair<std::string, double> parse_kill(const std::string& spec) {
   const size_t at = spec.rfind('@');
@@ -79,7 +97,7 @@ ScheduledPush parse_push(const std::string& spec) {
   p.at_s = num(spec.substr(at + 1, plus - at - 1), "the start time");
   p.duration_s = num(spec.substr(plus + 1), "the duration");
   if (p.at_s < 0) throw bad("start time must be >= 0");
-  if (!(p.duration_s > 0)) throw bad("duration must be > 0");
+  if (std::string e = check_push_bounds(p.force_N, p.duration_s); !e.empty()) throw bad(e);
   return p;
 }
 

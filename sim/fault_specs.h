@@ -10,6 +10,18 @@
 
 namespace vcanoid::sim {
 
+// Bounds of every push (--push, the control socket, the console's push,
+// vcanoid sim push): a hard shove or a kick on a 40-70 kg humanoid, not an
+// arbitrary force. Far beyond them Simbody's integrator fails (1e6 N on the
+// pelvis did: "Integrator step failed ... triangle inequality") and takes
+// the run with it. docs/sim.md.
+inline constexpr double kMaxPushForce_N = 2000;   // magnitude of (FX, FY, FZ)
+inline constexpr double kMaxPushDuration_s = 2;   // and more than 0
+
+// "" when a push of force_N for duration_s is within the bounds above, else
+// what is wrong, naming the bounds (for the caller to prefix with context).
+std::string check_push_bounds(const std::array<double, 3>& force_N, double duration_s);
+
 // A push planned in virtual time (tests, --push): force_N on body's centre
 // of mass from at_s for duration_s.
 struct ScheduledPush {

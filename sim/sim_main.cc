@@ -31,6 +31,9 @@ int main(int argc, char** argv) {
   app.add_option("--duration", cfg.duration_s, "virtual seconds to run (default: until SIGTERM)");
   app.add_option("--expect", expect, "participants to wait for besides the joints, e.g. host,bus,recorder")
       ->delimiter(',');
+  app.add_option("--end-with", cfg.end_with,
+                 "participant the run cannot outlive (vcanoid up: host): if it leaves without ending the run, the "
+                 "run ends 0.5 virtual s later");
   app.add_option("--kill", kills, "SIGKILL participant NAME at virtual time T (NAME@T; repeatable)");
   app.add_option("--power-cycle", power_cycles,
                  "NAME@T[+OFF]: SIGKILL participant NAME at virtual time T, then at T+OFF (default 0.1 s) wait for "
@@ -71,6 +74,15 @@ int main(int argc, char** argv) {
       }
     }
     for (const auto& p : pushes) cfg.pushes.push_back(vcanoid::sim::parse_push(p));
+    // Test hook: the run fails at this virtual time, as a failed Simbody
+    // step would (tests that the launcher names the sim as the cause).
+    if (const char* env = std::getenv("VCANOID_SIM_FAIL_AT"); env && *env) {
+      try {
+        cfg.fail_at_s = vcanoid::sim::parse_kill(std::string("sim@") + env).second;
+      } catch (const std::runtime_error&) {
+        throw std::runtime_error(std::string("VCANOID_SIM_FAIL_AT=") + env + ": expected virtual seconds >= 0");
+      }
+    }
     struct sigaction sa {};
     sa.sa_handler = on_signal;
     sigemptyset(&sa.sa_mask);

@@ -25,6 +25,18 @@ struct SimConfig {
   // and waits for nobody (clock::ClockServer::free_running). Implies paced.
   bool free_running = false;
   double duration_s = -1;  // < 0: until stop is requested
+  // Whatever else ends it, a run ends with the tick at which a participant
+  // asks to (ClockClient::request_end: the host, when its script ends or
+  // at `quit`), so its end is a virtual time, the same in every run.
+  // end_with names the participant the run cannot outlive (vcanoid up:
+  // "host"): when it leaves without asking (killed, crashed), the run ends
+  // end_with_grace_s of virtual time later (the joints' reaction to the
+  // loss is still recorded). "" = none.
+  std::string end_with;
+  double end_with_grace_s = 0.5;
+  // Test hook (vcanoid-sim $VCANOID_SIM_FAIL_AT): the run throws at this
+  // virtual time as a failed integrator step would; < 0: never.
+  double fail_at_s = -1;
   std::vector<std::string> expect;                     // participants besides the joints
   std::vector<std::pair<std::string, double>> kills;   // SIGKILL name at virtual time
   // Power cycles (fault injection; sim/fault_specs.h).
@@ -64,9 +76,11 @@ class Plant;
 std::string handle_control_request(Plant& plant, const std::string& line);
 
 
-// Runs until duration or until *stop becomes true. Returns the number of ticks
-// run. Throws std::runtime_error with context on errors (bad robot file,
-// participants that never joined, unwritable log).
+// Runs until duration, until a participant ends the run (see end_with), or
+// until *stop becomes true. Returns the number of ticks run. Throws
+// std::runtime_error with context on errors (bad robot file, participants
+// that never joined, unwritable log, a failed simulation step: with its
+// virtual time).
 uint64_t run_sim(const SimConfig& config, const std::atomic<bool>* stop);
 
 }  // namespace vcanoid::sim

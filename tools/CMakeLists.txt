@@ -6,7 +6,7 @@ target_include_directories(vcanoid_vcan PUBLIC ${VCANOID_SOURCE_DIR})
 add_library(vcanoid_tools STATIC launcher.cc recorder.cc)
 target_include_directories(vcanoid_tools PUBLIC ${VCANOID_SOURCE_DIR})
 target_link_libraries(vcanoid_tools PUBLIC vcanoid_fault_specs vcanoid_robot vcanoid_channel vcanoid_candump_log vcanoid_clock
-  vcanoid_vcan)
+  vcanoid_vcan vcanoid_common)
 
 # Every tools/cli/*_cmd.cc registers its own subcommand (cli/registry.h).
 file(GLOB VCANOID_CLI_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_cmd.cc)

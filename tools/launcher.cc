@@ -13,13 +13,16 @@
 #include <cstdlib>
 #include <cstring>
 #include <deque>
-#include <map>
+#include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
-#include "sim/fault_specs.h"
+#include "bus/channel.h"
+#include "common/os.h"
 #include "robot/robot_description.h"
+#include "sim/fault_specs.h"
 
 namespace vcanoid::tools {
 namespace {
@@ -78,6 +81,14 @@ class Launcher {
       std::fprintf(stderr, "vcanoid up: %s\n", e.what());
       return 2;
     }
+    // SocketCAN buses that cannot open would fail every joint and the host
+    // alike (24 copies of one error): tried once here, said once.
+    try {
+      check_socketcan_buses();
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "vcanoid up: %s\n", e.what());
+      return 1;
+    }
     setup_run_dir();
     sigset_t mask;
     sigemptyset(&mask);
@@ -96,6 +107,7 @@ class Launcher {
     }
     shutdown();
     sigprocmask(SIG_SETMASK, &old_mask_, nullptr);
+    tidy_run_dir(rc);
     return rc;
   }
 
@@ -119,11 +131,36 @@ class Launcher {
     }
   }
 
+  // Every bus on SocketCAN is opened once, as its nodes would open it;
+  // throws with every failure (one line when the kernel has no CAN at all).
+  void check_socketcan_buses() const {
+    std::string specs, errors;
+    for (size_t b = 0; b < robot_.buses.size(); ++b) {
+      const std::string spec = spec_for(b);
+      if (spec.rfind("socketcan:", 0) != 0) continue;
+      specs += (specs.empty() ? "" : ", ") + robot_.buses[b].name + "=" + spec;
+      if (!bus::kernel_has_can()) continue;
+      try {
+        bus::open_channel(spec, {});
+      } catch (const std::exception& e) {
+        errors += std::string(errors.empty() ? "" : "\n  ") + "bus " + robot_.buses[b].name + ": " + e.what();
+      }
+    }
+    if (specs.empty()) return;
+    if (!bus::kernel_has_can()) {
+      throw std::runtime_error("this kernel has no CAN support (socket(AF_CAN) fails), so the robot cannot run on " +
+                               specs + ". Use the embedded bus (the default: drop --vcan and --bus), or run inside "
+                               "user-mode Linux with tools/uml-run");
+    }
+    if (!errors.empty()) throw std::runtime_error("cannot open the robot's SocketCAN buses:\n  " + errors);
+  }
+
   void setup_run_dir() {
     if (o_.run_dir.empty()) {
       char tmpl[] = "/tmp/vcanoid-run-XXXXXX";
       if (::mkdtemp(tmpl) == nullptr) throw std::runtime_error(std::string("mkdtemp /tmp: ") + std::strerror(errno));
       run_dir_ = tmpl;
+      made_run_dir_ = true;
     } else {
       run_dir_ = o_.run_dir;
       if (::mkdir(run_dir_.c_str(), 0700) != 0 && errno != EEXIST) {
@@ -175,6 +212,9 @@ class Launcher {
     if (paced()) sim.argv.push_back("--paced");
     if (free_running()) sim.argv.push_back("--free-running");
     if (o_.duration_s > 0) sim.argv.insert(sim.argv.end(), {"--duration", num(o_.duration_s)});
+    // No run outlives its host: its script's end (or quit) ends the run at
+    // that tick, and its death 0.5 virtual s later.
+    sim.argv.insert(sim.argv.end(), {"--end-with", "host"});
     for (const auto& k : o_.kills) sim.argv.insert(sim.argv.end(), {"--kill", k});
     for (const auto& k : o_.power_cycles) sim.argv.insert(sim.argv.end(), {"--power-cycle", k});
     if (!o_.state_log_path.empty()) sim.argv.insert(sim.argv.end(), {"--state-log", o_.state_log_path});
@@ -313,8 +353,34 @@ class Launcher {
     return nullptr;
   }
 
-  // Returns the exit status of the run.
+  Child* find(const std::string& name) {
+    for (auto& c : children_) {
+      if (c.name == name) return &c;
+    }
+    return nullptr;
+  }
+
+  // Reaps `c` if it has exited, waiting up to `wall_ms`; true once it has.
+  bool reap(Child& c, int wall_ms) {
+    for (int waited_ms = 0; !c.exited; waited_ms += 10) {
+      if (::waitpid(c.pid, &c.status, WNOHANG) == c.pid) {
+        c.exited = true;
+        break;
+      }
+      if (waited_ms >= wall_ms) break;
+      timespec ts{0, 10'000'000};
+      ::nanosleep(&ts, nullptr);
+    }
+    return c.exited;
+  }
+
+  // Returns the exit status of the run. The sim ends every run: at the tick
+  // at which the host ends it (script end, quit), at --duration, or 0.5
+  // virtual s after the host died (--end-with host). Any other participant
+  // exits 0 only because the clock ended: the cause is then the sim's, so
+  // the sim is awaited and named, not the process that exited in its wake.
   int supervise(const sigset_t& mask) {
+    int64_t host_died_ns = -1;  // wall clock (the launcher is no clock participant)
     for (;;) {
       siginfo_t info;
       timespec timeout{0, 200'000'000};
@@ -330,13 +396,17 @@ class Launcher {
         if (c == nullptr) continue;
         c->exited = true;
         c->status = status;
-        const bool clean = WIFEXITED(status);
-        if (c->name == "host" && clean) return WEXITSTATUS(status);  // script end or quit
-        if (c->name == "sim" && clean && WEXITSTATUS(status) == 0) return host_status_or(0);
-        // Participants exit 0 when the clock ends: the sim is stopping (its
-        // --duration is over). Wait for it rather than report a death.
-        if (clean && WEXITSTATUS(status) == 0 && sim_ended_cleanly()) return host_status_or(0);
-        if (c->kill_expected && WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) {
+        if (c->name == "sim") return end_of_run();
+        const bool scheduled_kill = killed_as_scheduled(*c);
+        if (c->name == "host") {
+          if (WIFEXITED(status)) return end_of_run();  // it ended the run (or the clock ended)
+          std::fprintf(stderr, "vcanoid up: host (pid %d) %s%s; a run ends with its host: the sim stops it %s\n", pid,
+                       how_it_died(*c).c_str(), scheduled_kill ? ", as scheduled" : "", "0.5 virtual s later");
+          host_died_ns = common::monotonic_ns();
+          continue;
+        }
+        if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return end_of_run();
+        if (scheduled_kill) {
           std::fprintf(stderr, "vcanoid up: %s (pid %d) killed by fault injection, as scheduled\n", c->name.c_str(), pid);
           if (auto it = restarts_left_.find(c->name); it != restarts_left_.end() && it->second > 0) {
             // A power cycle: start the image again now; the sim holds it at
@@ -350,36 +420,56 @@ class Launcher {
           }
           continue;
         }
-        std::fprintf(stderr, "vcanoid up: %s %s (pid %d) %s\n", c->kind.c_str(), c->name.c_str(), pid,
-                     describe_status(status).c_str());
-        if (!c->log_path.empty()) std::fprintf(stderr, "  last lines of %s:\n%s", c->log_path.c_str(), tail_of(c->log_path, 8).c_str());
+        report_death(*c);
         if (c->essential) return 1;
       }
-    }
-  }
-
-  // Waits up to 10 s for the sim to exit; true when it exited with status 0.
-  bool sim_ended_cleanly() {
-    for (auto& c : children_) {
-      if (c.name != "sim") continue;
-      for (int i = 0; i < 1000 && !c.exited; ++i) {
-        if (::waitpid(c.pid, &c.status, WNOHANG) == c.pid) {
-          c.exited = true;
-          break;
-        }
-        timespec ts{0, 10'000'000};
-        ::nanosleep(&ts, nullptr);
+      // The sim ends the run 0.5 virtual s after the host died; should it
+      // not (a sim stuck in a tick), the launcher ends it after 30 s.
+      if (host_died_ns >= 0 && common::monotonic_ns() - host_died_ns > 30'000'000'000) {
+        std::fprintf(stderr, "vcanoid up: the sim did not end the run within 30 s of the host's death; stopping it\n");
+        return 1;
       }
-      return c.exited && WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0;
     }
-    return false;
   }
 
-  int host_status_or(int fallback) {
-    for (auto& c : children_) {
-      if (c.name == "host" && c.exited && WIFEXITED(c.status)) return WEXITSTATUS(c.status);
+  static bool killed_as_scheduled(const Child& c) {
+    return c.kill_expected && WIFSIGNALED(c.status) && WTERMSIG(c.status) == SIGKILL;
+  }
+  static std::string how_it_died(const Child& c) {
+    return killed_as_scheduled(c) ? "killed by fault injection" : describe_status(c.status);
+  }
+
+  void report_death(const Child& c, const char* why = "") {
+    std::fprintf(stderr, "vcanoid up: %s%s %s (pid %d) %s\n", why, c.kind.c_str(), c.name.c_str(), c.pid,
+                 describe_status(c.status).c_str());
+    if (!c.log_path.empty()) std::fprintf(stderr, "  last lines of %s:\n%s", c.log_path.c_str(), tail_of(c.log_path, 8).c_str());
+  }
+
+  // The run is over (the sim stopped, or it is stopping: the host or a
+  // participant left because the clock ended). Its status: 1 and the sim
+  // named when the sim failed, 1 when the host died, else the host's.
+  int end_of_run() {
+    Child* sim = find(std::string("sim"));
+    if (!reap(*sim, 10'000)) {
+      std::fprintf(stderr, "vcanoid up: the sim (pid %d) did not stop within 10 s of the end of the run\n", sim->pid);
+      return 1;
     }
-    return fallback;
+    if (!(WIFEXITED(sim->status) && WEXITSTATUS(sim->status) == 0)) {
+      report_death(*sim, "the run failed in the sim: ");
+      return 1;
+    }
+    Child* host = find(std::string("host"));
+    if (!reap(*host, 10'000)) {
+      std::fprintf(stderr, "vcanoid up: the host (pid %d) did not exit within 10 s of the end of the run\n", host->pid);
+      return 1;
+    }
+    if (!WIFEXITED(host->status)) {
+      std::fprintf(stderr, "vcanoid up: the run ended because the host died (%s) before %s; exit status 1\n",
+                   how_it_died(*host).c_str(),
+                   o_.script_path.empty() ? "the operator quit" : "its script finished");
+      return 1;
+    }
+    return WEXITSTATUS(host->status);
   }
 
   // Stops the clock first: every participant sees it end and exits on its
@@ -419,11 +509,24 @@ class Launcher {
         c.exited = true;
       }
     }
-    // The run dir keeps its logs, traces and flash files for inspection;
-    // the sockets of a finished run are removed, so no tool connects to a
+    // The sockets of a finished run are removed, so no tool connects to a
     // dead robot.
     ::unlink(clock_path_.c_str());
     ::unlink(bus_path_.c_str());
+  }
+
+  // A fresh run dir goes when the run went well, so that /tmp does not
+  // fill up with them; it stays, with its path said, when the run failed
+  // (its logs say why) or with --keep-run-dir. --run-dir is the user's.
+  void tidy_run_dir(int rc) {
+    if (!made_run_dir_) return;
+    if (rc != 0 || o_.keep_run_dir) {
+      std::fprintf(stderr, "vcanoid up: run dir kept: %s (logs in %s)\n", run_dir_.c_str(), log_dir_.c_str());
+      return;
+    }
+    std::error_code ec;
+    std::filesystem::remove_all(run_dir_, ec);
+    if (ec) std::fprintf(stderr, "vcanoid up: cannot remove the run dir %s: %s\n", run_dir_.c_str(), ec.message().c_str());
   }
 
   UpOptions o_;
@@ -432,6 +535,7 @@ class Launcher {
   std::vector<Child> children_;
   std::map<std::string, int> restarts_left_;  // power cycles still to come, by joint
   sigset_t old_mask_{};
+  bool made_run_dir_ = false;  // a fresh /tmp/vcanoid-run-*, not --run-dir
 };
 
 }  // namespace

@@ -18,7 +18,9 @@ struct UpOptions {
   std::string robot_path;                        // robot.json
   std::string script_path;                       // run a console script, then exit with its status
   std::string pace;                              // "paced", "unpaced" or "free"; "" = paced unless a script is given
-  std::string run_dir;                           // sockets and logs; "" = a new /tmp/vcanoid-run-XXXXXX
+  std::string run_dir;                           // sockets and logs; "" = a new /tmp/vcanoid-run-XXXXXX,
+                                                 // removed at the end unless the run failed or keep_run_dir
+  bool keep_run_dir = false;
   std::map<std::string, std::string> bus_specs;  // robot bus -> channel spec (default embedded:NAME)
   bool vcan = false;                             // map the robot's buses to vcan0.. in order
   std::string record_path;                       // standalone recorder of every bus (candump log)
@@ -35,9 +37,12 @@ struct UpOptions {
   bool quiet = false;                            // do not print the process table
 };
 
-// Runs the robot. Returns the exit status: the host's status when it ends
-// normally (script end or quit), 0 at --duration, 1 when a process that the
-// robot cannot run without failed, 2 on bad options.
+// Runs the robot. The run ends at a virtual time: the tick at which the host
+// ends it (script end or quit), --duration, or 0.5 virtual s after the host
+// died. Returns the exit status: the host's status when it ended normally
+// (also at --duration), 1 when the host died or a process that the robot
+// cannot run without failed (the first to fail is named: the sim, not the
+// processes that stopped in its wake), 2 on bad options.
 int run_up(const UpOptions& options);
 
 // Directory holding the vcanoid executables (the one this binary is in).

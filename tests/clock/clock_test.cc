@@ -185,6 +185,38 @@ TEST(ClockTest, ParticipantThatLeavesIsDroppedAndReported) {
   EXPECT_NE(gone[0].find("host"), std::string::npos);
 }
 
+// The host ends a script run at a tick of its choosing, whichever way it
+// takes its ticks: the server learns who asked, at that tick and not before.
+TEST(ClockTest, AParticipantCanEndTheRunAtATickOfItsChoosing) {
+  for (Wake wake : {Wake::kFutex, Wake::kSocket}) {
+    const std::string path = temp_socket(wake == Wake::kFutex ? "end-futex" : "end-socket");
+    auto server = std::make_unique<ClockServer>(path, 1'000'000);
+    std::thread host([&] {
+      ClockClient c(path, Role::kHost, "host", wake);
+      Tick t;
+      while (c.wait_tick(t)) {
+        if (t.index == 3) c.request_end();
+        c.done();
+      }
+    });
+    std::thread joint([&] {
+      ClockClient c(path, Role::kJoint, "knee");
+      Tick t;
+      while (c.wait_tick(t)) c.done();
+    });
+    server->wait_for({"host", "knee"}, 5000);
+    uint64_t k = 0;
+    for (; k < 100 && server->end_requested_by().empty(); ++k) {
+      server->tick(k, static_cast<int64_t>(k) * 1'000'000, static_cast<int64_t>(k + 1) * 1'000'000);
+    }
+    EXPECT_EQ(k, 4u) << "the run did not end with tick 3";
+    EXPECT_EQ(server->end_requested_by(), "host");
+    server.reset();  // ends the clock for both threads
+    host.join();
+    joint.join();
+  }
+}
+
 TEST(ClockTest, KillSendsSigkillToTheParticipantsProcess) {
   const std::string path = temp_socket("kill");
   ClockServer server(path, 1'000'000);

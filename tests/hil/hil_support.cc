@@ -27,14 +27,16 @@ std::string read_file(const std::string& path) {
   return s.str();
 }
 
-UpRun run_up(const std::string& name, const std::string& script, const std::vector<std::string>& extra) {
+namespace {
+
+UpRun run(const std::string& name, const std::string& script, const std::vector<std::string>& extra, bool own_run_dir) {
   UpRun r;
   r.scratch = std::make_shared<const testing::ScratchDir>("hil-" + name);
   r.dir = r.scratch->path();
   std::ofstream(r.dir + "/script.vcs") << script;
 
-  std::vector<std::string> args = {std::string(VCANOID_BIN_DIR) + "/vcanoid", "up", "--script", "script.vcs",
-                                   "--run-dir", r.dir + "/run"};
+  std::vector<std::string> args = {std::string(VCANOID_BIN_DIR) + "/vcanoid", "up", "--script", "script.vcs"};
+  if (own_run_dir) args.insert(args.end(), {"--run-dir", r.dir + "/run"});
   if (std::find(extra.begin(), extra.end(), std::string("--pace")) == extra.end()) args.insert(args.end(), {"--pace", "unpaced"});
   if (on_vcan()) args.push_back("--vcan");
   args.insert(args.end(), extra.begin(), extra.end());
@@ -42,6 +44,24 @@ UpRun run_up(const std::string& name, const std::string& script, const std::vect
   r.exit_code = testing::wait_exit(testing::spawn(args, out_path, r.dir));
   r.output = read_file(out_path);
   return r;
+}
+
+}  // namespace
+
+UpRun run_up(const std::string& name, const std::string& script, const std::vector<std::string>& extra) {
+  return run(name, script, extra, true);
+}
+
+UpRun run_up_in_tmp(const std::string& name, const std::string& script, const std::vector<std::string>& extra) {
+  return run(name, script, extra, false);
+}
+
+std::string run_dir_of(const UpRun& r) {
+  const std::string key = "  run dir  ";  // the process table's line
+  const size_t at = r.output.find(key);
+  if (at == std::string::npos) return "";
+  const size_t b = r.output.find_first_not_of(' ', at + key.size());
+  return r.output.substr(b, r.output.find_first_of(" \n", b) - b);
 }
 
 std::vector<bus::CandumpEntry> read_candump(const std::string& path) {

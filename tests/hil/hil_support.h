@@ -26,6 +26,11 @@ struct UpRun {
 // --pace) in a fresh folder named after `name`. With VCANOID_HIL_BACKEND=vcan in the environment, adds
 // --vcan (real vcan interfaces, e.g. inside user-mode Linux).
 UpRun run_up(const std::string& name, const std::string& script, const std::vector<std::string>& extra);
+// The same without --run-dir: vcanoid up makes its own /tmp/vcanoid-run-*
+// (its path is in the output: run_dir_of).
+UpRun run_up_in_tmp(const std::string& name, const std::string& script, const std::vector<std::string>& extra);
+// The run dir that vcanoid up's process table names ("run dir PATH"), or "".
+std::string run_dir_of(const UpRun& r);
 
 bool on_vcan();
 

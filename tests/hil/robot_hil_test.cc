@@ -9,10 +9,12 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
 
+#include "bus/channel.h"
 #include "dbc/vcanoid_protocol.h"
 #include "robot/robot_description.h"
 #include "tests/hil/hil_support.h"
@@ -155,8 +157,10 @@ TEST(RobotHil, KillingTheHostMakesEveryJointSafeWithin50ms) {
   const double t_kill = 1.0;
   UpRun r = run_up("kill-host", "wait operational 1\npose stand\nwait 30\n",
                    {"--record", "rec.log", "--state-log", "state.csv", "--kill", "host@1.0", "--duration", "1.25"});
-  ASSERT_EQ(r.exit_code, 0) << where(r);
+  // --duration ends the run, but its script never finished: not a success.
+  ASSERT_EQ(r.exit_code, 1) << where(r);
   EXPECT_NE(r.output.find("killed by fault injection"), std::string::npos) << where(r);
+  EXPECT_NE(r.output.find("the run ended because the host died"), std::string::npos) << where(r);
   auto log = read_candump(r.dir + "/rec.log");
   double last_host_frame = 0;
   std::map<std::pair<std::string, int>, double> first_safe;
@@ -182,6 +186,102 @@ TEST(RobotHil, KillingTheHostMakesEveryJointSafeWithin50ms) {
     const size_t c = s.column("tau_" + j.name);
     for (const auto& row : s.rows) ASSERT_LE(std::fabs(row[c]), j.effort_limit_Nm + 1e-9) << j.name;
   }
+}
+
+// A run cannot outlive its host: killed at 1 s, the run ends 0.5 virtual s
+// later (it once ran on unpaced for 918 virtual s and 1.3 GB of files).
+TEST(RobotHil, AScriptRunWhoseHostIsKilledEndsWithinOneVirtualSecond) {
+  const double t_kill = 1.0;
+  UpRun r = run_up("kill-host-no-duration", "wait operational 1\npose stand\nwait 30\n",
+                   {"--record", "rec.log", "--state-log", "state.csv", "--kill", "host@1.0"});
+  EXPECT_EQ(r.exit_code, 1) << where(r);
+  EXPECT_NE(r.output.find("the run ended because the host died (killed by fault injection) before its script finished"),
+            std::string::npos) << where(r);
+  auto log = read_candump(r.dir + "/rec.log");
+  ASSERT_FALSE(log.empty()) << where(r);
+  EXPECT_GT(seconds(log.back()), t_kill) << "the joints' reaction to the loss is recorded";
+  EXPECT_LE(seconds(log.back()), t_kill + 1.0) << where(r);
+  Csv s = read_csv(r.dir + "/state.csv");
+  ASSERT_FALSE(s.rows.empty());
+  EXPECT_LE(s.rows.back()[s.column("time_s")], t_kill + 1.0) << where(r);
+  EXPECT_LT(read_file(r.dir + "/rec.log").size(), 20u << 20) << "bytes of recording";
+  EXPECT_LT(read_file(r.dir + "/state.csv").size(), 20u << 20) << "bytes of state log";
+}
+
+// The end of a script is a virtual time (the host ends the run with a
+// tick), so the standalone recorder and the state log are byte-identical
+// from run to run, whether or not a --duration longer than the script is
+// given. Before, the launcher noticed the host's exit on the wall clock and
+// three runs recorded 35,543, 35,555 and 35,566 lines.
+TEST(RobotHil, TwoRunsOfAScriptEndAtTheSameTickAndRecordTheSameBytes) {
+  if (on_vcan()) GTEST_SKIP() << "determinism is a property of the embedded bus";
+  const std::string script = "wait operational 1\npose stand\nwait 0.5\n";  // ends without quit
+  const std::vector<std::string> files = {"--record", "rec.log", "--state-log", "state.csv"};
+  std::vector<std::string> capped = files;
+  capped.insert(capped.end(), {"--duration", "60"});
+  UpRun a = run_up("script-end-a", script, files);
+  UpRun b = run_up("script-end-b", script, files);
+  UpRun c = run_up("script-end-duration", script, capped);
+  for (const UpRun* r : {&a, &b, &c}) ASSERT_EQ(r->exit_code, 0) << where(*r);
+  const std::string rec = read_file(a.dir + "/rec.log"), state = read_file(a.dir + "/state.csv");
+  EXPECT_GT(std::count(rec.begin(), rec.end(), '\n'), 10000);
+  for (const UpRun* r : {&b, &c}) {
+    EXPECT_TRUE(read_file(r->dir + "/rec.log") == rec) << "recordings differ: " << a.dir << " vs " << r->dir;
+    EXPECT_TRUE(read_file(r->dir + "/state.csv") == state) << "state logs differ: " << a.dir << " vs " << r->dir;
+  }
+}
+
+// A failing sim (here the test hook $VCANOID_SIM_FAIL_AT, as a Simbody step
+// that throws) ends the run, and the launcher names the sim and prints why,
+// not the bus daemon that exited 0 after it.
+TEST(RobotHil, TheSimFailingIsNamedAsTheCauseWithItsError) {
+  ::setenv("VCANOID_SIM_FAIL_AT", "1.5", 1);
+  UpRun r = run_up("sim-fails", "wait operational 1\nwait 30\n", {"--record", "rec.log"});
+  ::unsetenv("VCANOID_SIM_FAIL_AT");
+  EXPECT_EQ(r.exit_code, 1) << where(r);
+  EXPECT_NE(r.output.find("the run failed in the sim: vcanoid-sim sim"), std::string::npos) << where(r);
+  EXPECT_NE(r.output.find("the simulation failed at t=1.500 s (tick 1500): test hook VCANOID_SIM_FAIL_AT"),
+            std::string::npos) << where(r);
+  EXPECT_EQ(r.output.find("vcanoid-bus"), std::string::npos) << "blamed the bus; " << where(r);
+  EXPECT_EQ(r.output.find("vcanoid-host"), std::string::npos) << "blamed the host; " << where(r);
+}
+
+// --vcan on a kernel without CAN: one clear error, not one per process.
+TEST(RobotHil, VcanOnAKernelWithoutCanSaysSoOnce) {
+  if (bus::kernel_has_can()) GTEST_SKIP() << "this kernel has CAN";
+  UpRun r = run_up("no-can", "quit\n", {"--vcan"});
+  EXPECT_EQ(r.exit_code, 1) << where(r);
+  size_t n = 0;
+  for (size_t at = 0; (at = r.output.find("no CAN support", at)) != std::string::npos; ++at) ++n;
+  EXPECT_EQ(n, 1u) << where(r);
+  EXPECT_NE(r.output.find("leg_l=socketcan:vcan0"), std::string::npos) << where(r);
+  EXPECT_NE(r.output.find("embedded"), std::string::npos) << where(r);
+  EXPECT_NE(::access((r.dir + "/run").c_str(), F_OK), 0) << "started nothing, made no run dir; " << where(r);
+}
+
+// A fresh /tmp/vcanoid-run-* goes with a run that went well, stays with
+// --keep-run-dir, and stays (its path said) when the run failed.
+TEST(RobotHil, AFreshRunDirIsRemovedUnlessKeptOrTheRunFailed) {
+  UpRun ok = run_up_in_tmp("tmp-run-ok", "quit\n", {});
+  ASSERT_EQ(ok.exit_code, 0) << where(ok);
+  const std::string gone = run_dir_of(ok);
+  ASSERT_EQ(gone.rfind("/tmp/vcanoid-run-", 0), 0u) << where(ok);
+  EXPECT_NE(::access(gone.c_str(), F_OK), 0) << gone << " left behind";
+
+  UpRun kept = run_up_in_tmp("tmp-run-keep", "quit\n", {"--keep-run-dir"});
+  ASSERT_EQ(kept.exit_code, 0) << where(kept);
+  const std::string dir = run_dir_of(kept);
+  ASSERT_EQ(dir.rfind("/tmp/vcanoid-run-", 0), 0u) << where(kept);
+  EXPECT_EQ(::access((dir + "/logs/sim.log").c_str(), F_OK), 0) << where(kept);
+  std::filesystem::remove_all(dir);
+
+  UpRun failed = run_up_in_tmp("tmp-run-failed", "wait 5\n", {"--kill", "host@0.2"});
+  ASSERT_EQ(failed.exit_code, 1) << where(failed);
+  const std::string left = run_dir_of(failed);
+  ASSERT_EQ(left.rfind("/tmp/vcanoid-run-", 0), 0u) << where(failed);
+  EXPECT_NE(failed.output.find("run dir kept: " + left), std::string::npos) << where(failed);
+  EXPECT_EQ(::access((left + "/logs/sim.log").c_str(), F_OK), 0) << where(failed);
+  std::filesystem::remove_all(left);
 }
 
 TEST(RobotHil, TwoRunsOfTheSameScriptGiveByteIdenticalLogs) {
@@ -266,12 +366,14 @@ TEST(RobotHil, BadConsoleInputIsRefusedAndNothingIsSent) {
                    "joint left_knee\n"
                    "frobnicate\n"
                    "pose flying\n"
+                   "push pelvis 1e9 0 0 5\n"
                    "wait 0.3\nquit\n",
                    {"--record", "rec.log"});
   EXPECT_EQ(r.exit_code, 2) << where(r);
   for (const char* msg : {"unknown joint 'left_kne'; did you mean 'left_knee'?", "outside the joint's limits",
                           "'abc' is not a number", "expected: joint NAME pos RAD", "unknown command 'frobnicate'",
-                          "unknown pose 'flying'"}) {
+                          "unknown pose 'flying'",
+                          "push pelvis: force of 1e+09 N is out of range (bounds: |F| <= 2000 N, 0 < duration <= 2 s)"}) {
     EXPECT_NE(r.output.find(msg), std::string::npos) << "missing error: " << msg << "\n" << where(r);
   }
   // Every command the knee got holds the position the host took over with.

@@ -55,7 +55,13 @@ TEST(ConsoleParser, PushListenAndConfirm) {
   EXPECT_NE(parse_console_line("push torso 10 0 0").error.find("expected: push BODY FX FY FZ SECONDS"),
             std::string::npos);
   EXPECT_NE(parse_console_line("push torso 10 x 0 1").error.find("FY 'x' is not a number"), std::string::npos);
-  EXPECT_NE(parse_console_line("push torso 10 0 0 0").error.find("SECONDS '0'"), std::string::npos);
+  // Out of bounds: refused, with the bounds (a 1e9 N push once crashed the sim).
+  for (const char* line : {"push pelvis 1e9 0 0 5", "push pelvis 0 1500 1500 0.1", "push torso 10 0 0 0",
+                           "push torso 10 0 0 2.5", "push torso 10 0 0 -1"}) {
+    const std::string e = parse_console_line(line).error;
+    EXPECT_NE(e.find("out of range (bounds: |F| <= 2000 N, 0 < duration <= 2 s)"), std::string::npos) << line << ": " << e;
+  }
+  EXPECT_TRUE(parse_console_line("push pelvis 2000 0 0 2").ok()) << "the bounds themselves are allowed";
   EXPECT_NE(parse_console_line("push torso 10 0 0 nan").error.find("SECONDS 'nan'"), std::string::npos);
   EXPECT_EQ(std::get<CmdListen>(parse_console_line("listen a.wav").command).wav_path, "a.wav");
   EXPECT_NE(parse_console_line("listen").error.find("expected: listen FILE.wav"), std::string::npos);

@@ -55,6 +55,25 @@ TEST(ParsePush, ReadsBodyForceTimeAndDuration) {
   }
 }
 
+// Pushes beyond what a robot meets once crashed Simbody (1e6 N): refused,
+// with the bounds named, whichever way the push comes.
+TEST(PushBounds, OutOfRangeForcesAndDurationsAreRefusedWithTheBounds) {
+  const std::string bounds = "(bounds: |F| <= 2000 N, 0 < duration <= 2 s)";
+  for (const char* bad : {"pelvis:1e9,0,0@1+5", "pelvis:1500,1500,0@1+0.1", "pelvis:0,0,-2001@1+0.1",
+                          "pelvis:10,0,0@1+2.5"}) {
+    try {
+      parse_push(bad);
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(bounds), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_EQ(check_push_bounds({2000, 0, 0}, 2), "") << "the bounds themselves are allowed";
+  EXPECT_NE(check_push_bounds({1e9, 0, 0}, 1).find("force of 1e+09 N is out of range"), std::string::npos);
+  EXPECT_NE(check_push_bounds({1, 0, 0}, 0).find("duration of 0 s is out of range"), std::string::npos);
+  EXPECT_NE(check_push_bounds({NAN, 0, 0}, 1).find("out of range"), std::string::npos);
+}
+
 class SimRunnerTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -169,6 +188,62 @@ TEST_F(SimRunnerTest, AJointThatLeavesGetsZeroTorqueAndTheRunGoesOn) {
   EXPECT_EQ(tau, 0.0) << "torque after departure";
 }
 
+// A participant that plays the host: answers every tick, asks to end the
+// run at tick end_at (never when < 0), leaves after `leave_after` ticks.
+void host_participant(const std::string& clock, int end_at, int leave_after) {
+  for (int tries = 0; tries < 200 && !fs::exists(clock); ++tries) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  clock::ClockClient c(clock, clock::Role::kHost, "host");
+  clock::Tick t;
+  for (int n = 0; n < leave_after && c.wait_tick(t); ++n) {
+    if (n == end_at) c.request_end();
+    c.done();
+  }
+}
+
+TEST_F(SimRunnerTest, TheHostEndsTheRunWithTheTickAtWhichItAsks) {
+  cfg_.expect = {"host"};
+  cfg_.end_with = "host";
+  cfg_.state_log_path = dir_ + "/state.csv";
+  std::vector<double> seen;
+  std::thread joint(pd_joint, cfg_.clock_path, 1000000, &seen);
+  std::thread host(host_participant, cfg_.clock_path, 200, 1000000);
+  const uint64_t ticks = run_sim(cfg_, nullptr);  // no duration: only the host ends it
+  joint.join();
+  host.join();
+  EXPECT_EQ(ticks, 201u);
+  EXPECT_EQ(seen.size(), 201u);
+  auto [q, tau] = last_q_tau(cfg_.state_log_path);
+  EXPECT_TRUE(std::isfinite(q));
+}
+
+TEST_F(SimRunnerTest, AHostThatLeavesWithoutEndingTheRunEndsItHalfAVirtualSecondLater) {
+  cfg_.expect = {"host"};
+  cfg_.end_with = "host";
+  std::vector<double> seen;
+  std::thread joint(pd_joint, cfg_.clock_path, 1000000, &seen);
+  std::thread host(host_participant, cfg_.clock_path, -1, 100);  // gone after 100 ticks, as if killed
+  const uint64_t ticks = run_sim(cfg_, nullptr);
+  joint.join();
+  host.join();
+  // Its socket closes after tick 99; tick 100 drops it (at its start, or
+  // when its answer is due), and the run ends 500 ticks later.
+  EXPECT_EQ(ticks, 600u);
+}
+
+TEST_F(SimRunnerTest, AFailedStepEndsTheRunWithItsVirtualTimeAndText) {
+  cfg_.no_joint_processes = true;
+  cfg_.clock_path.clear();
+  cfg_.fail_at_s = 0.1;
+  cfg_.duration_s = 1;
+  try {
+    run_sim(cfg_, nullptr);
+    FAIL() << "the test hook did not fail the run";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("the simulation failed at t=0.100 s (tick 100): test hook"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST_F(SimRunnerTest, StopFlagEndsTheRun) {
   std::atomic<bool> stop{true};
   std::vector<double> seen;
@@ -229,6 +304,10 @@ TEST_F(SimRunnerTest, ControlSocketAcceptsPushesWhileRunning) {
   const std::string unknown = control_request(cfg_.control_socket_path, "push hand 1 0 0 0.1");
   EXPECT_NE(unknown.find("unknown body \"hand\""), std::string::npos) << unknown;
   EXPECT_EQ(control_request(cfg_.control_socket_path, "push arm 1 0").rfind("error: usage", 0), 0u);
+  for (const char* big : {"push arm 1e9 0 0 5", "push arm 1 0 0 5", "push arm 1 0 0 0"}) {
+    const std::string reply = control_request(cfg_.control_socket_path, big);
+    EXPECT_NE(reply.find("out of range (bounds: |F| <= 2000 N, 0 < duration <= 2 s)"), std::string::npos) << reply;
+  }
   EXPECT_EQ(control_request(cfg_.control_socket_path, "dance").rfind("error: unknown request", 0), 0u);
   stop.store(true);
   run.get();

@@ -19,6 +19,7 @@
 #include "dbc/bus_load.h"
 #include "dbc/dbc.h"
 #include "sim/control_socket.h"
+#include "sim/fault_specs.h"
 #include "sim/plant.h"
 #include "sim/plot.h"
 #include "sim/video.h"
@@ -212,6 +213,10 @@ int cmd_sim(int argc, char** argv) {
       std::cout << "wrote " << abs << " (t = " << reply.substr(3) << " s)\n";
       return 0;
     }
+    if (std::string e = sim::check_push_bounds({fx, fy, fz}, dur); !e.empty()) {
+      std::cerr << "vcanoid sim push " << body << ": " << e << "\n";
+      return 2;
+    }
     char line[512];
     std::snprintf(line, sizeof(line), "push %s %.17g %.17g %.17g %.17g", body.c_str(), fx, fy, fz, dur);
     const std::string reply = sim::control_request(run_dir + "/sim.sock", line);
@@ -220,7 +225,7 @@ int cmd_sim(int argc, char** argv) {
       return 0;
     }
     std::cerr << "vcanoid sim push: " << reply << "\n";
-    return reply.find("unknown body") != std::string::npos ? 2 : 1;
+    return reply.find("unknown body") != std::string::npos || reply.find("out of range") != std::string::npos ? 2 : 1;
   } catch (const std::exception& e) {
     std::cerr << "vcanoid sim: " << e.what() << "\n";
     return (*check || *plot || (*snap && offline)) ? 2 : 1;

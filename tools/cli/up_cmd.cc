@@ -23,7 +23,9 @@ int cmd_up(int argc, char** argv) {
       ->check(CLI::IsMember({"paced", "unpaced", "free"}));
   app.add_option("--bus", buses, "NAME=SPEC: channel for a robot bus, e.g. leg_l=socketcan:vcan0 (repeatable)");
   app.add_flag("--vcan", o.vcan, "put the robot's buses on vcan0, vcan1, ... in order (needs kernel CAN)");
-  app.add_option("--run-dir", o.run_dir, "folder for sockets and logs (default: a new /tmp/vcanoid-run-*)");
+  app.add_option("--run-dir", o.run_dir, "folder for sockets and logs (default: a new /tmp/vcanoid-run-*, removed "
+                                         "after a run that went well)");
+  app.add_flag("--keep-run-dir", o.keep_run_dir, "keep the new /tmp/vcanoid-run-* after a run that went well");
   app.add_option("--record", o.record_path, "record every bus into FILE (candump log, virtual time)");
   app.add_option("--state-log", o.state_log_path, "the sim's state log (CSV)");
   app.add_option("--kill", o.kills, "NAME@T: SIGKILL process NAME (host, a joint) at virtual time T (repeatable)");
