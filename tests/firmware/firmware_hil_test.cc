@@ -49,7 +49,7 @@ TEST(FirmwareHil, JointWhoseHostGoesSilentIsSafeWithin20ms) {
   auto robot = robot::load_robot(robot::default_robot_path());
   UpRun r = run_up("fw-silent-host", "wait operational 1\npose stand\nwait 30\n",
                    {"--record", "rec.log", "--kill", "host@1.0", "--duration", "1.2"});
-  ASSERT_EQ(r.exit_code, 0) << r.dir << "\n" << r.output;
+  ASSERT_EQ(r.exit_code, 1) << "the host died before its script finished; " << r.dir << "\n" << r.output;
   auto log = read_candump(r.dir + "/rec.log");
   std::map<std::pair<std::string, int>, double> last_cmd, first_safe, first_enabled;
   for (const auto& e : log) {

@@ -99,18 +99,10 @@ TEST(DefaultRobot, TwoRunsGiveIdenticalStateLogs) {
   ASSERT_EQ(a.exit_code, 0) << where(a);
   ASSERT_EQ(b.exit_code, 0) << where(b);
   std::string la = read_file(a.dir + "/state.csv"), lb = read_file(b.dir + "/state.csv");
-  // `quit` can land a few ticks apart; compare the rows both runs logged.
-  auto rows = [](const std::string& t) { return static_cast<size_t>(std::count(t.begin(), t.end(), '\n')); };
-  auto cut = [](std::string& t, size_t lines) {
-    size_t pos = 0;
-    for (size_t i = 0; i < lines && pos != std::string::npos; ++i) pos = t.find('\n', pos) + 1;
-    t.resize(pos);
-  };
-  const size_t n = std::min(rows(la), rows(lb));
-  ASSERT_GE(n, 900u) << "1 s of state at 1 kHz";
-  cut(la, n);
-  cut(lb, n);
-  EXPECT_EQ(std::hash<std::string>{}(la), std::hash<std::string>{}(lb)) << a.dir << " vs " << b.dir;
+  // `quit` ends the run with its tick (the host tells the clock), so the
+  // logs are equal to the last row.
+  ASSERT_GE(std::count(la.begin(), la.end(), '\n'), 900) << "1 s of state at 1 kHz";
+  EXPECT_TRUE(la == lb) << a.dir << " vs " << b.dir;
 }
 
 }  // namespace
