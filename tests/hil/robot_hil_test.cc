@@ -246,6 +246,20 @@ TEST(RobotHil, TheSimFailingIsNamedAsTheCauseWithItsError) {
   EXPECT_EQ(r.output.find("vcanoid-host"), std::string::npos) << "blamed the host; " << where(r);
 }
 
+// `vcanoid sim push` refuses a push out of bounds with the bounds, as bad
+// input (exit 2), before it reaches for a sim.
+TEST(RobotHil, SimPushOutOfBoundsIsRefusedWithTheBounds) {
+  const testing::ScratchDir dir("hil-sim-push-bounds");
+  for (const char* args : {"pelvis 1e9 0 0 5", "pelvis 10 0 0 3"}) {
+    const std::string out = dir.path() + "/out.txt";
+    const std::string cmd = std::string(VCANOID_BIN_DIR) + "/vcanoid sim push " + args + " --run-dir " + dir.path() +
+                            " > " + out + " 2>&1";
+    EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 2) << args << ": " << read_file(out);
+    EXPECT_NE(read_file(out).find("out of range (bounds: |F| <= 2000 N, 0 < duration <= 2 s)"), std::string::npos)
+        << args << ": " << read_file(out);
+  }
+}
+
 // --vcan on a kernel without CAN: one clear error, not one per process.
 TEST(RobotHil, VcanOnAKernelWithoutCanSaysSoOnce) {
   if (bus::kernel_has_can()) GTEST_SKIP() << "this kernel has CAN";

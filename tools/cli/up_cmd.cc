@@ -10,7 +10,7 @@ namespace vcanoid::cli {
 int cmd_up(int argc, char** argv) {
   CLI::App app{"vcanoid up: start the bus, the sim, every joint process and the host console.\n"
                "Ctrl-C or 'quit' shuts everything down. With --script, runs the script and exits\n"
-               "with its status (0 ok, 1 a check failed, 2 bad input).",
+               "with its status (0 ok, 1 a check failed or the host or sim died, 2 bad input).",
                "vcanoid up"};
   tools::UpOptions o;
   o.robot_path = robot::default_robot_path();
