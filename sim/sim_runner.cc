@@ -199,6 +199,9 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
     for (const auto& j : robot.joints) names.push_back(j.name);
   }
   for (const auto& e : cfg.expect) names.push_back(e);
+  if (!cfg.end_with.empty() && std::find(names.begin(), names.end(), cfg.end_with) == names.end()) {
+    throw std::runtime_error("--end-with " + cfg.end_with + ": not a participant the sim waits for (--expect)");
+  }
   if (server_owner) server_owner->wait_for(names, static_cast<int>(cfg.join_timeout_s * 1000));
 
   // In-sim PD hold (no_joint_processes + pd_hold): target, gains, limit per plant joint.
@@ -245,131 +248,136 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
     std::snprintf(b, sizeof(b), "%.3f", static_cast<double>(ns) * 1e-9);
     return std::string(b);
   };
-  try {
-    for (; !(stop && stop->load()); ++k) {
-      const int64_t t_ns = static_cast<int64_t>(k) * period_ns;
-      if (t_ns >= end_ns) break;
-      if (t_ns >= lost_end_ns) {
-        std::cerr << "vcanoid-sim: the run ended at t=" << seconds(t_ns) << " s, " << cfg.end_with_grace_s
-                  << " s after " << cfg.end_with << " left\n";
-        break;
-      }
+  // Integrates the body over [t, t + period). A failed step (Simbody throws,
+  // e.g. "Integrator step failed") ends the run, saying when.
+  auto step = [&](int64_t t_ns) {
+    try {
       if (t_ns >= fail_ns) throw std::runtime_error("test hook VCANOID_SIM_FAIL_AT: a simulation step fails on purpose");
-      for (size_t i = 0; i < cfg.kills.size(); ++i) {
-        if (!killed[i] && t_ns >= static_cast<int64_t>(std::llround(cfg.kills[i].second * 1e9))) {
-          killed[i] = true;
-          if (!server_owner || !server_owner->kill(cfg.kills[i].first)) {
-            std::cerr << "vcanoid-sim: --kill " << cfg.kills[i].first << ": no live participant of that name\n";
-          }
-        }
-      }
-      for (size_t i = 0; i < cfg.power_cycles.size(); ++i) {
-        const auto& pc = cfg.power_cycles[i];
-        if (!server_owner) break;
-        if (cycle_state[i] == 0 && t_ns >= static_cast<int64_t>(std::llround(pc.at_s * 1e9))) {
-          cycle_state[i] = 1;
-          server_owner->hold(pc.name);
-          if (!server_owner->kill(pc.name)) {
-            std::cerr << "vcanoid-sim: --power-cycle " << pc.name << ": no live participant of that name\n";
-          }
-        }
-        if (cycle_state[i] == 1 && t_ns >= static_cast<int64_t>(std::llround((pc.at_s + pc.off_s) * 1e9))) {
-          cycle_state[i] = 2;
-          server_owner->release(pc.name);
-          server_owner->wait_for({pc.name}, static_cast<int>(cfg.join_timeout_s * 1000));
-          std::cerr << "vcanoid-sim: " << pc.name << " powered on again at t=" << static_cast<double>(t_ns) * 1e-9 << " s\n";
-        }
-      }
-      for (size_t i = 0; i < cfg.pushes.size(); ++i) {
-        const auto& p = cfg.pushes[i];
-        if (!pushed[i] && t_ns >= static_cast<int64_t>(std::llround(p.at_s * 1e9))) {
-          pushed[i] = true;
-          plant.push(p.body, p.force_N, p.duration_s);
-        }
-      }
-      if (control && k % 10 == 0) control->poll([&](const std::string& line) { return handle_control_request(plant, line); });
-      if (!server_owner) {
-        for (size_t j = 0; j < plant.joint_count(); ++j) {
-          double tau = 0.0;
-          if (cfg.pd_hold) {
-            const Hold& h = hold[j];
-            tau = h.kp * (h.q_rad - plant.joint_position_rad(j)) - h.kd * plant.joint_velocity_rad_s(j);
-            if (h.effort_Nm > 0) tau = std::clamp(tau, -h.effort_Nm, h.effort_Nm);
-          }
-          plant.set_joint_torque_Nm(j, std::isfinite(tau) ? tau : 0.0);
-        }
-        plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
-        if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
-        sensor_log.update(plant);
-        if (video) video->update(plant);
-      } else {
-        clock::ClockServer& server = *server_owner;
-        server.accept_pending();
-        if (server.generation() != slot_generation) {
-          for (size_t j = 0; j < plant.joint_count(); ++j) {
-            slot[j] = cfg.no_joint_processes ? -1 : server.find(plant.joint_name(j));
-          }
-          slot_generation = server.generation();
-        }
-        auto& parts = server.participants();
-        for (size_t j = 0; j < plant.joint_count(); ++j) {
-          if (slot[j] >= 0) parts[slot[j]].in.position_rad = plant.joint_position_rad(j);
-        }
-        server.run_participants(k, t_ns, t_ns + period_ns);
-        if (!cfg.end_with.empty() && lost_end_ns == INT64_MAX && server.find(cfg.end_with) < 0) {
-          std::string why = "it never joined";
-          for (const auto& p : parts) {
-            if (p.name == cfg.end_with && !p.alive) why = p.left_reason;
-          }
-          lost_end_ns = t_ns + static_cast<int64_t>(std::llround(cfg.end_with_grace_s * 1e9));
-          std::cerr << "vcanoid-sim: " << cfg.end_with << " left at t=" << seconds(t_ns) << " s without ending the run ("
-                    << why << "); the run ends at t=" << seconds(lost_end_ns) << " s\n";
-        }
-        for (size_t j = 0; j < plant.joint_count(); ++j) {
-          const bool alive = slot[j] >= 0 && parts[slot[j]].alive;
-          double tau = alive ? parts[slot[j]].out.torque_Nm : 0.0;
-          if (cfg.pd_hold) {
-            const Hold& h = hold[j];
-            tau = h.kp * (h.q_rad - plant.joint_position_rad(j)) - h.kd * plant.joint_velocity_rad_s(j);
-            if (h.effort_Nm > 0) tau = std::clamp(tau, -h.effort_Nm, h.effort_Nm);
-          }
-          plant.set_joint_torque_Nm(j, std::isfinite(tau) ? tau : 0.0);
-        }
-        // The bus daemons simulate [t, t + period) while the body integrates
-        // over the same interval: neither needs the other's result.
-        server.start_buses(k, t_ns, t_ns + period_ns);
-        plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
-        server.finish_buses(k);
-        if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
-        sensor_log.update(plant);
-        if (video) video->update(plant);
-        for (const auto& d : server.take_departures()) std::cerr << "vcanoid-sim: participant left: " << d << "\n";
-        if (!server.end_requested_by().empty()) {
-          std::cerr << "vcanoid-sim: " << server.end_requested_by() << " ended the run with tick " << k << " (t="
-                    << seconds(t_ns) << " s)\n";
-          ++k;
-          break;
-        }
-      }
-      if (paced) {
-        const int64_t deadline = start_ns + t_ns + period_ns;
-        const int64_t late_ns = wall_now_ns() - deadline;
-        if (late_ns > 0) {
-          // Paced but behind: say so once a 10 s of virtual time, with the
-          // speed actually reached, rather than silently run slow.
-          if (t_ns >= next_lag_report_ns) {
-            std::fprintf(stderr, "vcanoid-sim: paced mode is %.0f ms behind the wall clock (%.2fx real time)\n",
-                         late_ns * 1e-6, static_cast<double>(t_ns + period_ns) / static_cast<double>(late_ns + t_ns + period_ns));
-            next_lag_report_ns = t_ns + 10'000'000'000;
-          }
-        } else {
-          sleep_until_ns(deadline);
+      plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
+    } catch (const std::exception& e) {
+      throw std::runtime_error("the simulation failed at t=" + seconds(t_ns) + " s (tick " +
+                               std::to_string(t_ns / period_ns) + "): " + e.what());
+    }
+  };
+  for (; !(stop && stop->load()); ++k) {
+    const int64_t t_ns = static_cast<int64_t>(k) * period_ns;
+    if (t_ns >= end_ns) break;
+    if (t_ns >= lost_end_ns) {
+      std::cerr << "vcanoid-sim: the run ended at t=" << seconds(t_ns) << " s, " << cfg.end_with_grace_s
+                << " s after " << cfg.end_with << " left\n";
+      break;
+    }
+    for (size_t i = 0; i < cfg.kills.size(); ++i) {
+      if (!killed[i] && t_ns >= static_cast<int64_t>(std::llround(cfg.kills[i].second * 1e9))) {
+        killed[i] = true;
+        if (!server_owner || !server_owner->kill(cfg.kills[i].first)) {
+          std::cerr << "vcanoid-sim: --kill " << cfg.kills[i].first << ": no live participant of that name\n";
         }
       }
     }
-  } catch (const std::exception& e) {
-    throw std::runtime_error("the simulation failed at t=" + seconds(static_cast<int64_t>(k) * period_ns) + " s (tick " +
-                             std::to_string(k) + "): " + e.what());
+    for (size_t i = 0; i < cfg.power_cycles.size(); ++i) {
+      const auto& pc = cfg.power_cycles[i];
+      if (!server_owner) break;
+      if (cycle_state[i] == 0 && t_ns >= static_cast<int64_t>(std::llround(pc.at_s * 1e9))) {
+        cycle_state[i] = 1;
+        server_owner->hold(pc.name);
+        if (!server_owner->kill(pc.name)) {
+          std::cerr << "vcanoid-sim: --power-cycle " << pc.name << ": no live participant of that name\n";
+        }
+      }
+      if (cycle_state[i] == 1 && t_ns >= static_cast<int64_t>(std::llround((pc.at_s + pc.off_s) * 1e9))) {
+        cycle_state[i] = 2;
+        server_owner->release(pc.name);
+        server_owner->wait_for({pc.name}, static_cast<int>(cfg.join_timeout_s * 1000));
+        std::cerr << "vcanoid-sim: " << pc.name << " powered on again at t=" << static_cast<double>(t_ns) * 1e-9 << " s\n";
+      }
+    }
+    for (size_t i = 0; i < cfg.pushes.size(); ++i) {
+      const auto& p = cfg.pushes[i];
+      if (!pushed[i] && t_ns >= static_cast<int64_t>(std::llround(p.at_s * 1e9))) {
+        pushed[i] = true;
+        plant.push(p.body, p.force_N, p.duration_s);
+      }
+    }
+    if (control && k % 10 == 0) control->poll([&](const std::string& line) { return handle_control_request(plant, line); });
+    if (!server_owner) {
+      for (size_t j = 0; j < plant.joint_count(); ++j) {
+        double tau = 0.0;
+        if (cfg.pd_hold) {
+          const Hold& h = hold[j];
+          tau = h.kp * (h.q_rad - plant.joint_position_rad(j)) - h.kd * plant.joint_velocity_rad_s(j);
+          if (h.effort_Nm > 0) tau = std::clamp(tau, -h.effort_Nm, h.effort_Nm);
+        }
+        plant.set_joint_torque_Nm(j, std::isfinite(tau) ? tau : 0.0);
+      }
+      step(t_ns);
+      if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
+      sensor_log.update(plant);
+      if (video) video->update(plant);
+    } else {
+      clock::ClockServer& server = *server_owner;
+      server.accept_pending();
+      if (server.generation() != slot_generation) {
+        for (size_t j = 0; j < plant.joint_count(); ++j) {
+          slot[j] = cfg.no_joint_processes ? -1 : server.find(plant.joint_name(j));
+        }
+        slot_generation = server.generation();
+      }
+      auto& parts = server.participants();
+      for (size_t j = 0; j < plant.joint_count(); ++j) {
+        if (slot[j] >= 0) parts[slot[j]].in.position_rad = plant.joint_position_rad(j);
+      }
+      server.run_participants(k, t_ns, t_ns + period_ns);
+      if (!cfg.end_with.empty() && lost_end_ns == INT64_MAX && server.find(cfg.end_with) < 0) {
+        std::string why;
+        for (const auto& p : parts) {
+          if (p.name == cfg.end_with && !p.alive) why = p.left_reason;
+        }
+        lost_end_ns = t_ns + static_cast<int64_t>(std::llround(cfg.end_with_grace_s * 1e9));
+        std::cerr << "vcanoid-sim: " << cfg.end_with << " left at t=" << seconds(t_ns) << " s without ending the run ("
+                  << why << "); the run ends at t=" << seconds(lost_end_ns) << " s\n";
+      }
+      for (size_t j = 0; j < plant.joint_count(); ++j) {
+        const bool alive = slot[j] >= 0 && parts[slot[j]].alive;
+        double tau = alive ? parts[slot[j]].out.torque_Nm : 0.0;
+        if (cfg.pd_hold) {
+          const Hold& h = hold[j];
+          tau = h.kp * (h.q_rad - plant.joint_position_rad(j)) - h.kd * plant.joint_velocity_rad_s(j);
+          if (h.effort_Nm > 0) tau = std::clamp(tau, -h.effort_Nm, h.effort_Nm);
+        }
+        plant.set_joint_torque_Nm(j, std::isfinite(tau) ? tau : 0.0);
+      }
+      // The bus daemons simulate [t, t + period) while the body integrates
+      // over the same interval: neither needs the other's result.
+      server.start_buses(k, t_ns, t_ns + period_ns);
+      step(t_ns);
+      server.finish_buses(k);
+      if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
+      sensor_log.update(plant);
+      if (video) video->update(plant);
+      for (const auto& d : server.take_departures()) std::cerr << "vcanoid-sim: participant left: " << d << "\n";
+      if (!server.end_requested_by().empty()) {
+        std::cerr << "vcanoid-sim: " << server.end_requested_by() << " ended the run with tick " << k << " (t="
+                  << seconds(t_ns) << " s)\n";
+        ++k;
+        break;
+      }
+    }
+    if (paced) {
+      const int64_t deadline = start_ns + t_ns + period_ns;
+      const int64_t late_ns = wall_now_ns() - deadline;
+      if (late_ns > 0) {
+        // Paced but behind: say so once a 10 s of virtual time, with the
+        // speed actually reached, rather than silently run slow.
+        if (t_ns >= next_lag_report_ns) {
+          std::fprintf(stderr, "vcanoid-sim: paced mode is %.0f ms behind the wall clock (%.2fx real time)\n",
+                       late_ns * 1e-6, static_cast<double>(t_ns + period_ns) / static_cast<double>(late_ns + t_ns + period_ns));
+          next_lag_report_ns = t_ns + 10'000'000'000;
+        }
+      } else {
+        sleep_until_ns(deadline);
+      }
+    }
   }
   log.flush();
   sensor_log.flush();

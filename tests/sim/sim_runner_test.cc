@@ -230,6 +230,17 @@ TEST_F(SimRunnerTest, AHostThatLeavesWithoutEndingTheRunEndsItHalfAVirtualSecond
   EXPECT_EQ(ticks, 600u);
 }
 
+TEST_F(SimRunnerTest, EndWithMustNameAParticipantTheSimWaitsFor) {
+  cfg_.end_with = "host";  // not in expect
+  try {
+    run_sim(cfg_, nullptr);
+    FAIL() << "ran with an --end-with nobody waits for";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("--end-with host: not a participant the sim waits for"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST_F(SimRunnerTest, AFailedStepEndsTheRunWithItsVirtualTimeAndText) {
   cfg_.no_joint_processes = true;
   cfg_.clock_path.clear();
