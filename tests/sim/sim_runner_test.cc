@@ -230,15 +230,20 @@ TEST_F(SimRunnerTest, AHostThatLeavesWithoutEndingTheRunEndsItHalfAVirtualSecond
   EXPECT_EQ(ticks, 600u);
 }
 
+// The error run_sim throws, or "" when it ran through.
+std::string run_sim_error(const SimConfig& cfg) {
+  try {
+    run_sim(cfg, nullptr);
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "";
+}
+
 TEST_F(SimRunnerTest, EndWithMustNameAParticipantTheSimWaitsFor) {
   cfg_.end_with = "host";  // not in expect
-  try {
-    run_sim(cfg_, nullptr);
-    FAIL() << "ran with an --end-with nobody waits for";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("--end-with host: not a participant the sim waits for"), std::string::npos)
-        << e.what();
-  }
+  const std::string e = run_sim_error(cfg_);
+  EXPECT_NE(e.find("--end-with host: not a participant the sim waits for"), std::string::npos) << e;
 }
 
 TEST_F(SimRunnerTest, AFailedStepEndsTheRunWithItsVirtualTimeAndText) {
@@ -246,13 +251,8 @@ TEST_F(SimRunnerTest, AFailedStepEndsTheRunWithItsVirtualTimeAndText) {
   cfg_.clock_path.clear();
   cfg_.fail_at_s = 0.1;
   cfg_.duration_s = 1;
-  try {
-    run_sim(cfg_, nullptr);
-    FAIL() << "the test hook did not fail the run";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("the simulation failed at t=0.100 s (tick 100): test hook"), std::string::npos)
-        << e.what();
-  }
+  const std::string e = run_sim_error(cfg_);
+  EXPECT_NE(e.find("the simulation failed at t=0.100 s (tick 100): test hook"), std::string::npos) << e;
 }
 
 TEST_F(SimRunnerTest, StopFlagEndsTheRun) {
