@@ -159,6 +159,7 @@ std::string handle_control_request(Plant& plant, const std::string& line) {
     if (!(in >> body >> f[0] >> f[1] >> f[2] >> dur) || (in >> extra)) {
       return "error: usage: push BODY FX FY FZ DURATION";
     }
+    if (std::string e = check_push_bounds(f, dur); !e.empty()) return "error: push " + body + ": " + e;
     try {
       plant.push(body, f, dur);
     } catch (const std::exception& e) {
@@ -198,6 +199,9 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
     for (const auto& j : robot.joints) names.push_back(j.name);
   }
   for (const auto& e : cfg.expect) names.push_back(e);
+  if (!cfg.end_with.empty() && std::find(names.begin(), names.end(), cfg.end_with) == names.end()) {
+    throw std::runtime_error("--end-with " + cfg.end_with + ": not a participant the sim waits for (--expect)");
+  }
   if (server_owner) server_owner->wait_for(names, static_cast<int>(cfg.join_timeout_s * 1000));
 
   // In-sim PD hold (no_joint_processes + pd_hold): target, gains, limit per plant joint.
@@ -236,9 +240,33 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
   uint64_t slot_generation = UINT64_MAX;
   int64_t next_lag_report_ns = 1'000'000'000;
   uint64_t k = 0;
+  // end_with left without ending the run: the run ends at this time.
+  int64_t lost_end_ns = INT64_MAX;
+  const int64_t fail_ns = cfg.fail_at_s < 0 ? INT64_MAX : static_cast<int64_t>(std::llround(cfg.fail_at_s * 1e9));
+  auto seconds = [](int64_t ns) {
+    char b[32];
+    std::snprintf(b, sizeof(b), "%.3f", static_cast<double>(ns) * 1e-9);
+    return std::string(b);
+  };
+  // Integrates the body over [t, t + period). A failed step (Simbody throws,
+  // e.g. "Integrator step failed") ends the run, saying when.
+  auto step = [&](int64_t t_ns) {
+    try {
+      if (t_ns >= fail_ns) throw std::runtime_error("test hook VCANOID_SIM_FAIL_AT: a simulation step fails on purpose");
+      plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
+    } catch (const std::exception& e) {
+      throw std::runtime_error("the simulation failed at t=" + seconds(t_ns) + " s (tick " +
+                               std::to_string(t_ns / period_ns) + "): " + e.what());
+    }
+  };
   for (; !(stop && stop->load()); ++k) {
     const int64_t t_ns = static_cast<int64_t>(k) * period_ns;
     if (t_ns >= end_ns) break;
+    if (t_ns >= lost_end_ns) {
+      std::cerr << "vcanoid-sim: the run ended at t=" << seconds(t_ns) << " s, " << cfg.end_with_grace_s
+                << " s after " << cfg.end_with << " left\n";
+      break;
+    }
     for (size_t i = 0; i < cfg.kills.size(); ++i) {
       if (!killed[i] && t_ns >= static_cast<int64_t>(std::llround(cfg.kills[i].second * 1e9))) {
         killed[i] = true;
@@ -282,7 +310,7 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
         }
         plant.set_joint_torque_Nm(j, std::isfinite(tau) ? tau : 0.0);
       }
-      plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
+      step(t_ns);
       if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
       sensor_log.update(plant);
       if (video) video->update(plant);
@@ -300,6 +328,15 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
         if (slot[j] >= 0) parts[slot[j]].in.position_rad = plant.joint_position_rad(j);
       }
       server.run_participants(k, t_ns, t_ns + period_ns);
+      if (!cfg.end_with.empty() && lost_end_ns == INT64_MAX && server.find(cfg.end_with) < 0) {
+        std::string why;
+        for (const auto& p : parts) {
+          if (p.name == cfg.end_with && !p.alive) why = p.left_reason;
+        }
+        lost_end_ns = t_ns + static_cast<int64_t>(std::llround(cfg.end_with_grace_s * 1e9));
+        std::cerr << "vcanoid-sim: " << cfg.end_with << " left at t=" << seconds(t_ns) << " s without ending the run ("
+                  << why << "); the run ends at t=" << seconds(lost_end_ns) << " s\n";
+      }
       for (size_t j = 0; j < plant.joint_count(); ++j) {
         const bool alive = slot[j] >= 0 && parts[slot[j]].alive;
         double tau = alive ? parts[slot[j]].out.torque_Nm : 0.0;
@@ -313,12 +350,18 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
       // The bus daemons simulate [t, t + period) while the body integrates
       // over the same interval: neither needs the other's result.
       server.start_buses(k, t_ns, t_ns + period_ns);
-      plant.step_to(static_cast<double>(t_ns + period_ns) * 1e-9);
+      step(t_ns);
       server.finish_buses(k);
       if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
       sensor_log.update(plant);
       if (video) video->update(plant);
       for (const auto& d : server.take_departures()) std::cerr << "vcanoid-sim: participant left: " << d << "\n";
+      if (!server.end_requested_by().empty()) {
+        std::cerr << "vcanoid-sim: " << server.end_requested_by() << " ended the run with tick " << k << " (t="
+                  << seconds(t_ns) << " s)\n";
+        ++k;
+        break;
+      }
     }
     if (paced) {
       const int64_t deadline = start_ns + t_ns + period_ns;
