@@ -25,17 +25,79 @@ if(VCANOID_WERROR)
   add_compile_options(-Werror)
 endif()
 
+# A binary loads only the shared libraries it calls into: a command that
+# links a static library for one function does not start its other users'
+# dependencies (the vcanoid-* tools, tools/cli/CMakeLists.txt).
+add_link_options("LINKER:--as-needed")
+
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(Simbody REQUIRED)
 find_package(urdfdom REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
-find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
 
-enable_testing()
+# Optional parts, each ON by default when its package is installed. A command
+# that needs a part left out says "built without X (configure with
+# -DVCANOID_WITH_X=ON, needs package Y)" and exits 1 (common/built_without.h).
+find_library(VCANOID_MUJOCO_LIBRARY mujoco)
+find_path(VCANOID_MUJOCO_INCLUDE mujoco/mujoco.h)
+if(VCANOID_MUJOCO_LIBRARY AND VCANOID_MUJOCO_INCLUDE)
+  set(_vcanoid_have_mujoco ON)
+else()
+  set(_vcanoid_have_mujoco OFF)
+endif()
+option(VCANOID_WITH_MUJOCO "vcanoid bench sim: the comparison with MuJoCo (libmujoco-dev)" ${_vcanoid_have_mujoco})
+
+find_library(VCANOID_POCKETSPHINX_LIBRARY pocketsphinx)
+find_library(VCANOID_SPHINXBASE_LIBRARY sphinxbase)
+find_library(VCANOID_ESPEAK_NG_LIBRARY espeak-ng)
+# (Debian's sphinxbase.pc names an include folder that does not exist, so no pkg-config.)
+find_path(VCANOID_POCKETSPHINX_INCLUDE pocketsphinx.h PATH_SUFFIXES pocketsphinx)
+find_path(VCANOID_SPHINXBASE_INCLUDE cmd_ln.h PATH_SUFFIXES sphinxbase x86_64-linux-gnu/sphinxbase)
+if(VCANOID_POCKETSPHINX_LIBRARY AND VCANOID_SPHINXBASE_LIBRARY AND VCANOID_ESPEAK_NG_LIBRARY
+   AND VCANOID_POCKETSPHINX_INCLUDE AND VCANOID_SPHINXBASE_INCLUDE)
+  set(_vcanoid_have_voice ON)
+else()
+  set(_vcanoid_have_voice OFF)
+endif()
+option(VCANOID_WITH_VOICE "voice in and out: pocketsphinx and espeak-ng (libpocketsphinx-dev, libespeak-ng-dev)"
+  ${_vcanoid_have_voice})
+
+find_library(VCANOID_HTTPLIB_LIBRARY cpp-httplib)
+find_path(VCANOID_HTTPLIB_INCLUDE httplib.h)
+if(VCANOID_HTTPLIB_LIBRARY AND VCANOID_HTTPLIB_INCLUDE)
+  set(_vcanoid_have_llm ON)
+else()
+  set(_vcanoid_have_llm OFF)
+endif()
+option(VCANOID_WITH_LLM "the LLM interpreter's HTTP client: cpp-httplib (libcpp-httplib-dev)" ${_vcanoid_have_llm})
+
+foreach(part MUJOCO VOICE LLM)
+  string(TOLOWER "${part}" _part)
+  if(VCANOID_WITH_${part} AND NOT _vcanoid_have_${_part})
+    message(FATAL_ERROR "VCANOID_WITH_${part}=ON, but its package is not found (see the option's description: "
+                        "cmake -LH); configure with -DVCANOID_WITH_${part}=OFF to build without it")
+  endif()
+endforeach()
+
+# Tests (tests/) as include(CTest) has them: BUILD_TESTING, default ON.
+option(BUILD_TESTING "Build the tests" ON)
+if(BUILD_TESTING)
+  find_package(GTest REQUIRED)
+  enable_testing()
+endif()
+message(STATUS "vcanoid: MuJoCo ${VCANOID_WITH_MUJOCO}, voice ${VCANOID_WITH_VOICE}, LLM ${VCANOID_WITH_LLM}, "
+               "tests ${BUILD_TESTING}")
+
 set(VCANOID_SOURCE_DIR "${CMAKE_SOURCE_DIR}")
+# One include root: every #include "folder/file.h" is a path from the
+# project root; generated sources keep the same paths under build/generated
+# (dbc/vcanoid_protocol.h, tools/cli/command_table.h), included by the
+# targets that own them.
+include_directories("${PROJECT_SOURCE_DIR}")
+set(VCANOID_GENERATED_DIR "${CMAKE_BINARY_DIR}/generated")
 # Third-party test data (humanoid URDFs, real-world DBC files) never lives in
 # this repository. One setting says where it is: VCANOID_TESTDATA_DIR, from
 # the environment or the CMake cache, by default ../shared/testdata when that
@@ -82,8 +144,14 @@ add_subdirectory(trace)
 add_subdirectory(sim)
 add_subdirectory(host)
 add_subdirectory(tools)
-add_subdirectory(tests)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()
 
-# `cmake --install`: every executable into bin/ (the launcher finds its
-# siblings beside itself), the shipped data into share/vcanoid/.
-install(TARGETS vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host vcanoid-dbcgen RUNTIME DESTINATION bin)
+# `cmake --install`: every executable into bin/ (the launcher and the
+# vcanoid front find their siblings beside themselves), loadable modules into
+# lib/vcanoid/ (found from bin/ as ../lib/vcanoid), the shipped data into
+# share/vcanoid/.
+install(TARGETS vcanoid ${VCANOID_CLI_TOOLS} vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host vcanoid-dbcgen
+  RUNTIME DESTINATION bin)
+install(TARGETS vcanoid_trace_plot_png LIBRARY DESTINATION lib/vcanoid)

@@ -9,21 +9,16 @@
 namespace vcanoid::common {
 namespace fs = std::filesystem;
 
-namespace {
-
-// The folder holding the running executable (/proc/self/exe), or "".
-std::string exe_dir() {
+std::string executable_dir() {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   return ec ? std::string() : exe.parent_path().string();
 }
 
-}  // namespace
-
 std::vector<std::string> resource_roots() {
   std::vector<std::string> roots;
   if (const char* env = std::getenv("VCANOID_DATA_DIR"); env != nullptr && *env != '\0') roots.emplace_back(env);
-  if (const std::string dir = exe_dir(); !dir.empty()) {
+  if (const std::string dir = executable_dir(); !dir.empty()) {
     roots.push_back((fs::path(dir).parent_path() / "share" / "vcanoid").string());
   }
   return roots;

@@ -28,4 +28,9 @@ std::string find_resource(const std::string& name);
 // The folders searched, in order (for messages and `--help` texts).
 std::vector<std::string> resource_roots();
 
+// The folder holding the running executable (/proc/self/exe), or "" when it
+// cannot be read. The `vcanoid` front finds its tools there, and loadable
+// modules are in ../lib/vcanoid from it (build tree and install alike).
+std::string executable_dir();
+
 }  // namespace vcanoid::common

@@ -3,11 +3,9 @@
 
 # Runtime DBC parser and signal codec (host and tools; may throw).
 add_library(vcanoid_dbc STATIC dbc.cc dbc_writer.cc dbc_check.cc)
-target_include_directories(vcanoid_dbc PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/..")
 
 # E2E CRC and receiver (firmware core: no exceptions, no heap, no OS headers).
 add_library(vcanoid_e2e STATIC e2e.cc)
-target_include_directories(vcanoid_e2e PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/..")
 target_compile_options(vcanoid_e2e PRIVATE -fno-exceptions)
 
 # Code generator: library (testable without the CLI) and the build-time tool.
@@ -18,7 +16,6 @@ target_link_libraries(vcanoid-dbcgen PRIVATE vcanoid_dbcgen CLI11::CLI11)
 
 # The robot protocol, generated from vcanoid.dbc at build time.
 #   #include "dbc/vcanoid_protocol.h"   namespace vcanoid::protocol
-set(VCANOID_GENERATED_DIR "${CMAKE_BINARY_DIR}/generated")
 set(VCANOID_PROTOCOL_H "${VCANOID_GENERATED_DIR}/dbc/vcanoid_protocol.h")
 set(VCANOID_PROTOCOL_CC "${VCANOID_GENERATED_DIR}/dbc/vcanoid_protocol.cc")
 add_custom_command(

@@ -3,7 +3,6 @@
 #   vcanoid_sim_hal       : the simulator-backed HAL (platform backend)
 #   vcanoid-joint         : the image, one process per joint
 add_library(vcanoid_firmware_core INTERFACE)
-target_include_directories(vcanoid_firmware_core INTERFACE ${VCANOID_SOURCE_DIR})
 target_link_libraries(vcanoid_firmware_core INTERFACE vcanoid_protocol vcanoid_e2e)
 
 add_library(vcanoid_sim_hal STATIC platform/sim_hal.cc platform/drive_model.cc)

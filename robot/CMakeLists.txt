@@ -1,7 +1,6 @@
 # The robot description (robot.json + URDF). Links urdfdom, not Simbody: the
 # host and the launcher use it too.
 add_library(vcanoid_robot robot_description.cc)
-target_include_directories(vcanoid_robot PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vcanoid_robot
   PUBLIC urdfdom::urdfdom_model
   PRIVATE vcanoid_common nlohmann_json::nlohmann_json)

@@ -2,7 +2,6 @@
 
 # The simulated body: URDF -> Simbody, contact, fixed-step integration.
 add_library(vcanoid_plant urdf_model.cc plant.cc scene.cc sensors.cc)
-target_include_directories(vcanoid_plant PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vcanoid_plant PUBLIC vcanoid_robot PRIVATE vcanoid_common SimTKsimbody SimTKmath SimTKcommon nlohmann_json::nlohmann_json)
 # Simbody 3.7's headers do not compile as C++20: ContactGeometry.h's
 # TypeId operator== becomes ambiguous with C++20's rewritten comparisons.
@@ -15,25 +14,22 @@ set_source_files_properties(plant.cc PROPERTIES COMPILE_OPTIONS "-Wno-array-boun
 
 # Pinhole camera (ray cast into OpenCV images): head camera, snapshots.
 add_library(vcanoid_camera camera.cc)
-target_include_directories(vcanoid_camera PUBLIC ${PROJECT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
+target_include_directories(vcanoid_camera PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(vcanoid_camera PUBLIC vcanoid_plant ${OpenCV_LIBS})
 
 # Third-person views with the head camera inset: PNG snapshots, MP4 video.
 add_library(vcanoid_video video.cc plot.cc)
-target_include_directories(vcanoid_video PUBLIC ${PROJECT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
+target_include_directories(vcanoid_video PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(vcanoid_video PUBLIC vcanoid_camera ${OpenCV_LIBS})
 
 # The control socket (server and client) on its own, without Simbody, so the
 # host console can push the body without linking the plant.
 add_library(vcanoid_sim_control control_socket.cc)
-target_include_directories(vcanoid_sim_control PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vcanoid_sim_control PRIVATE vcanoid_common)
 
 # The vcanoid-sim loop (library, so tests drive it without the CLI) and its CLI.
 add_library(vcanoid_fault_specs fault_specs.cc)
-target_include_directories(vcanoid_fault_specs PUBLIC ${PROJECT_SOURCE_DIR})
 add_library(vcanoid_sim_runner sim_runner.cc)
-target_include_directories(vcanoid_sim_runner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vcanoid_sim_runner PRIVATE vcanoid_common PUBLIC vcanoid_fault_specs vcanoid_plant vcanoid_clock vcanoid_sim_control vcanoid_video)
 add_executable(vcanoid-sim sim_main.cc)
 target_link_libraries(vcanoid-sim PRIVATE vcanoid_sim_runner CLI11::CLI11)

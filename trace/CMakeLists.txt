@@ -8,7 +8,16 @@ target_link_libraries(vcanoid_trace_replay PUBLIC vcanoid_trace vcanoid_channel 
 # Signal-level decode and diff through a DBC (trace/signals.h).
 add_library(vcanoid_trace_signals STATIC signals.cc)
 target_link_libraries(vcanoid_trace_signals PUBLIC vcanoid_trace vcanoid_dbc PRIVATE nlohmann_json::nlohmann_json)
-# PNG plots of bus load and signals (trace/plot.h).
+# PNG plots of bus load and signals (trace/plot.h). The drawing (OpenCV) is
+# a module, lib/vcanoid/vcanoid_trace_plot_png.so, loaded on the first
+# write_plot_png() (common/module.h): linking the plots costs no start-up.
 add_library(vcanoid_trace_plot STATIC plot.cc)
-target_include_directories(vcanoid_trace_plot PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(vcanoid_trace_plot PUBLIC vcanoid_trace_signals PRIVATE ${OpenCV_LIBS})
+target_link_libraries(vcanoid_trace_plot PUBLIC vcanoid_trace_signals PRIVATE vcanoid_common)
+add_library(vcanoid_trace_plot_png MODULE plot_png.cc)
+set_target_properties(vcanoid_trace_plot_png PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/lib/vcanoid")
+target_include_directories(vcanoid_trace_plot_png PRIVATE ${OpenCV_INCLUDE_DIRS})
+# Everything it calls is in OpenCV and libstdc++: a reference to vcanoid code
+# would not resolve when it is loaded, so it fails the link instead.
+target_link_options(vcanoid_trace_plot_png PRIVATE "LINKER:--no-undefined")
+target_link_libraries(vcanoid_trace_plot_png PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
+add_dependencies(vcanoid_trace_plot vcanoid_trace_plot_png)

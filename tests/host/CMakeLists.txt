@@ -10,3 +10,7 @@ set_tests_properties(console_pty_test PROPERTIES TIMEOUT 600)
 vcanoid_add_test(console_script_test SOURCES console_script_test.cc LIBS vcanoid_hil_support vcanoid_voice LABELS hil)
 add_dependencies(console_script_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
 set_tests_properties(console_script_test PROPERTIES TIMEOUT 600)
+if(NOT VCANOID_WITH_VOICE)
+  # Without the speech engines there is nothing to hear (voice_engines_off.cc).
+  set_tests_properties(console_script_test PROPERTIES ENVIRONMENT "GTEST_FILTER=-ConsoleScript.ListenHearsAWavAndRunsThePlan")
+endif()

@@ -2,3 +2,8 @@
 # keys its issue names. Figures are not judged here.
 add_test(NAME bench_smoke_test COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/bench_smoke_test.sh $<TARGET_FILE:vcanoid>)
 set_tests_properties(bench_smoke_test PROPERTIES LABELS integration TIMEOUT 600)
+
+# The vcanoid front over its vcanoid-* tools (tools/cli/registry.h).
+add_test(NAME cli_front_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_front_test.sh
+  ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${VCANOID_GENERATED_DIR}/tools/cli/command_table.h)
+set_tests_properties(cli_front_test PROPERTIES LABELS integration TIMEOUT 120)

@@ -12,6 +12,10 @@ fail=0
 run() {
   name="$1"; shift
   if ! "$vcanoid" bench "$name" --json "$@" >"$work/$name.json" 2>"$work/$name.err"; then
+    # A bench whose part was configured out (VCANOID_WITH_*) says so: skipped.
+    if grep -q "built without" "$work/$name.err"; then
+      echo "skip: bench $name: $(cat "$work/$name.err")"; return 1
+    fi
     echo "FAIL: vcanoid bench $name --json $* exited non-zero:"; cat "$work/$name.err"; fail=1; return 1
   fi
 }
@@ -78,6 +82,19 @@ if run firmware --duration 0.1; then
 fi
 if run sim --seconds 0.1; then
   check sim steps_per_s cost_vs_mujoco model
+fi
+# Start-up of the commands run in shell loops, against /bin/true spawned the
+# same way: each figure a time, each ratio finite and positive (no goal).
+if run cli --runs 3; then
+  check cli startup_ms_help startup_ms_trace_stats startup_ms_dbc_check startup_ms_baseline \
+    startup_ratio_help startup_ratio_trace_stats startup_ratio_dbc_check
+  python3 -c '
+import json, sys
+d = json.load(open(sys.argv[1]))
+bad = [k for k in d if k.startswith("startup_") and not d[k] > 0]
+if bad or d["runs"] != 3:
+    sys.exit("FAIL: bench cli: not positive: %s in %r" % (bad, d))
+' "$work/cli.json" || fail=1
 fi
 if run robot --duration 0.2; then
   check robot real_time_factor joints buses

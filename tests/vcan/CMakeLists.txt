@@ -1,13 +1,6 @@
 # vcan tools (tools/vcan.*, tools/cli/vcan_cmd.cc) and the first real-vcan tests.
 include(${VCANOID_SOURCE_DIR}/tests/vcan/vcan_test.cmake)
 
-# The library behind `vcanoid vcan`. tools/CMakeLists.txt should own this
-# target; until it defines it, it is built here.
-if(NOT TARGET vcanoid_vcan)
-  add_library(vcanoid_vcan STATIC ${VCANOID_SOURCE_DIR}/tools/vcan.cc)
-  target_include_directories(vcanoid_vcan PUBLIC ${VCANOID_SOURCE_DIR})
-endif()
-
 # Library and CLI tests. The same binaries run twice: on this machine (label
 # unit; cases that need kernel CAN skip) and on real vcan (label vcan; cases
 # that need a kernel without CAN skip).

@@ -1,10 +1,12 @@
 // vcanoid: the user's entry point, with subcommands in the style of git.
-// Subcommands register themselves (registry.h).
-#include <csignal>
+// This front links none of them: it lists every command from the table
+// generated from their registration lines (registry.h, command_table.cmake)
+// and execs `vcanoid-NAME` beside itself, so that `vcanoid trace ...` loads
+// what vcanoid-trace needs and nothing more.
 #include <cstdio>
-#include <exception>
 #include <string>
 
+#include "tools/cli/command_table.h"
 #include "tools/cli/registry.h"
 
 namespace {
@@ -21,7 +23,10 @@ void usage(FILE* out) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::signal(SIGPIPE, SIG_IGN);
+  namespace cli = vcanoid::cli;
+  // `bench` and `eval` register themselves with functions (groups_cmd.cc);
+  // every other command is in its tool.
+  for (const cli::CommandEntry& e : cli::kCommandTable) cli::register_command(e.group, {e.name, e.summary, nullptr});
   if (argc < 2) {
     usage(stderr);
     return 2;
@@ -31,16 +36,11 @@ int main(int argc, char** argv) {
     usage(stdout);
     return 0;
   }
-  const vcanoid::cli::Command* c = vcanoid::cli::find_command(vcanoid::cli::Group::kTop, name);
+  const cli::Command* c = cli::find_command(cli::Group::kTop, name);
   if (c == nullptr) {
     std::fprintf(stderr, "vcanoid: unknown command '%s'\n\n", name.c_str());
     usage(stderr);
     return 2;
   }
-  try {
-    return c->run(argc - 1, argv + 1);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "vcanoid %s: %s\n", c->name.c_str(), e.what());
-    return 1;
-  }
+  return cli::run_command(cli::Group::kTop, *c, argc - 1, argv + 1);
 }

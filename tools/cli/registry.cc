@@ -1,7 +1,5 @@
 #include "tools/cli/registry.h"
 
-#include <algorithm>
-#include <cstdio>
 #include <map>
 
 namespace vcanoid::cli {
@@ -36,30 +34,6 @@ const Command* find_command(Group group, const std::string& name) {
   auto& t = table(group);
   auto it = t.find(name);
   return it == t.end() ? nullptr : &it->second;
-}
-
-int dispatch_group(Group group, const char* word, int argc, char** argv) {
-  auto usage = [&](FILE* out) {
-    std::fprintf(out, "usage: vcanoid %s NAME [--json] [options]\n\n", word);
-    for (const auto& c : commands(group)) std::fprintf(out, "  %-10s %s\n", c.name.c_str(), c.summary.c_str());
-    std::fprintf(out, "\n'vcanoid %s NAME --help' describes each. With --json, one JSON object of figures.\n", word);
-  };
-  if (argc < 2) {
-    usage(stderr);
-    return 2;
-  }
-  const std::string name = argv[1];
-  if (name == "--help" || name == "-h") {
-    usage(stdout);
-    return 0;
-  }
-  const Command* c = find_command(group, name);
-  if (c == nullptr) {
-    std::fprintf(stderr, "vcanoid %s: unknown %s '%s'\n\n", word, word, name.c_str());
-    usage(stderr);
-    return 2;
-  }
-  return c->run(argc - 1, argv + 1);
 }
 
 }  // namespace vcanoid::cli

@@ -10,6 +10,15 @@
 // operation failed, 2 bad usage or bad input. `vcanoid bench NAME` and
 // `vcanoid eval NAME` pass argv with argv[0] == NAME; with --json they print
 // exactly one JSON object of their figures on stdout.
+//
+// Each file is its own executable, git style, so that a command loads only
+// the libraries it uses: FILE_cmd.cc becomes vcanoid-FILE (with '-' for '_':
+// trace_cmd.cc -> vcanoid-trace, bench_sim_cmd.cc -> vcanoid-bench-sim),
+// whose main (tool_main.cc) runs the one command registered in it. The
+// `vcanoid` front (main.cc, dispatch.cc) links none of them: it lists every
+// command from a table generated from these registration lines
+// (command_table.cmake), which are the one declaration of each command's name
+// and summary, and execs the tool beside itself.
 #pragma once
 
 #include <string>
@@ -22,7 +31,7 @@ using CommandFn = int (*)(int argc, char** argv);
 struct Command {
   std::string name;
   std::string summary;
-  CommandFn run = nullptr;
+  CommandFn run = nullptr;  // null in the front: the command is in its tool
 };
 
 enum class Group { kTop, kBench, kEval };
@@ -32,8 +41,16 @@ bool register_command(Group group, Command c);
 std::vector<Command> commands(Group group);
 const Command* find_command(Group group, const std::string& name);
 
-// Dispatches `vcanoid bench|eval NAME ...` (argv[0] is "bench" or "eval").
+// Dispatches `vcanoid bench|eval NAME ...` (argv[0] is "bench" or "eval"):
+// runs NAME when it is registered with a function, else execs its tool.
 int dispatch_group(Group group, const char* word, int argc, char** argv);
+
+// The front: runs `c` (argv[0] its name) with its function when it has one,
+// else replaces the process with its tool from the folder of the running
+// executable, argv[1..] passed as they are (stdin, stdout and the exit
+// status are then the tool's). Returns only when that fails: prints why,
+// naming the path, and returns 1.
+int run_command(Group group, const Command& c, int argc, char** argv);
 
 }  // namespace vcanoid::cli
 
