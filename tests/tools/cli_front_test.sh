@@ -53,7 +53,7 @@ check "bench cli is listed" 1 "$(grep -c '^  cli ' "$work/bench")"
 
 # argv, stdin, stdout and the exit status pass through the front.
 printf '(0.000000) can0 123#11\n(0.001000) can0 123#22\n' >"$work/small.log"
-"$vcanoid" trace stats /dev/stdin <"$work/small.log" >"$work/stats" 2>&1
+"$vcanoid" trace stats --from candump /dev/stdin <"$work/small.log" >"$work/stats" 2>&1
 check "trace stats on stdin -> 0" 0 $?
 check "trace stats read the frames from stdin" 1 "$(grep -q '123' "$work/stats" && echo 1 || echo 0)"
 printf 'VERSION ""\nBO_ 256 A: 8 N\n SG_ X : 0|16@1+ (1,0) [0|1] "" N\n SG_ Y : 8|16@1+ (1,0) [0|1] "" N\n' >"$work/overlap.dbc"
