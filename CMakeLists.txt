@@ -41,14 +41,28 @@ find_package(Threads REQUIRED)
 # Optional parts, each ON by default when its package is installed. A command
 # that needs a part left out says "built without X (configure with
 # -DVCANOID_WITH_X=ON, needs package Y)" and exits 1 (common/built_without.h).
+
+# vcanoid_part(NAME "description" FOUND...): the option VCANOID_WITH_NAME,
+# ON by default when every FOUND variable (find_library/find_path results)
+# is set; turned ON without them, it stops the configure step.
+function(vcanoid_part name description)
+  set(found ON)
+  foreach(v IN LISTS ARGN)
+    if(NOT ${v})
+      set(found OFF)
+    endif()
+  endforeach()
+  option(VCANOID_WITH_${name} "${description}" ${found})
+  if(VCANOID_WITH_${name} AND NOT found)
+    message(FATAL_ERROR "VCANOID_WITH_${name}=ON, but ${description} is not found; install it, "
+                        "or configure with -DVCANOID_WITH_${name}=OFF to build without it")
+  endif()
+endfunction()
+
 find_library(VCANOID_MUJOCO_LIBRARY mujoco)
 find_path(VCANOID_MUJOCO_INCLUDE mujoco/mujoco.h)
-if(VCANOID_MUJOCO_LIBRARY AND VCANOID_MUJOCO_INCLUDE)
-  set(_vcanoid_have_mujoco ON)
-else()
-  set(_vcanoid_have_mujoco OFF)
-endif()
-option(VCANOID_WITH_MUJOCO "vcanoid bench sim: the comparison with MuJoCo (libmujoco-dev)" ${_vcanoid_have_mujoco})
+vcanoid_part(MUJOCO "vcanoid bench sim's comparison with MuJoCo (libmujoco-dev)"
+  VCANOID_MUJOCO_LIBRARY VCANOID_MUJOCO_INCLUDE)
 
 find_library(VCANOID_POCKETSPHINX_LIBRARY pocketsphinx)
 find_library(VCANOID_SPHINXBASE_LIBRARY sphinxbase)
@@ -56,31 +70,14 @@ find_library(VCANOID_ESPEAK_NG_LIBRARY espeak-ng)
 # (Debian's sphinxbase.pc names an include folder that does not exist, so no pkg-config.)
 find_path(VCANOID_POCKETSPHINX_INCLUDE pocketsphinx.h PATH_SUFFIXES pocketsphinx)
 find_path(VCANOID_SPHINXBASE_INCLUDE cmd_ln.h PATH_SUFFIXES sphinxbase x86_64-linux-gnu/sphinxbase)
-if(VCANOID_POCKETSPHINX_LIBRARY AND VCANOID_SPHINXBASE_LIBRARY AND VCANOID_ESPEAK_NG_LIBRARY
-   AND VCANOID_POCKETSPHINX_INCLUDE AND VCANOID_SPHINXBASE_INCLUDE)
-  set(_vcanoid_have_voice ON)
-else()
-  set(_vcanoid_have_voice OFF)
-endif()
-option(VCANOID_WITH_VOICE "voice in and out: pocketsphinx and espeak-ng (libpocketsphinx-dev, libespeak-ng-dev)"
-  ${_vcanoid_have_voice})
+vcanoid_part(VOICE "voice in and out, pocketsphinx and espeak-ng (libpocketsphinx-dev, libespeak-ng-dev)"
+  VCANOID_POCKETSPHINX_LIBRARY VCANOID_SPHINXBASE_LIBRARY VCANOID_ESPEAK_NG_LIBRARY
+  VCANOID_POCKETSPHINX_INCLUDE VCANOID_SPHINXBASE_INCLUDE)
 
 find_library(VCANOID_HTTPLIB_LIBRARY cpp-httplib)
 find_path(VCANOID_HTTPLIB_INCLUDE httplib.h)
-if(VCANOID_HTTPLIB_LIBRARY AND VCANOID_HTTPLIB_INCLUDE)
-  set(_vcanoid_have_llm ON)
-else()
-  set(_vcanoid_have_llm OFF)
-endif()
-option(VCANOID_WITH_LLM "the LLM interpreter's HTTP client: cpp-httplib (libcpp-httplib-dev)" ${_vcanoid_have_llm})
-
-foreach(part MUJOCO VOICE LLM)
-  string(TOLOWER "${part}" _part)
-  if(VCANOID_WITH_${part} AND NOT _vcanoid_have_${_part})
-    message(FATAL_ERROR "VCANOID_WITH_${part}=ON, but its package is not found (see the option's description: "
-                        "cmake -LH); configure with -DVCANOID_WITH_${part}=OFF to build without it")
-  endif()
-endforeach()
+vcanoid_part(LLM "the LLM interpreter's HTTP client, cpp-httplib (libcpp-httplib-dev)"
+  VCANOID_HTTPLIB_LIBRARY VCANOID_HTTPLIB_INCLUDE)
 
 # Tests (tests/) as include(CTest) has them: BUILD_TESTING, default ON.
 option(BUILD_TESTING "Build the tests" ON)
