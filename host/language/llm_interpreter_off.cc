@@ -10,7 +10,7 @@ namespace vcanoid::language {
 namespace {
 
 [[noreturn]] void no_llm() {
-  throw std::runtime_error(common::built_without("the LLM client (cpp-httplib)", "VCANOID_WITH_LLM", "libcpp-httplib-dev"));
+  throw std::runtime_error(common::built_without("the LLM client cpp-httplib", "VCANOID_WITH_LLM", "libcpp-httplib-dev"));
 }
 
 }  // namespace

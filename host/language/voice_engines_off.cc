@@ -12,7 +12,7 @@ namespace {
 
 [[noreturn]] void no_voice() {
   throw std::runtime_error(
-      common::built_without("voice (pocketsphinx, espeak-ng)", "VCANOID_WITH_VOICE", "libpocketsphinx-dev libespeak-ng-dev"));
+      common::built_without("the speech engines pocketsphinx and espeak-ng", "VCANOID_WITH_VOICE", "libpocketsphinx-dev libespeak-ng-dev"));
 }
 
 }  // namespace
