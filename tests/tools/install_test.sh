@@ -14,6 +14,11 @@ cmake --install "$build" --prefix "$work/prefix" >"$work/install.txt" 2>&1 || { 
 for f in vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host; do
   [ -x "$work/prefix/bin/$f" ] || fail "bin/$f not installed"
 done
+# Every command tool the vcanoid front execs, and the plot module.
+for f in "$build"/bin/vcanoid-*; do
+  [ -x "$work/prefix/bin/${f##*/}" ] || fail "bin/${f##*/} not installed"
+done
+[ -f "$work/prefix/lib/vcanoid/vcanoid_trace_plot_png.so" ] || fail "lib/vcanoid/vcanoid_trace_plot_png.so not installed"
 [ -f "$work/prefix/share/vcanoid/models/vcanoid_humanoid/robot.json" ] || fail "robot model not installed"
 [ -f "$work/prefix/share/vcanoid/dbc/vcanoid.dbc" ] || fail "vcanoid.dbc not installed"
 [ -f "$work/prefix/share/vcanoid/language/eval_set.jsonl" ] || fail "language evaluation set not installed"
