@@ -4,7 +4,7 @@ find_library(READLINE_LIBRARY readline REQUIRED)
 add_library(vcanoid_console STATIC console_parser.cc)
 target_include_directories(vcanoid_console PUBLIC ${VCANOID_SOURCE_DIR})
 
-add_library(vcanoid_host STATIC safety_supervisor.cc can_master.cc host_app.cc firmware_update.cc)
+add_library(vcanoid_host STATIC node_roles.cc safety_supervisor.cc can_master.cc host_app.cc firmware_update.cc)
 target_link_libraries(vcanoid_host PUBLIC vcanoid_console vcanoid_robot vcanoid_protocol vcanoid_e2e
   vcanoid_channel vcanoid_candump_log vcanoid_clock ${READLINE_LIBRARY})
 

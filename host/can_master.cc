@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "dbc/vcanoid_protocol.h"
+#include "firmware/core/errors.h"
 
 namespace vcanoid::host {
 namespace {
@@ -36,7 +37,72 @@ uint16_t next_controlword(int drive_state) {
   }
 }
 
+const char* drive_state_name(int drive_state) {
+  using D = p::JointStateDriveState;
+  switch (static_cast<D>(drive_state)) {
+    case D::kNotReady: return "NOT_READY";
+    case D::kSwitchOnDisabled: return "SWITCH_ON_DISABLED";
+    case D::kReadyToSwitchOn: return "READY_TO_SWITCH_ON";
+    case D::kSwitchedOn: return "SWITCHED_ON";
+    case D::kOperationEnabled: return "OPERATION_ENABLED";
+    case D::kQuickStopActive: return "QUICK_STOP_ACTIVE";
+    case D::kFaultReactionActive: return "FAULT_REACTION_ACTIVE";
+    case D::kFault: return "FAULT";
+  }
+  return "UNKNOWN";
+}
+
+std::string nmt_command_name(uint8_t command) {
+  using C = p::NmtCommand;
+  switch (static_cast<C>(command)) {
+    case C::kStart: return "START";
+    case C::kStop: return "STOP";
+    case C::kEnterPreOperational: return "ENTER_PRE_OPERATIONAL";
+    case C::kResetNode: return "RESET_NODE";
+    case C::kResetCommunication: return "RESET_COMMUNICATION";
+  }
+  return "command " + std::to_string(command);
+}
+
+constexpr int64_t kNmtEchoTimeout_ns = 100'000'000;
+
 }  // namespace
+
+std::string node_state_name(int state) {
+  using S = p::JointStateState;
+  if (state < 0) return "UNSEEN";
+  switch (static_cast<S>(state)) {
+    case S::kBoot: return "BOOT";
+    case S::kPreOperational: return "PRE_OPERATIONAL";
+    case S::kOperational: return "OPERATIONAL";
+    case S::kSafe: return "SAFE";
+    case S::kFault: return "FAULT";
+    case S::kStopped: return "STOPPED";
+  }
+  return "state " + std::to_string(state);
+}
+
+std::string fault_text(int fault_code) {
+  using F = firmware::Fault;
+  const char* what = "unknown code";
+  switch (static_cast<F>(fault_code)) {
+    case F::kNone: what = "none"; break;
+    case F::kCommandTimeout: what = "command timeout"; break;
+    case F::kEmergencyStop: what = "emergency stop"; break;
+    case F::kTimingOverrun: what = "timing overrun"; break;
+    case F::kPositionLimit: what = "position limit"; break;
+    case F::kOverTorque: what = "over torque"; break;
+    case F::kOverTemperature: what = "over temperature"; break;
+    case F::kStoreCorrupt: what = "parameter store corrupt"; break;
+    case F::kRefusedNotOperational: what = "refused: not operational"; break;
+    case F::kRefusedBadMode: what = "refused: bad mode"; break;
+    case F::kRefusedOutOfRange: what = "refused: out of range"; break;
+    case F::kRefusedIllegalTransition: what = "refused: illegal drive transition"; break;
+    case F::kRefusedFaultActive: what = "refused: fault still active"; break;
+    case F::kRefusedBadImage: what = "refused: bad firmware image"; break;
+  }
+  return std::to_string(fault_code) + " (" + what + ")";
+}
 
 CanMaster::CanMaster(const robot::RobotDescription& robot, SafetySupervisor& safety,
                      std::vector<bus::Channel*> channels, MasterConfig config)
@@ -46,6 +112,7 @@ CanMaster::CanMaster(const robot::RobotDescription& robot, SafetySupervisor& saf
                              std::to_string(robot.buses.size()) + " buses");
   }
   by_node_.assign(robot.buses.size(), std::vector<int>(64, -1));
+  sent_nmt_.resize(robot.buses.size());
   for (const auto& jc : robot.joints) {
     JointView j;
     for (size_t b = 0; b < robot.buses.size(); ++b) {
@@ -65,12 +132,42 @@ void CanMaster::event(const std::string& msg) {
 }
 
 void CanMaster::send(size_t bus, const bus::Frame& f) {
-  if (channels_[bus]->send(f) != bus::ChannelError::kOk) ++tx_errors_;
+  if (channels_[bus]->send(f) != bus::ChannelError::kOk) {
+    ++tx_errors_;
+    return;
+  }
+  if (f.id() == p::Nmt::kId && !f.is_extended() && f.len >= 2) {
+    auto& q = sent_nmt_[bus];
+    if (q.size() >= 64) q.pop_front();  // never echoed (receive_own off): bounded
+    q.push_back({f.data[0], f.data[1], now_ns_});
+  }
+}
+
+void CanMaster::handle_nmt(size_t bus, const bus::Frame& f) {
+  p::Nmt nmt;
+  if (p::decode(f.data, f.len, nmt) != p::CodecStatus::kOk) return;
+  auto& q = sent_nmt_[bus];
+  for (auto it = q.begin(); it != q.end(); ++it) {
+    if (it->command == nmt.command && it->node == nmt.node) {
+      q.erase(it);  // our own frame, back through receive_own
+      return;
+    }
+  }
+  ++foreign_nmt_;
+  std::string target = "every node";
+  if (nmt.node != 0) {
+    target = "node " + std::to_string(nmt.node);
+    const int idx = nmt.node < 64 ? by_node_[bus][nmt.node] : -1;
+    if (idx >= 0) target += " (" + joints_[static_cast<size_t>(idx)].name + ")";
+  }
+  event("FOREIGN NMT on " + robot_.buses[bus].name + ": " + nmt_command_name(nmt.command) + " to " + target +
+        ", not sent by this host");
 }
 
 void CanMaster::on_frame(size_t bus, const bus::Frame& f, int64_t now_ns) {
   if (f.is_error() || f.is_rtr() || f.is_extended() || bus >= by_node_.size()) return;
   const uint32_t id = f.id();
+  if (id == p::Nmt::kId) return handle_nmt(bus, f);
   auto joint_for = [&](uint32_t base) -> JointView* {
     if (id <= base || id > base + 63) return nullptr;
     int idx = by_node_[bus][id - base];
@@ -83,11 +180,54 @@ void CanMaster::on_frame(size_t bus, const bus::Frame& f, int64_t now_ns) {
     j->seen = true;
     j->state = hb.state;
     j->last_heartbeat_ns = now_ns;
+    if (hb.state != kStateOperational) j->setpoint_valid = false;
+    supervise(*j);
     return;
   }
   if (JointView* j = joint_for(p::JointState::kId)) {
     handle_state(*j, f, now_ns);
+    supervise(*j);
+    return;
   }
+  if (JointView* j = joint_for(p::Emcy::kId)) {
+    handle_emcy(*j, f);
+    supervise(*j);
+  }
+}
+
+void CanMaster::handle_emcy(JointView& j, const bus::Frame& f) {
+  p::Emcy e;
+  if (p::decode(f.data, f.len, e) != p::CodecStatus::kOk) return;
+  // Sent once when a fault latches, before the next state frame: the
+  // earliest word of the fault, with its code.
+  j.fault_code = e.fault_code;
+  j.state = e.state;
+  if (j.state != kStateOperational) j.setpoint_valid = false;
+}
+
+void CanMaster::supervise(JointView& j) {
+  if (!j.in_operation) return;
+  const bool operating = j.state == kStateOperational && (!j.have_state || drive_enabled(j.drive_state));
+  if (operating) return;
+  j.in_operation = false;
+  // Under an e-stop every joint leaves operation on purpose: the e-stop
+  // message has said why.
+  if (safety_.estopped()) return;
+  std::string why = j.name + " (" + robot_.buses[j.bus].name + " node " + std::to_string(j.node) + "): " +
+                    node_state_name(j.state);
+  if (j.state == kStateOperational) why += std::string(", drive ") + drive_state_name(j.drive_state);
+  why += ", fault " + fault_text(j.fault_code);
+  event("JOINT LOST: " + why);
+  const int index = static_cast<int>(&j - joints_.data());
+  const SafetySupervisor::Reaction r = safety_.node_lost(index, why);
+  // Hold: the setpoints stop where they are (the lost joint's own goal too,
+  // so that if it comes back it returns to where the body is held).
+  for (int k : r.hold) {
+    JointView& h = joints_[static_cast<size_t>(k)];
+    if (h.goal_valid) h.goal_rad = h.setpoint_rad;
+    h.setpoint_velocity_rad_s = 0;
+  }
+  if (!r.text.empty()) event(r.text);
 }
 
 void CanMaster::handle_state(JointView& j, const bus::Frame& f, int64_t now_ns) {
@@ -116,12 +256,13 @@ void CanMaster::handle_state(JointView& j, const bus::Frame& f, int64_t now_ns) 
 bool CanMaster::set_goal(int joint_index, double position_rad) {
   if (joint_index < 0 || joint_index >= static_cast<int>(joints_.size())) return false;
   JointView& j = joints_[static_cast<size_t>(joint_index)];
-  if (!j.setpoint_valid) return false;
+  if (!j.setpoint_valid || !safety_.check_motion(joint_index).empty()) return false;
   j.goal_rad = position_rad;
   return true;
 }
 
 void CanMaster::reset_all(int64_t now_ns) {
+  now_ns_ = now_ns;
   p::Nmt nmt;
   nmt.command = static_cast<uint8_t>(p::NmtCommand::kResetNode);
   nmt.node = 0;
@@ -129,6 +270,7 @@ void CanMaster::reset_all(int64_t now_ns) {
   for (auto& j : joints_) {
     j.setpoint_valid = false;
     j.goal_valid = false;  // after a reset nothing moves until commanded
+    j.in_operation = false;  // the host asked them to leave
     j.last_nmt_ns = now_ns;
   }
   estop_announced_ = false;
@@ -143,6 +285,10 @@ bool CanMaster::all_operational() const {
 }
 
 void CanMaster::tick(int64_t now_ns) {
+  now_ns_ = now_ns;
+  for (auto& q : sent_nmt_) {
+    while (!q.empty() && now_ns - q.front().sent_ns > kNmtEchoTimeout_ns) q.pop_front();
+  }
   const int64_t hb_timeout_ns =
       static_cast<int64_t>(config_.heartbeat_timeout_periods * 1e9 / robot_.heartbeat_rate_hz);
   for (auto& j : joints_) {
@@ -207,6 +353,7 @@ void CanMaster::tick(int64_t now_ns) {
       // A joint that rebooted goes back to its goal, ramped as any move.
       if (!j.goal_valid) j.goal_rad = j.setpoint_rad;
       j.goal_valid = true;
+      j.in_operation = true;
     }
     if (j.state == kStateOperational && j.setpoint_valid && (tick_count_ + j.node) % command_ticks_ == 0) {
       stream_command(i, j);

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <string>
 #include <vector>
@@ -20,6 +21,12 @@
 #include "robot/robot_description.h"
 
 namespace vcanoid::host {
+
+// The firmware state's name as the DBC spells it (JOINT_STATE.STATE), for
+// messages: "OPERATIONAL", "SAFE", ...; "UNSEEN" for -1.
+std::string node_state_name(int state);
+// The firmware's fault code with its meaning: "1 (command timeout)".
+std::string fault_text(int fault_code);
 
 // One protocol message as a bus frame, packed by the generated codec (no
 // E2E protection: JOINT_CMD and ESTOP are built where their counters live).
@@ -47,6 +54,10 @@ struct JointView {
   double position_rad = 0, velocity_rad_s = 0, torque_Nm = 0, temperature_C = 0;
   uint8_t fault_code = 0;
   bool watchdog = false, limit = false, torque_limited = false, estop = false;
+  // Taken over by the master and operational with its drive enabled; when
+  // that ends without the host asking, the joint is lost (announced once,
+  // and the safety supervisor's reaction applied).
+  bool in_operation = false;
   // Motion: goal from the operator, setpoint ramping towards it.
   bool setpoint_valid = false;
   // The goal outlives a reboot of the joint (a brown-out, a firmware
@@ -87,10 +98,17 @@ class CanMaster {
   // Messages for the operator (heartbeat lost, e-stop sent, ...).
   std::function<void(const std::string&)> on_event;
   uint32_t tx_errors() const { return tx_errors_; }
+  // NMT frames seen on a bus that this host did not send.
+  uint32_t foreign_nmt() const { return foreign_nmt_; }
 
  private:
   void send(size_t bus, const bus::Frame& f);
+  void handle_nmt(size_t bus, const bus::Frame& f);
   void handle_state(JointView& j, const bus::Frame& f, int64_t now_ns);
+  void handle_emcy(JointView& j, const bus::Frame& f);
+  // Called after every state update of a joint: announces and reacts when
+  // a joint in operation has left it.
+  void supervise(JointView& j);
   void stream_command(size_t index, JointView& j);
   void event(const std::string& msg);
 
@@ -106,7 +124,17 @@ class CanMaster {
   uint64_t tick_count_ = 0;
   uint32_t command_ticks_ = 2;
   uint32_t tx_errors_ = 0;
+  uint32_t foreign_nmt_ = 0;
   bool estop_announced_ = false;
+  int64_t now_ns_ = 0;
+  // NMT frames this host sent and has not yet seen come back (receive_own),
+  // per bus: the two payload bytes and when they were sent. A received NMT
+  // frame that matches none of them is foreign.
+  struct SentNmt {
+    uint8_t command, node;
+    int64_t sent_ns;
+  };
+  std::vector<std::deque<SentNmt>> sent_nmt_;
 };
 
 }  // namespace vcanoid::host

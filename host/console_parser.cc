@@ -131,6 +131,32 @@ const std::vector<std::string>& console_words() {
   return words;
 }
 
+std::vector<std::string> console_completions(std::string_view before, std::string_view word,
+                                             const std::vector<std::string>& joints,
+                                             const std::vector<std::string>& poses) {
+  static const std::vector<std::string> none;
+  static const std::vector<std::string> joint_sub = {"pos"}, record = {"start", "stop"}, wait = {"operational"},
+                                        confirm = {"always", "significant", "never"};
+  const auto w = split(before);
+  const std::vector<std::string>* from = &none;
+  if (w.empty()) {
+    from = &console_words();
+  } else if (w.size() == 1) {
+    if (w[0] == "pose") from = &poses;
+    else if (w[0] == "joint") from = &joints;
+    else if (w[0] == "record") from = &record;
+    else if (w[0] == "wait") from = &wait;
+    else if (w[0] == "confirm") from = &confirm;
+  } else if (w.size() == 2 && w[0] == "joint") {
+    from = &joint_sub;
+  }
+  std::vector<std::string> out;
+  for (const auto& c : *from) {
+    if (c.compare(0, word.size(), word) == 0) out.push_back(c);
+  }
+  return out;
+}
+
 const char* console_help() {
   return "commands:\n"
          "  status                      state, position, target and torque of every joint\n"

@@ -65,6 +65,17 @@ ParseResult parse_console_line(std::string_view line);
 const std::vector<std::string>& console_words();
 const char* console_help();
 
+// Tab completion that knows the line's grammar: the candidates for the word
+// being typed (`word`, a prefix) after the words before it on the line.
+//   (first word)   command words          pose <Tab>     pose names
+//   joint <Tab>    joint names            joint NAME <Tab>   its sub-commands (pos)
+//   record <Tab>   start, stop            wait <Tab>     operational
+//   confirm <Tab>  always, significant, never
+// Anywhere else (a number, a file, plain English): no candidates.
+std::vector<std::string> console_completions(std::string_view before, std::string_view word,
+                                             const std::vector<std::string>& joints,
+                                             const std::vector<std::string>& poses);
+
 // "did you mean X?" helper: the candidate closest to `word` by edit
 // distance, or "" when none is close.
 std::string closest_match(std::string_view word, const std::vector<std::string>& candidates);

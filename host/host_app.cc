@@ -16,6 +16,8 @@
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <sstream>
+#include <map>
 #include <stdexcept>
 #include <vector>
 
@@ -94,9 +96,9 @@ class StreamSource : public LineSource {
 // tick.
 class ReadlineSource : public LineSource {
  public:
-  explicit ReadlineSource(std::vector<std::string> completions) {
+  ReadlineSource(std::vector<std::string> joints, std::vector<std::string> poses)
+      : joints_(std::move(joints)), poses_(std::move(poses)) {
     instance_ = this;
-    completions_ = std::move(completions);
     rl_attempted_completion_function = &ReadlineSource::complete;
     const char* home = std::getenv("HOME");
     if (home) history_path_ = std::string(home) + "/.vcanoid_history";
@@ -150,23 +152,23 @@ class ReadlineSource : public LineSource {
     instance_->queue_.emplace_back(line);
     std::free(line);
   }
-  static char* generate(const char* text, int state) {
+  // The candidates come from console_completions() over the line before the
+  // word; readline asks for them one at a time.
+  static char* generate(const char*, int state) {
     static size_t i;
     if (state == 0) i = 0;
-    const size_t len = std::strlen(text);
-    while (i < instance_->completions_.size()) {
-      const std::string& c = instance_->completions_[i++];
-      if (c.compare(0, len, text) == 0) return strdup(c.c_str());
-    }
-    return nullptr;
+    if (i >= instance_->matches_.size()) return nullptr;
+    return strdup(instance_->matches_[i++].c_str());
   }
-  static char** complete(const char* text, int, int) {
+  static char** complete(const char* text, int start, int) {
     rl_attempted_completion_over = 1;
+    instance_->matches_ = console_completions(std::string_view(rl_line_buffer, static_cast<size_t>(start)), text,
+                                              instance_->joints_, instance_->poses_);
     return rl_completion_matches(text, &ReadlineSource::generate);
   }
 
   static inline ReadlineSource* instance_ = nullptr;
-  std::vector<std::string> completions_;
+  std::vector<std::string> joints_, poses_, matches_;
   std::deque<std::string> queue_;
   std::string history_path_;
   bool eof_ = false;
@@ -188,18 +190,6 @@ language::ConfirmPolicy confirm_policy(const std::string& name) {
   if (name == "never") return language::ConfirmPolicy::kNever;
   if (name == "significant") return language::ConfirmPolicy::kSignificant;
   throw std::runtime_error("confirmation policy '" + name + "': expected always, significant or never");
-}
-
-const char* state_name(int s) {
-  switch (s) {
-    case 0: return "boot";
-    case 1: return "pre-op";
-    case 2: return "operational";
-    case 3: return "SAFE";
-    case 4: return "FAULT";
-    case 5: return "stopped";
-    default: return "unseen";
-  }
 }
 
 // ------------------------------------------------------------ the host
@@ -231,16 +221,16 @@ class Host {
       if (robot_.find_bus(name) == nullptr) throw std::runtime_error("--bus " + name + ": the robot has no bus of that name");
     }
     master_ = std::make_unique<CanMaster>(robot_, safety_, raw);
-    master_->on_event = [this](const std::string& m) { say("[" + format_time(now_) + "] " + m); };
+    open_event_log(o.event_log_path);
+    master_->on_event = [this](const std::string& m) { announce(m); };
 
-    std::vector<std::string> completions = console_words();
-    for (const auto& j : robot_.joints) completions.push_back(j.name);
-    for (const auto& [p, _] : robot_.poses) completions.push_back(p);
-    completions.insert(completions.end(), {"pos", "start", "stop", "operational"});
+    std::vector<std::string> joint_names, pose_names;
+    for (const auto& j : robot_.joints) joint_names.push_back(j.name);
+    for (const auto& [p, _] : robot_.poses) pose_names.push_back(p);
     if (!o.script_path.empty()) {
       source_ = std::make_unique<ScriptSource>(o.script_path);
     } else if (isatty(STDIN_FILENO)) {
-      auto rl = std::make_unique<ReadlineSource>(completions);
+      auto rl = std::make_unique<ReadlineSource>(joint_names, pose_names);
       readline_ = rl.get();
       source_ = std::move(rl);
     } else {
@@ -254,6 +244,27 @@ class Host {
     }
   }
 
+  // Where the host's log goes: --event-log, else $VCANOID_RUN_DIR/logs/host.log
+  // when the launcher made that folder.
+  void open_event_log(std::string path) {
+    if (path.empty()) {
+      const char* rd = std::getenv("VCANOID_RUN_DIR");
+      std::error_code ec;
+      if (rd == nullptr || !*rd || !std::filesystem::is_directory(std::string(rd) + "/logs", ec)) return;
+      path = std::string(rd) + "/logs/host.log";
+    }
+    event_log_.open(path, std::ios::app);
+    if (!event_log_) throw std::runtime_error("event log " + path + ": cannot open: " + std::strerror(errno));
+  }
+
+  // A supervision event (node lost, stop, foreign NMT, e-stop): at once on
+  // the console and in the host's log, stamped with virtual time.
+  void announce(const std::string& msg) {
+    const std::string line = "[" + format_time(now_) + "] " + msg;
+    say(line);
+    if (event_log_.is_open()) event_log_ << line << std::endl;
+  }
+
   int run() {
     clock::Tick tick;
     for (;;) {
@@ -262,6 +273,7 @@ class Host {
       now_ = tick.time_ns;
       receive_all();
       check_push();
+      check_body();
       advance_plan();
       run_console();
       master_->tick(now_);
@@ -316,7 +328,7 @@ class Host {
     }
     // A script waits for a running plan and a pending push, as for `wait`;
     // at a terminal the operator may type on (`stop`, `estop`, status).
-    auto blocked = [this] { return readline_ == nullptr && (plan_.active || push_reply_.valid()); };
+    auto blocked = [this] { return readline_ == nullptr && (plan_.active || push_reply_.valid() || body_reply_.valid()); };
     while (!quit_ && wait_until_ns_ < 0 && wait_operational_deadline_ns_ < 0 && !blocked()) {
       std::optional<std::string> line = source_->next_line();
       if (!line) {
@@ -350,10 +362,14 @@ class Host {
     wait_where_ = source_->where();
   }
   void do_command(const CmdEstop&) { safety_.trigger_estop("operator command"); }
-  void do_command(const CmdReset&) {
-    safety_.clear_estop();
+  void do_command(const CmdReset&) { reset_robot(); }
+
+  // The operator's reset (console `reset`, the `release` skill): releases
+  // the e-stop, the body stop and every limb hold, and resets every node.
+  void reset_robot() {
+    safety_.release();
     master_->reset_all(now_);
-    say("[" + format_time(now_) + "] e-stop cleared; every node reset");
+    announce("e-stop and holds released; every node reset");
   }
   void do_command(const CmdRecordStart& c) {
     if (recorder_) return fail_input("already recording; 'record stop' first");
@@ -372,38 +388,104 @@ class Host {
   }
   void do_command(const CmdJoint& c) {
     if (std::string e = safety_.check_position(c.joint, c.position_rad); !e.empty()) return fail_input(e);
-    if (safety_.estopped()) return fail_input("e-stop is active (" + safety_.estop_reason() + "); 'reset' first");
-    if (!master_->set_goal(robot_.joint_index(c.joint), c.position_rad)) {
-      return fail_input("joint " + c.joint + " is not operational yet");
-    }
+    const int index = robot_.joint_index(c.joint);
+    if (std::string e = safety_.check_motion(index); !e.empty()) return fail_input(e);
+    const double from_rad = master_->joints()[static_cast<size_t>(index)].setpoint_rad;
+    if (!master_->set_goal(index, c.position_rad)) return fail_input("joint " + c.joint + " is not operational yet");
+    char buf[160];
+    std::snprintf(buf, sizeof(buf), "joint %s: moving to %.4f rad (from %.4f rad)", c.joint.c_str(), c.position_rad,
+                  from_rad);
+    say("[" + format_time(now_) + "] " + buf);
   }
+  // A held limb keeps holding; the pose moves every other joint.
   void do_command(const CmdPose& c) {
     if (std::string e = safety_.check_pose(c.pose); !e.empty()) return fail_input(e);
-    if (safety_.estopped()) return fail_input("e-stop is active (" + safety_.estop_reason() + "); 'reset' first");
-    std::string missing = not_operational();
-    if (!missing.empty()) return fail_input("not every joint is operational: " + missing);
+    if (std::string e = safety_.check_motion(-1); !e.empty()) return fail_input(e);
+    std::string missing, held;
     for (size_t i = 0; i < robot_.joints.size(); ++i) {
-      master_->set_goal(static_cast<int>(i), robot_.pose_angle_rad(c.pose, robot_.joints[i].name));
+      const auto& j = master_->joints()[i];
+      if (safety_.held(static_cast<int>(i))) {
+        held += (held.empty() ? "" : ", ") + j.name;
+      } else if (!j.seen || j.state != static_cast<int>(protocol::JointStateState::kOperational)) {
+        missing += (missing.empty() ? "" : ", ") + j.name + " (" + node_state_name(j.state) + ")";
+      }
     }
+    if (!missing.empty()) return fail_input("not every joint is operational: " + missing);
+    size_t moving = 0;
+    for (size_t i = 0; i < robot_.joints.size(); ++i) {
+      if (safety_.held(static_cast<int>(i))) continue;
+      moving += master_->set_goal(static_cast<int>(i), robot_.pose_angle_rad(c.pose, robot_.joints[i].name));
+    }
+    say("[" + format_time(now_) + "] pose " + c.pose + ": moving " + std::to_string(moving) + " joints" +
+        (held.empty() ? std::string() : "; held, not moving: " + held));
   }
+  // The joints as the host knows them from CAN, then the body line, which
+  // needs the sim's answer (asked on its own thread like push).
   void do_command(const CmdStatus&) {
     std::string out = "t=" + format_time(now_) + " s" +
                       (safety_.estopped() ? "  E-STOP: " + safety_.estop_reason() : std::string()) + "\n";
+    if (safety_.body_stopped()) out += "body stopped: " + safety_.body_stop_reason() + "\n";
+    for (const auto& limb : safety_.roles().limbs) {
+      if (safety_.held(limb.joints.front())) out += "limb held: " + limb.name + "\n";
+    }
     char buf[200];
-    std::snprintf(buf, sizeof(buf), "%-20s %-6s %4s %-12s %9s %9s %9s %8s %6s\n", "joint", "bus", "node", "state",
+    std::snprintf(buf, sizeof(buf), "%-20s %-6s %4s %-16s %9s %9s %9s %8s %6s\n", "joint", "bus", "node", "state",
                   "pos_rad", "goal_rad", "vel_rad_s", "tau_Nm", "fault");
     out += buf;
-    for (const auto& j : master_->joints()) {
+    for (size_t i = 0; i < master_->joints().size(); ++i) {
+      const auto& j = master_->joints()[i];
       char goal[16] = "-";  // no goal until the master has taken the joint over
       if (j.setpoint_valid) std::snprintf(goal, sizeof(goal), "%.4f", j.goal_rad);
-      std::snprintf(buf, sizeof(buf), "%-20s %-6s %4u %-12s %9.4f %9s %9.3f %8.2f %6u\n", j.name.c_str(),
-                    robot_.buses[j.bus].name.c_str(), j.node, state_name(j.state), j.position_rad, goal,
+      const std::string state = node_state_name(j.state) + (safety_.held(static_cast<int>(i)) ? " held" : "");
+      std::snprintf(buf, sizeof(buf), "%-20s %-6s %4u %-16s %9.4f %9s %9.3f %8.2f %6u\n", j.name.c_str(),
+                    robot_.buses[j.bus].name.c_str(), j.node, state.c_str(), j.position_rad, goal,
                     j.velocity_rad_s, j.torque_Nm, j.fault_code);
       out += buf;
     }
-    say(out);
+    if (sim_control_path_.empty()) {
+      return say(out + "body: unknown (no IMU or foot sensors on CAN yet, and no sim control socket: "
+                       "VCANOID_RUN_DIR is not set)");
+    }
+    if (body_reply_.valid()) return say(out + "body: (the previous status is still waiting for the sim)");
+    status_text_ = std::move(out);
+    body_reply_ = ask_sim("body");
   }
 
+  void check_body() {
+    if (!body_reply_.valid() || body_reply_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
+    say(status_text_ + body_line(body_reply_.get()));
+  }
+
+  // The sim's answer to "body": "ok T pelvis_z_m=Z tilt_rad=A [com_margin_m=M]".
+  std::string body_line(const std::string& reply) {
+    if (reply.rfind("ok", 0) != 0) {
+      return "body: unknown (no IMU or foot sensors on CAN yet; the sim gave no ground truth: " + reply + ")";
+    }
+    std::map<std::string, double> v;
+    std::istringstream in(reply.substr(2));
+    std::string word;
+    while (in >> word) {
+      const size_t eq = word.find('=');
+      if (eq != std::string::npos) v[word.substr(0, eq)] = std::strtod(word.c_str() + eq + 1, nullptr);
+    }
+    if (!v.count("pelvis_z_m") || !v.count("tilt_rad")) return "body: unknown (the sim's answer: " + reply + ")";
+    const double z = v["pelvis_z_m"], tilt_deg = v["tilt_rad"] * 180.0 / M_PI;
+    if (first_pelvis_z_m_ < 0) first_pelvis_z_m_ = z;
+    // Fallen: the trunk tilted past 30 degrees, or the pelvis below half the
+    // height it had the first time the host asked.
+    const bool fallen = tilt_deg > 30.0 || z < 0.5 * first_pelvis_z_m_;
+    char buf[200];
+    std::snprintf(buf, sizeof(buf), "body (sim ground truth, not from CAN): pelvis %.3f m, tilt %.1f deg, %s", z,
+                  tilt_deg, fallen ? "FALLEN" : "upright");
+    std::string line = buf;
+    if (v.count("com_margin_m") && std::isfinite(v["com_margin_m"])) {
+      std::snprintf(buf, sizeof(buf), ", CoM margin %.3f m", v["com_margin_m"]);
+      line += buf;
+    } else {
+      line += ", CoM margin unknown";
+    }
+    return line;
+  }
   void do_command(const CmdConfirm& c) {
     dialogue_.set_confirm(confirm_policy(c.policy));
     say("plans ask for confirmation: " + c.policy);
@@ -422,7 +504,13 @@ class Host {
     std::snprintf(req, sizeof(req), "push %s %.9g %.9g %.9g %.9g", c.body.c_str(), c.fx_N, c.fy_N, c.fz_N,
                   c.duration_s);
     push_where_ = source_->where();
-    push_reply_ = std::async(std::launch::async, [path = sim_control_path_, line = std::string(req)]() -> std::string {
+    push_reply_ = ask_sim(req);
+  }
+
+  // One request to the sim's control socket on its own thread: the sim
+  // answers at its next control poll, which needs the host's ticks.
+  std::future<std::string> ask_sim(const std::string& line) {
+    return std::async(std::launch::async, [path = sim_control_path_, line]() -> std::string {
       try {
         return sim::control_request(path, line);
       } catch (const std::exception& e) {
@@ -605,7 +693,7 @@ class Host {
     say("[" + format_time(now_) + "] " + step_label() + ": started");
     switch (k.kind) {
       case S::kMotion: {
-        if (safety_.estopped()) return abort_plan("e-stop is active (" + safety_.estop_reason() + ")"), false;
+        if (std::string e = safety_.check_motion(-1); !e.empty()) return abort_plan(e), false;
         std::string missing = not_operational();
         if (!missing.empty()) return abort_plan("not every joint is operational: " + missing), false;
         return true;
@@ -621,9 +709,7 @@ class Host {
         safety_.trigger_estop("operator request");
         return true;
       case S::kRelease:
-        safety_.clear_estop();
-        master_->reset_all(now_);
-        say("[" + format_time(now_) + "] e-stop cleared; every node reset");
+        reset_robot();
         return true;
       case S::kWait:
         plan_.deadline_ns = now_ + static_cast<int64_t>(std::llround(k.wait_s * 1e9));
@@ -658,7 +744,7 @@ class Host {
     const auto& frames = plan_.skill.keyframes;
     while (plan_.keyframe < frames.size()) {
       const language::Keyframe& f = frames[plan_.keyframe];
-      if (safety_.estopped()) return abort_plan("e-stop is active (" + safety_.estop_reason() + ")"), false;
+      if (std::string e = safety_.check_motion(-1); !e.empty()) return abort_plan(e), false;
       if (!plan_.keyframe_started) {
         double longest_rad = 0;
         for (const auto& [i, angle] : f.goals_rad) {
@@ -667,6 +753,7 @@ class Host {
           const double goal = f.restore ? plan_.saved_goals[i] : angle;
           const std::string& name = robot_.joints[static_cast<size_t>(i)].name;
           if (std::string e = safety_.check_position(name, goal); !e.empty()) return abort_plan(e), false;
+          if (std::string e = safety_.check_motion(i); !e.empty()) return abort_plan(e), false;
           if (!master_->set_goal(i, goal)) return abort_plan("joint " + name + " is not operational"), false;
           longest_rad = std::max(longest_rad, std::fabs(goal - j.position_rad));
         }
@@ -706,7 +793,7 @@ class Host {
   std::string not_operational() const {
     std::string list;
     for (const auto& j : master_->joints()) {
-      if (!j.seen || j.state != 2) list += (list.empty() ? "" : ", ") + j.name + " (" + state_name(j.state) + ")";
+      if (!j.seen || j.state != static_cast<int>(protocol::JointStateState::kOperational)) list += (list.empty() ? "" : ", ") + j.name + " (" + node_state_name(j.state) + ")";
     }
     return list;
   }
@@ -722,6 +809,7 @@ class Host {
   std::unique_ptr<LineSource> source_;
   ReadlineSource* readline_ = nullptr;
   std::unique_ptr<bus::CandumpWriter> recorder_;
+  std::ofstream event_log_;
   int64_t now_ = 0;
   int64_t wait_until_ns_ = -1;
   int64_t wait_operational_deadline_ns_ = -1;
@@ -736,6 +824,9 @@ class Host {
   PlanRun plan_;
   std::string sim_control_path_;
   std::future<std::string> push_reply_;
+  std::future<std::string> body_reply_;  // `status` waits for the sim's body line
+  std::string status_text_;
+  double first_pelvis_z_m_ = -1;
   std::string push_where_;
 };
 

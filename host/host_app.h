@@ -16,6 +16,7 @@ struct HostOptions {
   std::string name = "host";                       // clock participant name
   std::string sim_control_path;                    // `push`: "" = $VCANOID_RUN_DIR/sim.sock
   std::string confirm = "significant";             // language plans: always | significant | never
+  std::string event_log_path;                      // supervision events; "" = $VCANOID_RUN_DIR/logs/host.log
 };
 
 // Runs the host until the script ends, `quit`, or the clock stops. Returns

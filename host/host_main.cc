@@ -24,6 +24,9 @@ int main(int argc, char** argv) {
   app.add_option("--bus", buses, "NAME=SPEC: channel for a robot bus (default embedded:NAME), repeatable");
   app.add_option("--script", o.script_path, "run console commands from FILE, then exit");
   app.add_option("--record", o.record_path, "record every bus from the first tick (candump log)");
+  app.add_option("--event-log", o.event_log_path,
+                 "append supervision events (joint lost, stops, foreign NMT, e-stop) to FILE "
+                 "(default $VCANOID_RUN_DIR/logs/host.log when that folder exists)");
   app.add_option("--name", o.name, "clock participant name")->capture_default_str();
   try {
     app.parse(argc, argv);

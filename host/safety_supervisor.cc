@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 
 #include "host/console_parser.h"
 
@@ -16,7 +17,65 @@ std::string fmt(double v) {
 
 }  // namespace
 
-SafetySupervisor::SafetySupervisor(const robot::RobotDescription& robot) : robot_(robot) {}
+SafetySupervisor::SafetySupervisor(const robot::RobotDescription& robot)
+    : SafetySupervisor(robot, classify_joints(robot)) {}
+
+SafetySupervisor::SafetySupervisor(const robot::RobotDescription& robot, NodeRoles roles)
+    : robot_(robot), roles_(std::move(roles)), limb_hold_(roles_.limbs.size()) {
+  if (roles_.limb_of.size() != robot.joints.size() || roles_.leg.size() != robot.joints.size()) {
+    throw std::invalid_argument("safety supervisor: node roles for " + std::to_string(roles_.limb_of.size()) +
+                                " joints, the robot has " + std::to_string(robot.joints.size()));
+  }
+}
+
+bool SafetySupervisor::held(int joint_index) const {
+  if (joint_index < 0 || joint_index >= static_cast<int>(roles_.limb_of.size())) return false;
+  return !limb_hold_[static_cast<size_t>(roles_.limb_of[static_cast<size_t>(joint_index)])].empty();
+}
+
+std::string SafetySupervisor::check_motion(int joint_index) const {
+  if (estopped_) return "e-stop is active (" + estop_reason_ + "); 'reset' first";
+  if (body_stopped()) return "the body is stopped (" + body_stop_reason_ + "); 'reset' first";
+  if (held(joint_index)) {
+    const size_t limb = static_cast<size_t>(roles_.limb_of[static_cast<size_t>(joint_index)]);
+    return "joint " + robot_.joints[static_cast<size_t>(joint_index)].name + " is held with its limb " +
+           roles_.limbs[limb].name + " (" + limb_hold_[limb] + "); 'reset' first";
+  }
+  return "";
+}
+
+SafetySupervisor::Reaction SafetySupervisor::node_lost(int joint_index, const std::string& why) {
+  Reaction r;
+  if (joint_index < 0 || joint_index >= static_cast<int>(roles_.limb_of.size())) return r;
+  const size_t i = static_cast<size_t>(joint_index);
+  if (roles_.leg[i]) {
+    r.body_stop = true;
+    for (size_t k = 0; k < robot_.joints.size(); ++k) r.hold.push_back(static_cast<int>(k));
+    if (body_stopped()) {
+      r.text = "body stop already active; " + why + " too";
+      return r;
+    }
+    body_stop_reason_ = "leg joint lost: " + why;
+    r.text = "CONTROLLED STOP (category 1, whole body): leg joint lost: " + why +
+             "; every joint holds where it is; 'reset' to recover";
+    return r;
+  }
+  const size_t limb = static_cast<size_t>(roles_.limb_of[i]);
+  r.hold = roles_.limbs[limb].joints;
+  std::string held_names;
+  for (int k : r.hold) {
+    if (k == joint_index) continue;
+    held_names += (held_names.empty() ? "" : ", ") + robot_.joints[static_cast<size_t>(k)].name;
+  }
+  const bool already = !limb_hold_[limb].empty();
+  if (!already) limb_hold_[limb] = "lost " + why;
+  r.text = std::string(already ? "limb " + roles_.limbs[limb].name + " already held; " + why + " too"
+                               : "LIMB HOLD " + roles_.limbs[limb].name + ": " + why + "; " +
+                                     (held_names.empty() ? std::string("no other joint in this limb")
+                                                         : "holding " + held_names) +
+                                     "; the rest of the body continues; 'reset' to recover");
+  return r;
+}
 
 std::string SafetySupervisor::check_position(std::string_view joint, double position_rad) const {
   const robot::JointConfig* j = robot_.find_joint(joint);
@@ -66,9 +125,11 @@ void SafetySupervisor::trigger_estop(const std::string& reason) {
   estop_reason_ = reason;
 }
 
-void SafetySupervisor::clear_estop() {
+void SafetySupervisor::release() {
   estopped_ = false;
   estop_reason_.clear();
+  body_stop_reason_.clear();
+  for (auto& h : limb_hold_) h.clear();
 }
 
 }  // namespace vcanoid::host

@@ -3,20 +3,28 @@
 // Console lines, scripts and (later) language and policy outputs all become
 // targets that must pass check_*() before the CAN master accepts them, and
 // every command frame passes admit() before it is sent. The supervisor owns
-// the e-stop latch: once triggered, no motion command leaves the host until
-// an explicit clear_estop().
+// the latches, each held until the operator's explicit release():
+//   - the e-stop: no motion command leaves the host;
+//   - the body stop (a leg joint left operation): every joint holds where
+//     it is and no new target is accepted;
+//   - limb holds (an arm, torso or neck joint left operation): the joints of
+//     that limb hold where they are; the rest of the body moves on.
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
+#include "host/node_roles.h"
 #include "robot/robot_description.h"
 
 namespace vcanoid::host {
 
 class SafetySupervisor {
  public:
+  // Classifies the joints from the robot's URDF (host/node_roles.h).
   explicit SafetySupervisor(const robot::RobotDescription& robot);
+  SafetySupervisor(const robot::RobotDescription& robot, NodeRoles roles);
 
   // "" when a position target is allowed; otherwise the reason, naming the
   // joint, the value and the limits. Unknown joints are refused with a hint.
@@ -28,16 +36,38 @@ class SafetySupervisor {
   // send. Refuses (and counts) anything outside the URDF limits.
   bool admit(int joint_index, double position_rad, double velocity_rad_s, double torque_limit_Nm);
 
+  // "" when joint `joint_index` may be given a new target now; otherwise
+  // why not (the e-stop, the body stop, or its limb's hold).
+  std::string check_motion(int joint_index) const;
+
+  // The documented reaction to a joint that left operation (docs/host.md):
+  // a leg joint latches the body stop, any other joint holds its limb.
+  struct Reaction {
+    bool body_stop = false;         // every joint holds
+    std::vector<int> hold;          // joints that must now hold where they are
+    std::string text;               // for the operator, naming what holds and why
+  };
+  // `why` names the joint and its state ("left_knee: STOPPED, fault 0 (none)").
+  Reaction node_lost(int joint_index, const std::string& why);
+
   void trigger_estop(const std::string& reason);
-  void clear_estop();
+  // The operator's `reset`: releases the e-stop, the body stop and every hold.
+  void release();
   bool estopped() const { return estopped_; }
   const std::string& estop_reason() const { return estop_reason_; }
+  bool body_stopped() const { return !body_stop_reason_.empty(); }
+  const std::string& body_stop_reason() const { return body_stop_reason_; }
+  bool held(int joint_index) const;
+  const NodeRoles& roles() const { return roles_; }
   uint32_t refused_frames() const { return refused_frames_; }
 
  private:
   const robot::RobotDescription& robot_;
+  NodeRoles roles_;
   bool estopped_ = false;
   std::string estop_reason_;
+  std::string body_stop_reason_;          // "" when no body stop is latched
+  std::vector<std::string> limb_hold_;    // limb index -> why it holds, "" when free
   uint32_t refused_frames_ = 0;
 };
 

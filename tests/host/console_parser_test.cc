@@ -87,5 +87,27 @@ TEST(ConsoleParser, ClosestMatch) {
   EXPECT_EQ(closest_match("banana", names), "");
 }
 
+TEST(ConsoleParser, CompletionKnowsWhatComesNext) {
+  const std::vector<std::string> joints = {"left_knee", "left_hip_yaw", "right_knee"};
+  const std::vector<std::string> poses = {"stand", "zero"};
+  using V = std::vector<std::string>;
+  EXPECT_EQ(console_completions("", "p", joints, poses), (V{"pose", "push"}));
+  EXPECT_EQ(console_completions("pose ", "", joints, poses), (V{"stand", "zero"}));
+  EXPECT_EQ(console_completions("pose ", "s", joints, poses), (V{"stand"}));
+  EXPECT_EQ(console_completions("joint ", "left", joints, poses), (V{"left_knee", "left_hip_yaw"}));
+  EXPECT_EQ(console_completions("joint  left_knee ", "", joints, poses), (V{"pos"}));
+  EXPECT_EQ(console_completions("record ", "", joints, poses), (V{"start", "stop"}));
+  EXPECT_EQ(console_completions("wait ", "o", joints, poses), (V{"operational"}));
+  EXPECT_EQ(console_completions("confirm ", "", joints, poses), (V{"always", "significant", "never"}));
+  // Where a number, a file or plain English goes, nothing is offered; a
+  // pose is not a joint and a joint is not a pose.
+  EXPECT_TRUE(console_completions("joint left_knee pos ", "", joints, poses).empty());
+  EXPECT_TRUE(console_completions("pose stand ", "", joints, poses).empty());
+  EXPECT_TRUE(console_completions("pose ", "left", joints, poses).empty());
+  EXPECT_TRUE(console_completions("joint ", "st", joints, poses).empty());
+  EXPECT_TRUE(console_completions("stand up and ", "", joints, poses).empty());
+  EXPECT_TRUE(console_completions("", "xyz", joints, poses).empty());
+}
+
 }  // namespace
 }  // namespace vcanoid::host

@@ -59,8 +59,40 @@ TEST(SafetySupervisor, AdmitRefusesFramesOutsideLimitsAndEverythingDuringEstop) 
   EXPECT_FALSE(s.admit(0, 1.0, 0.0, 10));
   s.trigger_estop("second reason is ignored");
   EXPECT_EQ(s.estop_reason(), "test");
-  s.clear_estop();
+  s.release();
   EXPECT_TRUE(s.admit(0, 1.0, 0.0, 10));
+}
+
+TEST(SafetySupervisor, NodeLossOfAnUnknownJointChangesNothing) {
+  auto robot = test_robot();
+  SafetySupervisor s(robot);
+  EXPECT_TRUE(s.node_lost(-1, "x").hold.empty());
+  EXPECT_TRUE(s.node_lost(7, "x").text.empty());
+  EXPECT_FALSE(s.body_stopped());
+  EXPECT_EQ(s.check_motion(0), "");
+}
+
+TEST(SafetySupervisor, RolesMustCoverEveryJoint) {
+  auto robot = test_robot();
+  NodeRoles roles;  // for no joint
+  EXPECT_THROW(SafetySupervisor(robot, roles), std::invalid_argument);
+}
+
+TEST(SafetySupervisor, ReleaseEndsTheBodyStopAndTheEstop) {
+  auto robot = test_robot();
+  SafetySupervisor s(robot);  // no URDF: every joint counts as a leg
+  auto r = s.node_lost(0, "knee: SAFE");
+  EXPECT_TRUE(r.body_stop);
+  EXPECT_EQ(r.hold, (std::vector<int>{0, 1}));
+  EXPECT_NE(s.check_motion(1).find("the body is stopped (leg joint lost: knee: SAFE)"), std::string::npos);
+  // A second loss during the stop adds no second stop.
+  EXPECT_NE(s.node_lost(1, "hip: SAFE").text.find("already active"), std::string::npos);
+  EXPECT_NE(s.body_stop_reason().find("knee"), std::string::npos);
+  s.trigger_estop("test");
+  s.release();
+  EXPECT_FALSE(s.body_stopped());
+  EXPECT_FALSE(s.estopped());
+  EXPECT_EQ(s.check_motion(1), "");
 }
 
 }  // namespace
