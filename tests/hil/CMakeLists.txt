@@ -3,9 +3,14 @@ target_link_libraries(vcanoid_hil_support PUBLIC vcanoid_candump_log vcanoid_rob
 target_include_directories(vcanoid_hil_support PUBLIC ${VCANOID_SOURCE_DIR})
 target_compile_definitions(vcanoid_hil_support PRIVATE VCANOID_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 
+# Runs commands at virtual times of a running robot (run_up_with sidecars).
+add_executable(hil-at hil_at.cc)
+target_link_libraries(hil-at PRIVATE vcanoid_clock)
+target_include_directories(hil-at PRIVATE ${VCANOID_SOURCE_DIR})
+
 vcanoid_add_test(robot_hil_test SOURCES robot_hil_test.cc LIBS vcanoid_hil_support LABELS hil)
 # The robot's processes must be built before the test runs them.
-add_dependencies(robot_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
+add_dependencies(robot_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host hil-at)
 set_tests_properties(robot_hil_test PROPERTIES TIMEOUT 900)
 
 # Tests 1, 2 and 4 of the walking skeleton on real vcan: every robot bus on
@@ -18,3 +23,8 @@ vcanoid_add_vcan_test(robot_hil_on_vcan
   IFACES vcan0,vcan1,vcan2,vcan3
   MEM 2G
   TIMEOUT 1500)
+
+# The host's supervision of node states (docs/host.md, "Node supervision").
+vcanoid_add_test(robot_hil_supervision_test SOURCES robot_hil_supervision_test.cc LIBS vcanoid_hil_support LABELS hil)
+add_dependencies(robot_hil_supervision_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host hil-at)
+set_tests_properties(robot_hil_supervision_test PROPERTIES TIMEOUT 900)

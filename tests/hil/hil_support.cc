@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -27,13 +28,58 @@ std::string read_file(const std::string& path) {
   return s.str();
 }
 
+namespace {
+
+// A folder of links to the robot's binaries whose vcanoid-host starts the
+// sidecars, then execs the real host.
+std::string sidecar_bin(const std::string& dir, const std::vector<std::string>& sidecars) {
+  const std::string bin = dir + "/bin", real = VCANOID_BIN_DIR;
+  if (::mkdir(bin.c_str(), 0755) != 0) throw std::runtime_error("mkdir " + bin + ": " + std::strerror(errno));
+  for (const char* exe : {"vcanoid", "vcanoid-sim", "vcanoid-bus", "vcanoid-joint"}) {
+    const std::string from = real + "/" + exe, to = bin + "/" + exe;
+    if (::link(from.c_str(), to.c_str()) != 0 && ::symlink(from.c_str(), to.c_str()) != 0) {
+      throw std::runtime_error("link " + from + " -> " + to + ": " + std::strerror(errno));
+    }
+  }
+  // The binaries find their data from where they are (common/resource.h):
+  // the folder above bin/ has share/vcanoid.
+  const std::string share_from = real + "/../share", share_to = dir + "/share";
+  if (::symlink(share_from.c_str(), share_to.c_str()) != 0) {
+    throw std::runtime_error("symlink " + share_from + " -> " + share_to + ": " + std::strerror(errno));
+  }
+  // The launcher calls: vcanoid-host --robot R --clock C --bus NAME=SPEC ... [--script S]
+  std::string sh = R"(#!/bin/sh
+clock=
+prev=
+for a in "$@"; do
+  [ "$prev" = --clock ] && clock=$a
+  prev=$a
+done
+)";
+  sh += "bin=" + real + "\n";
+  for (const auto& s : sidecars) sh += "( " + s + " ) >> " + dir + "/sidecar.txt 2>&1 &\n";
+  sh += "exec " + real + "/vcanoid-host \"$@\"\n";
+  const std::string host = bin + "/vcanoid-host";
+  std::ofstream(host) << sh;
+  if (::chmod(host.c_str(), 0755) != 0) throw std::runtime_error("chmod " + host + ": " + std::strerror(errno));
+  return bin;
+}
+
+}  // namespace
+
 UpRun run_up(const std::string& name, const std::string& script, const std::vector<std::string>& extra) {
+  return run_up_with(name, script, extra, {});
+}
+
+UpRun run_up_with(const std::string& name, const std::string& script, const std::vector<std::string>& extra,
+                  const std::vector<std::string>& sidecars) {
   UpRun r;
   r.scratch = std::make_shared<const testing::ScratchDir>("hil-" + name);
   r.dir = r.scratch->path();
   std::ofstream(r.dir + "/script.vcs") << script;
+  const std::string bin = sidecars.empty() ? std::string(VCANOID_BIN_DIR) : sidecar_bin(r.dir, sidecars);
 
-  std::vector<std::string> args = {std::string(VCANOID_BIN_DIR) + "/vcanoid", "up", "--script", "script.vcs",
+  std::vector<std::string> args = {bin + "/vcanoid", "up", "--script", "script.vcs",
                                    "--run-dir", r.dir + "/run"};
   if (std::find(extra.begin(), extra.end(), std::string("--pace")) == extra.end()) args.insert(args.end(), {"--pace", "unpaced"});
   if (on_vcan()) args.push_back("--vcan");

@@ -27,6 +27,15 @@ struct UpRun {
 // --vcan (real vcan interfaces, e.g. inside user-mode Linux).
 UpRun run_up(const std::string& name, const std::string& script, const std::vector<std::string>& extra);
 
+// run_up with processes beside the host: each sidecar is a shell command
+// line started in the background just before the host, in the run's folder,
+// with $clock set to the clock socket and $bin to the build's binary folder
+// (e.g. "$bin/hil-at --clock $clock 1.5 '$bin/vcanoid bus fault leg_l host drop=1.0'").
+// Their output goes to sidecar.txt. The robot is started from a folder of
+// links to the real binaries whose vcanoid-host is a wrapper script.
+UpRun run_up_with(const std::string& name, const std::string& script, const std::vector<std::string>& extra,
+                  const std::vector<std::string>& sidecars);
+
 bool on_vcan();
 
 std::vector<bus::CandumpEntry> read_candump(const std::string& path);

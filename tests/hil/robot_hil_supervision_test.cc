@@ -1,0 +1,201 @@
+// The host supervises every joint's state (issue 14 item 1): a joint that
+// leaves operation is announced at once, naming it, its state and its fault,
+// and the host reacts by the documented policy (docs/host.md, "Node
+// supervision"): a lost leg joint stops the whole body under control, a lost
+// arm joint holds its limb, and an NMT frame the host did not send is
+// reported. Each test reproduces a user's report on the embedded bus and
+// judges from the outside: the host's log, the recording and the sim's state
+// log.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <map>
+#include <sstream>
+
+#include "dbc/vcanoid_protocol.h"
+#include "robot/robot_description.h"
+#include "tests/hil/hil_support.h"
+
+namespace vcanoid::hil {
+namespace {
+
+namespace p = vcanoid::protocol;
+
+std::string where(const UpRun& r) {
+  return "run folder " + r.dir + "; output:\n" + r.output + "\nsidecars:\n" + read_file(r.dir + "/sidecar.txt");
+}
+
+// The host's log: "[t] message" lines.
+struct Event {
+  double t_s;
+  std::string text;
+};
+std::vector<Event> host_log(const UpRun& r) {
+  std::vector<Event> out;
+  std::istringstream in(read_file(r.dir + "/run/logs/host.log"));
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.size() < 3 || line[0] != '[') continue;
+    const size_t close = line.find("] ");
+    if (close == std::string::npos) continue;
+    out.push_back({std::strtod(line.c_str() + 1, nullptr), line.substr(close + 2)});
+  }
+  return out;
+}
+// The time of the first event that starts with `prefix`, or -1.
+double first(const std::vector<Event>& log, const std::string& prefix) {
+  for (const auto& e : log) {
+    if (e.text.rfind(prefix, 0) == 0) return e.t_s;
+  }
+  return -1;
+}
+
+// The JOINT_CMD positions each joint got after `from_s`.
+std::map<std::string, std::vector<double>> commands_after(const UpRun& r, const robot::RobotDescription& robot,
+                                                          double from_s) {
+  std::map<std::string, std::vector<double>> out;
+  for (const auto& e : read_candump(r.dir + "/rec.log")) {
+    const uint32_t id = e.frame.id();
+    if (e.timestamp_ns * 1e-9 < from_s || id <= p::JointCmd::kId || id > p::JointCmd::kId + 63) continue;
+    for (const auto& j : robot.joints) {
+      if (j.bus != e.iface || j.node != id - p::JointCmd::kId) continue;
+      p::JointCmd c;
+      EXPECT_EQ(p::decode(e.frame.data, e.frame.len, c), p::CodecStatus::kOk);
+      out[j.name].push_back(c.position_rad);
+    }
+  }
+  return out;
+}
+
+// A sidecar: another bus client sends NMT COMMAND to NODE on BUS at 1.5 s
+// (a one-frame candump log, `vcanoid trace replay` on the clock).
+std::string nmt_at_1_5s(const std::string& bus, int command, int node) {
+  char frame[64];
+  std::snprintf(frame, sizeof(frame), "(1.500000) %s 280##1%02X%02X", bus.c_str(), command, node);
+  return "printf '" + std::string(frame) + "\\n' > nmt.log && $bin/vcanoid trace replay nmt.log --clock \"$clock\" "
+         "--name injector --original-time --linger -1 --no-progress";
+}
+
+// Every joint for which `lost` is false keeps receiving commands after
+// `from_s`, all at one position: it holds.
+void expect_holding(const std::map<std::string, std::vector<double>>& cmds, const robot::RobotDescription& robot,
+                    const std::function<bool(const robot::JointConfig&)>& lost, const UpRun& r) {
+  for (const auto& j : robot.joints) {
+    if (lost(j)) continue;
+    auto it = cmds.find(j.name);
+    ASSERT_NE(it, cmds.end()) << j.name << " got no command after the stop; " << where(r);
+    EXPECT_GT(it->second.size(), 200u) << j.name << " stopped receiving commands";
+    for (double q : it->second) ASSERT_NEAR(q, it->second.front(), 1e-4) << j.name << " moved during the stop";
+  }
+}
+
+// The pelvis does not fall before the host has said why: the first state-log
+// row below 90% of the standing height comes after the announcement.
+void expect_no_unannounced_fall(const UpRun& r, double announced_s) {
+  Csv s = read_csv(r.dir + "/state.csv");
+  ASSERT_FALSE(s.rows.empty());
+  const size_t t = s.column("time_s"), z = s.column("base_z_m");
+  const double nominal = s.rows.front()[z];
+  for (const auto& row : s.rows) {
+    if (row[z] < 0.9 * nominal) {
+      EXPECT_GE(row[t], announced_s) << "the pelvis fell to " << row[z] << " m before the host announced it";
+      return;
+    }
+  }
+}
+
+// A fault that drops the host's frames on leg_l for 1.5 s (the user's
+// `vcanoid bus fault leg_l host drop=1.0`, then `clear`): the six leg joints
+// time out (SAFE, fault 1). The host says so at once, naming each, and stops
+// the whole body under control: every other joint holds where it is (no
+// e-stop, the commands go on).
+TEST(RobotHilSupervision, LegBusDropIsAnnouncedAndStopsTheWholeBody) {
+  auto robot = robot::load_robot(robot::default_robot_path());
+  UpRun r = run_up_with("leg-drop", "wait operational 1\npose stand\nwait 3.5\nstatus\nquit\n",
+                        {"--record", "rec.log", "--state-log", "state.csv"},
+                        {"$bin/hil-at --clock \"$clock\" --name fault-at"
+                         " 1.5 \"$bin/vcanoid bus fault leg_l host drop=1.0\""
+                         " 3.0 \"$bin/vcanoid bus fault leg_l host clear\""});
+  ASSERT_EQ(r.exit_code, 0) << where(r);
+  const auto log = host_log(r);
+  for (const auto& j : robot.joints) {
+    if (j.bus != "leg_l") continue;
+    const std::string msg =
+        "JOINT LOST: " + j.name + " (leg_l node " + std::to_string(j.node) + "): SAFE, fault 1 (command timeout)";
+    const double t = first(log, msg);
+    ASSERT_GE(t, 1.5) << "not announced: " << msg << "; " << where(r);
+    EXPECT_LE(t, 1.5 + 0.030) << msg;  // the 20 ms watchdog, then the next frame
+    EXPECT_NE(r.output.find(msg), std::string::npos) << "not on the console: " << msg;
+  }
+  const double t_stop = first(log, "CONTROLLED STOP (category 1, whole body): leg joint lost: left_");
+  ASSERT_GE(t_stop, 1.5) << where(r);
+  EXPECT_LE(t_stop, 1.530);
+  EXPECT_EQ(first(log, "EMERGENCY STOP"), -1) << "a controlled stop, not an e-stop; " << where(r);
+  EXPECT_NE(r.output.find("body stopped"), std::string::npos) << "status shows no stop; " << where(r);
+  expect_holding(commands_after(r, robot, t_stop + 0.004), robot, [](const auto& j) { return j.bus == "leg_l"; }, r);
+  expect_no_unannounced_fall(r, t_stop);
+}
+
+// An NMT STOP to the left knee from another bus client (a one-frame
+// `vcanoid trace replay`): the host reports the foreign NMT, announces the
+// knee (STOPPED), and stops the whole body, since the knee is a leg joint.
+TEST(RobotHilSupervision, ForeignNmtStopOfTheLeftKneeIsReportedAndStopsTheBody) {
+  auto robot = robot::load_robot(robot::default_robot_path());
+  UpRun r = run_up_with("nmt-knee", "wait operational 1\npose stand\nwait 2\nquit\n",
+                        {"--record", "rec.log", "--state-log", "state.csv"},
+                        {nmt_at_1_5s("leg_l", 2, 4)});
+  ASSERT_EQ(r.exit_code, 0) << where(r);
+  const auto log = host_log(r);
+  const double t_foreign = first(log, "FOREIGN NMT on leg_l: STOP to node 4 (left_knee), not sent by this host");
+  EXPECT_NEAR(t_foreign, 1.5, 0.003) << where(r);
+  const double t_lost = first(log, "JOINT LOST: left_knee (leg_l node 4): STOPPED, fault 0 (none)");
+  EXPECT_NEAR(t_lost, 1.5, 0.005) << where(r);
+  const double t_stop = first(log, "CONTROLLED STOP (category 1, whole body): leg joint lost: left_knee");
+  ASSERT_GE(t_stop, 1.5) << where(r);
+  EXPECT_LE(t_stop, 1.505);
+  // The host's own NMT (START at bring-up) is no foreign NMT.
+  size_t foreign = 0;
+  for (const auto& e : log) foreign += e.text.rfind("FOREIGN NMT", 0) == 0;
+  EXPECT_EQ(foreign, 1u) << where(r);
+  // Only the knee left operation; every other joint holds.
+  auto cmds = commands_after(r, robot, t_stop + 0.004);
+  EXPECT_EQ(cmds.count("left_knee"), 0u) << "commands to a stopped joint";
+  expect_holding(cmds, robot, [](const auto& j) { return j.name == "left_knee"; }, r);
+  expect_no_unannounced_fall(r, t_stop);
+}
+
+// An arm joint lost (NMT STOP to the left elbow): its limb holds, and the
+// rest of the robot goes on: the right elbow still moves when asked, a
+// target for the held left shoulder is refused with the reason.
+TEST(RobotHilSupervision, ALostArmJointHoldsItsLimbAndTheRestContinues) {
+  auto robot = robot::load_robot(robot::default_robot_path());
+  UpRun r = run_up_with("nmt-elbow",
+                        "wait operational 1\nwait 2\njoint right_elbow pos -1.0\n"
+                        "joint left_shoulder_pitch pos 0.2\nwait 1.5\nquit\n",
+                        {"--record", "rec.log", "--fixed-base"},
+                        {nmt_at_1_5s("arm_l", 2, 3)});
+  EXPECT_EQ(r.exit_code, 2) << "the held shoulder's target is bad input; " << where(r);
+  const auto log = host_log(r);
+  EXPECT_NEAR(first(log, "JOINT LOST: left_elbow (arm_l node 3): STOPPED, fault 0 (none)"), 1.5, 0.005) << where(r);
+  const double t_hold = first(log, "LIMB HOLD left_shoulder_pitch..left_wrist: left_elbow");
+  ASSERT_GE(t_hold, 1.5) << where(r);
+  EXPECT_EQ(first(log, "CONTROLLED STOP"), -1) << "an arm is no reason to stop the body; " << where(r);
+  EXPECT_NE(r.output.find("joint left_shoulder_pitch is held with its limb left_shoulder_pitch..left_wrist"),
+            std::string::npos)
+      << where(r);
+  EXPECT_NE(r.output.find("joint right_elbow: moving to -1.0000 rad"), std::string::npos) << where(r);
+  auto cmds = commands_after(r, robot, t_hold + 0.004);
+  for (const char* held : {"left_shoulder_pitch", "left_shoulder_roll", "left_wrist"}) {
+    ASSERT_GT(cmds[held].size(), 200u) << held << " got no hold commands; " << where(r);
+    for (double q : cmds[held]) ASSERT_NEAR(q, cmds[held].front(), 1e-4) << held << " moved while held";
+  }
+  EXPECT_EQ(cmds.count("left_elbow"), 0u) << "commands to a stopped joint";
+  ASSERT_FALSE(cmds["right_elbow"].empty());
+  EXPECT_NEAR(cmds["right_elbow"].back(), -1.0, 1e-4) << "the right arm did not go on";
+  EXPECT_GT(cmds["torso_yaw"].size(), 200u) << "torso_yaw (on the same bus) stopped receiving commands";
+}
+
+}  // namespace
+}  // namespace vcanoid::hil
