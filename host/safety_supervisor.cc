@@ -51,10 +51,7 @@ SafetySupervisor::Reaction SafetySupervisor::node_lost(int joint_index, const st
   if (roles_.leg[i]) {
     r.body_stop = true;
     for (size_t k = 0; k < robot_.joints.size(); ++k) r.hold.push_back(static_cast<int>(k));
-    if (body_stopped()) {
-      r.text = "body stop already active; " + why + " too";
-      return r;
-    }
+    if (body_stopped()) return r;  // announced with the first loss; the joint's own line names it
     body_stop_reason_ = "leg joint lost: " + why;
     r.text = "CONTROLLED STOP (category 1, whole body): leg joint lost: " + why +
              "; every joint holds where it is; 'reset' to recover";
@@ -67,13 +64,11 @@ SafetySupervisor::Reaction SafetySupervisor::node_lost(int joint_index, const st
     if (k == joint_index) continue;
     held_names += (held_names.empty() ? "" : ", ") + robot_.joints[static_cast<size_t>(k)].name;
   }
-  const bool already = !limb_hold_[limb].empty();
-  if (!already) limb_hold_[limb] = "lost " + why;
-  r.text = std::string(already ? "limb " + roles_.limbs[limb].name + " already held; " + why + " too"
-                               : "LIMB HOLD " + roles_.limbs[limb].name + ": " + why + "; " +
-                                     (held_names.empty() ? std::string("no other joint in this limb")
-                                                         : "holding " + held_names) +
-                                     "; the rest of the body continues; 'reset' to recover");
+  if (!limb_hold_[limb].empty()) return r;  // held since an earlier loss, announced then
+  limb_hold_[limb] = "lost " + why;
+  r.text = "LIMB HOLD " + roles_.limbs[limb].name + ": " + why + "; " +
+           (held_names.empty() ? std::string("no other joint in this limb") : "holding " + held_names) +
+           "; the rest of the body continues; 'reset' to recover";
   return r;
 }
 

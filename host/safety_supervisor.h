@@ -45,7 +45,8 @@ class SafetySupervisor {
   struct Reaction {
     bool body_stop = false;         // every joint holds
     std::vector<int> hold;          // joints that must now hold where they are
-    std::string text;               // for the operator, naming what holds and why
+    std::string text;               // for the operator, naming what holds and why; "" when
+                                    // the stop or hold was already latched (announced then)
   };
   // `why` names the joint and its state ("left_knee: STOPPED, fault 0 (none)").
   Reaction node_lost(int joint_index, const std::string& why);

@@ -85,8 +85,8 @@ TEST(SafetySupervisor, ReleaseEndsTheBodyStopAndTheEstop) {
   EXPECT_TRUE(r.body_stop);
   EXPECT_EQ(r.hold, (std::vector<int>{0, 1}));
   EXPECT_NE(s.check_motion(1).find("the body is stopped (leg joint lost: knee: SAFE)"), std::string::npos);
-  // A second loss during the stop adds no second stop.
-  EXPECT_NE(s.node_lost(1, "hip: SAFE").text.find("already active"), std::string::npos);
+  // A second loss during the stop adds no second stop (and no second announcement).
+  EXPECT_EQ(s.node_lost(1, "hip: SAFE").text, "");
   EXPECT_NE(s.body_stop_reason().find("knee"), std::string::npos);
   s.trigger_estop("test");
   s.release();
