@@ -8,6 +8,7 @@
 // log.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -150,6 +151,7 @@ TEST(RobotHilSupervision, ForeignNmtStopOfTheLeftKneeIsReportedAndStopsTheBody) 
   const auto log = host_log(r);
   const double t_foreign = first(log, "FOREIGN NMT on leg_l: STOP to node 4 (left_knee), not sent by this host");
   EXPECT_NEAR(t_foreign, 1.5, 0.003) << where(r);
+  EXPECT_NE(r.output.find("pose stand: moving 23 joints"), std::string::npos) << "pose not acknowledged; " << where(r);
   const double t_lost = first(log, "JOINT LOST: left_knee (leg_l node 4): STOPPED, fault 0 (none)");
   EXPECT_NEAR(t_lost, 1.5, 0.005) << where(r);
   const double t_stop = first(log, "CONTROLLED STOP (category 1, whole body): leg joint lost: left_knee");
@@ -173,7 +175,7 @@ TEST(RobotHilSupervision, ALostArmJointHoldsItsLimbAndTheRestContinues) {
   auto robot = robot::load_robot(robot::default_robot_path());
   UpRun r = run_up_with("nmt-elbow",
                         "wait operational 1\nwait 2\njoint right_elbow pos -1.0\n"
-                        "joint left_shoulder_pitch pos 0.2\nwait 1.5\nquit\n",
+                        "joint left_shoulder_pitch pos 0.2\nwait 1\npose stand\nwait 1\nquit\n",
                         {"--record", "rec.log", "--fixed-base"},
                         {nmt_at_1_5s("arm_l", 2, 3)});
   EXPECT_EQ(r.exit_code, 2) << "the held shoulder's target is bad input; " << where(r);
@@ -192,8 +194,16 @@ TEST(RobotHilSupervision, ALostArmJointHoldsItsLimbAndTheRestContinues) {
     for (double q : cmds[held]) ASSERT_NEAR(q, cmds[held].front(), 1e-4) << held << " moved while held";
   }
   EXPECT_EQ(cmds.count("left_elbow"), 0u) << "commands to a stopped joint";
+  // The right elbow went to -1.0, then with the pose to -0.3; the pose left
+  // the held limb alone and said so.
   ASSERT_FALSE(cmds["right_elbow"].empty());
-  EXPECT_NEAR(cmds["right_elbow"].back(), -1.0, 1e-4) << "the right arm did not go on";
+  EXPECT_NEAR(*std::min_element(cmds["right_elbow"].begin(), cmds["right_elbow"].end()), -1.0, 1e-4)
+      << "the right arm did not go on";
+  EXPECT_NEAR(cmds["right_elbow"].back(), -0.3, 1e-4) << "the pose did not move the right arm";
+  EXPECT_NE(r.output.find("pose stand: moving 19 joints; held, not moving: left_shoulder_pitch, left_shoulder_roll, "
+                          "left_elbow, left_wrist"),
+            std::string::npos)
+      << where(r);
   EXPECT_GT(cmds["torso_yaw"].size(), 200u) << "torso_yaw (on the same bus) stopped receiving commands";
 }
 

@@ -58,8 +58,9 @@ class PtyConsole {
     if (master_ >= 0) ::close(master_);
   }
 
-  void type(const std::string& line) {
-    std::string s = line + "\r";
+  void type(const std::string& line) { keys(line + "\r"); }
+  // Keystrokes as they are, without Enter (Tab is "\t", Ctrl-U "\x15").
+  void keys(const std::string& s) {
     if (::write(master_, s.data(), s.size()) != static_cast<ssize_t>(s.size())) {
       throw std::runtime_error("write to the pty failed");
     }
@@ -133,6 +134,7 @@ struct ConsoleRun {
   std::string output;
   int exit_code = -1;
   std::string failure;  // the first expectation that was not met
+  std::string completion_failure;  // the same for the tab-completion keystrokes
   double stand_started = NAN, stand_done = NAN, wave_started = NAN, wave_done = NAN;
 };
 
@@ -151,7 +153,28 @@ ConsoleRun& console_run() {
       if (need(text)) t = stamp_before(c.output(), c.cursor());
     };
     if (need("vcanoid> ")) c.type("wait operational 5");
-    if (need("joints operational")) c.type("stand up");
+    if (need("joints operational")) {
+      // Tab completion knows what comes next: pose names after `pose`,
+      // joint names after `joint`, then the joint's sub-command. Ctrl-U
+      // clears the line after each.
+      auto saw = [&](const std::string& text) {
+        if (r.completion_failure.empty() && !c.expect(text, 20)) r.completion_failure = "never saw: " + text;
+      };
+      const size_t listed_from = c.cursor();
+      c.keys("pose \t\t");
+      saw("stand");
+      saw("zero");
+      const std::string listed = c.output().substr(listed_from, c.cursor() - listed_from);
+      if (listed.find("left_knee") != std::string::npos || listed.find("status") != std::string::npos) {
+        r.completion_failure = "pose <Tab> offered more than pose names: " + listed;
+      }
+      c.keys("\x15joint left_kn\t");
+      saw("left_knee ");
+      c.keys("\t");
+      saw("pos ");
+      c.keys("\x15");
+      c.type("stand up");
+    }
     need("plan: stand");
     need("1. stand");
     if (need("shall I go ahead? (yes/no)")) c.type("yes");
@@ -213,6 +236,12 @@ TEST(ConsolePty, RequestPlanConfirmationYesThenTheStepsRun) {
     if (e.timestamp_ns * 1e-9 < r.wave_started) last_cmd = c.position_rad;
   }
   EXPECT_NEAR(last_cmd, knee_stand, 1e-3);
+}
+
+TEST(ConsolePty, TabCompletesPoseNamesJointNamesAndTheJointSubcommand) {
+  ConsoleRun& r = console_run();
+  ASSERT_EQ(r.failure, "") << where(r);
+  EXPECT_EQ(r.completion_failure, "") << where(r);
 }
 
 TEST(ConsolePty, WaveRaisesTheRightArmAndPutsItBack) {
