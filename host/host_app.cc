@@ -453,39 +453,9 @@ class Host {
 
   void check_body() {
     if (!body_reply_.valid() || body_reply_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
-    say(status_text_ + body_line(body_reply_.get()));
+    say(status_text_ + body_status_line(body_reply_.get(), first_pelvis_z_m_));
   }
 
-  // The sim's answer to "body": "ok T pelvis_z_m=Z tilt_rad=A [com_margin_m=M]".
-  std::string body_line(const std::string& reply) {
-    if (reply.rfind("ok", 0) != 0) {
-      return "body: unknown (no IMU or foot sensors on CAN yet; the sim gave no ground truth: " + reply + ")";
-    }
-    std::map<std::string, double> v;
-    std::istringstream in(reply.substr(2));
-    std::string word;
-    while (in >> word) {
-      const size_t eq = word.find('=');
-      if (eq != std::string::npos) v[word.substr(0, eq)] = std::strtod(word.c_str() + eq + 1, nullptr);
-    }
-    if (!v.count("pelvis_z_m") || !v.count("tilt_rad")) return "body: unknown (the sim's answer: " + reply + ")";
-    const double z = v["pelvis_z_m"], tilt_deg = v["tilt_rad"] * 180.0 / M_PI;
-    if (first_pelvis_z_m_ < 0) first_pelvis_z_m_ = z;
-    // Fallen: the trunk tilted past 30 degrees, or the pelvis below half the
-    // height it had the first time the host asked.
-    const bool fallen = tilt_deg > 30.0 || z < 0.5 * first_pelvis_z_m_;
-    char buf[200];
-    std::snprintf(buf, sizeof(buf), "body (sim ground truth, not from CAN): pelvis %.3f m, tilt %.1f deg, %s", z,
-                  tilt_deg, fallen ? "FALLEN" : "upright");
-    std::string line = buf;
-    if (v.count("com_margin_m") && std::isfinite(v["com_margin_m"])) {
-      std::snprintf(buf, sizeof(buf), ", CoM margin %.3f m", v["com_margin_m"]);
-      line += buf;
-    } else {
-      line += ", CoM margin unknown";
-    }
-    return line;
-  }
   void do_command(const CmdConfirm& c) {
     dialogue_.set_confirm(confirm_policy(c.policy));
     say("plans ask for confirmation: " + c.policy);
@@ -831,6 +801,36 @@ class Host {
 };
 
 }  // namespace
+
+std::string body_status_line(const std::string& reply, double& first_pelvis_z_m) {
+  if (reply.rfind("ok", 0) != 0) {
+    return "body: unknown (no IMU or foot sensors on CAN yet; the sim gave no ground truth: " + reply + ")";
+  }
+  std::map<std::string, double> v;
+  std::istringstream in(reply.substr(2));
+  std::string word;
+  while (in >> word) {
+    const size_t eq = word.find('=');
+    if (eq != std::string::npos) v[word.substr(0, eq)] = std::strtod(word.c_str() + eq + 1, nullptr);
+  }
+  if (!v.count("pelvis_z_m") || !v.count("tilt_rad")) return "body: unknown (the sim's answer: " + reply + ")";
+  const double z = v["pelvis_z_m"], tilt_deg = v["tilt_rad"] * 180.0 / M_PI;
+  if (first_pelvis_z_m < 0) first_pelvis_z_m = z;
+  // Fallen: the trunk tilted past 30 degrees, or the pelvis below half the
+  // height it had at the first answer.
+  const bool fallen = tilt_deg > 30.0 || z < 0.5 * first_pelvis_z_m;
+  char buf[200];
+  std::snprintf(buf, sizeof(buf), "body (sim ground truth, not from CAN): pelvis %.3f m, tilt %.1f deg, %s", z,
+                tilt_deg, fallen ? "FALLEN" : "upright");
+  std::string line = buf;
+  if (v.count("com_margin_m") && std::isfinite(v["com_margin_m"])) {
+    std::snprintf(buf, sizeof(buf), ", CoM margin %.3f m", v["com_margin_m"]);
+    line += buf;
+  } else {
+    line += ", CoM margin unknown";
+  }
+  return line;
+}
 
 int run_host(const HostOptions& options) {
   Host host(options);

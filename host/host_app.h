@@ -19,6 +19,13 @@ struct HostOptions {
   std::string event_log_path;                      // supervision events; "" = $VCANOID_RUN_DIR/logs/host.log
 };
 
+// The body line of `status` from the sim's answer to its control request
+// "body" ("ok T pelvis_z_m=Z tilt_rad=A [com_margin_m=M]"): labelled sim
+// ground truth, upright or FALLEN (tilt over 30 degrees, or the pelvis below
+// half its height at the first answer, kept in first_pelvis_z_m: < 0 until
+// then); "body: unknown (...)" with the reply when the sim gave none.
+std::string body_status_line(const std::string& sim_reply, double& first_pelvis_z_m);
+
 // Runs the host until the script ends, `quit`, or the clock stops. Returns
 // the exit status: 0 every line succeeded; 1 a check failed at run time (for
 // example `wait operational` timed out); 2 a line was rejected as bad input.

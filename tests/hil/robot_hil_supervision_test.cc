@@ -135,6 +135,7 @@ TEST(RobotHilSupervision, LegBusDropIsAnnouncedAndStopsTheWholeBody) {
   EXPECT_LE(t_stop, 1.530);
   EXPECT_EQ(first(log, "EMERGENCY STOP"), -1) << "a controlled stop, not an e-stop; " << where(r);
   EXPECT_NE(r.output.find("body stopped"), std::string::npos) << "status shows no stop; " << where(r);
+  EXPECT_NE(r.output.find("\nbody"), std::string::npos) << "status has no body line; " << where(r);
   expect_holding(commands_after(r, robot, t_stop + 0.004), robot, [](const auto& j) { return j.bus == "leg_l"; }, r);
   expect_no_unannounced_fall(r, t_stop);
 }

@@ -1,6 +1,7 @@
 vcanoid_add_test(console_parser_test SOURCES console_parser_test.cc LIBS vcanoid_console LABELS unit)
 vcanoid_add_test(safety_supervisor_test SOURCES safety_supervisor_test.cc LIBS vcanoid_host LABELS unit)
 vcanoid_add_test(can_master_test SOURCES can_master_test.cc LIBS vcanoid_host LABELS unit)
+vcanoid_add_test(host_app_test SOURCES host_app_test.cc LIBS vcanoid_host LABELS unit)
 vcanoid_add_fuzzer(console_parser_fuzz SOURCES console_parser_fuzz.cc LIBS vcanoid_console)
 
 # The console on a pseudo-terminal: plain-English request, plan, yes/no, steps.
