@@ -64,7 +64,22 @@ std::string nmt_command_name(uint8_t command) {
   return "command " + std::to_string(command);
 }
 
-constexpr int64_t kNmtEchoTimeout_ns = 100'000'000;
+constexpr int64_t kEchoTimeout_ns = 100'000'000;
+
+// The frames only the host sends that command the robot (the DBC's HOST
+// messages that move or stop joints). TIME_SYNC, PARAM_REQ and ISO-TP are
+// left out: `vcanoid flash` legitimately sends them beside the host.
+bool host_command_id(uint32_t id) {
+  auto per_node = [id](uint32_t base) { return id > base && id <= base + 63; };
+  return id == p::Estop::kId || id == p::Nmt::kId || per_node(p::DriveCtrl::kId) || per_node(p::JointCmd::kId);
+}
+
+std::string message_name(uint32_t id) {
+  if (id == p::Estop::kId) return p::Estop::kName;
+  if (id == p::Nmt::kId) return p::Nmt::kName;
+  if (id > p::DriveCtrl::kId && id <= p::DriveCtrl::kId + 63) return p::DriveCtrl::kName;
+  return p::JointCmd::kName;
+}
 
 }  // namespace
 
@@ -112,7 +127,8 @@ CanMaster::CanMaster(const robot::RobotDescription& robot, SafetySupervisor& saf
                              std::to_string(robot.buses.size()) + " buses");
   }
   by_node_.assign(robot.buses.size(), std::vector<int>(64, -1));
-  sent_nmt_.resize(robot.buses.size());
+  sent_.resize(robot.buses.size());
+  foreign_ids_.resize(robot.buses.size());
   for (const auto& jc : robot.joints) {
     JointView j;
     for (size_t b = 0; b < robot.buses.size(); ++b) {
@@ -136,38 +152,59 @@ void CanMaster::send(size_t bus, const bus::Frame& f) {
     ++tx_errors_;
     return;
   }
-  if (f.id() == p::Nmt::kId && !f.is_extended() && f.len >= 2) {
-    auto& q = sent_nmt_[bus];
-    if (q.size() >= 64) q.pop_front();  // never echoed (receive_own off): bounded
-    q.push_back({f.data[0], f.data[1], now_ns_});
+  if (host_command_id(f.id()) && !f.is_extended() && f.len <= sizeof(SentFrame::data)) {
+    auto& q = sent_[bus];
+    if (q.size() >= 64) q.pop_front();  // never echoed (dropped on the bus, receive_own off): bounded
+    SentFrame s{f.id(), f.len, {}, now_ns_};
+    std::memcpy(s.data, f.data, f.len);
+    q.push_back(s);
   }
 }
 
-void CanMaster::handle_nmt(size_t bus, const bus::Frame& f) {
-  p::Nmt nmt;
-  if (p::decode(f.data, f.len, nmt) != p::CodecStatus::kOk) return;
-  auto& q = sent_nmt_[bus];
+bool CanMaster::own_echo(size_t bus, const bus::Frame& f) {
+  auto& q = sent_[bus];
   for (auto it = q.begin(); it != q.end(); ++it) {
-    if (it->command == nmt.command && it->node == nmt.node) {
-      q.erase(it);  // our own frame, back through receive_own
-      return;
+    if (it->id == f.id() && it->len == f.len && std::memcmp(it->data, f.data, f.len) == 0) {
+      q.erase(it);
+      return true;
     }
   }
-  ++foreign_nmt_;
-  std::string target = "every node";
-  if (nmt.node != 0) {
-    target = "node " + std::to_string(nmt.node);
-    const int idx = nmt.node < 64 ? by_node_[bus][nmt.node] : -1;
-    if (idx >= 0) target += " (" + joints_[static_cast<size_t>(idx)].name + ")";
+  return false;
+}
+
+void CanMaster::report_foreign(size_t bus, const bus::Frame& f) {
+  const uint32_t id = f.id();
+  const std::string& bus_name = robot_.buses[bus].name;
+  auto joint_name = [&](uint32_t node) -> std::string {
+    const int idx = node < 64 ? by_node_[bus][node] : -1;
+    return idx >= 0 ? " (" + joints_[static_cast<size_t>(idx)].name + ")" : std::string();
+  };
+  if (id == p::Nmt::kId) {
+    p::Nmt nmt;
+    if (p::decode(f.data, f.len, nmt) != p::CodecStatus::kOk) return;
+    ++foreign_nmt_;
+    const std::string target = nmt.node == 0 ? "every node" : "node " + std::to_string(nmt.node) + joint_name(nmt.node);
+    event("FOREIGN NMT on " + bus_name + ": " + nmt_command_name(nmt.command) + " to " + target +
+          ", not sent by this host");
+    return;
   }
-  event("FOREIGN NMT on " + robot_.buses[bus].name + ": " + nmt_command_name(nmt.command) + " to " + target +
-        ", not sent by this host");
+  ++foreign_frames_;
+  auto& seen = foreign_ids_[bus];
+  if (std::find(seen.begin(), seen.end(), id) != seen.end()) return;
+  seen.push_back(id);
+  const std::string target =
+      id == p::Estop::kId ? "every node" : "node " + std::to_string(id & 0x3F) + joint_name(id & 0x3F);
+  event("FOREIGN " + message_name(id) + " on " + bus_name + " to " + target +
+        ", not sent by this host (further ones from this ID are counted, not shown)");
 }
 
 void CanMaster::on_frame(size_t bus, const bus::Frame& f, int64_t now_ns) {
   if (f.is_error() || f.is_rtr() || f.is_extended() || bus >= by_node_.size()) return;
   const uint32_t id = f.id();
-  if (id == p::Nmt::kId) return handle_nmt(bus, f);
+  if (host_command_id(id)) {
+    if (!own_echo(bus, f)) report_foreign(bus, f);
+    return;
+  }
   auto joint_for = [&](uint32_t base) -> JointView* {
     if (id <= base || id > base + 63) return nullptr;
     int idx = by_node_[bus][id - base];
@@ -286,8 +323,8 @@ bool CanMaster::all_operational() const {
 
 void CanMaster::tick(int64_t now_ns) {
   now_ns_ = now_ns;
-  for (auto& q : sent_nmt_) {
-    while (!q.empty() && now_ns - q.front().sent_ns > kNmtEchoTimeout_ns) q.pop_front();
+  for (auto& q : sent_) {
+    while (!q.empty() && now_ns - q.front().sent_ns > kEchoTimeout_ns) q.pop_front();
   }
   const int64_t hb_timeout_ns =
       static_cast<int64_t>(config_.heartbeat_timeout_periods * 1e9 / robot_.heartbeat_rate_hz);

@@ -98,12 +98,18 @@ class CanMaster {
   // Messages for the operator (heartbeat lost, e-stop sent, ...).
   std::function<void(const std::string&)> on_event;
   uint32_t tx_errors() const { return tx_errors_; }
-  // NMT frames seen on a bus that this host did not send.
+  // Frames of the host's own kinds (ESTOP, DRIVE_CTRL, JOINT_CMD, NMT) seen
+  // on a bus that this host did not send: another node commands the robot.
+  // Each foreign NMT is announced; of the others the first of each ID on
+  // each bus, the rest are counted.
   uint32_t foreign_nmt() const { return foreign_nmt_; }
+  uint32_t foreign_frames() const { return foreign_frames_; }
 
  private:
   void send(size_t bus, const bus::Frame& f);
-  void handle_nmt(size_t bus, const bus::Frame& f);
+  // True when `f` is one of this host's own frames coming back (receive_own).
+  bool own_echo(size_t bus, const bus::Frame& f);
+  void report_foreign(size_t bus, const bus::Frame& f);
   void handle_state(JointView& j, const bus::Frame& f, int64_t now_ns);
   void handle_emcy(JointView& j, const bus::Frame& f);
   // Called after every state update of a joint: announces and reacts when
@@ -124,17 +130,20 @@ class CanMaster {
   uint64_t tick_count_ = 0;
   uint32_t command_ticks_ = 2;
   uint32_t tx_errors_ = 0;
-  uint32_t foreign_nmt_ = 0;
+  uint32_t foreign_nmt_ = 0, foreign_frames_ = 0;
   bool estop_announced_ = false;
   int64_t now_ns_ = 0;
-  // NMT frames this host sent and has not yet seen come back (receive_own),
-  // per bus: the two payload bytes and when they were sent. A received NMT
-  // frame that matches none of them is foreign.
-  struct SentNmt {
-    uint8_t command, node;
+  // Frames of the host's own kinds that it sent and has not yet seen come
+  // back (receive_own), per bus, with when they were sent. A received frame
+  // of those kinds that matches none of them is foreign.
+  struct SentFrame {
+    uint32_t id;
+    uint8_t len;
+    uint8_t data[16];
     int64_t sent_ns;
   };
-  std::vector<std::deque<SentNmt>> sent_nmt_;
+  std::vector<std::deque<SentFrame>> sent_;
+  std::vector<std::vector<uint32_t>> foreign_ids_;  // per bus: IDs already announced
 };
 
 }  // namespace vcanoid::host

@@ -425,6 +425,10 @@ class Host {
     std::string out = "t=" + format_time(now_) + " s" +
                       (safety_.estopped() ? "  E-STOP: " + safety_.estop_reason() : std::string()) + "\n";
     if (safety_.body_stopped()) out += "body stopped: " + safety_.body_stop_reason() + "\n";
+    if (master_->foreign_nmt() + master_->foreign_frames() > 0) {
+      out += "foreign frames (not sent by this host): " + std::to_string(master_->foreign_nmt()) + " NMT, " +
+             std::to_string(master_->foreign_frames()) + " ESTOP/DRIVE_CTRL/JOINT_CMD\n";
+    }
     for (const auto& limb : safety_.roles().limbs) {
       if (safety_.held(limb.joints.front())) out += "limb held: " + limb.name + "\n";
     }

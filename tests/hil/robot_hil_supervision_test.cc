@@ -45,6 +45,12 @@ std::vector<Event> host_log(const UpRun& r) {
   }
   return out;
 }
+// How many events report a frame another node sent.
+size_t foreign_lines(const std::vector<Event>& log) {
+  size_t n = 0;
+  for (const auto& e : log) n += e.text.rfind("FOREIGN", 0) == 0;
+  return n;
+}
 // The time of the first event that starts with `prefix`, or -1.
 double first(const std::vector<Event>& log, const std::string& prefix) {
   for (const auto& e : log) {
@@ -134,6 +140,7 @@ TEST(RobotHilSupervision, LegBusDropIsAnnouncedAndStopsTheWholeBody) {
   ASSERT_GE(t_stop, 1.5) << where(r);
   EXPECT_LE(t_stop, 1.530);
   EXPECT_EQ(first(log, "EMERGENCY STOP"), -1) << "a controlled stop, not an e-stop; " << where(r);
+  EXPECT_EQ(foreign_lines(log), 0u) << "the host's own frames reported as foreign; " << where(r);
   EXPECT_NE(r.output.find("body stopped"), std::string::npos) << "status shows no stop; " << where(r);
   EXPECT_NE(r.output.find("\nbody"), std::string::npos) << "status has no body line; " << where(r);
   expect_holding(commands_after(r, robot, t_stop + 0.004), robot, [](const auto& j) { return j.bus == "leg_l"; }, r);
@@ -158,10 +165,8 @@ TEST(RobotHilSupervision, ForeignNmtStopOfTheLeftKneeIsReportedAndStopsTheBody) 
   const double t_stop = first(log, "CONTROLLED STOP (category 1, whole body): leg joint lost: left_knee");
   ASSERT_GE(t_stop, 1.5) << where(r);
   EXPECT_LE(t_stop, 1.505);
-  // The host's own NMT (START at bring-up) is no foreign NMT.
-  size_t foreign = 0;
-  for (const auto& e : log) foreign += e.text.rfind("FOREIGN NMT", 0) == 0;
-  EXPECT_EQ(foreign, 1u) << where(r);
+  // The host's own frames (NMT START at bring-up, every JOINT_CMD) are not foreign.
+  EXPECT_EQ(foreign_lines(log), 1u) << where(r);
   // Only the knee left operation; every other joint holds.
   auto cmds = commands_after(r, robot, t_stop + 0.004);
   EXPECT_EQ(cmds.count("left_knee"), 0u) << "commands to a stopped joint";
@@ -185,6 +190,7 @@ TEST(RobotHilSupervision, ALostArmJointHoldsItsLimbAndTheRestContinues) {
   const double t_hold = first(log, "LIMB HOLD left_shoulder_pitch..left_wrist: left_elbow");
   ASSERT_GE(t_hold, 1.5) << where(r);
   EXPECT_EQ(first(log, "CONTROLLED STOP"), -1) << "an arm is no reason to stop the body; " << where(r);
+  EXPECT_EQ(foreign_lines(log), 1u) << "one foreign frame: the NMT STOP; " << where(r);
   EXPECT_NE(r.output.find("joint left_shoulder_pitch is held with its limb left_shoulder_pitch..left_wrist"),
             std::string::npos)
       << where(r);

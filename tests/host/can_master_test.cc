@@ -483,5 +483,30 @@ TEST_F(SupervisionTest, AForeignNmtIsReportedAndTheHostsOwnIsNot) {
   EXPECT_EQ(master.foreign_nmt(), 3u);
 }
 
+TEST_F(SupervisionTest, ForeignCommandFramesAreAnnouncedOncePerIdAndCounted) {
+  // The host's own JOINT_CMD frames, back through receive_own: not foreign.
+  leg.sent.clear();
+  tick(10);
+  ASSERT_FALSE(leg.sent.empty());
+  for (const auto& f : leg.sent) master.on_frame(0, f, now);
+  EXPECT_TRUE(events.empty()) << all_events();
+  EXPECT_EQ(master.foreign_frames(), 0u);
+  // A replayed trace commands the knee: announced once, then counted.
+  bus::Frame cmd = leg.sent.back();
+  cmd.data[2] ^= 0x10;  // another position than the host sent
+  master.on_frame(0, cmd, now);
+  master.on_frame(0, cmd, now);
+  ASSERT_EQ(events.size(), 1u) << all_events();
+  EXPECT_EQ(events[0].rfind("FOREIGN JOINT_CMD on leg to node " + std::to_string(cmd.id() & 0x3F), 0), 0u) << events[0];
+  EXPECT_EQ(master.foreign_frames(), 2u);
+  // A foreign ESTOP is announced too.
+  p::Estop e;
+  e.active = 1;
+  master.on_frame(1, make_frame(e, p::Estop::kId), now);
+  ASSERT_EQ(events.size(), 2u) << all_events();
+  EXPECT_EQ(events[1], "FOREIGN ESTOP on arm to every node, not sent by this host (further ones from this ID are "
+                       "counted, not shown)");
+}
+
 }  // namespace
 }  // namespace vcanoid::host
