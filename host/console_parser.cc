@@ -159,11 +159,12 @@ std::vector<std::string> console_completions(std::string_view before, std::strin
 
 const char* console_help() {
   return "commands:\n"
-         "  status                      state, position, target and torque of every joint\n"
+         "  status                      state, position, target and torque of every joint; stops,\n"
+         "                              held limbs, foreign frames; the body (sim ground truth)\n"
          "  joint NAME pos RAD          move one joint (limits are checked first)\n"
          "  pose NAME                   move every joint to a named pose (stand, zero)\n"
          "  estop                       emergency stop on every bus (latched)\n"
-         "  reset                       clear the e-stop and reset every node\n"
+         "  reset                       release the e-stop, the body stop and held limbs; reset every node\n"
          "  record start FILE           record every bus to FILE (candump log)\n"
          "  record stop                 stop recording\n"
          "  wait SECONDS                let virtual time pass (scripts)\n"

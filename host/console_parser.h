@@ -1,10 +1,12 @@
 // The host console's command language, parsed without side effects.
 //
-//   status                       every joint's state, position, target, torque
+//   status                       every joint's state, position, target, torque;
+//                                stops, held limbs, foreign frames, the body
 //   joint NAME pos RAD           move one joint (checked by the safety supervisor)
 //   pose NAME                    move every joint to a named pose (stand, zero, ...)
 //   estop                        emergency stop on every bus (latched)
-//   reset                        clear the e-stop and reset every node
+//   reset                        release the e-stop, the body stop and held
+//                                limbs, and reset every node
 //   record start FILE            record every bus to FILE (candump log, virtual time)
 //   record stop
 //   wait SECONDS                 scripts: let virtual time pass
