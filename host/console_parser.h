@@ -1,10 +1,12 @@
 // The host console's command language, parsed without side effects.
 //
-//   status                       every joint's state, position, target, torque
+//   status                       every joint's state, position, target, torque;
+//                                stops, held limbs, foreign frames, the body
 //   joint NAME pos RAD           move one joint (checked by the safety supervisor)
 //   pose NAME                    move every joint to a named pose (stand, zero, ...)
 //   estop                        emergency stop on every bus (latched)
-//   reset                        clear the e-stop and reset every node
+//   reset                        release the e-stop, the body stop and held
+//                                limbs, and reset every node
 //   record start FILE            record every bus to FILE (candump log, virtual time)
 //   record stop
 //   wait SECONDS                 scripts: let virtual time pass
@@ -64,6 +66,17 @@ ParseResult parse_console_line(std::string_view line);
 // The command words, for completion and help.
 const std::vector<std::string>& console_words();
 const char* console_help();
+
+// Tab completion that knows the line's grammar: the candidates for the word
+// being typed (`word`, a prefix) after the words before it on the line.
+//   (first word)   command words          pose <Tab>     pose names
+//   joint <Tab>    joint names            joint NAME <Tab>   its sub-commands (pos)
+//   record <Tab>   start, stop            wait <Tab>     operational
+//   confirm <Tab>  always, significant, never
+// Anywhere else (a number, a file, plain English): no candidates.
+std::vector<std::string> console_completions(std::string_view before, std::string_view word,
+                                             const std::vector<std::string>& joints,
+                                             const std::vector<std::string>& poses);
 
 // "did you mean X?" helper: the candidate closest to `word` by edit
 // distance, or "" when none is close.
