@@ -24,10 +24,16 @@ target_link_libraries(vcanoid_channel PUBLIC vcanoid_socketcan vcanoid_embedded_
 add_library(vcanoid_fault_confinement STATIC fault_confinement.cc)
 target_link_libraries(vcanoid_fault_confinement PUBLIC vcanoid_frame)
 
-# The embedded bus daemon library and its executable.
+# The embedded bus as a pure simulator: queues, arbitration, timing, fault
+# confinement, injected faults, statistics. No sockets, OS headers or JSON
+# (tests/bus/bus_core_test.cc checks its includes).
+add_library(vcanoid_bus_core STATIC bus_core.cc)
+target_link_libraries(vcanoid_bus_core PUBLIC vcanoid_bit_timing vcanoid_fault_confinement)
+
+# The embedded bus daemon (sockets, clock, control) around the core, and its executable.
 add_library(vcanoid_bus_daemon STATIC embedded_bus.cc)
-target_link_libraries(vcanoid_bus_daemon PUBLIC vcanoid_embedded_protocol vcanoid_bit_timing vcanoid_clock
-  vcanoid_fault_confinement PRIVATE vcanoid_common nlohmann_json::nlohmann_json)
+target_link_libraries(vcanoid_bus_daemon PUBLIC vcanoid_bus_core vcanoid_embedded_protocol vcanoid_clock
+  PRIVATE vcanoid_common nlohmann_json::nlohmann_json)
 
 # Client of the daemon's control messages (vcanoid bus stats / fault).
 add_library(vcanoid_bus_control STATIC bus_control.cc)

@@ -21,6 +21,8 @@ vcanoid_add_vcan_test(bus_contract_socketcan
 
 vcanoid_add_test(fault_confinement_test SOURCES fault_confinement_test.cc
   LIBS vcanoid_fault_confinement LABELS unit)
+# The bus core driven directly: no daemon, no sockets, no processes.
+vcanoid_add_test(bus_core_test SOURCES bus_core_test.cc LIBS vcanoid_bus_core LABELS unit)
 vcanoid_add_test(bus_faults_test SOURCES bus_faults_test.cc
   LIBS vcanoid_channel vcanoid_bus_daemon vcanoid_bus_control vcanoid_clock nlohmann_json::nlohmann_json
   Threads::Threads LABELS integration)
