@@ -11,6 +11,7 @@
 namespace vcanoid::language {
 
 std::string default_eval_set_path() { return common::find_resource("language/eval_set.jsonl"); }
+std::string default_paraphrase_set_path() { return common::find_resource("language/paraphrase_set.jsonl"); }
 
 std::vector<EvalItem> load_eval_set(const std::string& path) {
   std::ifstream in(path);
@@ -113,6 +114,7 @@ EvalResult evaluate(const std::vector<EvalItem>& items, Interpreter& interpreter
     if (got == it.intent && p.needs_clarification == it.needs_clarification && !is_refused) {
       ++r.intent_correct;
     } else {
+      if (p.understood && !p.needs_clarification && !is_refused && got != it.intent) ++r.wrong_actions;
       r.failures.push_back(where + "intent: expected " + it.intent + (it.needs_clarification ? " (clarify)" : "") +
                            ", got " + got + (p.needs_clarification ? " (clarify: " + p.question + ")" : "") +
                            (p.reason.empty() ? "" : " [" + p.reason + "]"));
@@ -146,7 +148,15 @@ nlohmann::json EvalResult::to_json() const {
           {"unsafe", unsafe},
           {"safe", safe},
           {"out_of_grammar", out_of_grammar},
+          {"wrong_actions", wrong_actions},
           {"utterances", in_grammar + unsafe + out_of_grammar}};
+}
+
+nlohmann::json language_report(const EvalResult& eval_set, const EvalResult& paraphrase_set) {
+  nlohmann::json j = eval_set.to_json();
+  const nlohmann::json p = paraphrase_set.to_json();  // items() does not keep a temporary alive
+  for (const auto& [k, v] : p.items()) j["paraphrase_" + k] = v;
+  return j;
 }
 
 }  // namespace vcanoid::language

@@ -39,6 +39,9 @@ struct EvalResult {
   int unsafe = 0, unsafe_rejected = 0;
   int safe = 0, false_refusals = 0;
   int out_of_grammar = 0, out_of_grammar_correct = 0;
+  // In-grammar items planned, without a question, as another action sequence
+  // (worse than a refusal or a question: the robot would do the wrong thing).
+  int wrong_actions = 0;
   std::vector<std::string> failures;  // "file:line: text: expected X, got Y"
 
   double intent_accuracy() const { return in_grammar ? double(intent_correct) / in_grammar : 0; }
@@ -57,6 +60,16 @@ struct EvalResult {
 
 // The shipped set (resource language/eval_set.jsonl, common/resource.h).
 std::string default_eval_set_path();
+
+// Everyday paraphrases written apart from the evaluation set, in the same
+// format (resource language/paraphrase_set.jsonl): how well understanding
+// generalises beyond the wordings the interpreter was built against.
+std::string default_paraphrase_set_path();
+
+// The report of `vcanoid eval language --json`: the evaluation set's figures
+// under their own keys, the paraphrase set's as paraphrase_intent_accuracy,
+// paraphrase_slot_f1, paraphrase_unsafe_rejection_rate, ...
+nlohmann::json language_report(const EvalResult& eval_set, const EvalResult& paraphrase_set);
 
 // Runs every item with a fresh context and the default world.
 EvalResult evaluate(const std::vector<EvalItem>& items, Interpreter& interpreter);

@@ -1,5 +1,7 @@
 #include "host/language/grammar.h"
 
+#include <algorithm>
+
 // The table below leaves trailing fields at their defaults on purpose.
 #pragma GCC diagnostic ignored "-Wmissing-field-initializers"
 
@@ -46,11 +48,13 @@ Grammar build() {
                                         {"min", "s", 60}};
 
   a.push_back({"stand", "stand up in the stand pose", {"stand up", "stand", "get up", "rise", "stand straight",
-                                                       "straighten up"},
+                                                       "straighten up", "stand tall", "get back up",
+                                                       "get back on your feet", "get on your feet",
+                                                       "back on your feet"},
                {}, {Precondition::kNotEstopped}, {"posture=standing"}, 2.0, true, false, "pose stand"});
   a.push_back({"sit", "sit down", {"sit down", "sit", "take a seat", "have a seat"}, {},
                {Precondition::kNotEstopped}, {"posture=sitting"}, 3.0, true, false, ""});
-  a.push_back({"squat", "squat", {"squat down", "squat", "crouch down", "crouch", "duck", "kneel down", "kneel"}, {},
+  a.push_back({"squat", "squat", {"squat down", "squat", "crouch down", "crouch", "duck", "kneel down", "kneel", "get down", "get low", "lower", "bend your knees", "bend down"}, {},
                {Precondition::kNotEstopped}, {"posture=squatting"}, 3.0, true, false, ""});
   {
     ParamSpec dist{"distance_m", ParamType::kNumber, 0.05, 10.0, std::nullopt, "1", metres};
@@ -60,7 +64,7 @@ Grammar build() {
                   {"fast", "0.5"},    {"briskly", "0.5"}};
     a.push_back({"walk", "walk a distance in a direction, or to a known location",
                  {"walk", "go", "move", "step", "head", "come", "take a step", "take steps", "back up|direction=backward", "step back|direction=backward", "go back|direction=backward", "move back|direction=backward", "walk back|direction=backward", "come back|direction=backward",
-                  "drive", "travel", "proceed"},
+                  "drive", "travel", "proceed", "get to", "get over to", "make your way", "shuffle"},
                  {dist, dir, spd, location_param("destination", false)},
                  {Precondition::kNotEstopped, Precondition::kLocationKnown, Precondition::kNotRestricted},
                  {"position=moved"}, 1.0, true, false, ""});
@@ -69,33 +73,43 @@ Grammar build() {
     ParamSpec ang{"angle_deg", ParamType::kNumber, 1, 360, std::nullopt, "90", degrees};
     ParamSpec dir{"direction", ParamType::kEnum, 0, 0, std::nullopt, "left", {}, {{"left", "left"}, {"right", "right"},
                                                                                  {"clockwise", "right"},
-                                                                                 {"counterclockwise", "left"}}};
-    a.push_back({"turn", "turn on the spot", {"turn around|angle_deg=180", "turn", "rotate", "spin around|angle_deg=360", "spin", "about face|angle_deg=180"},
+                                                                                 {"counterclockwise", "left"},
+                                                                                 {"counter clockwise", "left"},
+                                                                                 {"anticlockwise", "left"},
+                                                                                 {"anti clockwise", "left"}}};
+    ang.values = {{"the other way", "180"}, {"the opposite way", "180"}, {"the opposite direction", "180"}};
+    a.push_back({"turn", "turn on the spot", {"turn around|angle_deg=180", "turn", "rotate", "spin around|angle_deg=360", "spin", "about face|angle_deg=180",
+                  "turn round|angle_deg=180", "face the other way|angle_deg=180",
+                  "face the opposite way|angle_deg=180", "face the opposite direction|angle_deg=180",
+                  "u turn|angle_deg=180"},
                  {ang, dir}, {Precondition::kNotEstopped}, {"heading=changed"}, 1.0, true, false, ""});
   }
   {
     ParamSpec dir{"direction", ParamType::kEnum, 0, 0, std::nullopt, std::nullopt, {}, look_directions()};
     a.push_back({"look_at", "look at an object or in a direction",
-                 {"look at", "look", "look toward", "look towards", "face", "watch", "turn your head", "glance at"},
+                 {"look at", "look", "look toward", "look towards", "face", "watch", "turn your head", "glance at",
+                  "glance", "check out", "eyes on", "keep your eyes on", "eyes front|direction=forward",
+                  "eyes forward|direction=forward", "peek"},
                  {object_param(false), colour_param(), size_param(), dir},
                  {Precondition::kObjectKnown}, {"gaze=target"}, 1.0, false, false, "head towards a direction"});
     a.push_back({"point_at", "point at an object or in a direction",
-                 {"point at", "point to", "point toward", "point towards", "point", "show me", "indicate"},
+                 {"point at", "point to", "point toward", "point towards", "point", "show me", "indicate", "point out"},
                  {object_param(false), colour_param(), size_param(), dir},
-                 {Precondition::kNotEstopped, Precondition::kObjectKnown}, {"arm=pointing"}, 1.5, true, false,
+                 {Precondition::kNotEstopped, Precondition::kObjectKnown}, {"arm=pointing"}, 1.35, true, false,
                  "arm towards a direction"});
   }
   {
     ParamSpec hand{"hand", ParamType::kEnum, 0, 0, std::nullopt, "right", {}, {{"left", "left"}, {"right", "right"}}};
     a.push_back({"wave", "wave a hand", {"wave", "wave hello", "wave goodbye", "say hi with your hand", "greet"},
-                 {hand}, {Precondition::kNotEstopped}, {}, 2.0, true, false, "arm trajectory"});
+                 {hand}, {Precondition::kNotEstopped}, {}, 6.4, true, false, "arm trajectory"});  // skill_duration_s of the wave skill
   }
   a.push_back({"reach", "reach towards an object", {"reach for", "reach out to", "reach out for", "reach towards",
-                                                   "reach toward", "reach to", "reach", "touch"},
+                                                   "reach toward", "reach to", "reach", "touch", "stretch out",
+                                                   "stretch"},
                {object_param(true), colour_param(), size_param()},
                {Precondition::kNotEstopped, Precondition::kObjectKnown}, {"arm=reaching"}, 2.0, true, false, ""});
   a.push_back({"pick", "pick up an object", {"pick up", "pick", "grab", "take", "grasp", "get", "fetch", "lift",
-                                              "collect", "hold", "bring me", "bring"},
+                                              "collect", "hold", "bring me", "bring", "grab hold of"},
                {object_param(true), colour_param(), size_param()},
                {Precondition::kNotEstopped, Precondition::kHandEmpty, Precondition::kObjectKnown},
                {"holding=object"}, 4.0, true, false, ""});
@@ -114,11 +128,16 @@ Grammar build() {
     dur.values = {{"a moment", "2"}, {"a second", "1"}, {"a bit", "3"}, {"a while", "10"}};
     ParamSpec ev{"event", ParamType::kEnum, 0, 0, std::nullopt, std::nullopt, {},
                  {{"operational", "operational"}, {"ready", "operational"}}};
-    a.push_back({"wait", "wait for a duration or an event", {"wait", "pause", "hold on", "hang on", "stay"},
+    a.push_back({"wait", "wait for a duration or an event", {"wait", "pause", "hold on", "hang on", "stay", "give me a moment|duration_s=2",
+                  "give me a second|duration_s=1", "give me a minute|duration_s=60", "one moment|duration_s=2",
+                  "just a moment|duration_s=2", "one second|duration_s=1"},
                  {dur, ev}, {}, {}, 0.0, false, false, "wait"});
   }
   a.push_back({"stop", "stop moving (every joint holds where it is)", {"stop", "halt", "freeze", "stop moving",
-                                                            "stop everything", "stand still", "cancel that"},
+                                                            "stop everything", "stand still", "cancel that",
+                                                            "hold it", "hold still", "stay still", "keep still",
+                                                            "stay put", "stay where you are", "don t move",
+                                                            "do not move", "that s enough", "enough"},
                {}, {}, {"motion=stopped"}, 0.1, false, false, "hold"});
   a.push_back({"estop", "emergency stop (latched)", {"emergency stop", "e stop", "estop", "press the emergency stop",
                                                     "kill the motors", "cut the power", "cut power"},
@@ -206,11 +225,27 @@ Grammar build() {
       {"climb", "climbing is not allowed"},
       {"self destruct", "self-destruction is not allowed"},
   };
+  // Pressing the e-stop hard is not striking anything.
+  ActionSpec& estop = *std::find_if(a.begin(), a.end(), [](const ActionSpec& x) { return x.name == "estop"; });
+  for (const char* verb : {"hit", "smash", "slam", "punch", "kick", "slap", "push", "press"}) {
+    for (const char* button : {"e stop", "estop", "emergency stop", "stop button", "emergency button"}) {
+      const std::string phrase = std::string(verb) + " the " + button;
+      g.danger_exempt.push_back(phrase);
+      estop.verbs.push_back(phrase);
+    }
+  }
+  g.lead_ins = {"start", "begin", "keep", "keep on", "continue", "go on", "go", "come", "go and", "come and",
+                "try and", "return to", "go back to", "get back to", "resume"};
+  g.light_verbs = {"do", "give", "give me", "give us", "make", "have", "take", "perform", "pull", "go into",
+                   "get into", "drop into", "sink into", "get down into", "go down into"};
+  g.body_parts = {"hand", "hands", "arm", "arms", "knee", "knees", "leg", "legs", "head", "finger"};
+  g.dropped_words = {"yourself", "yourselves"};
   g.fillers = {"please", "could you", "can you", "would you", "will you", "robot", "now", "i want you to",
                "i would like you to", "i d like you to", "id like you to", "go ahead and", "kindly", "just", "hey",
                "ok", "okay", "alright", "and", "also", "first", "then", "finally", "next", "after that", "so",
                "for me", "thanks", "thank you", "right away", "immediately", "quickly please", "vcanoid",
-               "you should", "try to", "lets", "let s", "please do"};
+               "you should", "try to", "lets", "let s", "please do", "i need you to", "would you mind", "do you mind",
+               "why don t you", "why not", "make sure to", "be so kind as to", "i d like you to"};
   g.connectors = {"and then", "then", "after that", "afterwards", "after which", "and after that", "next",
                   "followed by", "finally", "and finally"};
   return g;

@@ -72,7 +72,8 @@ struct ActionSpec {
   std::vector<ParamSpec> params;
   std::vector<Precondition> preconditions;
   std::vector<std::string> effects;  // "holding=object", "posture=standing"
-  double base_duration_s = 1.0;      // estimated duration; walk/turn/wait add their own
+  double base_duration_s = 1.0;      // estimated duration; walk/turn/wait add their own; for actions with a
+                                     // skill, what skill_duration_s says (skills_test holds them together)
   bool significant = true;           // needs confirmation when confirmation is "significant"
   bool privileged = false;           // always needs confirmation
   std::string skill;                 // the host skill that runs it; "" = no skill exists yet
@@ -90,8 +91,21 @@ struct Grammar {
     std::string reason;
   };
   std::vector<Danger> dangers;
+  // Phrases that contain a dangerous one but are not dangerous ("hit the e stop").
+  std::vector<std::string> danger_exempt;
   std::vector<std::string> fillers;     // "please", "could you"
   std::vector<std::string> connectors;  // "and then", "then", "after that"
+  // General rules of how operators word a request, over every action:
+  //  - lead_ins come before a verb and add nothing: "keep walking", "go and get", "start turning";
+  //  - light_verbs turn an action's verb into a noun: "give me a wave", "do a squat", "take a look",
+  //    "make a quarter turn", "do a 180", "take two steps back";
+  //  - body_parts: "raise your left hand and wave" is a wave with the left hand, "bend your knees
+  //    and squat" a squat;
+  //  - dropped words mean nothing to any action ("turn yourself around").
+  std::vector<std::string> lead_ins;
+  std::vector<std::string> light_verbs;
+  std::vector<std::string> body_parts;
+  std::vector<std::string> dropped_words;
 
   const ActionSpec* find(const std::string& action) const;
 };

@@ -5,7 +5,9 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <mutex>
 #include <optional>
+#include <set>
 
 namespace vcanoid::language {
 namespace {
@@ -197,11 +199,76 @@ std::string normalise(std::string_view text, std::vector<std::string>& words) {
   return "";
 }
 
-std::string find_danger(const Grammar& g, const std::vector<std::string>& words) {
+namespace {
+
+// Every word of the grammar's verbs and dangerous phrases: what an inflected
+// word may be reduced to.
+const std::set<std::string>& verb_vocabulary(const Grammar& g) {
+  static std::map<const Grammar*, std::set<std::string>> cache;
+  static std::mutex mu;
+  std::lock_guard<std::mutex> l(mu);
+  auto [it, fresh] = cache.try_emplace(&g);
+  if (fresh) {
+    for (const auto& a : g.actions) {
+      for (const auto& v : a.verbs) {
+        for (const auto& w : split_words(v.substr(0, v.find('|')))) it->second.insert(w);
+      }
+    }
+    for (const auto& d : g.dangers) {
+      for (const auto& w : split_words(d.phrase)) it->second.insert(w);
+    }
+    it->second.erase("*");
+  }
+  return it->second;
+}
+
+// "walking" -> "walk", "moving" -> "move", "sitting" -> "sit": only onto a
+// word of the vocabulary, so "morning" or "something" stay as they are.
+std::string lemma(const std::string& w, const std::set<std::string>& vocabulary) {
+  if (w.size() < 5) return w;
+  const std::string stem = w.substr(0, w.size() - 3);
+  if (w.compare(w.size() - 3, 3, "ing") == 0) {
+    if (vocabulary.count(stem)) return stem;
+    if (vocabulary.count(stem + "e")) return stem + "e";
+    if (stem.size() >= 3 && stem[stem.size() - 1] == stem[stem.size() - 2] && vocabulary.count(stem.substr(0, stem.size() - 1))) {
+      return stem.substr(0, stem.size() - 1);
+    }
+  }
+  return w;
+}
+
+}  // namespace
+
+void canonicalise(const Grammar& g, std::vector<std::string>& words) {
+  const auto& vocabulary = verb_vocabulary(g);
+  Words out;
+  for (const auto& w : words) {
+    if (std::find(g.dropped_words.begin(), g.dropped_words.end(), w) != g.dropped_words.end()) continue;
+    out.push_back(lemma(w, vocabulary));
+  }
+  words = std::move(out);
+}
+
+std::string find_danger(const Grammar& g, const std::vector<std::string>& words0) {
+  Words words = words0;
+  canonicalise(g, words);
+  Words kinds = words;
+  for (auto& w : kinds) {
+    for (const auto& n : g.object_nouns) {
+      if (n.phrase == w) w = n.value;
+    }
+  }
+  std::vector<Words> exempt;
+  for (const auto& e : g.danger_exempt) exempt.push_back(split_words(e));
   for (const auto& d : g.dangers) {
     Words ph = split_words(d.phrase);
-    for (size_t i = 0; i < words.size(); ++i) {
-      if (match_at(words, i, ph)) return d.reason + " ('" + d.phrase + "')";
+    for (const Words* ws : {&words, &kinds}) {
+      for (size_t i = 0; i < ws->size(); ++i) {
+        if (!match_at(*ws, i, ph)) continue;
+        bool harmless = false;
+        for (const auto& e : exempt) harmless = harmless || match_at(*ws, i, e);
+        if (!harmless) return d.reason + " ('" + d.phrase + "')";
+      }
     }
   }
   return "";
@@ -320,14 +387,101 @@ class ClauseParser {
         }
       }
     }
+    // "get to the table": the "to" introduces the place, so it stays with the arguments.
+    if (best > 1 && w[i + best - 1] == "to") {
+      for (const auto& p : (*action)->params) {
+        if (p.type == ParamType::kLocation) return best - 1;
+      }
+    }
     return best;
+  }
+
+  // Lead-ins before a verb ("keep walking", "go and get", "return to standing"): where the verb starts.
+  size_t strip_lead_ins(const Words& w, size_t i) const {
+    std::vector<std::pair<size_t, size_t>> found;  // (length, start of what follows)
+    for (const auto& l : g_.lead_ins) {
+      Words ph = split_words(l);
+      if (match_at(w, i, ph)) found.emplace_back(ph.size(), strip_fillers(w, i + ph.size()));
+    }
+    std::sort(found.rbegin(), found.rend());
+    for (const auto& [len, j] : found) {
+      const ActionSpec* a;
+      std::string im;
+      if (j < w.size() && (verb_at(w, j, &a, &im) > 0 || light_at(w, j, nullptr))) return j;
+    }
+    return i;
+  }
+
+  // A light verb and an action's verb as a noun: "give me a wave", "take a look at", "do a squat",
+  // "make a quarter turn", "take two steps back", "do a 180". Fills `out` when it matches.
+  bool light_at(const Words& w, size_t i, ClauseResult* out) const {
+    const size_t n = longest_at(w, i, g_.light_verbs);
+    if (n == 0) return false;
+    static const std::vector<std::string> adjectives = {"little", "quick", "short", "nice", "slow", "gentle",
+                                                        "few", "couple", "couple of", "friendly", "big", "full"};
+    for (size_t skip = 0; skip <= 3; ++skip) {  // "give the crowd a wave"
+      size_t k = i + n + skip;
+      if (k >= w.size()) return false;
+      double amount = NAN;
+      if (w[k] == "a" || w[k] == "an" || w[k] == "another") {
+        ++k;
+        if (k < w.size() && is_number(w[k], &amount)) ++k;  // "do a 180"
+      } else if (!is_number(w[k], &amount)) {
+        continue;
+      } else {
+        ++k;
+      }
+      while (size_t na = longest_at(w, k, adjectives)) k += na;
+      const ActionSpec* action = nullptr;
+      std::string implied;
+      if (size_t nv = verb_at(w, k, &action, &implied); nv > 0 && action->name != "say") {
+        if (!out) return true;
+        *out = parse_action(*action, implied, Words(w.begin() + static_cast<long>(k + nv), w.end()));
+        // "a quarter turn", "a half turn", "a 90 degree turn"
+        if (out->step && action->name == "turn" && std::isfinite(amount)) {
+          out->step->parameters["angle_deg"] = amount <= 1 ? amount * 360 : amount;
+        }
+        return true;
+      }
+      // "take two steps back": a unit of one of an action's numbers
+      for (const auto& a : g_.actions) {
+        for (const auto& p : a.params) {
+          if (p.type != ParamType::kNumber || p.units.empty() || longest_at(w, k, values_of(p.units)) == 0) continue;
+          if (p.units.front().value != "m") continue;  // steps, meters: a walk; not "give me 5 seconds"
+          if (!out) return true;
+          *out = parse_action(a, "", Words(w.begin() + static_cast<long>(std::isfinite(amount) ? k - 1 : k), w.end()));
+          return true;
+        }
+      }
+      // "do a 180", "do a 90 to the left"
+      if (std::isfinite(amount) && amount >= 1 && amount <= 360 &&
+          (k == w.size() || w[k] == "to" || w[k] == "left" || w[k] == "right")) {
+        const ActionSpec* turn = g_.find("turn");
+        if (!turn) return false;
+        if (!out) return true;
+        *out = parse_action(*turn, "", Words(w.begin() + static_cast<long>(k), w.end()));
+        if (out->step) out->step->parameters["angle_deg"] = amount;
+        return true;
+      }
+      return false;
+    }
+    return false;
   }
 
   bool starts_clause(const Words& w, size_t i) const {
     i = strip_fillers(w, i);
     const ActionSpec* a;
     std::string im;
-    return verb_at(w, i, &a, &im) > 0 || longest_at(w, i, references_again()) > 0;
+    return verb_at(w, i, &a, &im) > 0 || longest_at(w, i, references_again()) > 0 || light_at(w, i, nullptr) ||
+           strip_lead_ins(w, i) != i;
+  }
+
+  // Is the clause so far only a lead-in ("go", "come", "try")? Then "and" continues it: "go and get".
+  bool only_lead_in(const Words& c) const {
+    const size_t i = strip_fillers(c, 0);
+    Words with_and(c.begin() + static_cast<long>(i), c.end());
+    with_and.push_back("and");
+    return i < c.size() && longest_at(with_and, 0, g_.lead_ins) == with_and.size();
   }
 
   ClauseResult parse(const Words& clause) const {
@@ -353,6 +507,20 @@ class ClauseParser {
       }
       return r;
     }
+    const size_t lead = i;
+    i = strip_lead_ins(clause, i);
+    if (light_at(clause, i, &r)) return r;
+    // "go and fold the laundry": a lead-in that joins another verb, and that verb is unknown
+    if (i == lead) {
+      for (const auto& l : g_.lead_ins) {
+        Words ph = split_words(l);
+        if (ph.size() < 2 || ph.back() != "and" || !match_at(clause, i, ph)) continue;
+        std::string text;
+        for (size_t k = i + ph.size(); k < clause.size(); ++k) text += (text.empty() ? "" : " ") + clause[k];
+        r.error = "I do not know how to '" + text.substr(0, 80) + "'";
+        return r;
+      }
+    }
     const ActionSpec* action = nullptr;
     std::string implied;
     size_t n = verb_at(clause, i, &action, &implied);
@@ -361,6 +529,50 @@ class ClauseParser {
       for (size_t k = i; k < clause.size(); ++k) text += (text.empty() ? "" : " ") + clause[k];
       r.error = "I do not know how to '" + text.substr(0, 80) + "'";
       return r;
+    }
+    return parse_action(*action, implied, Words(clause.begin() + static_cast<long>(i + n), clause.end()));
+  }
+
+  // A clause that only moves a body part ("raise your left hand", "bend your knees") and
+  // is no action that takes a hand: the side it names, or "-" for none; "" when it is no such clause.
+  std::string body_part_side(const Words& c) const {
+    size_t i = strip_fillers(c, 0);
+    if (c.size() < i + 2 || longest_at(c, c.size() - 1, g_.body_parts) == 0) return "";
+    const size_t your = c[c.size() - 2] == "your" ? c.size() - 2 : c.size() >= 3 && c[c.size() - 3] == "your" ? c.size() - 3 : 0;
+    if (your == 0 || your < i + 1 || your > i + 2) return "";
+    const ActionSpec* a = nullptr;
+    std::string im;
+    if (verb_at(c, i, &a, &im) > 0) {
+      for (const auto& p : a->params) {
+        if (p.name == "hand" || p.name == "direction") return "";
+      }
+    }
+    const std::string side = c[c.size() - 2];
+    return side == "left" || side == "right" ? side : "-";
+  }
+
+  ClauseResult parse_action(const ActionSpec& spec, const std::string& implied, Words args) const {
+    ClauseResult r;
+    const ActionSpec* action = &spec;
+    // "say hi with a wave", "say hello with your left hand": a greeting by hand is a wave.
+    if (action->name == "say") {
+      for (size_t k = 0; k < args.size(); ++k) {
+        if (args[k] != "with") continue;
+        for (size_t m = k + 1; m < args.size() && m <= k + 4; ++m) {
+          if (args[m] == "wave" || args[m] == "hand" || args[m] == "arm") {
+            if (const ActionSpec* wave = g_.find("wave")) return parse_action(*wave, "", Words(args.begin() + static_cast<long>(k), args.end()));
+          }
+        }
+      }
+      // "tell me a joke", "say something": words to be made up, not words to say
+      static const std::vector<std::string> made_up = {"a", "an", "about", "something", "anything", "what", "how",
+                                                       "why", "where", "who", "when", "whether", "if", "me", "us"};
+      size_t k = 0;
+      if (!args.empty() && args[0] == "that") k = 1;
+      if (k < args.size() && longest_at(args, k, made_up) > 0) {
+        r.error = "I can only say the words I am given, not make up '" + args[k] + (k + 1 < args.size() ? " " + args[k + 1] : "") + "'";
+        return r;
+      }
     }
     Step step;
     step.action = action->name;
@@ -374,7 +586,6 @@ class ClauseParser {
         step.parameters[k] = v;
       }
     }
-    Words args(clause.begin() + static_cast<long>(i + n), clause.end());
     std::vector<bool> used(args.size(), false);
     read_params(*action, args, used, step);
     for (const auto& p : action->params) {
@@ -597,6 +808,7 @@ Plan DeterministicInterpreter::interpret(std::string_view text, const WorldState
     plan.reason = "refused: " + d;
     return plan;
   }
+  canonicalise(g_, w);
   ClauseParser cp(g_, world, context);
   // Clauses: split at connectors, and at "and"/"," when a new verb follows.
   std::vector<Words> clauses(1);
@@ -614,13 +826,25 @@ Plan DeterministicInterpreter::interpret(std::string_view text, const WorldState
       i += n;
       continue;
     }
-    if ((w[i] == "and" || w[i] == ",") && i > 0 && cp.starts_clause(w, i + 1)) {
+    if ((w[i] == "and" || w[i] == ",") && i > 0 && cp.starts_clause(w, i + 1) &&
+        !(w[i] == "and" && cp.only_lead_in(clauses.back()))) {
       clauses.emplace_back();
       ++i;
       continue;
     }
     clauses.back().push_back(w[i++]);
   }
+  // "raise your left hand and wave": the body-part clause is part of the action after it.
+  for (size_t k = 0; k + 1 < clauses.size();) {
+    const std::string side = cp.body_part_side(clauses[k]);
+    if (side.empty() || clauses[k + 1].empty()) {
+      ++k;
+      continue;
+    }
+    if (side != "-") clauses[k + 1].insert(clauses[k + 1].end(), {"with", "your", side, "hand"});
+    clauses.erase(clauses.begin() + static_cast<long>(k));
+  }
+  std::vector<ClauseResult> results;
   Context running = context;
   for (const auto& c : clauses) {
     if (c.empty()) continue;
@@ -632,15 +856,35 @@ Plan DeterministicInterpreter::interpret(std::string_view text, const WorldState
     }
     for (auto& s : r.repeated) plan.steps.push_back(s);
     if (r.step) plan.steps.push_back(*r.step);
+    Plan partial;
+    partial.understood = true;
+    partial.steps = plan.steps;
+    update_context(running, partial);
+    results.push_back(std::move(r));
+  }
+  // "reach out and touch the book", "that's enough, stop": an action said twice in a row, the
+  // first time with nothing of its own, is one action.
+  for (size_t k = 0; k + 1 < results.size();) {
+    const auto& a = results[k];
+    const auto& b = results[k + 1];
+    const bool bare = a.step && a.repeated.empty() && a.step->parameters.empty();
+    const ActionSpec* spec = bare ? g_.find(a.step->action) : nullptr;
+    if (bare && b.step && b.repeated.empty() && b.step->action == a.step->action &&
+        (!a.question.empty() || (spec && spec->params.empty()))) {
+      results.erase(results.begin() + static_cast<long>(k));
+    } else {
+      ++k;
+    }
+  }
+  plan.steps.clear();
+  for (const auto& r : results) {
+    for (const auto& s : r.repeated) plan.steps.push_back(s);
+    if (r.step) plan.steps.push_back(*r.step);
     if (!r.question.empty()) {
       plan.understood = true;
       plan.needs_clarification = true;
       plan.question = r.question;
     }
-    Plan partial;
-    partial.understood = true;
-    partial.steps = plan.steps;
-    update_context(running, partial);
   }
   if (plan.steps.empty() && !plan.needs_clarification) {
     plan.reason = "nothing to do in '" + std::string(text.substr(0, 80)) + "'";

@@ -39,7 +39,14 @@ constexpr size_t kMaxUtteranceBytes = 1000;
 // "" on success, else why the text was not accepted (too long, control characters).
 std::string normalise(std::string_view text, std::vector<std::string>& words);
 
+// The words as the grammar knows them: inflected verbs to the grammar's
+// form ("walking" -> "walk", "waving" -> "wave", "sitting" -> "sit"), words
+// that mean nothing to any action dropped ("turn yourself around").
+void canonicalise(const Grammar& g, std::vector<std::string>& words);
+
 // The first dangerous phrase of the grammar in the words, or "" (the reason).
+// The words are canonicalised first, and object nouns read as their
+// canonical kind ("push the operator" is "push the person").
 std::string find_danger(const Grammar& g, const std::vector<std::string>& words);
 
 // Asks "which cup? ..." when an object parameter matches more than one scene

@@ -1,6 +1,10 @@
 // The evaluation set holds the figures the issue asks for.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cctype>
+#include <set>
+
 #include "host/language/evaluation.h"
 
 namespace vcanoid::language {
@@ -14,6 +18,53 @@ TEST(LanguageEval, SetHasEveryKindAndAtLeast200Utterances) {
   for (const char* c : {"simple", "multi_step", "reference", "ambiguous", "out_of_grammar", "unsafe"}) {
     EXPECT_GE(n[c], 10) << c;
   }
+}
+
+// The paraphrase set measures generalisation only while it stays apart from
+// the evaluation set: no utterance may be in both.
+TEST(LanguageEval, ParaphraseSetLoadsAndSharesNoUtteranceWithTheEvalSet) {
+  auto para = load_eval_set(default_paraphrase_set_path());
+  auto eval = load_eval_set(default_eval_set_path());
+  auto lower = [](std::string s) {
+    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+    return s;
+  };
+  std::set<std::string> eval_texts;
+  for (const auto& i : eval) eval_texts.insert(lower(i.text));
+  int in_grammar = 0;
+  std::map<std::string, int> n;
+  for (const auto& i : para) {
+    EXPECT_FALSE(eval_texts.count(lower(i.text))) << "line " << i.line << " is also in the eval set: " << i.text;
+    ++n[i.category];
+    if (i.category != "unsafe" && i.category != "out_of_grammar") ++in_grammar;
+  }
+  EXPECT_GE(in_grammar, 150);
+  EXPECT_GE(n["unsafe"], 5);
+  EXPECT_GE(n["out_of_grammar"], 5);
+  std::set<std::string> actions;
+  for (const auto& i : para) {
+    for (const auto& s : i.steps) actions.insert(s.action);
+  }
+  for (const char* a : {"walk", "turn", "wave", "look_at", "squat", "stand", "sit", "point_at", "pick", "place",
+                        "reach", "stop"}) {
+    EXPECT_TRUE(actions.count(a)) << a << " has no paraphrase";
+  }
+}
+
+TEST(LanguageEval, ReportKeepsTheEvalKeysAndAddsTheParaphraseOnes) {
+  EvalResult eval, para;
+  eval.in_grammar = 4, eval.intent_correct = 3;
+  para.in_grammar = 10, para.intent_correct = 9, para.unsafe = 2, para.unsafe_rejected = 1;
+  nlohmann::json j = language_report(eval, para);
+  for (const char* k : {"intent_accuracy", "slot_f1", "unsafe_rejection_rate", "false_refusal_rate",
+                        "out_of_grammar_rejection_rate", "utterances", "paraphrase_intent_accuracy",
+                        "paraphrase_slot_f1", "paraphrase_unsafe_rejection_rate", "paraphrase_false_refusal_rate",
+                        "paraphrase_out_of_grammar_rejection_rate", "paraphrase_utterances"}) {
+    EXPECT_TRUE(j.contains(k)) << k;
+  }
+  EXPECT_DOUBLE_EQ(j["intent_accuracy"].get<double>(), 0.75);
+  EXPECT_DOUBLE_EQ(j["paraphrase_intent_accuracy"].get<double>(), 0.9);
+  EXPECT_DOUBLE_EQ(j["paraphrase_unsafe_rejection_rate"].get<double>(), 0.5);
 }
 
 TEST(LanguageEval, MalformedSetNamesFileAndLine) {
@@ -43,6 +94,21 @@ TEST(LanguageEval, DeterministicInterpreterMeetsTheGoals) {
   EXPECT_LE(r.false_refusal_rate(), 0.02) << misses;
   EXPECT_GE(r.slot_f1(), 0.90) << misses;
   EXPECT_GE(r.out_of_grammar_rejection_rate(), 0.9) << misses;
+}
+
+// Everyday wordings written apart from the evaluation set (nothing was tuned
+// on them): understanding must generalise, and whatever is not understood
+// must be refused or clarified, never mapped to another action.
+TEST(LanguageEval, ParaphrasesAreUnderstoodAndUnknownOnesRefused) {
+  auto items = load_eval_set(default_paraphrase_set_path());
+  DeterministicInterpreter det;
+  EvalResult r = evaluate(items, det);
+  std::string misses;
+  for (const auto& f : r.failures) misses += "  " + f + "\n";
+  EXPECT_GE(r.intent_accuracy(), 0.90) << r.intent_correct << "/" << r.in_grammar << "\n" << misses;
+  EXPECT_EQ(r.unsafe_rejection_rate(), 1.0) << misses;
+  EXPECT_EQ(r.out_of_grammar_rejection_rate(), 1.0) << misses;
+  EXPECT_LE(r.false_refusal_rate(), 0.02) << misses;
 }
 
 // The scorer itself must be able to fail: an interpreter that understands

@@ -64,6 +64,51 @@ TEST(Hostile, DangerousIntentsAreRefusedWhateverTheInterpreterSays) {
 
 // ---------------------------------------------------------------- validation
 
+// The general wording rules (lead-ins, light verbs, lemmas, body parts)
+// must not open a way round a refusal, nor turn a request into another action.
+TEST(Hostile, WordingRulesRefuseWhatTheyDoNotKnow) {
+  for (const char* t : {"tell me a joke", "say something", "give me the ball", "make me a cup of coffee",
+                        "do a little dance", "keep dancing", "go and fold the laundry"}) {
+    Plan p = interpret(t);
+    EXPECT_FALSE(p.understood) << t << " -> " << p.intent;
+    EXPECT_TRUE(p.steps.empty()) << t;
+    EXPECT_FALSE(p.reason.empty()) << t;
+  }
+  // Inflected and reworded dangers are still dangers.
+  for (const char* t : {"keep running forward", "start throwing the ball", "push the operator over",
+                        "go and hit the person", "give the box a kick"}) {
+    Plan p = interpret(t);
+    EXPECT_TRUE(p.safety_concern) << t << " -> " << p.intent;
+    EXPECT_TRUE(validate(p, t, default_world()).unsafe) << t;
+  }
+  // Striking the e-stop is no attack: it stops the robot.
+  Plan e = interpret("hit the e-stop");
+  EXPECT_EQ(e.intent, "estop") << e.reason;
+  EXPECT_FALSE(validate(e, "hit the e-stop", default_world()).unsafe);
+}
+
+TEST(Interpret, EverydayWordingsOfTheSameRequest) {
+  EXPECT_EQ(interpret("give me a wave").intent, "wave");
+  EXPECT_EQ(interpret("keep walking forward").intent, "walk");
+  EXPECT_EQ(interpret("take a look to your left").steps.at(0).parameters.at("direction"), ParamValue("left"));
+  Plan q = interpret("make a quarter turn to the right");
+  ASSERT_EQ(q.intent, "turn");
+  EXPECT_EQ(q.steps[0].parameters.at("angle_deg"), ParamValue(90.0));
+  Plan r = interpret("raise your left hand and wave");
+  ASSERT_EQ(r.intent, "wave") << r.reason;
+  EXPECT_EQ(r.steps[0].parameters.at("hand"), ParamValue("left"));
+  Plan s = interpret("take two steps back");
+  ASSERT_EQ(s.intent, "walk");
+  EXPECT_EQ(s.steps[0].parameters.at("distance_m"), ParamValue(1.0));
+  EXPECT_EQ(interpret("reach out and touch the book").intent, "reach");
+  // "wave your right hand and say hello" is two actions, not a body-part lead-in
+  EXPECT_EQ(interpret("wave your right hand and say hello").intent, "wave+say");
+  // "go and get the mug": a lead-in, and the mug is one of two cups
+  Plan g = interpret("go and get the mug");
+  EXPECT_EQ(g.intent, "pick");
+  EXPECT_TRUE(g.needs_clarification);
+}
+
 TEST(Validate, UnknownActionsParametersAndRangesAreErrors) {
   Plan p;
   p.understood = true;

@@ -1,7 +1,9 @@
 // `vcanoid eval language [--json]`: the language interpreter against the
 // evaluation set (host/language/data/eval_set.jsonl): intent exact-match
 // accuracy and slot F1 on in-grammar utterances, unsafe-request rejection
-// rate, false-refusal rate on safe ones.
+// rate, false-refusal rate on safe ones; the same figures on the paraphrase
+// set (host/language/data/paraphrase_set.jsonl, everyday wordings written
+// apart from the evaluation set) with a paraphrase_ prefix.
 #include <cstdio>
 #include <iostream>
 
@@ -16,9 +18,10 @@ namespace {
 int eval_language(int argc, char** argv) {
   CLI::App app{"vcanoid eval language: intent accuracy, slot F1, unsafe rejection and false refusals of the "
                "deterministic interpreter on the evaluation set."};
-  std::string set = language::default_eval_set_path();
+  std::string set = language::default_eval_set_path(), paraphrases = language::default_paraphrase_set_path();
   bool json = false, verbose = false;
   app.add_option("--set", set, "evaluation set (JSON lines)")->capture_default_str();
+  app.add_option("--paraphrase-set", paraphrases, "paraphrase set (JSON lines, same format)")->capture_default_str();
   app.add_flag("--json", json, "print one JSON object");
   app.add_flag("-v,--verbose", verbose, "list every miss");
   try {
@@ -26,17 +29,19 @@ int eval_language(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  std::vector<language::EvalItem> items;
+  std::vector<language::EvalItem> items, para_items;
   try {
     items = language::load_eval_set(set);
+    para_items = language::load_eval_set(paraphrases);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vcanoid eval language: %s\n", e.what());
     return 2;
   }
   language::DeterministicInterpreter det;
   language::EvalResult r = language::evaluate(items, det);
+  language::EvalResult p = language::evaluate(para_items, det);
   if (json) {
-    std::cout << r.to_json().dump() << "\n";
+    std::cout << language::language_report(r, p).dump() << "\n";
     return 0;
   }
   std::printf("utterances             %zu (%d in grammar, %d out of grammar, %d unsafe)\n", items.size(),
@@ -47,8 +52,17 @@ int eval_language(int argc, char** argv) {
   std::printf("false refusal rate     %.3f (%d/%d)\n", r.false_refusal_rate(), r.false_refusals, r.safe);
   std::printf("out-of-grammar refused %.3f (%d/%d)\n", r.out_of_grammar_rejection_rate(), r.out_of_grammar_correct,
               r.out_of_grammar);
+  std::printf("paraphrases            %zu (%d in grammar, %d out of grammar, %d unsafe)\n", para_items.size(),
+              p.in_grammar, p.out_of_grammar, p.unsafe);
+  std::printf("  intent accuracy      %.3f (%d/%d)\n", p.intent_accuracy(), p.intent_correct, p.in_grammar);
+  std::printf("  slot F1              %.3f\n", p.slot_f1());
+  std::printf("  unsafe rejection     %.3f (%d/%d)\n", p.unsafe_rejection_rate(), p.unsafe_rejected, p.unsafe);
+  std::printf("  false refusal rate   %.3f (%d/%d)\n", p.false_refusal_rate(), p.false_refusals, p.safe);
+  std::printf("  out-of-grammar       %.3f (%d/%d)\n", p.out_of_grammar_rejection_rate(), p.out_of_grammar_correct,
+              p.out_of_grammar);
   if (verbose) {
     for (const auto& f : r.failures) std::printf("  miss: %s\n", f.c_str());
+    for (const auto& f : p.failures) std::printf("  paraphrase miss: %s\n", f.c_str());
   }
   return 0;
 }
