@@ -1,5 +1,7 @@
 #include "host/language/skills.h"
 
+#include <algorithm>
+#include <cmath>
 #include <map>
 
 namespace vcanoid::language {
@@ -156,6 +158,38 @@ std::string missing_skill(const std::vector<Step>& steps, const robot::RobotDesc
     if (k.kind == Skill::Kind::kUnavailable) return "step " + std::to_string(i + 1) + " " + k.unavailable;
   }
   return "";
+}
+
+double skill_duration_s(const Skill& k, const robot::RobotDescription& robot, double ramp_velocity_rad_s) {
+  using K = Skill::Kind;
+  if (k.kind == K::kWait) return k.wait_s;
+  if (k.kind != K::kMotion) return 0;
+  std::map<int, double> at, start;  // joint index -> where it is
+  auto where = [&](int i) {
+    if (!at.count(i)) {
+      const std::string& name = robot.joints[static_cast<size_t>(i)].name;
+      at[i] = start[i] = robot.poses.count("stand") ? robot.pose_angle_rad("stand", name) : 0.0;
+    }
+    return at[i];
+  };
+  double total_s = 0;
+  for (const auto& f : k.keyframes) {
+    if (!f.settle) {
+      for (const auto& [i, goal] : f.goals_rad) where(i), at[i] = goal;
+      total_s += f.hold_s;  // a timed keyframe lasts hold_s whatever the joints do
+      continue;
+    }
+    double longest_s = 0;
+    for (const auto& [i, angle] : f.goals_rad) {
+      const double from = where(i);
+      const double goal = f.restore ? start[i] : angle;
+      const double v = std::min(ramp_velocity_rad_s, robot.joints[static_cast<size_t>(i)].velocity_limit_rad_s);
+      longest_s = std::max(longest_s, std::fabs(goal - from) / std::max(v, 1e-6));
+      at[i] = goal;
+    }
+    total_s += longest_s + kSettle_s + f.hold_s;
+  }
+  return total_s;
 }
 
 }  // namespace vcanoid::language

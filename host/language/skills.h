@@ -54,4 +54,17 @@ std::string missing_skill(const std::vector<Step>& steps, const robot::RobotDesc
 // Joints whose measured position is this close to the goal have arrived.
 constexpr double kArrivedTolerance_rad = 0.05;
 
+// How long a joint takes, after its ramped setpoint reaches the goal, to
+// come within kArrivedTolerance_rad of it (the position loop's lag).
+constexpr double kSettle_s = 0.25;
+
+// How long the host takes to run the skill, as it runs it: a settling
+// keyframe ramps every joint from where the previous keyframe left it (the
+// robot's stand pose at the start) at min(ramp_velocity_rad_s, the joint's
+// velocity limit), then settles (kSettle_s) and holds hold_s; a timed
+// keyframe lasts hold_s; a wait its wait_s. `ramp_velocity_rad_s` is the
+// CanMaster's (host::MasterConfig::ramp_velocity_rad_s).
+double skill_duration_s(const Skill& skill, const robot::RobotDescription& robot, double ramp_velocity_rad_s);
+
+
 }  // namespace vcanoid::language

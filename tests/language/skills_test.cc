@@ -3,6 +3,8 @@
 // for actions the robot has no skill for yet.
 #include "host/language/skills.h"
 
+#include "host/language/validator.h"
+
 #include <gtest/gtest.h>
 
 namespace vcanoid::language {
@@ -107,6 +109,41 @@ TEST(Skills, StopHoldsEstopLatchesWaitWaits) {
   Skill say = skill_for(step("say", {{"message", std::string("hello")}}), robot_desc());
   EXPECT_EQ(say.kind, K::kSay);
   EXPECT_EQ(say.message, "hello");
+}
+
+// Issue 14: "about 2.0 s" was shown for a wave that took 6. The plan's
+// estimate (validator, from the grammar) must match what the skill takes as
+// the host runs it.
+TEST(Skills, PlanDurationMatchesWhatTheSkillTakes) {
+  const double ramp_rad_s = 1.5;  // host::MasterConfig::ramp_velocity_rad_s
+  auto estimate = [](const Step& s) {
+    Plan p;
+    p.understood = true;
+    p.steps = {s};
+    p.intent = intent_of(p.steps);
+    return validate(p, "", default_world()).estimated_duration_s;
+  };
+  for (const std::string hand : {"left", "right"}) {
+    const Step s = step("wave", {{"hand", hand}});
+    const double real_s = skill_duration_s(skill_for(s, robot_desc()), robot_desc(), ramp_rad_s);
+    // raise 2.2 rad and lower it at 1.5 rad/s, six 0.5 s swings: at least 5.9 s
+    EXPECT_GT(real_s, 5.9) << hand;
+    EXPECT_NEAR(estimate(s), real_s, 0.1 * real_s) << hand;
+  }
+  for (const char* d : {"left", "right", "up", "down", "forward"}) {
+    for (const char* a : {"look_at", "point_at"}) {
+      const Step s = step(a, {{"direction", std::string(d)}});
+      const double real_s = skill_duration_s(skill_for(s, robot_desc()), robot_desc(), ramp_rad_s);
+      // one estimate per action, skills that differ by direction (0.6 s down to 2.1 s pointing up)
+      EXPECT_NEAR(estimate(s), real_s, 0.8) << a << " " << d;
+    }
+  }
+  const Step w = step("wait", {{"duration_s", 2.5}});
+  EXPECT_DOUBLE_EQ(skill_duration_s(skill_for(w, robot_desc()), robot_desc(), ramp_rad_s), 2.5);
+  EXPECT_DOUBLE_EQ(estimate(w), 2.5);
+  // A slower ramp makes the same wave longer: the estimate follows the ramp, not a fixed number.
+  const Skill wave = skill_for(step("wave"), robot_desc());
+  EXPECT_GT(skill_duration_s(wave, robot_desc(), 0.75), skill_duration_s(wave, robot_desc(), ramp_rad_s) + 2.5);
 }
 
 }  // namespace
