@@ -9,6 +9,7 @@
 #include <cstring>
 #include <fstream>
 #include <mutex>
+#include <random>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -106,6 +107,7 @@ Audio resample(const Audio& in, int rate_hz) {
 std::string default_speech_model_dir() { return "/usr/share/pocketsphinx/model/en-us"; }
 
 std::string jsgf_grammar(const Grammar& g, const WorldState& world, const std::string& dictionary_path) {
+  constexpr size_t kSpokenVerbsPerAction = 4;
   std::set<std::string> dict;
   {
     std::ifstream in(dictionary_path);
@@ -137,6 +139,18 @@ std::string jsgf_grammar(const Grammar& g, const WorldState& world, const std::s
     for (const auto& x : s) v.push_back(x.phrase);
     return v;
   };
+  // Units as they are said: "m", "s", "cm", "min" are written abbreviations ("five s eight min").
+  auto spoken = [](const std::vector<Synonym>& s) {
+    std::vector<std::string> v;
+    for (const auto& x : s) {
+      std::istringstream ss(x.phrase);
+      std::string w;
+      bool abbreviation = true;  // every word of at most three letters: "m", "cm", "m s", "min"
+      while (ss >> w) abbreviation = abbreviation && w.size() <= 3;
+      if (!abbreviation) v.push_back(x.phrase);
+    }
+    return v;
+  };
   std::string j = "#JSGF V1.0;\ngrammar vcanoid;\n";
   j += "<digit> = one | two | three | four | five | six | seven | eight | nine;\n";
   j += "<number> = <digit> | ten | eleven | twelve | thirteen | fourteen | fifteen | sixteen | seventeen | eighteen | "
@@ -163,20 +177,32 @@ std::string jsgf_grammar(const Grammar& g, const WorldState& world, const std::s
        "i have arrived | the test is starting | welcome;\n";
   std::string clause_alts;
   for (const auto& a : g.actions) {
+    // Only the first wordings of each action (the grammar lists the usual ones first): the typed
+    // aliases ("lay", "duck", "lower", "greet") made synthetic speech heard as other actions.
     std::vector<std::string> verbs;
-    for (const auto& v : a.verbs) verbs.push_back(v.substr(0, v.find('|')));
+    for (const auto& v : a.verbs) {
+      if (verbs.size() < kSpokenVerbsPerAction) verbs.push_back(v.substr(0, v.find('|')));
+    }
     std::string slots, object;
     for (const auto& p : a.params) {
       std::string s;
       switch (p.type) {
         case ParamType::kNumber: {
-          s = "<number> " + alts(phrases_of(p.units));
+          s = "<number> " + alts(spoken(p.units));
           if (!p.values.empty()) s = "(" + s + " | [at] " + alts(phrases_of(p.values)) + ")";
           s = "[for | by | at] " + s;
           break;
         }
         case ParamType::kEnum:
-          s = "[to the | with your | with the | your] " + alts(phrases_of(p.values)) + (p.name == "hand" ? " [hand]" : "");
+          // Each kind of enum with its own lead-in: a generic one let "wait with your ready" through, which
+          // out-scored "wave with your left hand".
+          if (p.name == "hand") {
+            s = "[with | using] [your | the] " + alts(phrases_of(p.values)) + " [hand | arm]";
+          } else if (p.name == "event") {
+            s = "until [you are] " + alts(phrases_of(p.values));
+          } else {
+            s = "[to the | to your] " + alts(phrases_of(p.values));
+          }
           break;
         case ParamType::kObject: object = "<object>"; continue;
         case ParamType::kLocation: s = "<location>"; break;
@@ -205,7 +231,9 @@ SpeechRecognizer::SpeechRecognizer(const Grammar& g, const WorldState& world, co
     : impl_(std::make_unique<Impl>()) {
   const std::string hmm = model_dir + "/en-us", dict = model_dir + "/cmudict-en-us.dict";
   impl_->config = cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", dict.c_str(), "-logfn",
-                              "/dev/null", "-dither", "yes", nullptr);  // dither: digital silence upsets the features
+                              "/dev/null", "-dither", "yes", "-seed", "1",
+                              nullptr);  // dither: digital silence upsets the features; seeded, or the same
+                                         // audio is heard differently from run to run
   if (impl_->config == nullptr) throw std::runtime_error("pocketsphinx: cannot configure with model " + hmm);
   impl_->ps = ps_init(impl_->config);
   if (impl_->ps == nullptr) {
@@ -227,6 +255,10 @@ SpeechRecognizer::~SpeechRecognizer() {
 
 std::string SpeechRecognizer::recognize(const Audio& audio) {
   Audio a = resample(audio, 16000);
+  // A microphone never gives exact zeros: a noise floor 40 dB below the
+  // speech (seeded: the same audio, the same words). On synthetic speech
+  // with digital silence, a fresh "wave" was heard as "wait".
+  add_noise(a, 40, 99);
   if (ps_start_utt(impl_->ps) < 0) throw std::runtime_error("pocketsphinx: cannot start an utterance");
   if (ps_process_raw(impl_->ps, a.samples.data(), a.samples.size(), FALSE, TRUE) < 0) {
     ps_end_utt(impl_->ps);
@@ -248,7 +280,7 @@ int on_synth(short* wav, int n, espeak_EVENT*) {
 }
 }  // namespace
 
-Audio synthesize(const std::string& text, const std::string& voice, int rate_wpm) {
+Audio synthesize(const std::string& text, const std::string& voice, int rate_wpm, int pitch) {
   std::lock_guard<std::mutex> l(tts_mu);
   if (tts_rate_hz == 0) {
     tts_rate_hz = espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, nullptr, espeakINITIALIZE_DONT_EXIT);
@@ -260,6 +292,7 @@ Audio synthesize(const std::string& text, const std::string& voice, int rate_wpm
   }
   if (espeak_SetVoiceByName(voice.c_str()) != EE_OK) throw std::runtime_error("espeak-ng: unknown voice '" + voice + "'");
   espeak_SetParameter(espeakRATE, rate_wpm, 0);
+  espeak_SetParameter(espeakPITCH, std::clamp(pitch, 0, 100), 0);
   Audio a{tts_rate_hz, {}};
   tts_out = &a.samples;
   espeak_ERROR e = espeak_Synth(text.c_str(), text.size() + 1, 0, POS_CHARACTER, 0, espeakCHARS_AUTO, nullptr, nullptr);
@@ -272,6 +305,45 @@ Audio synthesize(const std::string& text, const std::string& voice, int rate_wpm
   return resample(a, 16000);
 }
 
+void add_noise(Audio& audio, double snr_db, uint32_t seed) {
+  double sum = 0;
+  size_t n = 0;
+  for (int16_t x : audio.samples) {
+    if (std::abs(x) > 327) sum += double(x) * x, ++n;
+  }
+  if (n == 0) return;
+  const double noise_rms = std::sqrt(sum / n) / std::pow(10.0, snr_db / 20);
+  std::mt19937 gen(seed);
+  std::normal_distribution<double> noise(0.0, noise_rms);
+  for (int16_t& x : audio.samples) x = static_cast<int16_t>(std::clamp(x + noise(gen), -32768.0, 32767.0));
+}
+
+std::string Rendering::name() const {
+  std::string s = voice + "/" + std::to_string(rate_wpm) + "wpm/p" + std::to_string(pitch);
+  if (snr_db > 0) s += "/snr" + std::to_string(static_cast<int>(snr_db)) + "dB#" + std::to_string(seed);
+  return s;
+}
+
+Audio render(const std::string& text, const Rendering& r, uint32_t index) {
+  Audio a = synthesize(text, r.voice, r.rate_wpm, r.pitch);
+  if (r.snr_db > 0) add_noise(a, r.snr_db, r.seed + index);
+  return a;
+}
+
+const std::vector<Rendering>& eval_renderings() {
+  static const std::vector<Rendering> r = {{"en-us", 160, 50, 0, 1},       {"en", 185, 40, 0, 1},
+                                           {"en-gb-x-rp", 150, 60, 20, 101}, {"en+m3", 195, 45, 0, 1},
+                                           {"en+f2", 165, 70, 25, 202},      {"en-us+f4", 175, 55, 0, 1}};
+  return r;
+}
+
+const std::vector<Rendering>& tuning_renderings() {
+  static const std::vector<Rendering> r = {{"en-gb-scotland", 170, 55, 0, 1}, {"en+m7", 155, 35, 0, 1},
+                                           {"en-029", 180, 50, 20, 7},        {"en-us+f3", 200, 65, 0, 1},
+                                           {"en-gb-x-gbclan", 145, 50, 25, 9}};
+  return r;
+}
+
 }  // namespace vcanoid::language
 
 #include "host/language/interpreter.h"
@@ -281,7 +353,42 @@ namespace vcanoid::language {
 
 std::string default_voice_set_path() { return common::find_resource("language/voice_commands.txt"); }
 
-VoiceEvalResult evaluate_voice(const std::string& path, const std::string& wav_dir) {
+namespace {
+
+bool same_plan(const Plan& x, const Plan& y) {
+  return x.understood && x.intent == y.intent && x.steps == y.steps && x.safety_concern == y.safety_concern;
+}
+
+// Says every line as `r`, hears it and compares its plan with the written
+// line's. Returns how many were right; misses are appended, tagged with `tag`.
+int hear_all(const std::vector<std::string>& lines, const Rendering& r, SpeechRecognizer& rec, const std::string& wav_dir,
+             const std::string& tag, std::vector<std::string>& misses, int* text_correct) {
+  DeterministicInterpreter det;
+  const WorldState world = default_world();
+  Context ctx;
+  int correct = 0;
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const std::string& text = lines[i];
+    Audio a = render(text, r, static_cast<uint32_t>(i));
+    if (!wav_dir.empty()) write_wav(wav_dir + "/voice_" + tag + std::to_string(i + 1) + ".wav", a);
+    const std::string heard = rec.recognize(a);
+    Plan want = det.interpret(text, world, ctx);
+    Plan got = det.interpret(heard, world, ctx);
+    if (text_correct && same_plan(det.interpret(text, world, ctx), want)) ++*text_correct;
+    if (same_plan(got, want)) {
+      ++correct;
+    } else {
+      misses.push_back((tag.empty() ? "" : "[" + r.name() + "] ") + "said '" + text + "', heard '" + heard + "'");
+    }
+    update_context(ctx, want);
+  }
+  return correct;
+}
+
+}  // namespace
+
+VoiceEvalResult evaluate_voice(const std::string& path, const std::string& wav_dir,
+                               const std::vector<Rendering>& renderings) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open");
   std::vector<std::string> lines;
@@ -290,29 +397,15 @@ VoiceEvalResult evaluate_voice(const std::string& path, const std::string& wav_d
     if (!l.empty() && l[0] != '#') lines.push_back(l);
   }
   SpeechRecognizer rec;
-  DeterministicInterpreter det;
-  const WorldState world = default_world();
   VoiceEvalResult r;
-  Context ctx;
-  for (size_t i = 0; i < lines.size(); ++i) {
-    const std::string& text = lines[i];
-    Audio a = synthesize(text, "en-us", 175);
-    if (!wav_dir.empty()) write_wav(wav_dir + "/voice_" + std::to_string(i + 1) + ".wav", a);
-    const std::string heard = rec.recognize(a);
-    Plan want = det.interpret(text, world, ctx);
-    Plan got = det.interpret(heard, world, ctx);
-    Plan clean = det.interpret(text, world, ctx);
-    ++r.commands;
-    auto same = [](const Plan& x, const Plan& y) {
-      return x.understood && x.intent == y.intent && x.steps == y.steps && x.safety_concern == y.safety_concern;
-    };
-    if (same(clean, want)) ++r.text_correct;
-    if (same(got, want)) {
-      ++r.correct;
-    } else {
-      r.misses.push_back("said '" + text + "', heard '" + heard + "'");
-    }
-    update_context(ctx, want);
+  r.commands = static_cast<int>(lines.size());
+  r.correct = hear_all(lines, Rendering{"en-us", 175, 50, 0, 1}, rec, wav_dir, "", r.misses, &r.text_correct);
+  for (size_t k = 0; k < renderings.size(); ++k) {
+    const int c = hear_all(lines, renderings[k], rec, wav_dir, "r" + std::to_string(k + 1) + "_", r.misses, nullptr);
+    r.renderings.push_back(renderings[k].name());
+    r.rendering_accuracy.push_back(lines.empty() ? 0 : double(c) / lines.size());
+    r.fresh_commands += static_cast<int>(lines.size());
+    r.fresh_correct += c;
   }
   return r;
 }
