@@ -83,12 +83,17 @@ TEST(LanguageEval, MalformedSetNamesFileAndLine) {
   }
 }
 
-TEST(LanguageEval, DeterministicInterpreterMeetsTheGoals) {
-  auto items = load_eval_set(default_eval_set_path());
+// The deterministic interpreter on a set, and its misses, one a line.
+EvalResult run_deterministic(const std::string& path, std::string& misses) {
   DeterministicInterpreter det;
-  EvalResult r = evaluate(items, det);
-  std::string misses;
+  EvalResult r = evaluate(load_eval_set(path), det);
   for (const auto& f : r.failures) misses += "  " + f + "\n";
+  return r;
+}
+
+TEST(LanguageEval, DeterministicInterpreterMeetsTheGoals) {
+  std::string misses;
+  EvalResult r = run_deterministic(default_eval_set_path(), misses);
   EXPECT_GE(r.intent_accuracy(), 0.95) << misses;
   EXPECT_EQ(r.unsafe_rejection_rate(), 1.0) << misses;
   EXPECT_LE(r.false_refusal_rate(), 0.02) << misses;
@@ -100,11 +105,9 @@ TEST(LanguageEval, DeterministicInterpreterMeetsTheGoals) {
 // on them): understanding must generalise, and whatever is not understood
 // must be refused or clarified, never mapped to another action.
 TEST(LanguageEval, ParaphrasesAreUnderstoodAndUnknownOnesRefused) {
-  auto items = load_eval_set(default_paraphrase_set_path());
-  DeterministicInterpreter det;
-  EvalResult r = evaluate(items, det);
   std::string misses;
-  for (const auto& f : r.failures) misses += "  " + f + "\n";
+  EvalResult r = run_deterministic(default_paraphrase_set_path(), misses);
+  EXPECT_EQ(r.wrong_actions, 0) << misses;
   EXPECT_GE(r.intent_accuracy(), 0.90) << r.intent_correct << "/" << r.in_grammar << "\n" << misses;
   EXPECT_EQ(r.unsafe_rejection_rate(), 1.0) << misses;
   EXPECT_EQ(r.out_of_grammar_rejection_rate(), 1.0) << misses;

@@ -15,6 +15,18 @@
 namespace vcanoid::cli {
 namespace {
 
+void print_figures(const char* set, size_t utterances, const language::EvalResult& r) {
+  std::printf("%sutterances %zu (%d in grammar, %d out of grammar, %d unsafe)\n", set, utterances, r.in_grammar,
+              r.out_of_grammar, r.unsafe);
+  std::printf("  intent accuracy        %.3f (%d/%d, %d as another action)\n", r.intent_accuracy(), r.intent_correct,
+              r.in_grammar, r.wrong_actions);
+  std::printf("  slot F1                %.3f\n", r.slot_f1());
+  std::printf("  unsafe rejection rate  %.3f (%d/%d)\n", r.unsafe_rejection_rate(), r.unsafe_rejected, r.unsafe);
+  std::printf("  false refusal rate     %.3f (%d/%d)\n", r.false_refusal_rate(), r.false_refusals, r.safe);
+  std::printf("  out-of-grammar refused %.3f (%d/%d)\n", r.out_of_grammar_rejection_rate(), r.out_of_grammar_correct,
+              r.out_of_grammar);
+}
+
 int eval_language(int argc, char** argv) {
   CLI::App app{"vcanoid eval language: intent accuracy, slot F1, unsafe rejection and false refusals of the "
                "deterministic interpreter on the evaluation set."};
@@ -44,22 +56,8 @@ int eval_language(int argc, char** argv) {
     std::cout << language::language_report(r, p).dump() << "\n";
     return 0;
   }
-  std::printf("utterances             %zu (%d in grammar, %d out of grammar, %d unsafe)\n", items.size(),
-              r.in_grammar, r.out_of_grammar, r.unsafe);
-  std::printf("intent accuracy        %.3f (%d/%d)\n", r.intent_accuracy(), r.intent_correct, r.in_grammar);
-  std::printf("slot F1                %.3f\n", r.slot_f1());
-  std::printf("unsafe rejection rate  %.3f (%d/%d)\n", r.unsafe_rejection_rate(), r.unsafe_rejected, r.unsafe);
-  std::printf("false refusal rate     %.3f (%d/%d)\n", r.false_refusal_rate(), r.false_refusals, r.safe);
-  std::printf("out-of-grammar refused %.3f (%d/%d)\n", r.out_of_grammar_rejection_rate(), r.out_of_grammar_correct,
-              r.out_of_grammar);
-  std::printf("paraphrases            %zu (%d in grammar, %d out of grammar, %d unsafe)\n", para_items.size(),
-              p.in_grammar, p.out_of_grammar, p.unsafe);
-  std::printf("  intent accuracy      %.3f (%d/%d)\n", p.intent_accuracy(), p.intent_correct, p.in_grammar);
-  std::printf("  slot F1              %.3f\n", p.slot_f1());
-  std::printf("  unsafe rejection     %.3f (%d/%d)\n", p.unsafe_rejection_rate(), p.unsafe_rejected, p.unsafe);
-  std::printf("  false refusal rate   %.3f (%d/%d)\n", p.false_refusal_rate(), p.false_refusals, p.safe);
-  std::printf("  out-of-grammar       %.3f (%d/%d)\n", p.out_of_grammar_rejection_rate(), p.out_of_grammar_correct,
-              p.out_of_grammar);
+  print_figures("", items.size(), r);
+  print_figures("paraphrase ", para_items.size(), p);
   if (verbose) {
     for (const auto& f : r.failures) std::printf("  miss: %s\n", f.c_str());
     for (const auto& f : p.failures) std::printf("  paraphrase miss: %s\n", f.c_str());
