@@ -5,6 +5,7 @@
 #include <espeak-ng/speak_lib.h>
 #include <pocketsphinx.h>
 
+#include <algorithm>
 #include <mutex>
 #include <stdexcept>
 #include <vector>
@@ -22,7 +23,9 @@ SpeechRecognizer::SpeechRecognizer(const Grammar& g, const WorldState& world, co
     : impl_(std::make_unique<Impl>()) {
   const std::string hmm = model_dir + "/en-us", dict = model_dir + "/cmudict-en-us.dict";
   impl_->config = cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", dict.c_str(), "-logfn",
-                              "/dev/null", "-dither", "yes", nullptr);  // dither: digital silence upsets the features
+                              "/dev/null", "-dither", "yes", "-seed", "1",
+                              nullptr);  // dither: digital silence upsets the features; seeded, or the same
+                                         // audio is heard differently from run to run
   if (impl_->config == nullptr) throw std::runtime_error("pocketsphinx: cannot configure with model " + hmm);
   impl_->ps = ps_init(impl_->config);
   if (impl_->ps == nullptr) {
@@ -44,6 +47,10 @@ SpeechRecognizer::~SpeechRecognizer() {
 
 std::string SpeechRecognizer::recognize(const Audio& audio) {
   Audio a = resample(audio, 16000);
+  // A microphone never gives exact zeros: a noise floor 40 dB below the
+  // speech (seeded: the same audio, the same words). On synthetic speech
+  // with digital silence, a fresh "wave" was heard as "wait".
+  add_noise(a, 40, 99);
   if (ps_start_utt(impl_->ps) < 0) throw std::runtime_error("pocketsphinx: cannot start an utterance");
   if (ps_process_raw(impl_->ps, a.samples.data(), a.samples.size(), FALSE, TRUE) < 0) {
     ps_end_utt(impl_->ps);
@@ -65,7 +72,7 @@ int on_synth(short* wav, int n, espeak_EVENT*) {
 }
 }  // namespace
 
-Audio synthesize(const std::string& text, const std::string& voice, int rate_wpm) {
+Audio synthesize(const std::string& text, const std::string& voice, int rate_wpm, int pitch) {
   std::lock_guard<std::mutex> l(tts_mu);
   if (tts_rate_hz == 0) {
     tts_rate_hz = espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, nullptr, espeakINITIALIZE_DONT_EXIT);
@@ -77,6 +84,7 @@ Audio synthesize(const std::string& text, const std::string& voice, int rate_wpm
   }
   if (espeak_SetVoiceByName(voice.c_str()) != EE_OK) throw std::runtime_error("espeak-ng: unknown voice '" + voice + "'");
   espeak_SetParameter(espeakRATE, rate_wpm, 0);
+  espeak_SetParameter(espeakPITCH, std::clamp(pitch, 0, 100), 0);
   Audio a{tts_rate_hz, {}};
   tts_out = &a.samples;
   espeak_ERROR e = espeak_Synth(text.c_str(), text.size() + 1, 0, POS_CHARACTER, 0, espeakCHARS_AUTO, nullptr, nullptr);

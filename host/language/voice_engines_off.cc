@@ -22,6 +22,6 @@ struct SpeechRecognizer::Impl {};
 SpeechRecognizer::SpeechRecognizer(const Grammar&, const WorldState&, const std::string&) { no_voice(); }
 SpeechRecognizer::~SpeechRecognizer() = default;
 std::string SpeechRecognizer::recognize(const Audio&) { no_voice(); }
-Audio synthesize(const std::string&, const std::string&, int) { no_voice(); }
+Audio synthesize(const std::string&, const std::string&, int, int) { no_voice(); }
 
 }  // namespace vcanoid::language
