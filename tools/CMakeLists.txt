@@ -17,6 +17,6 @@ target_link_libraries(vcanoid PRIVATE vcanoid_language vcanoid_language_llm vcan
 target_link_libraries(vcanoid_tools PUBLIC vcanoid_trace vcanoid_bus_daemon)
 target_link_libraries(vcanoid PRIVATE vcanoid_sim_runner mujoco)
 target_link_libraries(vcanoid PRIVATE vcanoid_bus_control vcanoid_bus_bench vcanoid_socketcand_server)
-target_link_libraries(vcanoid PRIVATE vcanoid_trace_replay vcanoid_trace_signals vcanoid_trace_plot)
+target_link_libraries(vcanoid PRIVATE vcanoid_trace_replay vcanoid_trace_signals vcanoid_trace_plot vcanoid_trace_load)
 target_link_libraries(vcanoid PRIVATE vcanoid_bus_bridge)
 target_link_libraries(vcanoid PRIVATE vcanoid_host)

@@ -199,6 +199,7 @@ class Launcher {
     if (!o_.record_path.empty()) {
       Child r{"recorder", "vcanoid trace record", {bin + "/vcanoid", "trace", "record", "--out", o_.record_path}};
       if (!free_running()) r.argv.insert(r.argv.end(), {"--clock", clock_path_});
+      if (!o_.record_epoch_s.empty()) r.argv.insert(r.argv.end(), {"--epoch", o_.record_epoch_s});
       for (size_t b = 0; b < robot_.buses.size(); ++b) {
         r.argv.insert(r.argv.end(), {"--bus", robot_.buses[b].name + "=" + spec_for(b)});
       }

@@ -22,6 +22,7 @@ struct UpOptions {
   std::map<std::string, std::string> bus_specs;  // robot bus -> channel spec (default embedded:NAME)
   bool vcan = false;                             // map the robot's buses to vcan0.. in order
   std::string record_path;                       // standalone recorder of every bus (candump log)
+  std::string record_epoch_s;                    // the recording's epoch base (trace record --epoch); "" = its default
   std::string state_log_path;                    // the sim's state log (CSV)
   std::vector<std::string> kills;                // NAME@T: SIGKILL a participant at virtual time T
   // NAME@T[+OFF]: cut a joint's power at virtual time T and restore it at

@@ -11,6 +11,8 @@
 #include <csignal>
 #include <cstdio>
 #include <deque>
+#include <functional>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <stdexcept>
@@ -33,28 +35,39 @@ using Clock = std::chrono::steady_clock;
 // The bounded buffer between the receive thread and the writer.
 class FrameQueue {
  public:
-  FrameQueue(size_t capacity, size_t buses) : capacity_(capacity == 0 ? 1 : capacity), drops_(buses, 0) {}
+  FrameQueue(size_t capacity, size_t buses)
+      : capacity_(capacity == 0 ? 1 : capacity), drops_(buses, 0), caught_up_seq_(buses, 0) {}
   void push(size_t bus, const bus::Frame& f) {
     std::lock_guard<std::mutex> lock(mu_);
     if (q_.size() >= capacity_) {
       ++drops_[bus];
       return;
     }
-    q_.push_back({bus, f});
+    q_.push_back({bus, f, next_seq_++});
     cv_.notify_one();
+  }
+  // The receive thread found this bus's socket empty: every frame it will
+  // still deliver came after the frames pushed so far.
+  void caught_up(size_t bus) {
+    std::lock_guard<std::mutex> lock(mu_);
+    caught_up_seq_[bus] = next_seq_;
   }
   struct Item {
     size_t bus;
     bus::Frame frame;
+    uint64_t seq = 0;  // push order
   };
-  // Moves everything out; drops counted since the last call go to `drops`.
-  void take(std::vector<Item>& out, std::vector<uint64_t>& drops, int wait_ms) {
+  // Moves everything out; drops counted since the last call go to `drops`,
+  // and each bus's latest caught_up() (as the seq of the next push) to
+  // `caught_up_seq`.
+  void take(std::vector<Item>& out, std::vector<uint64_t>& drops, std::vector<uint64_t>& caught_up_seq, int wait_ms) {
     std::unique_lock<std::mutex> lock(mu_);
     if (q_.empty()) cv_.wait_for(lock, std::chrono::milliseconds(wait_ms));
     out.assign(q_.begin(), q_.end());
     q_.clear();
     drops = drops_;
     std::fill(drops_.begin(), drops_.end(), 0);
+    caught_up_seq = caught_up_seq_;
   }
   void wake() { cv_.notify_all(); }
 
@@ -64,6 +77,53 @@ class FrameQueue {
   std::condition_variable cv_;
   std::deque<Item> q_;
   std::vector<uint64_t> drops_;
+  std::vector<uint64_t> caught_up_seq_;
+  uint64_t next_seq_ = 0;
+};
+
+// Puts the frames of several buses, each in time order on its own, into one
+// order for the whole file, as candump's multi-interface logs are and as
+// canplayer expects: by time, then by bus (its index), then in the order the
+// bus delivered them (a stable sort).
+class TimeOrderMerge {
+ public:
+  explicit TimeOrderMerge(size_t buses) : latest_ns_(buses, kNone) {}
+  static constexpr int64_t kNone = std::numeric_limits<int64_t>::min();
+
+  void add(size_t bus, const bus::Frame& f) {
+    pending_.push_back({bus, f});
+    latest_ns_[bus] = std::max(latest_ns_[bus], f.timestamp_ns);
+  }
+  // The bus will deliver nothing stamped before `ns` (it was found idle
+  // after frames of that time had arrived).
+  void caught_up(size_t bus, int64_t ns) { latest_ns_[bus] = std::max(latest_ns_[bus], ns); }
+  // No bus can still deliver a frame before this: each bus is in order, so
+  // its next frame is no earlier than its latest. kNone until every bus has
+  // delivered a frame or been caught up.
+  int64_t watermark_ns() const {
+    int64_t w = std::numeric_limits<int64_t>::max();
+    for (int64_t t : latest_ns_) w = std::min(w, t);
+    return w;
+  }
+  // Hands `emit` every held frame stamped before `before_ns`, in order.
+  template <class Emit>
+  void release(int64_t before_ns, Emit&& emit) {
+    std::stable_sort(pending_.begin(), pending_.end(), [](const FrameQueue::Item& a, const FrameQueue::Item& b) {
+      return a.frame.timestamp_ns != b.frame.timestamp_ns ? a.frame.timestamp_ns < b.frame.timestamp_ns : a.bus < b.bus;
+    });
+    size_t n = 0;
+    while (n < pending_.size() && pending_[n].frame.timestamp_ns < before_ns) emit(pending_[n++]);
+    pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(n));
+  }
+  void release_all(const std::function<void(const FrameQueue::Item&)>& emit) {
+    release(std::numeric_limits<int64_t>::max(), emit);
+    for (const auto& it : pending_) emit(it);  // stamped INT64_MAX
+    pending_.clear();
+  }
+
+ private:
+  std::vector<FrameQueue::Item> pending_;
+  std::vector<int64_t> latest_ns_;
 };
 
 class Progress {
@@ -93,6 +153,10 @@ class Progress {
 
 int run_record(const RecordOptions& o) {
   if (o.buses.empty()) throw std::runtime_error("trace record: no bus given (--bus NAME=SPEC)");
+  if (o.epoch_base_s < 0 || o.epoch_base_s > tr::kMaxEpochBase_s) {
+    throw std::runtime_error("trace record: --epoch " + std::to_string(o.epoch_base_s) + ": expected 0.." +
+                             std::to_string(tr::kMaxEpochBase_s) + " seconds since 1970");
+  }
   std::unique_ptr<clock::ClockClient> clk;
   if (!o.clock_path.empty()) clk = std::make_unique<clock::ClockClient>(o.clock_path, clock::Role::kObserver, o.name);
   std::vector<std::unique_ptr<bus::Channel>> channels;
@@ -117,11 +181,13 @@ int run_record(const RecordOptions& o) {
   Progress progress(o.progress && ::isatty(2));
   uint64_t frames = 0, dropped = 0;
   auto last_flush = Clock::now();
+  const int64_t base_ns = clk ? o.epoch_base_s * 1'000'000'000 : 0;
   auto write_frame = [&](size_t i, const bus::Frame& f) {
     tr::Record r;
-    r.timestamp_ns = f.timestamp_ns;
+    r.timestamp_ns = f.timestamp_ns + base_ns;
     r.iface = names[i];
     r.frame = f;
+    r.frame.timestamp_ns = r.timestamp_ns;
     writer->write(r);
     ++frames;
   };
@@ -135,11 +201,16 @@ int run_record(const RecordOptions& o) {
 
   if (clk) {
     // Lockstep: the bus waits for this observer, so nothing can be dropped.
+    // The frames read in a tick are those the bus delivered in the tick
+    // before, which ended on the wire in that tick's interval (docs/bus.md),
+    // so ordering each tick's frames orders the whole file.
+    TimeOrderMerge merge(channels.size());
     auto drain = [&] {
       bus::Frame f;
       for (size_t i = 0; i < channels.size(); ++i) {
-        while (channels[i]->receive(f, 0) == bus::ChannelError::kOk) write_frame(i, f);
+        while (channels[i]->receive(f, 0) == bus::ChannelError::kOk) merge.add(i, f);
       }
+      merge.release_all([&](const FrameQueue::Item& it) { write_frame(it.bus, it.frame); });
     };
     clock::Tick tick;
     while (!g_stop && clk->wait_tick(tick)) {
@@ -167,6 +238,7 @@ int run_record(const RecordOptions& o) {
               any = true;
               continue;
             }
+            if (e == bus::ChannelError::kTimeout) queue.caught_up(i);
             if (e != bus::ChannelError::kTimeout) {
               rx_error = names[i] + ": " + bus::to_string(e);
               stop.store(true);
@@ -182,17 +254,44 @@ int run_record(const RecordOptions& o) {
       queue.wake();
     });
     std::vector<FrameQueue::Item> items;
-    std::vector<uint64_t> drops;
+    std::vector<uint64_t> drops, caught_up_seq;
     int64_t last_ts = 0;  // of the latest frame written, for the drop markers that follow it
+    TimeOrderMerge merge(channels.size());
+    int64_t newest_ns = TimeOrderMerge::kNone;  // of every frame taken so far
+    uint64_t first_seq = 0;                     // of the next frame to take
+    auto emit = [&](const FrameQueue::Item& it) {
+      write_frame(it.bus, it.frame);
+      last_ts = std::max(last_ts, it.frame.timestamp_ns);
+    };
     for (;;) {
       const bool ending = stop.load() || g_stop;
-      queue.take(items, drops, 20);
+      queue.take(items, drops, caught_up_seq, 20);
+      // Frames are held until no bus can precede them (the merge's
+      // watermark). A bus found idle after some frames arrived will deliver
+      // only frames stamped after them, so a silent bus holds nobody back.
+      // (A frame stamped before it reached its socket by longer than that
+      // takes can still be out of order: free-running has no better clock.)
+      auto catch_up = [&](uint64_t seq) {
+        for (size_t b = 0; b < caught_up_seq.size(); ++b) {
+          if (caught_up_seq[b] == seq) merge.caught_up(b, newest_ns);
+        }
+      };
+      for (const auto& it : items) {
+        if (it.seq == first_seq) catch_up(it.seq);  // idle before this take's first frame
+        newest_ns = std::max(newest_ns, it.frame.timestamp_ns);
+        merge.add(it.bus, it.frame);
+        catch_up(it.seq + 1);
+      }
+      if (items.empty()) catch_up(first_seq);
+      if (!items.empty()) first_seq = items.back().seq + 1;
+      const bool any_drops = std::any_of(drops.begin(), drops.end(), [](uint64_t d) { return d > 0; });
       // The queue only drops while it is full, and it is emptied only here,
       // so every frame dropped since the last take() came after every frame
       // taken now: the gap, and its marker, follow them.
-      for (const auto& it : items) {
-        write_frame(it.bus, it.frame);
-        last_ts = std::max(last_ts, it.frame.timestamp_ns);
+      if (any_drops || ending) {
+        merge.release_all(emit);
+      } else {
+        merge.release(merge.watermark_ns(), emit);
       }
       for (size_t i = 0; i < drops.size(); ++i) {
         if (drops[i] == 0) continue;

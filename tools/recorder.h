@@ -3,6 +3,10 @@
 // (as a clock observer) it records in virtual time; free-running, in the
 // backend's time.
 //
+// In lockstep the file carries epoch time: virtual time plus `epoch_base_s`
+// (trace/trace.h, kDefaultEpochBase_s). Frames of several buses are written
+// in one time order: by time, then by bus (interface name), then wire order.
+//
 // It never loses frames silently: free-running, a receive thread moves frames
 // into a bounded buffer of `buffer_frames`; when the writer falls behind, the
 // frames that do not fit are counted per bus and written into the file as a
@@ -16,6 +20,8 @@
 #include <map>
 #include <string>
 
+#include "trace/trace.h"
+
 namespace vcanoid::tools {
 
 struct RecordOptions {
@@ -25,7 +31,10 @@ struct RecordOptions {
   std::string name = "recorder";
   size_t buffer_frames = 65536;
   int flush_ms = 100;
-  bool progress = false;  // frames, rate and drops on stderr, every 0.5 s
+  bool progress = false;
+  // Lockstep: recorded time = virtual time + this (seconds since 1970);
+  // free-running keeps the backend's time.
+  int64_t epoch_base_s = trace::kDefaultEpochBase_s;  // frames, rate and drops on stderr, every 0.5 s
 };
 
 struct RecordStats {

@@ -12,3 +12,6 @@ target_link_libraries(vcanoid_trace_signals PUBLIC vcanoid_trace vcanoid_dbc PRI
 add_library(vcanoid_trace_plot STATIC plot.cc)
 target_include_directories(vcanoid_trace_plot PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(vcanoid_trace_plot PUBLIC vcanoid_trace_signals PRIVATE ${OpenCV_LIBS})
+# Bus load per window of a trace (trace/load.h), for `trace stats`.
+add_library(vcanoid_trace_load STATIC load.cc)
+target_link_libraries(vcanoid_trace_load PUBLIC vcanoid_trace vcanoid_bit_timing)

@@ -86,6 +86,17 @@ inline bool seconds_to_ns(int64_t seconds, int64_t& out) {
 }
 inline bool add_ns(int64_t a, int64_t b, int64_t& out) { return !__builtin_add_overflow(a, b, &out); }
 
+// Seconds as "S.UUUUUU" (microseconds, a '-' before negative times), and
+// back: a decimal such as python's repr(float) writes it ("1767225600.0001",
+// "1.5e-05"), rounded to the nanosecond. Returns an error message or "".
+std::string format_decimal_seconds(int64_t ns);
+std::string parse_decimal_seconds(std::string_view text, int64_t& out_ns);
+
+// Standard base64 with padding (RFC 4648), as python's b64encode writes it.
+void append_base64(std::string& s, const uint8_t* data, size_t n);
+// False unless `text` is whole base64 of at most `capacity` bytes.
+bool decode_base64(std::string_view text, uint8_t* out, size_t capacity, size_t& n);
+
 // The 8-byte LINKTYPE_CAN_SOCKETCAN header plus data, shared by pcap and pcapng.
 std::string encode_socketcan_packet(const Frame& f);
 // Decodes a packet; returns an error message or "" on success.

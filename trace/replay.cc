@@ -287,7 +287,7 @@ ReplayStats replay(const ReplayOptions& o, const volatile bool* stop_flag) {
     while (!stopped() && clk->wait_tick(tick)) {
       if (!started) {
         started = true;
-        base = o.original_time ? sel.first_ns() : tick.time_ns + (o.timed ? period : 0);
+        base = o.original_time ? to_virtual_ns(sel.first_ns(), o.epoch_base_s) : tick.time_ns + (o.timed ? period : 0);
       }
       // Timed: this tick sends what the bus puts on the wire in the next one.
       const int64_t horizon = tick.time_ns + (o.timed ? 2 : 1) * period;

@@ -67,9 +67,11 @@ struct ReplayOptions {
   // Lockstep: join this clock socket as a participant named `name`.
   std::string clock_path;
   std::string name = "replay";
-  // Lockstep: due times are the recorded timestamps themselves (a lockstep
-  // recording's virtual times) instead of offsets from the first tick.
+  // Lockstep: due times are the recorded timestamps themselves, as virtual
+  // time (a lockstep recording's epoch times less `epoch_base_s`, trace.h),
+  // instead of offsets from the first tick.
   bool original_time = false;
+  int64_t epoch_base_s = kDefaultEpochBase_s;
   // Lockstep: timed frames, sent a tick ahead (above). false: each frame is
   // sent in the tick that holds its due time and goes on the bus at that
   // tick's start, up to a period early; `vcanoid bench trace` measures it as

@@ -197,8 +197,33 @@ std::unique_ptr<Writer> open_writer(const std::string& path, std::optional<Forma
   throw std::runtime_error(path + ": unknown format");
 }
 
+int64_t to_virtual_ns(int64_t timestamp_ns, int64_t epoch_base_s) {
+  const int64_t base_ns = epoch_base_s * 1'000'000'000;
+  return timestamp_ns >= base_ns ? timestamp_ns - base_ns : timestamp_ns;
+}
+
+int64_t to_epoch_ns(int64_t timestamp_ns, int64_t epoch_base_s) {
+  const int64_t base_ns = epoch_base_s * 1'000'000'000;
+  int64_t out = timestamp_ns;
+  if (timestamp_ns < base_ns && !detail::add_ns(timestamp_ns, base_ns, out)) return timestamp_ns;
+  return out;
+}
+
+std::optional<TimeView> time_view_from_name(std::string_view name) {
+  if (name == "epoch") return TimeView::kEpoch;
+  if (name == "virtual") return TimeView::kVirtual;
+  return std::nullopt;
+}
+
+void apply_time_view(const TimeOptions& o, Record& r) {
+  if (o.view == TimeView::kAsRecorded) return;
+  auto shift = [&o](int64_t t) { return o.view == TimeView::kVirtual ? to_virtual_ns(t, o.epoch_base_s) : to_epoch_ns(t, o.epoch_base_s); };
+  r.timestamp_ns = shift(r.timestamp_ns);
+  r.frame.timestamp_ns = r.timestamp_ns;
+}
+
 ConvertResult convert(const std::string& in, const std::string& out, std::optional<Format> in_format,
-                      std::optional<Format> out_format) {
+                      std::optional<Format> out_format, const TimeOptions& time) {
   auto r = open_reader(in, in_format);
   WriterOptions o;
   o.flush_every_records = 1U << 20;
@@ -207,6 +232,7 @@ ConvertResult convert(const std::string& in, const std::string& out, std::option
   ConvertResult res;
   Record rec;
   while (r->next(rec)) {
+    apply_time_view(time, rec);
     w->write(rec);
     ++res.records;
   }
@@ -328,9 +354,9 @@ class CandumpTraceWriter : public Writer {
   uint64_t total_drops_ = 0;
 };
 
-// --- CSV -----------------------------------------------------------------------------
+// --- CSV (python-can's CSVWriter/CSVReader) ------------------------------------------
 
-constexpr std::string_view kCsvHeader = "time_s,iface,id,ext,rtr,err,fd,brs,esi,dir,len,len8_dlc,data,dropped";
+constexpr std::string_view kCsvHeader = "timestamp,arbitration_id,extended,remote,error,dlc,data";
 
 class CsvTraceWriter : public Writer {
  public:
@@ -344,28 +370,31 @@ class CsvTraceWriter : public Writer {
 
  protected:
   void encode(const Record& r) override {
-    const int64_t ts = r.timestamp_ns < 0 ? 0 : r.timestamp_ns;
-    const Frame& f = r.frame;
-    char head[160];
-    const bool drop = r.is_drop();
-    std::snprintf(head, sizeof(head), "%lld.%09lld,", static_cast<long long>(ts / 1'000'000'000),
-                  static_cast<long long>(ts % 1'000'000'000));
-    buffer_ += head;
-    for (char c : r.iface) buffer_.push_back(c == ',' || c == '\n' ? '_' : c);
-    if (r.iface.find_first_of(",\n") != std::string::npos) lose("commas in interface names");
-    std::snprintf(head, sizeof(head), ",%X,%d,%d,%d,%d,%d,%d,%s,%u,%u,", drop ? 0U : f.id(),
-                  drop ? 0 : f.is_extended(), drop ? 0 : f.is_rtr(), drop ? 0 : f.is_error(), drop ? 0 : f.is_fd(),
-                  drop ? 0 : (f.flags & kBrs) != 0, drop ? 0 : (f.flags & kEsi) != 0, r.tx ? "Tx" : "Rx",
-                  drop ? 0U : f.len, drop ? 0U : f.len8_dlc);
-    buffer_ += head;
-    if (!drop && !f.is_rtr()) {
-      const uint8_t n = f.len > kFdMaxLen ? kFdMaxLen : f.len;
-      for (uint8_t i = 0; i < n; ++i) append_hex_byte(buffer_, f.data[i]);
+    if (r.is_drop()) {
+      lose("drop markers");
+      return;
     }
-    buffer_ += "," + std::to_string(r.dropped) + "\n";
+    if (r.iface != "can0") lose("interface names (python-can's CSV has no channel column; reads back as can0)");
+    if (r.tx) lose("direction (Tx)");
+    if (r.timestamp_ns % 1000 != 0) lose("sub-microsecond timestamps");
+    const Frame& f = r.frame;
+    if (f.is_fd() && (f.len <= kClassicMaxLen || (f.flags & (kBrs | kEsi)) != 0)) {
+      lose("CAN FD flags (FD frames of up to 8 bytes read back as classic, BRS and ESI are lost)");
+    }
+    if (!f.is_fd() && f.len8_dlc > kClassicMaxLen) lose("classic raw DLCs 9..15");
+    buffer_ += format_decimal_seconds(r.timestamp_ns);
+    char head[64];
+    const uint32_t id = f.is_error() ? (f.can_id & kErrMask) : f.id();
+    std::snprintf(head, sizeof(head), ",0x%x,%d,%d,%d,%u,", id, f.is_extended() ? 1 : 0, f.is_rtr() ? 1 : 0,
+                  f.is_error() ? 1 : 0, static_cast<unsigned>(f.len));
+    buffer_ += head;
+    if (!f.is_rtr()) append_base64(buffer_, f.data, f.len > kFdMaxLen ? kFdMaxLen : f.len);
+    buffer_.push_back('\n');
   }
 };
 
+// Reads what python-can writes: `repr(float)` seconds (also with an
+// exponent), `hex()` IDs, 0/1 flags, dlc as a byte count, base64 data.
 class CsvReader : public Reader {
  public:
   CsvReader(std::string bytes, std::string name) : bytes_(std::move(bytes)), name_(std::move(name)), lines_(bytes_) {}
@@ -373,44 +402,46 @@ class CsvReader : public Reader {
   bool next(Record& out) override {
     std::string_view line;
     while (lines_.next(line)) {
+      if (lines_.line_number() == 1) {
+        if (line != kCsvHeader) fail("expected python-can's CSV header \"" + std::string(kCsvHeader) + "\"");
+        continue;
+      }
       if (line.empty()) continue;
-      if (line.substr(0, 7) == "time_s,") continue;
-      std::vector<std::string_view> cols;
-      size_t p = 0;
+      std::string_view cols[7];
+      size_t n = 0, p = 0;
       for (;;) {
         const size_t c = line.find(',', p);
-        cols.push_back(line.substr(p, c == std::string_view::npos ? std::string_view::npos : c - p));
+        if (n < 7) cols[n] = line.substr(p, c == std::string_view::npos ? std::string_view::npos : c - p);
+        ++n;
         if (c == std::string_view::npos) break;
         p = c + 1;
       }
-      if (cols.size() != 14) fail("expected 14 columns, got " + std::to_string(cols.size()));
+      if (n != 7) fail("expected 7 columns (" + std::string(kCsvHeader) + "), got " + std::to_string(n));
       out = Record{};
-      out.timestamp_ns = parse_time(cols[0]);
-      out.iface = std::string(cols[1]);
-      const uint64_t id = parse_uint(cols[2], 16, 3);
-      const bool ext = parse_bit(cols[3], 4), rtr = parse_bit(cols[4], 5), err = parse_bit(cols[5], 6);
-      const bool fd = parse_bit(cols[6], 7), brs = parse_bit(cols[7], 8), esi = parse_bit(cols[8], 9);
-      if (cols[9] != "Rx" && cols[9] != "Tx") fail("column 10 (dir) must be Rx or Tx");
-      out.tx = cols[9] == "Tx";
-      const uint64_t len = parse_uint(cols[10], 10, 11);
-      const uint64_t l8 = parse_uint(cols[11], 10, 12);
-      out.dropped = parse_uint(cols[13], 10, 14);
-      if (out.dropped > 0) return true;
-      if (id > (ext ? kEffMask : (err ? kErrMask : kSffMask))) fail("column 3 (id) out of range");
-      if (len > (fd ? kFdMaxLen : kClassicMaxLen)) fail("column 11 (len) out of range");
-      if (l8 > 15) fail("column 12 (len8_dlc) out of range");
+      if (std::string e = parse_decimal_seconds(cols[0], out.timestamp_ns); !e.empty()) fail("column 1 (timestamp): " + e);
+      out.iface = "can0";
+      std::string_view id_text = cols[1];
+      if (id_text.size() > 2 && id_text[0] == '0' && (id_text[1] == 'x' || id_text[1] == 'X')) id_text.remove_prefix(2);
+      const uint64_t id = parse_uint(id_text, 16, 8, 2);
+      const bool ext = parse_bit(cols[2], 3), rtr = parse_bit(cols[3], 4), err = parse_bit(cols[4], 5);
+      const uint64_t dlc = parse_uint(cols[5], 10, 2, 6);
+      if (id > (err ? kErrMask : (ext ? kEffMask : kSffMask))) fail("column 2 (arbitration_id) out of range");
       Frame& f = out.frame;
       f.can_id = static_cast<uint32_t>(id) | (ext ? kEffFlag : 0) | (rtr ? kRtrFlag : 0) | (err ? kErrFlag : 0);
-      f.flags = fd ? static_cast<uint8_t>(kFdf | (brs ? kBrs : 0) | (esi ? kEsi : 0)) : 0;
-      f.len = static_cast<uint8_t>(len);
-      f.len8_dlc = static_cast<uint8_t>(l8);
-      const std::string_view data = cols[12];
-      if (data.size() != (rtr ? 0 : 2 * len)) fail("column 13 (data) must hold len bytes as hex");
-      for (size_t i = 0; i + 1 < data.size(); i += 2) {
-        const int hi = hex_digit(data[i]), lo = hex_digit(data[i + 1]);
-        if (hi < 0 || lo < 0) fail("column 13 (data): not hex");
-        f.data[i / 2] = static_cast<uint8_t>(hi << 4 | lo);
+      size_t len = 0;
+      if (!decode_base64(cols[6], f.data, kFdMaxLen, len)) fail("column 7 (data): not base64 of at most 64 bytes");
+      if (rtr) {
+        if (len != 0) fail("column 7 (data): a remote frame carries no data");
+        if (dlc > kClassicMaxLen) fail("column 6 (dlc): a remote frame asks for 0..8 bytes");
+        len = dlc;
+      } else if (dlc != len) {
+        fail("column 6 (dlc) is " + std::to_string(dlc) + " but column 7 holds " + std::to_string(len) + " bytes");
       }
+      if (len > kClassicMaxLen) {
+        if (err || !is_valid_fd_len(static_cast<uint8_t>(len))) fail("column 6 (dlc): " + std::to_string(len) + " is no CAN FD length");
+        f.flags = kFdf;
+      }
+      f.len = static_cast<uint8_t>(len);
       f.timestamp_ns = out.timestamp_ns;
       return true;
     }
@@ -419,8 +450,8 @@ class CsvReader : public Reader {
 
  private:
   [[noreturn]] void fail(const std::string& msg) { throw TraceError(at_line(name_, lines_.line_number(), 0, msg)); }
-  uint64_t parse_uint(std::string_view s, int base, int col) {
-    if (s.empty() || s.size() > 16) fail("column " + std::to_string(col) + ": expected a number");
+  uint64_t parse_uint(std::string_view s, int base, size_t max_digits, int col) {
+    if (s.empty() || s.size() > max_digits) fail("column " + std::to_string(col) + ": expected a number");
     uint64_t v = 0;
     for (char c : s) {
       const int d = hex_digit(c);
@@ -433,23 +464,6 @@ class CsvReader : public Reader {
     if (s != "0" && s != "1") fail("column " + std::to_string(col) + ": expected 0 or 1");
     return s == "1";
   }
-  int64_t parse_time(std::string_view s) {
-    const size_t dot = s.find('.');
-    const std::string_view sec = s.substr(0, dot);
-    if (sec.empty() || sec.size() > 11) fail("column 1 (time_s): expected seconds");
-    int64_t v = 0;
-    if (!seconds_to_ns(static_cast<int64_t>(parse_uint(sec, 10, 1)), v)) {
-      fail("column 1 (time_s): " + std::string(sec) + " s does not fit in nanoseconds (beyond the year 2262)");
-    }
-    if (dot != std::string_view::npos) {
-      std::string_view frac = s.substr(dot + 1);
-      if (frac.empty() || frac.size() > 9) fail("column 1 (time_s): 1..9 fraction digits");
-      int64_t f = static_cast<int64_t>(parse_uint(frac, 10, 1));
-      for (size_t i = frac.size(); i < 9; ++i) f *= 10;
-      v += f;
-    }
-    return v;
-  }
 
   std::string bytes_;
   std::string name_;
@@ -457,6 +471,113 @@ class CsvReader : public Reader {
 };
 
 }  // namespace
+
+std::string format_decimal_seconds(int64_t ns) {
+  const uint64_t mag = ns < 0 ? 0 - static_cast<uint64_t>(ns) : static_cast<uint64_t>(ns);
+  char b[48];
+  std::snprintf(b, sizeof(b), "%s%llu.%06llu", ns < 0 ? "-" : "", static_cast<unsigned long long>(mag / 1'000'000'000),
+                static_cast<unsigned long long>(mag % 1'000'000'000 / 1000));
+  return b;
+}
+
+std::string parse_decimal_seconds(std::string_view s, int64_t& out_ns) {
+  const std::string expected = "expected seconds such as 1767225600.000100, got \"" + std::string(s.substr(0, 40)) + "\"";
+  size_t i = 0;
+  bool negative = false;
+  if (i < s.size() && (s[i] == '-' || s[i] == '+')) negative = s[i++] == '-';
+  std::string digits;
+  int64_t frac_digits = 0;
+  while (i < s.size() && s[i] >= '0' && s[i] <= '9') digits.push_back(s[i++]);
+  if (i < s.size() && s[i] == '.') {
+    ++i;
+    while (i < s.size() && s[i] >= '0' && s[i] <= '9') {
+      digits.push_back(s[i++]);
+      ++frac_digits;
+    }
+  }
+  if (digits.empty() || digits.size() > 400) return expected;
+  int64_t exponent = 0;
+  if (i < s.size() && (s[i] == 'e' || s[i] == 'E')) {
+    ++i;
+    bool exp_negative = false;
+    if (i < s.size() && (s[i] == '-' || s[i] == '+')) exp_negative = s[i++] == '-';
+    const size_t first = i;
+    while (i < s.size() && s[i] >= '0' && s[i] <= '9' && i - first < 4) exponent = exponent * 10 + (s[i++] - '0');
+    if (i == first) return expected;
+    if (exp_negative) exponent = -exponent;
+  }
+  if (i != s.size()) return expected;
+  // value_ns = digits * 10^scale
+  int64_t scale = 9 + exponent - frac_digits;
+  bool round_up = false;
+  if (scale < 0) {
+    const size_t dropped = static_cast<size_t>(-scale);
+    if (dropped > digits.size()) {
+      digits.clear();
+    } else {
+      round_up = digits[digits.size() - dropped] >= '5';
+      digits.resize(digits.size() - dropped);
+    }
+    scale = 0;
+  }
+  int64_t v = 0;
+  const std::string too_big = "\"" + std::string(s.substr(0, 40)) + "\" s does not fit in nanoseconds (beyond the year 2262)";
+  for (char c : digits) {
+    if (__builtin_mul_overflow(v, int64_t{10}, &v) || __builtin_add_overflow(v, int64_t{c - '0'}, &v)) return too_big;
+  }
+  for (int64_t k = 0; k < scale && v != 0; ++k) {
+    if (__builtin_mul_overflow(v, int64_t{10}, &v)) return too_big;
+  }
+  if (round_up && __builtin_add_overflow(v, int64_t{1}, &v)) return too_big;
+  out_ns = negative ? -v : v;
+  return "";
+}
+
+namespace {
+constexpr char kBase64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+int base64_value(char c) {
+  if (c >= 'A' && c <= 'Z') return c - 'A';
+  if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+  if (c >= '0' && c <= '9') return c - '0' + 52;
+  if (c == '+') return 62;
+  if (c == '/') return 63;
+  return -1;
+}
+}  // namespace
+
+void append_base64(std::string& s, const uint8_t* data, size_t n) {
+  for (size_t i = 0; i < n; i += 3) {
+    const uint32_t b = static_cast<uint32_t>(data[i]) << 16 | (i + 1 < n ? static_cast<uint32_t>(data[i + 1]) << 8 : 0) |
+                       (i + 2 < n ? data[i + 2] : 0);
+    s.push_back(kBase64[(b >> 18) & 63]);
+    s.push_back(kBase64[(b >> 12) & 63]);
+    s.push_back(i + 1 < n ? kBase64[(b >> 6) & 63] : '=');
+    s.push_back(i + 2 < n ? kBase64[b & 63] : '=');
+  }
+}
+
+bool decode_base64(std::string_view text, uint8_t* out, size_t capacity, size_t& n) {
+  n = 0;
+  if (text.size() % 4 != 0) return false;
+  for (size_t i = 0; i < text.size(); i += 4) {
+    const bool last = i + 4 == text.size();
+    const int pad = (text[i + 3] == '=' ? 1 : 0) + (text[i + 2] == '=' ? 1 : 0);
+    if (pad > 0 && !last) return false;
+    if (text[i + 2] == '=' && text[i + 3] != '=') return false;
+    uint32_t b = 0;
+    for (size_t k = 0; k < 4; ++k) {
+      const int v = k >= 4 - static_cast<size_t>(pad) ? 0 : base64_value(text[i + k]);
+      if (v < 0) return false;
+      b = b << 6 | static_cast<uint32_t>(v);
+    }
+    const size_t bytes = 3 - static_cast<size_t>(pad);
+    if (n + bytes > capacity) return false;
+    out[n++] = static_cast<uint8_t>(b >> 16);
+    if (bytes > 1) out[n++] = static_cast<uint8_t>(b >> 8);
+    if (bytes > 2) out[n++] = static_cast<uint8_t>(b);
+  }
+  return true;
+}
 
 std::unique_ptr<Reader> make_candump_reader(std::string bytes, std::string name) {
   return std::make_unique<CandumpReader>(std::move(bytes), std::move(name));

@@ -62,9 +62,17 @@
 //   (IDB if_name) and writes drops as the interface statistics block's
 //   isb_ifdrop counter.
 //
-// CSV (.csv), for analysis; one header line, then one row per record:
-//   time_s,iface,id,ext,rtr,err,fd,brs,esi,dir,len,len8_dlc,data,dropped
-//   1700000000.000100000,can0,123,0,0,0,0,0,0,Rx,4,0,DEADBEEF,0
+// CSV (.csv), python-can 4.1's CSVWriter/CSVReader format: one header line,
+// then one row per frame; dlc is the byte count, data is base64:
+//   timestamp,arbitration_id,extended,remote,error,dlc,data
+//   1767225600.000100,0x123,0,0,0,4,3q2+7w==
+//   1767225600.000200,0x12345678,1,0,0,2,ESI=
+//   1767225600.000300,0x7ff,0,1,0,3,
+//   1767225600.000400,0x321,0,0,0,12,qrvM3QECAwQFBgcI        (more than 8 bytes: read as FD)
+//   1767225600.000500,0x80,0,0,1,8,AAAAAAAAAAA=
+//   Written with microseconds; read with python's repr(float) too ("1.5e-05").
+//   No channel (reads as can0), no Tx flag, no drop markers, no FD flags
+//   (BRS/ESI, FD frames of up to 8 bytes), no classic raw DLCs 9..15.
 #pragma once
 
 #include <cstddef>
@@ -103,6 +111,34 @@ std::optional<Format> format_from_name(std::string_view name);
 std::optional<Format> format_from_path(std::string_view path);
 // Like format_from_path, but throws std::runtime_error naming the path.
 Format require_format(const std::string& path);
+
+// Time bases. A lockstep run's virtual time starts at 0; its recordings carry
+// epoch time, as real candump logs do, so that can-utils (log2asc writes a
+// `date` header whenever the seconds are 0) and python-can see ordinary
+// timestamps: recorded = virtual + base. The base is `--epoch SECONDS` on
+// `vcanoid up` and `vcanoid trace record`, by default the fixed
+// kDefaultEpochBase_s, so that two lockstep runs stay byte-identical. No line
+// in the file says the base (python-can's candump reader takes every
+// non-empty line for a frame): commands that show virtual time take the same
+// `--epoch`. A timestamp before the base is taken as virtual time already (a
+// recording from before recordings carried epoch time, or the host console's
+// `record start`).
+constexpr int64_t kDefaultEpochBase_s = 1'767'225'600;  // 2026-01-01T00:00:00Z
+// Largest --epoch accepted: 2100-01-01T00:00:00Z, far inside int64 nanoseconds.
+constexpr int64_t kMaxEpochBase_s = 4'102'444'800;
+// The virtual time of a recorded timestamp, and its epoch time.
+int64_t to_virtual_ns(int64_t timestamp_ns, int64_t epoch_base_s);
+int64_t to_epoch_ns(int64_t timestamp_ns, int64_t epoch_base_s);
+// What trace commands show: the file's own timestamps, or either base.
+enum class TimeView : uint8_t { kAsRecorded = 0, kEpoch = 1, kVirtual = 2 };
+// "epoch", "virtual"; nullopt for anything else.
+std::optional<TimeView> time_view_from_name(std::string_view name);
+struct TimeOptions {
+  TimeView view = TimeView::kAsRecorded;
+  int64_t epoch_base_s = kDefaultEpochBase_s;
+};
+// Rewrites r's timestamps (the record's and its frame's) for `o.view`.
+void apply_time_view(const TimeOptions& o, Record& r);
 
 class TraceError : public std::runtime_error {
  public:
@@ -190,7 +226,7 @@ struct ConvertResult {
   std::set<std::string> losses;
 };
 ConvertResult convert(const std::string& in, const std::string& out, std::optional<Format> in_format = {},
-                      std::optional<Format> out_format = {});
+                      std::optional<Format> out_format = {}, const TimeOptions& time = {});
 
 // Shared by the formats: interface <-> 1-based channel number ("can3" <-> 4).
 std::optional<uint16_t> channel_of_canonical_name(std::string_view iface);

@@ -1,5 +1,5 @@
 add_library(vcanoid_hil_support STATIC hil_support.cc)
-target_link_libraries(vcanoid_hil_support PUBLIC vcanoid_candump_log vcanoid_robot vcanoid_protocol)
+target_link_libraries(vcanoid_hil_support PUBLIC vcanoid_candump_log vcanoid_robot vcanoid_protocol vcanoid_trace)
 target_include_directories(vcanoid_hil_support PUBLIC ${VCANOID_SOURCE_DIR})
 target_compile_definitions(vcanoid_hil_support PRIVATE VCANOID_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 

@@ -1,4 +1,6 @@
 #include "tests/hil/hil_support.h"
+
+#include "trace/trace.h"
 #include "tests/support/process.h"
 
 #include <fcntl.h>
@@ -55,6 +57,8 @@ std::vector<bus::CandumpEntry> read_candump(const std::string& path) {
     bus::CandumpEntry e;
     bus::CandumpError err = bus::parse_candump_line(line, e);
     if (!err.ok()) throw std::runtime_error(path + ":" + std::to_string(n) + ":" + std::to_string(err.column) + ": " + err.message);
+    e.timestamp_ns = trace::to_virtual_ns(e.timestamp_ns, trace::kDefaultEpochBase_s);
+    e.frame.timestamp_ns = e.timestamp_ns;
     out.push_back(std::move(e));
   }
   return out;

@@ -29,6 +29,8 @@ UpRun run_up(const std::string& name, const std::string& script, const std::vect
 
 bool on_vcan();
 
+// A candump log, its timestamps as virtual time: a lockstep recording's
+// epoch time less the default base (trace/trace.h, kDefaultEpochBase_s).
 std::vector<bus::CandumpEntry> read_candump(const std::string& path);
 
 // A CSV file with a header row; columns by name.

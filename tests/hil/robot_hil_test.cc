@@ -42,6 +42,22 @@ TEST(RobotHil, AllJointsReachOperationalWithinOneSecond) {
   UpRun r = run_up("operational", "wait operational 1.0\nquit\n", {"--record", "rec.log"});
   ASSERT_EQ(r.exit_code, 0) << where(r);
   auto log = read_candump(r.dir + "/rec.log");
+  // The recording of every bus is in one time order (canplayer expects it),
+  // ties in bus order, and starts at virtual time 0 on the epoch base.
+  size_t backward = 0, ties_out_of_order = 0;
+  std::set<std::string> ifaces;
+  for (size_t i = 0; i < log.size(); ++i) {
+    ifaces.insert(log[i].iface);
+    if (i == 0) continue;
+    backward += log[i].timestamp_ns < log[i - 1].timestamp_ns;
+    ties_out_of_order += log[i].timestamp_ns == log[i - 1].timestamp_ns && log[i].iface < log[i - 1].iface;
+  }
+  EXPECT_EQ(ifaces.size(), robot.buses.size());
+  EXPECT_EQ(backward, 0U) << "in " << log.size() << " lines; " << where(r);
+  EXPECT_EQ(ties_out_of_order, 0U);
+  ASSERT_FALSE(log.empty());
+  EXPECT_LT(log.front().timestamp_ns, 1'000'000'000) << "read_candump gives virtual time";
+  EXPECT_EQ(read_file(r.dir + "/rec.log").substr(0, 12), "(1767225600.") << "recorded on the default epoch base";
   std::map<std::pair<std::string, int>, double> first_operational;
   for (const auto& e : log) {
     int node = node_of(e, p::JointState::kId);

@@ -1,5 +1,5 @@
 # CAN trace library tests (bus/trace)
-vcanoid_add_test(trace_test SOURCES trace_test.cc LIBS vcanoid_trace LABELS unit)
+vcanoid_add_test(trace_test SOURCES trace_test.cc LIBS vcanoid_trace vcanoid_trace_load LABELS unit)
 target_include_directories(trace_test PRIVATE ${VCANOID_SOURCE_DIR})
 vcanoid_add_test(trace_interop_test SOURCES trace_interop_test.cc LIBS vcanoid_trace LABELS integration)
 target_include_directories(trace_interop_test PRIVATE ${VCANOID_SOURCE_DIR})
@@ -30,10 +30,13 @@ set_tests_properties(trace_regression_hil_test PROPERTIES TIMEOUT 900)
 include(${VCANOID_SOURCE_DIR}/tests/vcan/vcan_test.cmake)
 vcanoid_add_vcan_test(trace_vcan
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/trace_vcan_test.sh $<TARGET_FILE:vcanoid> ${VCANOID_SOURCE_DIR}/dbc/vcanoid.dbc
-  IFACES vcan0
+  IFACES vcan0,vcan1
   TIMEOUT 300)
 # `vcanoid trace stats --plot`: the PNG is read back and checked (OpenCV).
 vcanoid_add_test(trace_plot_test SOURCES trace_plot_test.cc
   LIBS vcanoid_trace vcanoid_trace_plot ${OpenCV_LIBS} LABELS integration)
 target_include_directories(trace_plot_test PRIVATE ${VCANOID_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
 add_dependencies(trace_plot_test vcanoid)
+# The recorder on several buses: one time order, epoch time, lockstep bytes.
+vcanoid_add_test(recorder_test SOURCES recorder_test.cc
+  LIBS vcanoid_tools vcanoid_trace vcanoid_channel vcanoid_bus_daemon vcanoid_clock LABELS integration)

@@ -1,6 +1,7 @@
 # Helper for trace_interop_test: python-can reads or writes a trace.
 #   trace_interop.py read FILE       prints one normalised line per frame
 #   trace_interop.py write FILE      writes the fixed message list below
+#   trace_interop.py times FILE      prints each frame's timestamp, "%.6f"
 import sys
 
 import can
@@ -37,6 +38,9 @@ if __name__ == "__main__":
     if sys.argv[1] == "read":
         for m in can.LogReader(sys.argv[2]):
             print(line(m))
+    elif sys.argv[1] == "times":
+        for m in can.LogReader(sys.argv[2]):
+            print("%.6f" % m.timestamp)
     else:
         with can.Logger(sys.argv[2]) as w:
             for m in messages():

@@ -117,7 +117,116 @@ TEST(TraceInterop, CandumpRoundTripsThroughLog2ascAndAsc2log) {
   expect_same(v, read_all(back).records, true);
 }
 
+// A lockstep recording's candump log: one frame per millisecond for 2 s of
+// virtual time from `start_ns`, on two interfaces.
+std::vector<Record> lockstep_like(int64_t start_ns) {
+  std::vector<Record> v;
+  for (int i = 0; i < 2000; ++i) {
+    v.push_back(testing::rec(start_ns + (i + 1) * 1'000'000LL, i % 2 ? "leg_r" : "leg_l", make_frame(0x100 + i % 7, "\x01\x02")));
+  }
+  return v;
+}
+
+size_t date_headers(const std::string& asc) {
+  size_t n = 0;
+  for (const auto& l : run_lines("cat " + asc)) n += l.rfind("date ", 0) == 0;
+  return n;
+}
+
+// log2asc starts its output (`date` and `base` headers) at every frame while
+// the seconds are 0, so a recording in virtual time from 0 gave one header
+// per frame of the first second. With the epoch base it writes one.
+TEST(TraceInterop, Log2ascWritesOneHeaderForAnEpochRecording) {
+  if (!have("command -v log2asc")) GTEST_SKIP() << "log2asc (can-utils) not installed";
+  const std::string log = tmp_path("epoch.log"), asc = tmp_path("epoch.asc");
+  const auto v = lockstep_like(kDefaultEpochBase_s * 1'000'000'000LL);
+  write_all(log, v);
+  run_lines("log2asc -I " + log + " -O " + asc + " leg_l leg_r");
+  EXPECT_EQ(date_headers(asc), 1U);
+  // The frames and their times relative to the first come back.
+  auto got = read_all(asc).records;
+  for (auto& r : got) r.iface = r.iface == "can0" ? "leg_l" : "leg_r";
+  expect_same(v, got, true);
+  // The same frames in virtual time from 0: what users saw before.
+  const std::string vlog = tmp_path("virtual.log"), vasc = tmp_path("virtual.asc");
+  write_all(vlog, lockstep_like(0));
+  run_lines("log2asc -I " + vlog + " -O " + vasc + " leg_l leg_r");
+  EXPECT_GT(date_headers(vasc), 900U);
+}
+
 // --- python-can ----------------------------------------------------------------------
+
+// python-can's candump reader sees the epoch times of a lockstep recording.
+TEST(TraceInterop, PythonCanReadsEpochTimestampsOfALockstepRecording) {
+  if (!have("/usr/bin/python3 -c 'import can'")) GTEST_SKIP() << "/usr/bin/python3 has no python-can";
+  const std::string log = tmp_path("epoch_py.log");
+  write_all(log, lockstep_like(kDefaultEpochBase_s * 1'000'000'000LL));
+  const auto times = run_lines(kPy + " times " + log);
+  ASSERT_EQ(times.size(), 2000U);
+  EXPECT_EQ(times.front(), "1767225600.001000");
+  EXPECT_EQ(times.back(), "1767225602.000000");
+}
+
+// python-can's own CSV (CSVWriter/CSVReader): what each side can say.
+// python-can's CSV has no channel, direction or FD flags; frames of more
+// than 8 bytes are CAN FD to us.
+Record as_python_csv_keeps(Record r) {
+  r.tx = false;
+  r.iface = "can0";
+  if (r.frame.len <= kClassicMaxLen) r.frame.flags = 0;
+  r.frame.flags &= static_cast<uint8_t>(~(kBrs | kEsi));
+  return r;
+}
+
+TEST(TraceInterop, PythonCanReadsOurCsv) {
+  if (!have("/usr/bin/python3 -c 'import can'")) GTEST_SKIP() << "/usr/bin/python3 has no python-can";
+  const auto v = sample_records();
+  const std::string path = tmp_path("py.csv");
+  write_all(path, v);
+  const auto got = run_lines(kPy + " read " + path);
+  ASSERT_EQ(got.size(), v.size());
+  for (size_t i = 0; i < v.size(); ++i) {
+    Record want = as_python_csv_keeps(v[i]);
+    want.frame.flags = 0;  // python-can's CSVReader makes no FD frames
+    EXPECT_EQ(got[i], py_line(want)) << "frame " << i;
+  }
+  const auto times = run_lines(kPy + " times " + path);
+  ASSERT_EQ(times.size(), v.size());
+  for (size_t i = 0; i < v.size(); ++i) {
+    char want[32];
+    std::snprintf(want, sizeof(want), "%lld.%06lld", static_cast<long long>(v[i].timestamp_ns / 1'000'000'000),
+                  static_cast<long long>(v[i].timestamp_ns % 1'000'000'000 / 1000));
+    EXPECT_EQ(times[i], want) << "frame " << i;
+  }
+}
+
+TEST(TraceInterop, WeReadPythonCansCsv) {
+  if (!have("/usr/bin/python3 -c 'import can'")) GTEST_SKIP() << "/usr/bin/python3 has no python-can";
+  const std::string path = tmp_path("pyw.csv");
+  const auto want = run_lines(kPy + " write " + path);
+  const auto got = read_all(path).records;
+  ASSERT_EQ(got.size(), want.size());
+  for (size_t i = 0; i < want.size(); ++i) {
+    // "ID ext rtr fd brs esi len data dir": brs, esi and dir are not in the file.
+    std::vector<std::string> f;
+    for (size_t p = 0;;) {
+      const size_t q = want[i].find(' ', p);
+      f.push_back(want[i].substr(p, q == std::string::npos ? q : q - p));
+      if (q == std::string::npos) break;
+      p = q + 1;
+    }
+    ASSERT_EQ(f.size(), 9U) << want[i];
+    f[4] = f[5] = "0";
+    f[8] = "Rx";
+    std::string w;
+    for (const auto& x : f) w += (w.empty() ? "" : " ") + x;
+    EXPECT_EQ(py_line(got[i]), w) << "frame " << i;
+    EXPECT_EQ(got[i].iface, "can0");
+    EXPECT_NEAR(static_cast<double>(got[i].timestamp_ns - got[0].timestamp_ns), static_cast<double>(i) * 1e6, 1000.0)
+        << "frame " << i;
+  }
+}
+
 
 class PythonCan : public ::testing::TestWithParam<const char*> {
  protected:

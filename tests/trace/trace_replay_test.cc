@@ -10,11 +10,13 @@
 #include "bus/channel.h"
 #include "bus/embedded_bus.h"
 #include "clock/clock.h"
+#include "tests/trace/bus_fixture.h"
 #include "tests/trace/trace_test_util.h"
 
 namespace vcanoid::trace {
 namespace {
 
+using testing::Daemon;
 using testing::rec;
 using testing::tmp_path;
 
@@ -35,37 +37,6 @@ std::string write_log(const std::string& name) {
   w->close();
   return p;
 }
-
-class Daemon {
- public:
-  explicit Daemon(const std::string& clock_path = "") {
-    c_.socket_path = tmp_path("bus.sock");
-    c_.clock_path = clock_path;
-    c_.log = false;
-    d_ = std::make_unique<BusDaemon>(c_);
-    t_ = std::thread([this] { d_->run(); });
-    if (clock_path.empty()) wait_for_socket();
-  }
-  // In lockstep the daemon listens once the clock has let it join.
-  void wait_for_socket() {
-    for (int i = 0; i < 500 && ::access(c_.socket_path.c_str(), F_OK) != 0; ++i) ::usleep(10'000);
-  }
-  ~Daemon() {
-    d_->request_stop();
-    t_.join();
-  }
-  std::unique_ptr<Channel> probe(const std::string& bus) {
-    ChannelOptions o;
-    o.node_name = "probe-" + bus;
-    return open_channel("embedded:" + bus + "@" + c_.socket_path, o);
-  }
-  const std::string& socket() const { return c_.socket_path; }
-
- private:
-  BusDaemonConfig c_;
-  std::unique_ptr<BusDaemon> d_;
-  std::thread t_;
-};
 
 std::vector<Frame> drain(Channel& c, int64_t wait_ns = 300'000'000) {
   std::vector<Frame> v;
@@ -190,6 +161,54 @@ TEST(TraceReplay, LockstepUntimedSendsEachFrameInTheTickOfItsTime) {
   EXPECT_EQ(got[2].timestamp_ns - got[0].timestamp_ns, 20'000'000);
   EXPECT_GT(got[0].timestamp_ns, 0);
   EXPECT_LT(got[0].timestamp_ns, 1'000'000);
+}
+
+// A lockstep recording carries epoch time (virtual + base, trace.h).
+// --original-time plays it at its virtual times: the recorded time less the
+// base, the default one or the one given.
+std::vector<Frame> replay_original_time(int64_t base_s, int64_t epoch_base_s) {
+  const std::string log = tmp_path("epoch.log");
+  {
+    auto w = open_writer(log);
+    w->write(rec(base_s * 1'000'000'000 + 5'000'000, "can0", make_frame(0x100, "\x01")));
+    w->write(rec(base_s * 1'000'000'000 + 8'250'000, "can0", make_frame(0x101, "\x02")));
+    w->close();
+  }
+  const std::string clock_path = tmp_path("clock-epoch.sock");
+  clock::ClockServer server(clock_path, 1'000'000);
+  Daemon bus(clock_path);
+  server.wait_for({"bus"}, 10'000);
+  bus.wait_for_socket();
+  auto c0 = bus.probe("can0");
+  ReplayOptions o;
+  o.path = log;
+  o.bus_socket = bus.socket();
+  o.clock_path = clock_path;
+  o.original_time = true;
+  o.epoch_base_s = epoch_base_s;
+  o.linger_s = 0.002;
+  ReplayStats st;
+  std::thread t([&] { st = replay(o); });
+  server.wait_for({"replay"}, 10'000);
+  for (uint64_t i = 0; i < 15; ++i) server.tick(i, static_cast<int64_t>(i) * 1'000'000, static_cast<int64_t>(i + 1) * 1'000'000);
+  t.join();
+  EXPECT_EQ(st.sent, 2U);
+  return drain(*c0, 100'000'000);
+}
+
+TEST(TraceReplay, OriginalTimePlaysAnEpochRecordingAtItsVirtualTimes) {
+  const auto got = replay_original_time(kDefaultEpochBase_s, kDefaultEpochBase_s);
+  ASSERT_EQ(ids(got), (std::vector<uint32_t>{0x100, 0x101}));
+  EXPECT_EQ(got[0].timestamp_ns, 5'000'000);
+  EXPECT_EQ(got[1].timestamp_ns, 8'250'000);
+}
+
+TEST(TraceReplay, OriginalTimeTakesTheRecordingsEpochBase) {
+  const int64_t base_s = 1'800'000'000;  // vcanoid up --epoch 1800000000
+  const auto got = replay_original_time(base_s, base_s);
+  ASSERT_EQ(ids(got), (std::vector<uint32_t>{0x100, 0x101}));
+  EXPECT_EQ(got[0].timestamp_ns, 5'000'000);
+  EXPECT_EQ(got[1].timestamp_ns, 8'250'000);
 }
 
 }  // namespace

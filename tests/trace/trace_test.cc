@@ -4,9 +4,11 @@
 
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <random>
 
 #include "trace/formats.h"
+#include "trace/load.h"
 #include "tests/trace/trace_test_util.h"
 
 namespace vcanoid::trace {
@@ -88,14 +90,36 @@ TEST(TraceErrors, AscErrorNamesFileAndLine) {
   }
 }
 
+constexpr const char* kCsvHead = "timestamp,arbitration_id,extended,remote,error,dlc,data\n";
+
 TEST(TraceErrors, CsvErrorNamesFileAndLine) {
   const std::string p = tmp_path("bad.csv");
-  spit(p, "time_s,iface\n1.0,can0,800,0,0,0,0,0,0,Rx,0,0,,0\n");
-  try {
-    read_all(p);
-    FAIL();
-  } catch (const TraceError& e) {
-    EXPECT_NE(std::string(e.what()).find(p + ":2: column 3 (id) out of range"), std::string::npos) << e.what();
+  const std::pair<std::string, std::string> cases[] = {
+      {"time_s,iface,id\n", ":1: expected python-can's CSV header"},
+      {std::string(kCsvHead) + "1.0,0x800,0,0,0,0,\n", ":2: column 2 (arbitration_id) out of range"},
+      {std::string(kCsvHead) + "1.0,0x20000000,1,0,0,0,\n", ":2: column 2 (arbitration_id) out of range"},
+      {std::string(kCsvHead) + "1.0,0x1,0,0,0,0\n", ":2: expected 7 columns"},
+      {std::string(kCsvHead) + "1.0,0x1,0,0,0,0,,\n", ":2: expected 7 columns"},
+      {std::string(kCsvHead) + "\n1.0,0x1,0,0,0,2,EQ==\n", ":3: column 6 (dlc) is 2 but column 7 holds 1 bytes"},
+      {std::string(kCsvHead) + "1.0,0x1,0,0,0,1,EQ=\n", ":2: column 7 (data): not base64"},
+      {std::string(kCsvHead) + "1.0,0x1,0,0,0,1,E?==\n", ":2: column 7 (data): not base64"},
+      {std::string(kCsvHead) + "1.0,0x1,0,1,0,1,EQ==\n", ":2: column 7 (data): a remote frame carries no data"},
+      {std::string(kCsvHead) + "1.0,0x1,0,1,0,9,\n", ":2: column 6 (dlc): a remote frame asks for 0..8 bytes"},
+      {std::string(kCsvHead) + "1.0,0x1,0,0,0,9,AAAAAAAAAAAA\n", ":2: column 6 (dlc): 9 is no CAN FD length"},
+      {std::string(kCsvHead) + "1.0,0x1,2,0,0,0,\n", ":2: column 3: expected 0 or 1"},
+      {std::string(kCsvHead) + "1.0.0,0x1,0,0,0,0,\n", ":2: column 1 (timestamp): expected seconds"},
+      {std::string(kCsvHead) + "nan,0x1,0,0,0,0,\n", ":2: column 1 (timestamp): expected seconds"},
+      {std::string(kCsvHead) + "1e,0x1,0,0,0,0,\n", ":2: column 1 (timestamp): expected seconds"},
+      {std::string(kCsvHead) + "1.0,0xg,0,0,0,0,\n", ":2: column 2: expected a number"},
+  };
+  for (const auto& [text, where] : cases) {
+    spit(p, text);
+    try {
+      read_all(p);
+      ADD_FAILURE() << "no error for " << text;
+    } catch (const TraceError& e) {
+      EXPECT_NE(std::string(e.what()).find(p + where), std::string::npos) << e.what();
+    }
   }
 }
 
@@ -185,14 +209,14 @@ TEST_P(TraceRoundTrip, WhatTheFormatKeepsComesBackExactly) {
 INSTANTIATE_TEST_SUITE_P(Formats, TraceRoundTrip,
                          ::testing::Values(Keeps{"log", true, true, true}, Keeps{"asc", true, true, true},
                                            Keeps{"blf", true, true, true}, Keeps{"pcap", false, false, true},
-                                           Keeps{"pcapng", true, true, true}, Keeps{"csv", true, true, true}),
+                                           Keeps{"pcapng", true, true, true}),
                          [](const auto& info) { return std::string(info.param.ext); });
 
 TEST(TraceRoundTrip, NamedInterfacesSurviveWhereTheFormatCanNameThem) {
   std::vector<Record> v = {rec(1'000'000'000, "leg_l", make_frame(0x10, "\x01")),
                            rec(2'000'000'000, "arm_r", make_frame(0x11, "\x02")),
                            rec(3'000'000'000, "can0", make_frame(0x12, "\x03"))};
-  for (const char* ext : {"log", "asc", "pcapng", "csv"}) {
+  for (const char* ext : {"log", "asc", "pcapng"}) {
     const std::string p = tmp_path(std::string("names.") + ext);
     auto w = open_writer(p);
     for (const auto& r : v) w->write(r);
@@ -209,7 +233,7 @@ TEST(TraceRoundTrip, NamedInterfacesSurviveWhereTheFormatCanNameThem) {
   EXPECT_NE(w->losses().begin()->find("interface names"), std::string::npos);
 }
 
-TEST(TraceRoundTrip, DropMarkersSurviveInCandumpAscPcapngCsv) {
+TEST(TraceRoundTrip, DropMarkersSurviveInCandumpAscPcapng) {
   std::vector<Record> v = {rec(1'000'000'000, "can0", make_frame(0x10, "\x01"))};
   Record d;
   d.timestamp_ns = 1'000'000'000;
@@ -218,7 +242,7 @@ TEST(TraceRoundTrip, DropMarkersSurviveInCandumpAscPcapngCsv) {
   v.push_back(d);
   v.push_back(rec(2'000'000'000, "can0", make_frame(0x11, "\x01")));
   v.push_back(d);
-  for (const char* ext : {"log", "asc", "pcapng", "csv"}) {
+  for (const char* ext : {"log", "asc", "pcapng"}) {
     const std::string p = tmp_path(std::string("drops.") + ext);
     write_all(p, v);
     const auto got = read_all(p).records;
@@ -227,9 +251,11 @@ TEST(TraceRoundTrip, DropMarkersSurviveInCandumpAscPcapngCsv) {
     EXPECT_EQ(got[3].dropped, 7U) << ext;
     EXPECT_EQ(got[3].iface, "can0") << ext;
   }
-  auto w = open_writer(tmp_path("drops.pcap"));
-  w->write(d);
-  EXPECT_EQ(w->losses().count("drop markers"), 1U);
+  for (const char* ext : {"pcap", "csv"}) {
+    auto w = open_writer(tmp_path(std::string("drops.") + ext));
+    w->write(d);
+    EXPECT_EQ(w->losses().count("drop markers"), 1U) << ext;
+  }
 }
 
 TEST(TraceRoundTrip, LossesAreNamed) {
@@ -301,9 +327,10 @@ TEST(TraceErrors, AscTimesBeyondInt64NanosecondsNameTheLine) {
 
 TEST(TraceErrors, CsvTimesBeyondInt64NanosecondsNameTheLine) {
   const std::string p = tmp_path("huge.csv");
-  spit(p, "time_s,iface,id,ext,rtr,err,fd,brs,esi,dir,len,len8_dlc,data,dropped\n"
-          "17000000000.000000000,can0,123,0,0,0,0,0,0,Rx,1,0,11,0\n");
-  expect_error_at(p, ":2: column 1 (time_s): 17000000000 s does not fit in nanoseconds");
+  spit(p, std::string(kCsvHead) + "17000000000.000000000,0x123,0,0,0,1,EQ==\n");
+  expect_error_at(p, ":2: column 1 (timestamp): \"17000000000.000000000\" s does not fit in nanoseconds");
+  spit(p, std::string(kCsvHead) + "1.0,0x123,0,0,0,1,EQ==\n9.3e9,0x123,0,0,0,1,EQ==\n");
+  expect_error_at(p, ":3: column 1 (timestamp): \"9.3e9\" s does not fit in nanoseconds");
 }
 
 TEST(TraceErrors, BlfTimesBeyondInt64NanosecondsNameTheByte) {
@@ -343,6 +370,185 @@ TEST(TraceErrors, PcapngTimesBeyondInt64NanosecondsNameTheByte) {
   b.replace(at + 12, 4, "\xFF\xFF\xFF\xFF");  // timestamp high word, ns resolution
   spit(p, b);
   expect_error_at(p, ": byte " + std::to_string(at + 12) + ": timestamp ");
+}
+
+// --- python-can's CSV ------------------------------------------------------------
+
+TEST(TraceCsv, WritesPythonCansColumnsGolden) {
+  const int64_t t0 = kDefaultEpochBase_s * 1'000'000'000LL;
+  Frame rtr = make_frame(0x7FF, "");
+  rtr.can_id |= kRtrFlag;
+  rtr.len = 3;
+  Frame err{};
+  err.can_id = kErrFlag | 0x80;
+  err.len = 8;
+  const uint8_t d[12] = {0xAA, 0xBB, 0xCC, 0xDD, 1, 2, 3, 4, 5, 6, 7, 8};
+  const std::string p = tmp_path("golden.csv");
+  write_all(p, {rec(t0 + 100'000, "can0", make_frame(0x123, "\xDE\xAD\xBE\xEF")),
+                rec(t0 + 200'000, "can0", make_frame(0x12345678, "\x11\x22", true)),
+                rec(t0 + 300'000, "can0", rtr), rec(t0 + 400'000, "can0", make_fd_frame(0x321, d, 12, false)),
+                rec(t0 + 500'000, "can0", err), rec(1'500, "can0", make_frame(0x1, ""))});
+  EXPECT_EQ(slurp(p),
+            "timestamp,arbitration_id,extended,remote,error,dlc,data\n"
+            "1767225600.000100,0x123,0,0,0,4,3q2+7w==\n"
+            "1767225600.000200,0x12345678,1,0,0,2,ESI=\n"
+            "1767225600.000300,0x7ff,0,1,0,3,\n"
+            "1767225600.000400,0x321,0,0,0,12,qrvM3QECAwQFBgcI\n"
+            "1767225600.000500,0x80,0,0,1,8,AAAAAAAAAAA=\n"
+            "0.000001,0x1,0,0,0,0,\n");
+}
+
+TEST(TraceCsv, WhatPythonCansCsvKeepsComesBackAndTheRestIsNamed) {
+  const auto v = sample_records();
+  const std::string p = tmp_path("keeps.csv");
+  auto w = open_writer(p);
+  for (const auto& r : v) w->write(r);
+  EXPECT_EQ(w->losses(), (std::set<std::string>{
+                             "CAN FD flags (FD frames of up to 8 bytes read back as classic, BRS and ESI are lost)",
+                             "direction (Tx)",
+                             "interface names (python-can's CSV has no channel column; reads back as can0)"}));
+  w->close();
+  const auto got = read_all(p).records;
+  ASSERT_EQ(got.size(), v.size());
+  for (size_t i = 0; i < v.size(); ++i) {
+    Record want = v[i];
+    want.iface = "can0";
+    want.tx = false;
+    want.frame.flags = want.frame.len > kClassicMaxLen ? kFdf : 0;
+    expect_same_frame(want, got[i], true, true, i);
+  }
+}
+
+TEST(TraceCsv, ReadsPythonReprTimesAndHexIdsWithOrWithout0x) {
+  const std::string p = tmp_path("repr.csv");
+  spit(p, std::string(kCsvHead) + "1.5e-05,123,0,0,0,0,\r\n1767225600.0001233,0X1ABCDEF0,1,0,0,1,/w==\n-0.25,0x0,0,0,0,0,\n1E+2,0x7,0,0,0,0,\n");
+  const auto r = read_all(p).records;
+  ASSERT_EQ(r.size(), 4U);
+  EXPECT_EQ(r[0].timestamp_ns, 15'000);
+  EXPECT_EQ(r[0].frame.id(), 0x123U);
+  EXPECT_EQ(r[1].timestamp_ns, 1'767'225'600'000'123'300LL);
+  EXPECT_EQ(r[1].frame.can_id, kEffFlag | 0x1ABCDEF0U);
+  EXPECT_EQ(r[1].frame.data[0], 0xFF);
+  EXPECT_EQ(r[2].timestamp_ns, -250'000'000);
+  EXPECT_EQ(r[3].timestamp_ns, 100'000'000'000LL);
+}
+
+TEST(TraceCsv, DecimalSecondsRoundToTheNanosecond) {
+  int64_t ns = 0;
+  EXPECT_EQ(detail::parse_decimal_seconds("0.0000000015", ns), "");
+  EXPECT_EQ(ns, 2);
+  EXPECT_EQ(detail::parse_decimal_seconds("0.0000000014", ns), "");
+  EXPECT_EQ(ns, 1);
+  EXPECT_EQ(detail::parse_decimal_seconds("12e-10", ns), "");
+  EXPECT_EQ(ns, 1);
+  EXPECT_EQ(detail::parse_decimal_seconds(".5", ns), "");
+  EXPECT_EQ(ns, 500'000'000);
+  EXPECT_NE(detail::parse_decimal_seconds("", ns), "");
+  EXPECT_NE(detail::parse_decimal_seconds("-", ns), "");
+  EXPECT_NE(detail::parse_decimal_seconds("inf", ns), "");
+  EXPECT_NE(detail::parse_decimal_seconds("1 ", ns), "");
+  EXPECT_EQ(detail::format_decimal_seconds(-1'500'000), "-0.001500");
+  EXPECT_EQ(detail::format_decimal_seconds(std::numeric_limits<int64_t>::min()), "-9223372036.854775");
+}
+
+TEST(TraceCsv, Base64RoundTripsEveryLengthAndRefusesWhatIsNotBase64) {
+  uint8_t in[64], out[64];
+  for (int i = 0; i < 64; ++i) in[i] = static_cast<uint8_t>(i * 37 + 11);
+  for (size_t n = 0; n <= 64; ++n) {
+    std::string s;
+    detail::append_base64(s, in, n);
+    EXPECT_EQ(s.size(), (n + 2) / 3 * 4);
+    size_t got = 99;
+    ASSERT_TRUE(detail::decode_base64(s, out, sizeof(out), got)) << s;
+    ASSERT_EQ(got, n);
+    EXPECT_EQ(0, std::memcmp(in, out, n));
+  }
+  size_t n = 0;
+  for (const char* bad : {"A", "AB=C", "====", "AA==AAAA", "A===", "AB C"}) {
+    EXPECT_FALSE(detail::decode_base64(bad, out, sizeof(out), n)) << bad;
+  }
+  EXPECT_FALSE(detail::decode_base64("AAAA", out, 2, n)) << "more bytes than fit";
+}
+
+// --- time bases --------------------------------------------------------------------
+
+TEST(TraceTime, VirtualAndEpochTimeConvertBothWays) {
+  const int64_t base_ns = kDefaultEpochBase_s * 1'000'000'000LL;
+  EXPECT_EQ(to_virtual_ns(base_ns + 1'500, kDefaultEpochBase_s), 1'500);
+  EXPECT_EQ(to_epoch_ns(1'500, kDefaultEpochBase_s), base_ns + 1'500);
+  // Already in the other base: unchanged.
+  EXPECT_EQ(to_virtual_ns(1'500, kDefaultEpochBase_s), 1'500);
+  EXPECT_EQ(to_epoch_ns(base_ns + 1'500, kDefaultEpochBase_s), base_ns + 1'500);
+  EXPECT_EQ(to_virtual_ns(base_ns + 7, 100), base_ns + 7 - 100'000'000'000LL);
+  EXPECT_EQ(time_view_from_name("virtual"), TimeView::kVirtual);
+  EXPECT_EQ(time_view_from_name("epoch"), TimeView::kEpoch);
+  EXPECT_EQ(time_view_from_name("wall"), std::nullopt);
+}
+
+TEST(TraceTime, ConvertToVirtualTimeAndBackGivesTheSameFile) {
+  auto v = testing::sample_records();
+  const int64_t first_ns = v[0].timestamp_ns;
+  for (auto& r : v) {
+    r.timestamp_ns = to_epoch_ns(r.timestamp_ns - first_ns, kDefaultEpochBase_s);
+    r.frame.timestamp_ns = r.timestamp_ns;
+  }
+  const std::string rec_log = tmp_path("tv.log"), virt = tmp_path("tv_virtual.log"), back = tmp_path("tv_back.log");
+  write_all(rec_log, v);
+  TimeOptions t;
+  t.view = TimeView::kVirtual;
+  convert(rec_log, virt, std::nullopt, std::nullopt, t);
+  const auto vr = read_all(virt).records;
+  ASSERT_EQ(vr.size(), v.size());
+  EXPECT_EQ(vr[0].timestamp_ns, 0);
+  EXPECT_EQ(vr[1].timestamp_ns, v[1].timestamp_ns - kDefaultEpochBase_s * 1'000'000'000LL);
+  t.view = TimeView::kEpoch;
+  convert(virt, back, std::nullopt, std::nullopt, t);
+  EXPECT_EQ(slurp(back), slurp(rec_log));
+}
+
+// --- bus load ------------------------------------------------------------------------
+
+TEST(TraceLoad, WindowAtOrBelowZeroIsRefused) {
+  EXPECT_THROW(BusLoadMeter(0, BusBitrate{}), std::invalid_argument);
+  EXPECT_THROW(BusLoadMeter(-1, BusBitrate{}), std::invalid_argument);
+}
+
+// A steady stream over 2.5 windows: the last window holds half as many
+// frames, over half the time: the same load, marked partial, not a drop.
+TEST(TraceLoad, TheLastPartialWindowIsScaledToTheTimeItCoversAndMarked) {
+  BusLoadMeter m(100'000'000, BusBitrate{1'000'000, 5'000'000});
+  for (int i = 0; i <= 250; ++i) m.add(rec(7'000'000'000LL + i * 1'000'000LL, "leg_l", make_frame(0x100, std::string(8, '\0'))));
+  Record drop;
+  drop.timestamp_ns = 7'300'000'000LL;  // ignored: not a frame
+  drop.iface = "leg_l";
+  drop.dropped = 5;
+  m.add(drop);
+  const auto w = m.windows();
+  ASSERT_EQ(w.size(), 1U);
+  const auto& v = w.at("leg_l");
+  ASSERT_EQ(v.size(), 3U);
+  EXPECT_FALSE(v[0].partial);
+  EXPECT_FALSE(v[1].partial);
+  EXPECT_TRUE(v[2].partial);
+  EXPECT_EQ(v[2].start_ns, 200'000'000);
+  EXPECT_EQ(v[2].span_ns, 50'000'000);
+  EXPECT_GT(v[0].load_percent(), 10.0);
+  EXPECT_NEAR(v[1].load_percent(), v[0].load_percent(), 0.5);
+  EXPECT_NEAR(v[2].load_percent(), v[0].load_percent(), 0.5 + 100.0 / 50);  // one frame in 50
+}
+
+TEST(TraceLoad, AQuietWindowIsReportedAtZero) {
+  BusLoadMeter m(100'000'000, BusBitrate{});
+  m.add(rec(0, "a", make_frame(0x1, "\x01")));
+  m.add(rec(250'000'000, "a", make_frame(0x1, "\x01")));
+  m.add(rec(250'000'000, "b", make_frame(0x1, "\x01")));
+  const auto w = m.windows();
+  ASSERT_EQ(w.at("a").size(), 3U);
+  EXPECT_EQ(w.at("a")[1].busy_ns, 0);
+  EXPECT_EQ(w.at("a")[1].load_percent(), 0.0);
+  ASSERT_EQ(w.at("b").size(), 3U);
+  EXPECT_EQ(w.at("b")[0].load_percent(), 0.0);
+  EXPECT_GT(w.at("b")[2].load_percent(), 0.0);
 }
 
 }  // namespace

@@ -5,6 +5,10 @@
 #     record` records vcan0; the recording holds the same frames.
 #  2. `vcanoid trace replay` plays a `candump -L` log vcanoid did not write
 #     onto vcan0 while candump captures it; the capture holds the same frames.
+#  3. canplayer plays a multi-bus recording (two buses, one time order, epoch
+#     time, as `vcanoid up --record` writes it) onto vcan0 and vcan1 while
+#     candump captures both; the capture holds the same frames in the same
+#     order across both interfaces.
 # Frames are compared by `vcanoid trace diff` (per ID, in order, bytes and
 # signals). Usage: trace_vcan_test.sh VCANOID DBC
 set -eu
@@ -54,5 +58,33 @@ sleep 0.5
 sleep 0.5
 kill $dump; wait $dump 2>/dev/null || true
 "$VCANOID" trace diff foreign.log captured.log --dbc "$DBC" || fail "candump's capture of the replay differs"
-echo "ok: canplayer -> trace record and trace replay -> candump carry the same frames"
+
+# A multi-bus recording: leg_l and leg_r interleaved in one time order (a tie
+# at .003000 is in bus order), epoch time from the default base.
+cat > multi.log <<'LOG'
+(1767225600.001000) leg_l 101#0100
+(1767225600.001500) leg_r 201#0200
+(1767225600.002000) leg_l 102#0101
+(1767225600.002200) leg_r 202#0201
+(1767225600.003000) leg_l 103#0102
+(1767225600.003000) leg_r 203#0202
+(1767225600.004500) leg_r 204##10203040506070809A0B0C0D
+(1767225600.005000) leg_l 12345678#0103
+(1767225600.006000) leg_l 105#0104
+(1767225600.006100) leg_r 205#0204
+LOG
+"$VCANOID" trace convert multi.log multi2.log
+candump -L vcan0 vcan1 > multi_captured.log &
+dump=$!
+sleep 0.5
+canplayer -I multi2.log vcan0=leg_l vcan1=leg_r
+sleep 0.5
+kill $dump; wait $dump 2>/dev/null || true
+# The same frames, interfaces named back, in the recording's order.
+sed -e 's/ vcan0 / leg_l /' -e 's/ vcan1 / leg_r /' multi_captured.log > multi_named.log
+cut -d' ' -f2- multi2.log > want.txt
+cut -d' ' -f2- multi_named.log > got.txt
+cmp -s want.txt got.txt || { diff want.txt got.txt; fail "candump's capture of the multi-bus recording is not the recording in its order"; }
+"$VCANOID" trace diff multi2.log multi_named.log --dbc "$DBC" || fail "candump's capture of the multi-bus recording differs"
+echo "ok: canplayer -> trace record, trace replay -> candump and a multi-bus recording -> canplayer -> candump carry the same frames"
 rm -rf "$work"

@@ -33,7 +33,8 @@ namespace {
 // Each joint's commanded position over time from a recording of the same
 // lockstep run: the POSITION of the host's JOINT_CMD[node] frames on the
 // joint's bus, each holding until the next. The recording's timestamps are
-// the run's virtual time, as the state log's are.
+// the run's virtual time plus the default epoch base (trace/trace.h); the
+// state log's are virtual time.
 std::vector<sim::CommandSteps> commands_from_trace(const std::string& trace_path, const std::string& dbc_path,
                                                    const robot::RobotDescription& r,
                                                    const std::vector<std::string>& joints) {
@@ -44,7 +45,9 @@ std::vector<sim::CommandSteps> commands_from_trace(const std::string& trace_path
   for (const auto& j : joints) {
     const robot::JointConfig* jc = r.find_joint(j);
     const std::string message = "JOINT_CMD[" + std::to_string(jc->node) + "]";
-    const trace::Panel p = trace::signal_panel(d, records, message + ".POSITION", 0);
+    const int64_t origin_ns =
+        records.empty() ? 0 : records[0].timestamp_ns - trace::to_virtual_ns(records[0].timestamp_ns, trace::kDefaultEpochBase_s);
+    const trace::Panel p = trace::signal_panel(d, records, message + ".POSITION", origin_ns);
     sim::CommandSteps steps;
     for (const auto& series : p.series) {
       if (series.label != jc->bus + " " + message) continue;

@@ -11,6 +11,7 @@
 
 #include "bus/bit_timing.h"
 #include "bus/channel.h"
+#include "trace/load.h"
 #include "trace/plot.h"
 #include "trace/replay.h"
 #include "trace/signals.h"
@@ -31,8 +32,32 @@ std::optional<tr::Format> parse_format(const std::string& name, const char* what
   return f;
 }
 
-int run_convert(const std::string& in, const std::string& out, const std::string& from, const std::string& to) {
-  const auto res = tr::convert(in, out, parse_format(from, "--from"), parse_format(to, "--to"));
+// --epoch SECONDS (the base of a lockstep recording's epoch time, trace.h).
+void add_epoch_option(CLI::App* app, int64_t& epoch_base_s, const std::string& what) {
+  app->add_option("--epoch", epoch_base_s, what + " (seconds since 1970; default 2026-01-01T00:00:00Z)")
+      ->capture_default_str()
+      ->check(CLI::Range(int64_t{0}, tr::kMaxEpochBase_s));
+}
+
+// --time virtual|epoch and --epoch: which timestamps a command shows.
+void add_time_options(CLI::App* app, std::string& view, int64_t& epoch_base_s) {
+  app->add_option("--time", view,
+                  "timestamps: virtual (a lockstep run's time from 0: recorded time less the --epoch base) or epoch "
+                  "(virtual time plus the base); default: as recorded")
+      ->check(CLI::IsMember({"virtual", "epoch"}));
+  add_epoch_option(app, epoch_base_s, "the recording's epoch base");
+}
+
+tr::TimeOptions time_options(const std::string& view, int64_t epoch_base_s) {
+  tr::TimeOptions t;
+  if (!view.empty()) t.view = *tr::time_view_from_name(view);
+  t.epoch_base_s = epoch_base_s;
+  return t;
+}
+
+int run_convert(const std::string& in, const std::string& out, const std::string& from, const std::string& to,
+                const tr::TimeOptions& time) {
+  const auto res = tr::convert(in, out, parse_format(from, "--from"), parse_format(to, "--to"), time);
   for (const auto& l : res.losses) std::fprintf(stderr, "vcanoid trace convert: warning: %s cannot keep %s\n", out.c_str(), l.c_str());
   if (res.truncated_bytes) {
     std::fprintf(stderr, "vcanoid trace convert: warning: %s: %zu bytes after the last whole record ignored\n", in.c_str(),
@@ -63,14 +88,15 @@ int run_stats(const std::string& in, const std::string& from, double window_s, i
     double gap_sum = 0, gap_sq = 0, gap_min = 1e300, gap_max = 0;
   };
   std::map<std::pair<std::string, uint32_t>, IdStats> ids;
-  std::map<std::string, std::map<int64_t, int64_t>> busy_ns;  // iface -> window -> ns on the wire
   uint64_t dropped = 0;
   auto reader = tr::open_reader(in, parse_format(from, "--from"));
   tr::Record r;
   int64_t t0 = 0;
   bool first = true;
   const bus::BusBitrate rate{bitrate, data_bitrate};
-  const int64_t window_ns = static_cast<int64_t>(window_s * 1e9);
+  const int64_t window_ns = static_cast<int64_t>(std::llround(window_s * 1e9));
+  if (window_ns <= 0) throw CLI::ValidationError("--window " + std::to_string(window_s) + ": must be at least 1 ns");
+  tr::BusLoadMeter load(window_ns, rate);
   while (reader->next(r)) {
     if (r.is_drop()) {
       dropped += r.dropped;
@@ -90,7 +116,7 @@ int run_stats(const std::string& in, const std::string& from, double window_s, i
     }
     s.last = r.timestamp_ns;
     ++s.count;
-    busy_ns[r.iface][(r.timestamp_ns - t0) / window_ns] += bus::frame_duration_ns(r.frame, rate, bus::Stuffing::kWorstCase);
+    load.add(r);
   }
   std::printf("%-10s %-10s %8s %10s %10s %10s %10s %10s\n", "iface", "id", "count", "rate_hz", "gap_ms", "min_ms",
               "max_ms", "jitter_ms");
@@ -111,22 +137,29 @@ int run_stats(const std::string& in, const std::string& from, double window_s, i
                 static_cast<unsigned long long>(s.count), span > 0 ? static_cast<double>(s.count - 1) / span : 0.0,
                 s.count > 1 ? mean : 0.0, s.count > 1 ? s.gap_min : 0.0, s.count > 1 ? s.gap_max : 0.0, jitter);
   }
-  std::printf("\nbus load per %.3g s window (%%):\n", window_s);
-  for (const auto& [iface, windows] : busy_ns) {
+  std::printf("\nbus load per %.3g s window (%%, LOAD@START):\n", window_s);
+  const auto windows = load.windows();
+  const tr::LoadWindow* partial = nullptr;
+  for (const auto& [iface, ws] : windows) {
     std::printf("%-10s", iface.c_str());
-    for (const auto& [w, ns] : windows) std::printf(" %.1f@%.3gs", 100.0 * static_cast<double>(ns) / static_cast<double>(window_ns), static_cast<double>(w) * window_s);
+    for (const auto& w : ws) {
+      std::printf(" %.1f@%.3gs%s", w.load_percent(), static_cast<double>(w.start_ns) / 1e9, w.partial ? "*" : "");
+      if (w.partial) partial = &w;
+    }
     std::printf("\n");
+  }
+  if (partial != nullptr) {
+    std::printf("* partial window: the trace ends %.3g s into it; its load is over that time\n",
+                static_cast<double>(partial->span_ns) / 1e9);
   }
   if (dropped) std::printf("\n%llu frames dropped while recording\n", static_cast<unsigned long long>(dropped));
   if (plot.out_path.empty()) return 0;
   std::vector<tr::Panel> panels(1);
   panels[0].title = "bus load (%, per " + std::to_string(window_s) + " s window)";
-  for (const auto& [iface, windows] : busy_ns) {
+  for (const auto& [iface, ws] : windows) {
     tr::Series s;
     s.label = iface;
-    for (const auto& [w, ns] : windows) {
-      s.points.emplace_back((static_cast<double>(w) + 0.5) * window_s, 100.0 * static_cast<double>(ns) / static_cast<double>(window_ns));
-    }
+    for (const auto& w : ws) s.points.emplace_back(static_cast<double>(w.start_ns + w.span_ns / 2) / 1e9, w.load_percent());
     panels[0].series.push_back(std::move(s));
   }
   if (!plot.signals.empty()) {
@@ -145,12 +178,16 @@ int run_stats(const std::string& in, const std::string& from, double window_s, i
   return 0;
 }
 
-int run_decode(const std::string& in, const std::string& from, const std::string& dbc_path, bool json) {
+int run_decode(const std::string& in, const std::string& from, const std::string& dbc_path, bool json,
+               const tr::TimeOptions& time) {
   const dbc::Database db = dbc::load(dbc_path);
   const tr::SignalDecoder dec(db);
   auto reader = tr::open_reader(in, parse_format(from, "--from"));
   tr::Record r;
-  while (reader->next(r)) std::printf("%s\n", (json ? tr::decode_json(dec, r) : tr::decode_text(dec, r)).c_str());
+  while (reader->next(r)) {
+    tr::apply_time_view(time, r);
+    std::printf("%s\n", (json ? tr::decode_json(dec, r) : tr::decode_text(dec, r)).c_str());
+  }
   return 0;
 }
 
@@ -246,6 +283,7 @@ int cmd_trace(int argc, char** argv) {
   rec->add_option("--buffer-frames", o.buffer_frames, "bounded buffer; frames beyond it are counted as dropped")
       ->capture_default_str();
   rec->add_option("--flush-ms", o.flush_ms, "write the file out at least this often")->capture_default_str();
+  add_epoch_option(rec, o.epoch_base_s, "with --clock: recorded time = virtual time + this base");
   o.progress = true;  // shown only when stderr is a terminal
   rec->add_flag("--progress,!--no-progress", o.progress, "show frames, rate and drops (default: when stderr is a terminal)");
 
@@ -255,6 +293,9 @@ int cmd_trace(int argc, char** argv) {
   conv->add_option("OUT", out, "output trace")->required();
   conv->add_option("--from", from, "input format (default: by extension)");
   conv->add_option("--to", to, "output format (default: by extension)");
+  std::string conv_time;
+  int64_t conv_epoch = tr::kDefaultEpochBase_s;
+  add_time_options(conv, conv_time, conv_epoch);
 
   auto* stats = app.add_subcommand("stats", "per ID counts, rates, gaps and jitter; bus load over time; a PNG plot of bus load and signals");
   std::string stats_in;
@@ -308,7 +349,9 @@ int cmd_trace(int argc, char** argv) {
   rep->add_option("--clock", ro.clock_path, "lockstep (paced or not): join this clock socket; each frame is delivered at its time in virtual time");
   rep->add_option("--name", ro.name, "lockstep participant and bus node name")->capture_default_str();
   rep->add_flag("--original-time", ro.original_time,
-                "lockstep: play at the recorded (virtual) timestamps instead of from the first tick");
+                "lockstep: play at the recorded timestamps, as virtual time (less the --epoch base), instead of from the "
+                "first tick");
+  add_epoch_option(rep, ro.epoch_base_s, "with --original-time: the recording's epoch base");
   rep->add_option("--linger", ro.linger_s,
                   "lockstep: keep ticking this many virtual seconds after the last frame (< 0: until the clock ends)")
       ->capture_default_str();
@@ -322,6 +365,9 @@ int cmd_trace(int argc, char** argv) {
   dec->add_option("--dbc", dec_dbc, "DBC file; VcanoidPerNode messages match ID + node")->required()->check(CLI::ExistingFile);
   dec->add_option("--from", from, "input format (default: by extension)");
   dec->add_flag("--json", dec_json, "one JSON object per line");
+  std::string dec_time;
+  int64_t dec_epoch = tr::kDefaultEpochBase_s;
+  add_time_options(dec, dec_time, dec_epoch);
 
   auto* dif = app.add_subcommand("diff", "compare two traces signal by signal; exit 0 match, 1 differ, 2 bad input");
   std::string diff_a, diff_b, diff_dbc;
@@ -357,9 +403,9 @@ int cmd_trace(int argc, char** argv) {
       }
       return tools::run_record(o);
     }
-    if (*conv) return run_convert(in, out, from, to);
+    if (*conv) return run_convert(in, out, from, to, time_options(conv_time, conv_epoch));
     if (*rep) return run_replay(ro, rep_ids, rep_excludes, from, rep_dbc, rep_sender);
-    if (*dec) return run_decode(dec_in, from, dec_dbc, dec_json);
+    if (*dec) return run_decode(dec_in, from, dec_dbc, dec_json, time_options(dec_time, dec_epoch));
     if (*dif) return run_diff(diff_a, diff_b, diff_dbc, diff_tols, dopt);
     if (*stats) {
       if (!plot.signals.empty() && plot.out_path.empty()) throw CLI::ValidationError("--plot needs -o FILE.png");

@@ -4,6 +4,7 @@
 #include "robot/robot_description.h"
 #include "tools/cli/registry.h"
 #include "tools/launcher.h"
+#include "trace/trace.h"
 
 namespace vcanoid::cli {
 
@@ -24,7 +25,11 @@ int cmd_up(int argc, char** argv) {
   app.add_option("--bus", buses, "NAME=SPEC: channel for a robot bus, e.g. leg_l=socketcan:vcan0 (repeatable)");
   app.add_flag("--vcan", o.vcan, "put the robot's buses on vcan0, vcan1, ... in order (needs kernel CAN)");
   app.add_option("--run-dir", o.run_dir, "folder for sockets and logs (default: a new /tmp/vcanoid-run-*)");
-  app.add_option("--record", o.record_path, "record every bus into FILE (candump log, virtual time)");
+  app.add_option("--record", o.record_path,
+                 "record every bus into FILE (candump log in one time order; lockstep: virtual time + the --epoch base)");
+  app.add_option("--epoch", o.record_epoch_s,
+                 "with --record: recorded time = virtual time + SECONDS since 1970 (default 2026-01-01T00:00:00Z)")
+      ->check(CLI::Range(int64_t{0}, trace::kMaxEpochBase_s));
   app.add_option("--state-log", o.state_log_path, "the sim's state log (CSV)");
   app.add_option("--kill", o.kills, "NAME@T: SIGKILL process NAME (host, a joint) at virtual time T (repeatable)");
   app.add_option("--power-cycle", o.power_cycles,
