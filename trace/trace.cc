@@ -198,13 +198,14 @@ std::unique_ptr<Writer> open_writer(const std::string& path, std::optional<Forma
 }
 
 int64_t to_virtual_ns(int64_t timestamp_ns, int64_t epoch_base_s) {
-  const int64_t base_ns = epoch_base_s * 1'000'000'000;
+  int64_t base_ns = 0;
+  if (epoch_base_s < 0 || !detail::seconds_to_ns(epoch_base_s, base_ns)) return timestamp_ns;  // no such base
   return timestamp_ns >= base_ns ? timestamp_ns - base_ns : timestamp_ns;
 }
 
 int64_t to_epoch_ns(int64_t timestamp_ns, int64_t epoch_base_s) {
-  const int64_t base_ns = epoch_base_s * 1'000'000'000;
-  int64_t out = timestamp_ns;
+  int64_t base_ns = 0, out = timestamp_ns;
+  if (epoch_base_s < 0 || !detail::seconds_to_ns(epoch_base_s, base_ns)) return timestamp_ns;
   if (timestamp_ns < base_ns && !detail::add_ns(timestamp_ns, base_ns, out)) return timestamp_ns;
   return out;
 }

@@ -126,7 +126,8 @@ Format require_format(const std::string& path);
 constexpr int64_t kDefaultEpochBase_s = 1'767'225'600;  // 2026-01-01T00:00:00Z
 // Largest --epoch accepted: 2100-01-01T00:00:00Z, far inside int64 nanoseconds.
 constexpr int64_t kMaxEpochBase_s = 4'102'444'800;
-// The virtual time of a recorded timestamp, and its epoch time.
+// The virtual time of a recorded timestamp, and its epoch time. A base
+// outside 0..int64 nanoseconds changes nothing.
 int64_t to_virtual_ns(int64_t timestamp_ns, int64_t epoch_base_s);
 int64_t to_epoch_ns(int64_t timestamp_ns, int64_t epoch_base_s);
 // What trace commands show: the file's own timestamps, or either base.

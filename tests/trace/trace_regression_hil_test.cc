@@ -45,6 +45,9 @@ void write_exec(const std::string& path, const std::string& text) {
 std::string replay_bin_dir(const std::string& dir, const std::string& host_frames, const std::string& joint_args) {
   const std::string bin = dir + "/bin";
   if (::mkdir(bin.c_str(), 0755) != 0) return "";
+  // The binaries find their data in <prefix>/share/vcanoid, <prefix> being
+  // the folder above theirs (common/resource.h): the build tree's.
+  if (::symlink((kBin + "/../share").c_str(), (dir + "/share").c_str()) != 0) return "";
   for (const char* exe : {"vcanoid", "vcanoid-sim", "vcanoid-bus", "vcanoid-joint"}) {
     const std::string from = kBin + "/" + exe, to = bin + "/" + (std::string(exe) == "vcanoid-joint" ? "real-joint" : exe);
     if (::link(from.c_str(), to.c_str()) != 0 && ::symlink(from.c_str(), to.c_str()) != 0) return "";

@@ -68,20 +68,33 @@ cat > multi.log <<'LOG'
 (1767225600.002200) leg_r 202#0201
 (1767225600.003000) leg_l 103#0102
 (1767225600.003000) leg_r 203#0202
-(1767225600.004500) leg_r 204##10203040506070809A0B0C0D
+(1767225600.004500) leg_r 204##10102030405060708090A0B0C
 (1767225600.005000) leg_l 12345678#0103
 (1767225600.006000) leg_l 105#0104
 (1767225600.006100) leg_r 205#0204
 LOG
 "$VCANOID" trace convert multi.log multi2.log
-candump -L vcan0 vcan1 > multi_captured.log &
+# candump may take seconds to start inside UML: a marker frame (7FF, not in
+# the recording) on each interface until both show up in its capture
+# (line-buffered), then the recording, then until all its frames are in.
+stdbuf -oL candump -L vcan0 vcan1 > multi_captured.log &
 dump=$!
-sleep 0.5
+i=0
+until grep -q ' vcan0 7FF#$' multi_captured.log && grep -q ' vcan1 7FF#$' multi_captured.log; do
+  [ $i -lt 300 ] || fail "candump did not start capturing vcan0 and vcan1"
+  cansend vcan0 7FF#; cansend vcan1 7FF#
+  sleep 0.1; i=$((i + 1))
+done
 canplayer -I multi2.log vcan0=leg_l vcan1=leg_r
-sleep 0.5
+i=0
+while [ "$(grep -vc ' 7FF#$' multi_captured.log)" -lt 10 ] && [ $i -lt 100 ]; do sleep 0.1; i=$((i + 1)); done
 kill $dump; wait $dump 2>/dev/null || true
-# The same frames, interfaces named back, in the recording's order.
-sed -e 's/ vcan0 / leg_l /' -e 's/ vcan1 / leg_r /' multi_captured.log > multi_named.log
+# The same frames, interfaces named back, in the recording's order. candump
+# reads its two sockets in turn, so its lines are in the order it read them;
+# its (kernel) timestamps give the order they were sent in. vcanoid writes
+# candump's FD flags (with the FDF bit, "##5") as it writes its own ("##1").
+grep -v ' 7FF#$' multi_captured.log | sort -s -k1,1 | sed -e 's/ vcan0 / leg_l /' -e 's/ vcan1 / leg_r /' > multi_named_raw.log
+"$VCANOID" trace convert multi_named_raw.log multi_named.log
 cut -d' ' -f2- multi2.log > want.txt
 cut -d' ' -f2- multi_named.log > got.txt
 cmp -s want.txt got.txt || { diff want.txt got.txt; fail "candump's capture of the multi-bus recording is not the recording in its order"; }
