@@ -21,3 +21,6 @@ target_include_directories(vcanoid_trace_plot_png PRIVATE ${OpenCV_INCLUDE_DIRS}
 target_link_options(vcanoid_trace_plot_png PRIVATE "LINKER:--no-undefined")
 target_link_libraries(vcanoid_trace_plot_png PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
 add_dependencies(vcanoid_trace_plot vcanoid_trace_plot_png)
+# Bus load per window of a trace (trace/load.h), for `trace stats`.
+add_library(vcanoid_trace_load STATIC load.cc)
+target_link_libraries(vcanoid_trace_load PUBLIC vcanoid_trace vcanoid_bit_timing)

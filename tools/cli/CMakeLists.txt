@@ -51,7 +51,7 @@ set(vcanoid_cli_libs_say vcanoid_language vcanoid_voice)
 set(vcanoid_cli_libs_sim vcanoid_sim_runner vcanoid_video vcanoid_trace_plot vcanoid_trace_signals vcanoid_dbc_load
   vcanoid_sim_control vcanoid_robot)
 set(vcanoid_cli_libs_trace vcanoid_tools vcanoid_bit_timing vcanoid_channel vcanoid_trace_plot vcanoid_trace_replay
-  vcanoid_trace_signals vcanoid_dbc vcanoid_trace)
+  vcanoid_trace_signals vcanoid_dbc vcanoid_trace vcanoid_trace_load)
 set(vcanoid_cli_libs_up vcanoid_tools vcanoid_channel vcanoid_robot)
 set(vcanoid_cli_libs_vcan vcanoid_vcan)
 # A command that needs a part switched off (top-level VCANOID_WITH_*) is
