@@ -6,6 +6,7 @@ target_include_directories(vcanoid_console PUBLIC ${VCANOID_SOURCE_DIR})
 
 add_library(vcanoid_host STATIC safety_supervisor.cc can_master.cc host_app.cc firmware_update.cc)
 target_link_libraries(vcanoid_host PUBLIC vcanoid_console vcanoid_robot vcanoid_protocol vcanoid_e2e
+  vcanoid_firmware_core
   vcanoid_channel vcanoid_candump_log vcanoid_clock ${READLINE_LIBRARY})
 
 add_executable(vcanoid-host host_main.cc)

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "dbc/vcanoid_protocol.h"
+#include "firmware/core/drive_state.h"
 
 namespace vcanoid::host {
 namespace {
@@ -29,9 +30,9 @@ bool drive_enabled(int drive_state) {
 // enabled, or 0 when there is nothing to send from that state.
 uint16_t next_controlword(int drive_state) {
   switch (static_cast<p::JointStateDriveState>(drive_state)) {
-    case p::JointStateDriveState::kSwitchOnDisabled: return 0x0006;  // shutdown
-    case p::JointStateDriveState::kReadyToSwitchOn: return 0x0007;   // switch on
-    case p::JointStateDriveState::kSwitchedOn: return 0x000F;        // enable operation
+    case p::JointStateDriveState::kSwitchOnDisabled: return firmware::kCwShutdown;
+    case p::JointStateDriveState::kReadyToSwitchOn: return firmware::kCwSwitchOn;
+    case p::JointStateDriveState::kSwitchedOn: return firmware::kCwEnableOperation;
     default: return 0;
   }
 }
@@ -229,7 +230,7 @@ void CanMaster::stream_command(size_t index, JointView& j) {
     return;
   }
   p::JointCmd c;
-  c.mode = 1;  // position
+  c.mode = static_cast<uint8_t>(p::JointCmdMode::kPosition);
   c.position_rad = j.setpoint_rad;
   c.velocity_rad_s = j.setpoint_velocity_rad_s;
   c.kp_Nm_rad = jc.kp_Nm_rad;

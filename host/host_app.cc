@@ -29,6 +29,7 @@
 #include "host/language/voice.h"
 #include "host/safety_supervisor.h"
 #include "clock/clock.h"
+#include "dbc/vcanoid_protocol.h"
 #include "sim/control_socket.h"
 #include "robot/robot_description.h"
 
@@ -190,16 +191,19 @@ language::ConfirmPolicy confirm_policy(const std::string& name) {
   throw std::runtime_error("confirmation policy '" + name + "': expected always, significant or never");
 }
 
+// JOINT_STATE.STATE as the console shows it; -1 (or any unknown value): unseen.
 const char* state_name(int s) {
-  switch (s) {
-    case 0: return "boot";
-    case 1: return "pre-op";
-    case 2: return "operational";
-    case 3: return "SAFE";
-    case 4: return "FAULT";
-    case 5: return "stopped";
-    default: return "unseen";
+  using S = protocol::JointStateState;
+  if (s < 0 || s > 255) return "unseen";
+  switch (static_cast<S>(s)) {
+    case S::kBoot: return "boot";
+    case S::kPreOperational: return "pre-op";
+    case S::kOperational: return "operational";
+    case S::kSafe: return "SAFE";
+    case S::kFault: return "FAULT";
+    case S::kStopped: return "stopped";
   }
+  return "unseen";
 }
 
 // ------------------------------------------------------------ the host
@@ -706,7 +710,7 @@ class Host {
   std::string not_operational() const {
     std::string list;
     for (const auto& j : master_->joints()) {
-      if (!j.seen || j.state != 2) list += (list.empty() ? "" : ", ") + j.name + " (" + state_name(j.state) + ")";
+      if (!j.seen || j.state != static_cast<int>(protocol::JointStateState::kOperational)) list += (list.empty() ? "" : ", ") + j.name + " (" + state_name(j.state) + ")";
     }
     return list;
   }

@@ -25,18 +25,13 @@
 
 #include <cstdint>
 
+#include "dbc/vcanoid_protocol.h"
+
 namespace vcanoid::firmware {
 
-enum class DriveState : uint8_t {
-  kNotReady = 0,
-  kSwitchOnDisabled = 1,
-  kReadyToSwitchOn = 2,
-  kSwitchedOn = 3,
-  kOperationEnabled = 4,
-  kQuickStopActive = 5,
-  kFaultReactionActive = 6,
-  kFault = 7,
-};
+// The states are the DBC's (JOINT_STATE.DRIVE_STATE): one set of numbers for
+// the firmware, the host and the codecs.
+using DriveState = protocol::JointStateDriveState;
 
 // The device-control commands a CiA 402 controlword encodes.
 enum class DriveCommand : uint8_t {

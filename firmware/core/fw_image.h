@@ -20,7 +20,7 @@
 #include <cstdint>
 
 #include "firmware/core/isotp.h"
-#include "firmware/core/params.h"
+#include "firmware/core/flash_store.h"
 
 namespace vcanoid::firmware {
 

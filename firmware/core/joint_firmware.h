@@ -1,35 +1,26 @@
-// The joint firmware core: network and drive state machines, command
-// watchdog, control modes, limits, thermal derating, parameters and fault
-// history.
+// The joint firmware core: one control tick that ties the parts together.
 //
 // A template over a HAL (see hal.h) so that tests run this exact logic on a
 // fake HAL. No heap, no exceptions, no OS headers; every capacity is fixed.
 // Frames are packed and unpacked only by the codecs generated from
 // dbc/vcanoid.dbc. docs/firmware.md documents the behaviour and the limit
-// policy.
+// policy. The parts, each in its own header:
+//   nmt.h            the network state machine (its transitions are listed there)
+//   drive_state.h    the CiA 402 drive state machine, inside Operational
+//   control_law.h    the control laws and limits, pure functions
+//   params.h         the configuration and its parameters, declared once
+//   flash_store.h    the emulated flash: parameter values and fault history
+//   update_service.h firmware update: ISO-TP transfer, bootloader, A/B slots
+//   tx.h             encoding and queueing frames; the counters
+// What stays here: the command watchdog, fault latching and reactions, the
+// frame dispatch, the parameter server (PARAM_REQ) and the periodic frames.
 //
-// Network (node) states, in HEARTBEAT.STATE and JOINT_STATE.STATE:
-//   Boot            -> PreOperational  automatically, after the boot-up heartbeat
-//   PreOperational  -> Operational     NMT START
-//   PreOperational  -> Stopped         NMT STOP
-//   Operational     -> PreOperational  NMT ENTER_PRE_OPERATIONAL (drive -> switch-on disabled)
-//   Operational     -> Stopped         NMT STOP (drive -> switch-on disabled)
-//   Stopped         -> Operational     NMT START
-//   Stopped         -> PreOperational  NMT ENTER_PRE_OPERATIONAL
-//   Operational     -> Safe            watchdog: no valid JOINT_CMD within
-//                                       watchdog_timeout_s (latched)
-//   any but Boot    -> Safe            ESTOP (latched)
-//   any             -> Fault           timing overrun, over-temperature,
-//                                       position limit (latched)
-//   Safe, Fault     -> the state before CiA 402 fault reset, once the cause is gone
-//   any             -> Boot            NMT RESET_NODE or RESET_COMMUNICATION
-//                                       (reloads the parameter store)
-// The drive state machine (drive_state.h) runs inside Operational: torque
-// flows only in OperationEnabled, QuickStopActive, FaultReactionActive and
-// Fault. A latched Safe/Fault puts the drive in FaultReactionActive, which
-// applies the reaction (damping, hold or torque off) and moves on to Fault,
-// where the reaction stays applied until the fault is reset.
-// Every other request is refused and the reason is reported in FAULT_CODE.
+// Torque flows only in the drive states OperationEnabled, QuickStopActive,
+// FaultReactionActive and Fault. A latched Safe/Fault puts the drive in
+// FaultReactionActive, which applies the reaction (damping, hold or torque
+// off) and moves on to Fault, where the reaction stays applied until the
+// fault is reset. Every other request is refused and the reason is reported
+// in FAULT_CODE.
 #pragma once
 
 #include <cmath>
@@ -37,215 +28,32 @@
 
 #include "dbc/e2e.h"
 #include "dbc/vcanoid_protocol.h"
+#include "firmware/core/control_law.h"
 #include "firmware/core/drive_state.h"
 #include "firmware/core/errors.h"
-#include "firmware/core/fw_image.h"
+#include "firmware/core/flash_store.h"
 #include "firmware/core/hal.h"
-#include "firmware/core/isotp.h"
+#include "firmware/core/nmt.h"
 #include "firmware/core/params.h"
+#include "firmware/core/tx.h"
+#include "firmware/core/update_service.h"
 
 namespace vcanoid::firmware {
 
-enum class NodeState : uint8_t {
-  kBoot = 0,
-  kPreOperational = 1,
-  kOperational = 2,
-  kSafe = 3,
-  kFault = 4,
-  kStopped = 5,
-};
-
-// What the motor does after a fault (the fault reaction). The watchdog uses
-// Config::watchdog_action; an ESTOP frame picks it from its stop category
-// (0 -> torque off, 1 -> damping, 2 -> hold position); the other faults cut
-// torque.
-enum class SafeAction : uint8_t { kDamping = 0, kTorqueOff = 1, kHold = 2 };
-
-enum class CommandMode : uint8_t { kDisabled = 0, kPosition = 1, kVelocity = 2, kTorque = 3, kImpedance = 4 };
-
-struct FirmwareVersion {
-  uint8_t major = 1, minor = 0, patch = 0;
-  uint32_t build_id = 0;
-  uint8_t slot = 0;  // A = 0, B = 1
-};
-
-struct Config {
-  uint8_t node_id = 1;                 // 1..63
-  double control_period_s = 0.001;
-  double state_period_s = 0.002;       // JOINT_STATE
-  double heartbeat_period_s = 0.05;
-  double watchdog_timeout_s = 0.02;    // command timeout
-  // A control tick later than this many periods after the previous one is a
-  // timing overrun (a fault). 2 on hardware and in lockstep; free-running on
-  // a shared host the OS scheduler sets the tick times, so `vcanoid up --pace
-  // free` allows more (docs/time.md).
-  uint32_t overrun_periods = 2;
-  SafeAction watchdog_action = SafeAction::kDamping;
-  double torque_limit_Nm = 10.0;       // output torque limit, whatever the host asks
-  double position_min_rad = -3.14;     // soft limits: setpoints are clamped here
-  double position_max_rad = 3.14;
-  double position_fault_margin_rad = 0.2;  // measured position beyond the limits by this faults
-  double velocity_limit_rad_s = 10.0;  // velocity setpoints are clamped here
-  double accel_limit_rad_s2 = 200.0;   // velocity-mode reference slew
-  double damping_Nm_s_rad = 2.0;       // fault-reaction damping gain
-  double hold_kp_Nm_rad = 50.0;        // fault-reaction hold (ESTOP category 2)
-  double mode_switch_step_Nm = 5.0;    // largest torque change per tick after a change of control law
-  double default_kp_Nm_rad = 0.0;      // position mode when JOINT_CMD.KP = 0
-  double default_kd_Nm_s_rad = 0.0;
-  // Drive: the firmware commands motor current.
-  double torque_constant_Nm_A = 0.1;   // motor side
-  double gear_ratio = 50.0;
-  double max_current_A = 20.0;         // 100 N.m at the output with the defaults
-  double derate_start_C = 90.0;        // current limit falls linearly from here ...
-  double fault_temperature_C = 120.0;  // ... to kDerateFloor of max here, where the drive faults
-  int32_t encoder_counts_per_rev = 1 << 18;
-  double velocity_filter_hz = 150.0;   // first-order filter on the encoder difference
-};
-
-inline constexpr double kDerateFloor = 0.2;
+// A fault reset after over-temperature waits until the winding is this far
+// below the fault temperature.
 inline constexpr double kFaultResetHysteresisC = 5.0;
-
-enum class ConfigError : uint8_t {
-  kOk = 0,
-  kBadNodeId = 1,
-  kBadPeriod = 2,
-  kBadLimits = 3,
-  kBadEncoder = 4,
-  kBadDrive = 5,
-};
-
-constexpr ConfigError validate(const Config& c) {
-  if (c.node_id < 1 || c.node_id > 63) return ConfigError::kBadNodeId;
-  if (!(c.control_period_s > 0) || c.state_period_s < c.control_period_s ||
-      c.heartbeat_period_s < c.control_period_s || !(c.watchdog_timeout_s >= c.control_period_s) ||
-      c.watchdog_timeout_s > 10.0 || c.overrun_periods < 2 || c.overrun_periods > 10000) {
-    return ConfigError::kBadPeriod;
-  }
-  if (!(c.position_min_rad < c.position_max_rad) || !(c.torque_limit_Nm > 0) ||
-      !(c.velocity_limit_rad_s > 0) || !(c.accel_limit_rad_s2 > 0) || !(c.damping_Nm_s_rad >= 0) ||
-      !(c.hold_kp_Nm_rad >= 0) || !(c.mode_switch_step_Nm > 0) || !(c.default_kp_Nm_rad >= 0) ||
-      !(c.default_kd_Nm_s_rad >= 0) || !(c.position_fault_margin_rad >= 0) ||
-      static_cast<uint8_t>(c.watchdog_action) > 2) {
-    return ConfigError::kBadLimits;
-  }
-  if (c.encoder_counts_per_rev < 16) return ConfigError::kBadEncoder;
-  if (!(c.torque_constant_Nm_A > 0) || !(c.gear_ratio > 0) || !(c.max_current_A > 0) ||
-      !(c.derate_start_C < c.fault_temperature_C)) {
-    return ConfigError::kBadDrive;
-  }
-  return ConfigError::kOk;
-}
-
-// Parameter access by stable index. Writes go to a copy that must pass
-// validate(), so a bad value changes nothing.
-inline bool get_param(const Config& c, ParamId id, float& out) {
-  switch (id) {
-    case ParamId::kNodeId: out = c.node_id; return true;
-    case ParamId::kWatchdogTimeoutMs: out = static_cast<float>(c.watchdog_timeout_s * 1e3); return true;
-    case ParamId::kWatchdogAction: out = static_cast<float>(c.watchdog_action); return true;
-    case ParamId::kTorqueLimitNm: out = static_cast<float>(c.torque_limit_Nm); return true;
-    case ParamId::kPositionMinRad: out = static_cast<float>(c.position_min_rad); return true;
-    case ParamId::kPositionMaxRad: out = static_cast<float>(c.position_max_rad); return true;
-    case ParamId::kVelocityLimitRadS: out = static_cast<float>(c.velocity_limit_rad_s); return true;
-    case ParamId::kAccelLimitRadS2: out = static_cast<float>(c.accel_limit_rad_s2); return true;
-    case ParamId::kDampingNmSRad: out = static_cast<float>(c.damping_Nm_s_rad); return true;
-    case ParamId::kHoldKpNmRad: out = static_cast<float>(c.hold_kp_Nm_rad); return true;
-    case ParamId::kMaxCurrentA: out = static_cast<float>(c.max_current_A); return true;
-    case ParamId::kModeSwitchStepNm: out = static_cast<float>(c.mode_switch_step_Nm); return true;
-    case ParamId::kDerateStartC: out = static_cast<float>(c.derate_start_C); return true;
-    case ParamId::kFaultTemperatureC: out = static_cast<float>(c.fault_temperature_C); return true;
-    case ParamId::kDefaultKpNmRad: out = static_cast<float>(c.default_kp_Nm_rad); return true;
-    case ParamId::kDefaultKdNmSRad: out = static_cast<float>(c.default_kd_Nm_s_rad); return true;
-    case ParamId::kTorqueConstantNmA: out = static_cast<float>(c.torque_constant_Nm_A); return true;
-    case ParamId::kGearRatio: out = static_cast<float>(c.gear_ratio); return true;
-    default: return false;
-  }
-}
-
-inline ParamAbort set_param(Config& c, ParamId id, float value) {
-  if (!std::isfinite(value)) return ParamAbort::kOutOfRange;
-  Config n = c;
-  const double v = value;
-  switch (id) {
-    case ParamId::kNodeId:
-      if (v != std::floor(v) || v < 1 || v > 63) return ParamAbort::kOutOfRange;
-      n.node_id = static_cast<uint8_t>(v);
-      break;
-    case ParamId::kWatchdogTimeoutMs: n.watchdog_timeout_s = v * 1e-3; break;
-    case ParamId::kWatchdogAction:
-      if (v != 0 && v != 1 && v != 2) return ParamAbort::kOutOfRange;
-      n.watchdog_action = static_cast<SafeAction>(static_cast<uint8_t>(v));
-      break;
-    case ParamId::kTorqueLimitNm: n.torque_limit_Nm = v; break;
-    case ParamId::kPositionMinRad: n.position_min_rad = v; break;
-    case ParamId::kPositionMaxRad: n.position_max_rad = v; break;
-    case ParamId::kVelocityLimitRadS: n.velocity_limit_rad_s = v; break;
-    case ParamId::kAccelLimitRadS2: n.accel_limit_rad_s2 = v; break;
-    case ParamId::kDampingNmSRad: n.damping_Nm_s_rad = v; break;
-    case ParamId::kHoldKpNmRad: n.hold_kp_Nm_rad = v; break;
-    case ParamId::kMaxCurrentA: n.max_current_A = v; break;
-    case ParamId::kModeSwitchStepNm: n.mode_switch_step_Nm = v; break;
-    case ParamId::kDerateStartC: n.derate_start_C = v; break;
-    case ParamId::kFaultTemperatureC: n.fault_temperature_C = v; break;
-    case ParamId::kDefaultKpNmRad: n.default_kp_Nm_rad = v; break;
-    case ParamId::kDefaultKdNmSRad: n.default_kd_Nm_s_rad = v; break;
-    case ParamId::kTorqueConstantNmA: n.torque_constant_Nm_A = v; break;
-    case ParamId::kGearRatio: n.gear_ratio = v; break;
-    case ParamId::kFirmwareVersion:
-    case ParamId::kBuildId:
-    case ParamId::kFaultCount:
-    case ParamId::kDriveState: return ParamAbort::kReadOnly;
-    default: return ParamAbort::kUnknownParameter;
-  }
-  if (validate(n) != ConfigError::kOk) return ParamAbort::kOutOfRange;
-  c = n;
-  return ParamAbort::kOk;
-}
-
-inline void config_to_values(const Config& c, float (&values)[kParamCount]) {
-  for (int i = 0; i < kParamCount; ++i) get_param(c, static_cast<ParamId>(i + 1), values[i]);
-}
-
-// Applies stored values on top of `c`; false (and `c` unchanged) when any is bad.
-inline bool values_to_config(const float (&values)[kParamCount], Config& c) {
-  Config n = c;
-  for (int i = 0; i < kParamCount; ++i) {
-    if (set_param(n, static_cast<ParamId>(i + 1), values[i]) != ParamAbort::kOk) {
-      // Pairs (min/max, derate/fault) may be briefly inconsistent mid-way:
-      // retry once after the rest are applied.
-      continue;
-    }
-  }
-  for (int i = 0; i < kParamCount; ++i) {
-    if (set_param(n, static_cast<ParamId>(i + 1), values[i]) != ParamAbort::kOk) return false;
-  }
-  c = n;
-  return true;
-}
-
-// Counters of what the firmware rejected, for tests and diagnostics.
-struct RxCounters {
-  uint32_t commands_ok = 0;
-  uint32_t commands_rejected_e2e = 0;   // wrong CRC, repeated or wrong sequence
-  uint32_t commands_refused = 0;        // valid frame, but refused (state, mode)
-  uint32_t decode_errors = 0;           // wrong length
-  uint32_t tx_dropped = 0;              // HAL TX queue full
-  uint32_t drive_refused = 0;           // controlwords refused
-  uint32_t param_aborts = 0;            // parameter requests answered with an abort code
-  uint32_t store_writes_failed = 0;
-  uint32_t transfers_refused = 0;       // firmware images refused or transfers aborted
-};
 
 template <class Hal>
 class JointFirmware {
  public:
   static constexpr int kMaxFramesPerTick = 32;  // bounds the work per tick
-  static constexpr uint64_t kRestartDelayTicks = 5;  // accepted image -> restart request
+  static constexpr uint64_t kRestartDelayTicks = UpdateService<Hal>::kRestartDelayTicks;
 
   // `config` must pass validate(); the platform checks before constructing.
   // The parameter store, when valid, overrides it (node id included).
   JointFirmware(Hal& hal, const Config& config, FirmwareVersion version = {})
-      : hal_(hal), defaults_(config), config_(config), version_(version),
+      : hal_(hal), defaults_(config), config_(config), update_(hal, counters_, version),
         cmd_e2e_(static_cast<int64_t>(config.watchdog_timeout_s * 1e9)), estop_e2e_(INT64_MAX / 2) {
     load_store();
   }
@@ -263,12 +71,11 @@ class JointFirmware {
 
     CanMessage msg;
     for (int i = 0; i < kMaxFramesPerTick && hal_.can_receive(msg); ++i) handle(msg, now);
-    if (transfer_rx_.poll(now) == isotp::Receiver<>::Result::kError) finish_transfer(ImageError::kTransferFailed);
-    if (restart_pending_ && tick_count_ == restart_tick_) hal_.request_restart();
+    if (update_.poll(now, update_context())) refuse(Fault::kRefusedBadImage);
 
     if (state_ == NodeState::kBoot) {
       send_heartbeat();  // the boot-up message
-      send_fw_info();
+      update_.send_fw_info(config_.node_id);
       state_ = NodeState::kPreOperational;
       drive_ = DriveState::kSwitchOnDisabled;  // T1
     }
@@ -289,7 +96,14 @@ class JointFirmware {
       drive_ = DriveState::kFault;  // T14
     }
 
-    apply_torque(now);
+    ControlInput in;
+    in.node = state_;
+    in.drive = drive_;
+    in.reaction = safe_action_;
+    in.hold_position_rad = hold_position_rad_;
+    in.current_limit_A = current_limit_A_;
+    in.now_ns = now;
+    hal_.set_motor_current_A(control_step(config_, in, cmd_, measurement(), control_));
 
     // Periodic frames, staggered by node id so the nodes of one bus do not
     // all transmit in the same tick.
@@ -304,8 +118,8 @@ class JointFirmware {
   Fault refusal() const { return refusal_; }
   double position_rad() const { return position_rad_; }
   double velocity_rad_s() const { return velocity_rad_s_; }
-  double torque_Nm() const { return torque_Nm_; }
-  double current_A() const { return current_A_; }
+  double torque_Nm() const { return control_.torque_Nm; }
+  double current_A() const { return control_.current_A; }
   double current_limit_A() const { return current_limit_A_; }
   bool derated() const { return derated_; }
   bool store_corrupt() const { return store_corrupt_; }
@@ -314,27 +128,39 @@ class JointFirmware {
   const Config& config() const { return config_; }
   // Firmware update: the bootloader state (a transfer is being received or
   // an accepted image waits for the restart) and the last refusal.
-  bool bootloader() const { return bootloader_; }
-  bool restart_pending() const { return restart_pending_; }
-  ImageError last_image_error() const { return image_error_; }
-  const FirmwareVersion& version() const { return version_; }
+  bool bootloader() const { return update_.bootloader(); }
+  bool restart_pending() const { return update_.restart_pending(); }
+  ImageError last_image_error() const { return update_.last_error(); }
+  const FirmwareVersion& version() const { return update_.version(); }
 
  private:
-  static constexpr double kTwoPi = 6.283185307179586;
-
   uint32_t ticks_of(double period_s) const {
     double n = std::round(period_s / config_.control_period_s);
     return n < 1 ? 1u : static_cast<uint32_t>(n);
   }
-  int64_t period_ns() const { return static_cast<int64_t>(config_.control_period_s * 1e9); }
+  int64_t period_ns() const { return control_period_ns(config_); }
   int64_t watchdog_ns() const { return static_cast<int64_t>(config_.watchdog_timeout_s * 1e9); }
-  double output_Nm_per_A() const { return config_.torque_constant_Nm_A * config_.gear_ratio; }
+  Measurement measurement() const { return {position_rad_, velocity_rad_s_}; }
+
+  typename UpdateService<Hal>::Context update_context() const {
+    typename UpdateService<Hal>::Context c;
+    c.node_id = config_.node_id;
+    c.target_node = active_node_id();
+    c.drive_powered = drive_powered(drive_);
+    c.tick = tick_count_;
+    return c;
+  }
 
   void apply_config() {
+    apply_config_live();
+    velocity_alpha_ = velocity_filter_alpha(config_);
+    cmd_e2e_ = e2e::E2EReceiver(watchdog_ns());
+  }
+
+  // Parameters that apply at once when written.
+  void apply_config_live() {
     state_ticks_ = ticks_of(config_.state_period_s);
     heartbeat_ticks_ = ticks_of(config_.heartbeat_period_s);
-    velocity_alpha_ = 1.0 - std::exp(-2.0 * M_PI * config_.velocity_filter_hz * config_.control_period_s);
-    cmd_e2e_ = e2e::E2EReceiver(watchdog_ns());
   }
 
   // Loads the emulated flash. A corrupt store leaves the defaults in place,
@@ -381,23 +207,18 @@ class JointFirmware {
   uint32_t now_ms() { return static_cast<uint32_t>(hal_.now_ns() / 1'000'000); }
 
   void read_encoder(int64_t now) {
-    const double q = hal_.encoder_counts() * (kTwoPi / config_.encoder_counts_per_rev);
+    const double q = encoder_angle_rad(hal_.encoder_counts(), config_.encoder_counts_per_rev);
     if (have_tick_ && now > last_tick_ns_) {
-      const double raw = (q - position_rad_) / ((now - last_tick_ns_) * 1e-9);
-      velocity_rad_s_ += velocity_alpha_ * (raw - velocity_rad_s_);
+      velocity_rad_s_ = filtered_velocity(velocity_rad_s_, velocity_alpha_, position_rad_, q, now - last_tick_ns_);
     }
     position_rad_ = q;
   }
 
   void check_temperature() {
     const double t = hal_.temperature_C();
-    double scale = 1.0;
-    if (t > config_.derate_start_C) {
-      const double x = (t - config_.derate_start_C) / (config_.fault_temperature_C - config_.derate_start_C);
-      scale = 1.0 - (1.0 - kDerateFloor) * std::fmin(x, 1.0);
-    }
-    derated_ = scale < 1.0;
-    current_limit_A_ = config_.max_current_A * scale;
+    const CurrentLimit limit = derated_current_limit(config_, t);
+    derated_ = limit.derated;
+    current_limit_A_ = limit.limit_A;
     if (t >= config_.fault_temperature_C && state_ != NodeState::kBoot) {
       safe_action_ = SafeAction::kTorqueOff;
       latch(NodeState::kFault, Fault::kOverTemperature);
@@ -418,15 +239,14 @@ class JointFirmware {
     cmd_ = {};
     cmd_.position_rad = position_rad_;
     cmd_.mode = static_cast<uint8_t>(CommandMode::kDisabled);
-    interp_from_rad_ = interp_to_rad_ = position_rad_;
+    control_.ramp.from_rad = control_.ramp.to_rad = position_rad_;
     have_position_cmd_ = false;
-    velocity_ref_rad_s_ = velocity_rad_s_;
+    control_.velocity_ref_rad_s = velocity_rad_s_;
     cmd_e2e_.reset();
   }
 
   void latch(NodeState s, Fault f) {
-    if (state_ == NodeState::kFault) return;                   // the first fault wins
-    if (state_ == NodeState::kSafe && s == NodeState::kSafe) return;
+    if (!latch_replaces(state_, s)) return;
     if (state_ != NodeState::kSafe) latched_from_ = state_;
     state_ = s;
     fault_ = f;
@@ -446,9 +266,8 @@ class JointFirmware {
     estop_ = false;
     cmd_ = {};
     prev_controlword_ = 0;
-    load_store();  // a restart: the stored parameters apply again
-    transfer_rx_.abort();  // an unfinished transfer is dropped: the old image stays
-    bootloader_ = false;
+    load_store();     // a restart: the stored parameters apply again
+    update_.abort();  // an unfinished transfer is dropped: the old image stays
     cmd_e2e_.reset();
     estop_e2e_.reset();
   }
@@ -466,7 +285,7 @@ class JointFirmware {
       if (decode(m.data, m.len, d) != CodecStatus::kOk) return count_decode_error();
       handle_controlword(d.controlword);
     } else if (m.id == IsotpToJoint::id(node)) {
-      handle_transfer(m, now);
+      if (update_.on_frame(m, now, update_context())) refuse(Fault::kRefusedBadImage);
     } else if (m.id == ParamReq::id(node)) {
       ParamReq r;
       if (decode(m.data, m.len, r) != CodecStatus::kOk) return count_decode_error();
@@ -484,9 +303,10 @@ class JointFirmware {
       }
       if (e.active && state_ != NodeState::kBoot) {
         estop_ = true;
-        safe_action_ = e.category == 0   ? SafeAction::kTorqueOff
-                       : e.category == 2 ? SafeAction::kHold
-                                         : SafeAction::kDamping;
+        safe_action_ = e.category == static_cast<uint8_t>(EstopCategory::kStop0CutTorque) ? SafeAction::kTorqueOff
+                       : e.category == static_cast<uint8_t>(EstopCategory::kStop2ControlledHold)
+                           ? SafeAction::kHold
+                           : SafeAction::kDamping;
         latch(NodeState::kSafe, Fault::kEmergencyStop);
       }
     }
@@ -495,22 +315,13 @@ class JointFirmware {
   void count_decode_error() { ++counters_.decode_errors; }
 
   void handle_nmt(uint8_t command) {
-    using protocol::NmtCommand;
-    switch (static_cast<NmtCommand>(command)) {
-      case NmtCommand::kStart:
-        if (state_ == NodeState::kPreOperational || state_ == NodeState::kStopped) enter(NodeState::kOperational);
-        else if (state_ != NodeState::kOperational) refuse(Fault::kRefusedNotOperational);
-        break;
-      case NmtCommand::kStop:
-        if (state_ == NodeState::kPreOperational || state_ == NodeState::kOperational) enter(NodeState::kStopped);
-        break;
-      case NmtCommand::kEnterPreOperational:
-        if (state_ == NodeState::kOperational || state_ == NodeState::kStopped) enter(NodeState::kPreOperational);
-        break;
-      case NmtCommand::kResetNode:
-      case NmtCommand::kResetCommunication:
-        reset_node();
-        break;
+    using A = NmtTransition::Action;
+    const NmtTransition t = nmt_transition(state_, command);
+    switch (t.action) {
+      case A::kNone: break;
+      case A::kEnter: enter(t.next); break;
+      case A::kReset: reset_node(); break;
+      case A::kRefuse: refuse(Fault::kRefusedNotOperational); break;
     }
   }
 
@@ -520,7 +331,7 @@ class JointFirmware {
     const DriveCommand cmd = decode_controlword(cw, prev_controlword_);
     prev_controlword_ = cw;
     const bool latched = state_ == NodeState::kSafe || state_ == NodeState::kFault;
-    if ((state_ != NodeState::kOperational && !latched) || bootloader_) {
+    if ((state_ != NodeState::kOperational && !latched) || update_.bootloader()) {
       ++counters_.drive_refused;
       return refuse(Fault::kRefusedNotOperational);
     }
@@ -535,7 +346,7 @@ class JointFirmware {
         ++counters_.drive_refused;
         return refuse(Fault::kRefusedFaultActive);
       }
-      state_ = latched_from_ == NodeState::kBoot ? NodeState::kPreOperational : latched_from_;
+      state_ = state_after_fault_reset(latched_from_);
       fault_ = Fault::kNone;
       estop_ = false;
       estop_e2e_.reset();
@@ -549,73 +360,7 @@ class JointFirmware {
     refusal_ = Fault::kNone;
   }
 
-  // Firmware update over ISO-TP (docs/firmware.md). A transfer starts only
-  // while no torque can flow; the image is verified, written to the other
-  // slot, activated, and the platform restarts into it after this tick.
-  void handle_transfer(const CanMessage& m, int64_t now) {
-    if (m.len < 1) return count_decode_error();
-    if (restart_pending_) return;
-    const uint8_t pci = m.data[0] >> 4;
-    if ((pci == 0 || pci == 1) && drive_powered(drive_)) {
-      transfer_rx_.abort();
-      return finish_transfer(ImageError::kWrongState);
-    }
-    uint8_t fc[isotp::kFrameLen];
-    bool send_fc = false;
-    const auto r = transfer_rx_.on_frame(m.data, m.len, now, fc, send_fc);
-    if (send_fc) transmit_pdu(fc);
-    using R = isotp::Receiver<>::Result;
-    if (r == R::kInProgress && !bootloader_) {
-      bootloader_ = true;
-      send_fw_info();
-    } else if (r == R::kError) {
-      finish_transfer(ImageError::kTransferFailed);
-    } else if (r == R::kComplete) {
-      finish_transfer(install(transfer_rx_.message(), transfer_rx_.size()));
-    }
-  }
-
-  ImageError install(const uint8_t* msg, size_t len) {
-    if (len < 1 || msg[0] != kServiceTransferImage) return ImageError::kBadRequest;
-    if (drive_powered(drive_)) return ImageError::kWrongState;
-    ImageHeader h;
-    const uint32_t running = version_.major * 10000u + version_.minor * 100u + version_.patch;
-    const ImageError e = verify_image(msg + 1, len - 1, kBoardSimJoint, active_node_id(), running, h);
-    if (e != ImageError::kOk) return e;
-    const uint8_t slot = static_cast<uint8_t>(version_.slot ^ 1);
-    if (!hal_.slot_write(slot, msg + 1, len - 1) || !hal_.slot_activate(slot)) return ImageError::kStoreFailed;
-    return ImageError::kOk;
-  }
-
-  void finish_transfer(ImageError e) {
-    image_error_ = e;
-    uint8_t reply[2] = {e == ImageError::kOk ? kServiceImageAccepted : kServiceRefused, static_cast<uint8_t>(e)};
-    uint8_t pdu[isotp::kFrameLen];
-    isotp::make_single(reply, sizeof(reply), pdu);
-    transmit_pdu(pdu);
-    if (e == ImageError::kOk) {
-      // Stays in the bootloader until the restart, which waits a few ticks
-      // so that the answer leaves the TX queue first.
-      restart_pending_ = true;
-      restart_tick_ = tick_count_ + kRestartDelayTicks;
-      return;
-    }
-    ++counters_.transfers_refused;
-    refuse(Fault::kRefusedBadImage);
-    if (bootloader_) {
-      bootloader_ = false;
-      send_fw_info();
-    }
-  }
-
-  void transmit_pdu(const uint8_t (&pdu)[isotp::kFrameLen]) {
-    CanMessage out;
-    out.id = protocol::IsotpToHost::id(config_.node_id);
-    out.len = isotp::kFrameLen;
-    for (int i = 0; i < isotp::kFrameLen; ++i) out.data[i] = pdu[i];
-    if (!hal_.can_send(out)) ++counters_.tx_dropped;
-  }
-
+  // The parameter server (PARAM_REQ -> PARAM_RSP).
   void handle_param(const protocol::ParamReq& r) {
     using protocol::ParamReqCommand;
     protocol::ParamRsp rsp;
@@ -630,15 +375,7 @@ class JointFirmware {
         float v = 0;
         if (get_param(config_, id, v)) {
           rsp.value = v;
-        } else if (id == ParamId::kFirmwareVersion) {
-          rsp.value = version_.major * 10000.0 + version_.minor * 100.0 + version_.patch;
-        } else if (id == ParamId::kBuildId) {
-          rsp.value = static_cast<double>(version_.build_id & 0xFFFFFF);  // exact in a float
-        } else if (id == ParamId::kFaultCount) {
-          rsp.value = history_.count;
-        } else if (id == ParamId::kDriveState) {
-          rsp.value = static_cast<double>(drive_);
-        } else {
+        } else if (!read_status_param(id, rsp.value)) {
           abort = ParamAbort::kUnknownParameter;
         }
         break;
@@ -671,7 +408,7 @@ class JointFirmware {
         break;
       }
       case ParamReqCommand::kInfo:
-        send_fw_info();
+        update_.send_fw_info(config_.node_id);
         break;
       case ParamReqCommand::kFaultHistory: {
         FaultRecord rec;
@@ -693,15 +430,22 @@ class JointFirmware {
     }
     if (abort != ParamAbort::kOk) ++counters_.param_aborts;
     rsp.abort = static_cast<uint8_t>(abort);
-    transmit(rsp, protocol::ParamRsp::id(config_.node_id), false);
+    transmit(hal_, rsp, protocol::ParamRsp::id(config_.node_id), nullptr, counters_);
+  }
+
+  // The read-only parameters (VCANOID_JOINT_STATUS_PARAMS); false for any other id.
+  bool read_status_param(ParamId id, double& out) const {
+    const FirmwareVersion& v = update_.version();
+    switch (id) {
+      case ParamId::kFirmwareVersion: out = v.major * 10000.0 + v.minor * 100.0 + v.patch; return true;
+      case ParamId::kBuildId: out = static_cast<double>(v.build_id & 0xFFFFFF); return true;  // exact in a float
+      case ParamId::kFaultCount: out = history_.count; return true;
+      case ParamId::kDriveState: out = static_cast<double>(drive_); return true;
+      default: return false;
+    }
   }
 
   uint8_t active_node_id() const { return node_id_at_boot_ != 0 ? node_id_at_boot_ : config_.node_id; }
-
-  void apply_config_live() {
-    state_ticks_ = ticks_of(config_.state_period_s);
-    heartbeat_ticks_ = ticks_of(config_.heartbeat_period_s);
-  }
 
   void handle_command(const CanMessage& m, int64_t now) {
     protocol::JointCmd c;
@@ -728,138 +472,21 @@ class JointFirmware {
     }
     // The joint protects itself whatever the host sends: setpoints are
     // clamped to the soft limits and flagged.
-    limit_flag_ = false;
-    if (c.position_rad < config_.position_min_rad || c.position_rad > config_.position_max_rad ||
-        std::fabs(c.velocity_rad_s) > config_.velocity_limit_rad_s) {
-      limit_flag_ = true;
-      c.position_rad = std::fmin(std::fmax(c.position_rad, config_.position_min_rad), config_.position_max_rad);
-      c.velocity_rad_s = std::fmin(std::fmax(c.velocity_rad_s, -config_.velocity_limit_rad_s),
-                                   config_.velocity_limit_rad_s);
-    }
+    limit_flag_ = clamp_setpoint(config_, c);
     if (c.mode == static_cast<uint8_t>(CommandMode::kPosition)) {
       // First-order hold over the measured command period: a 500 Hz stream
       // moves the 1 kHz reference smoothly instead of in steps.
-      interp_from_rad_ = have_position_cmd_ && cmd_.mode == c.mode ? position_ref(now) : c.position_rad;
-      interp_to_rad_ = c.position_rad;
-      const int64_t dt = have_position_cmd_ ? now - last_command_ns_ : 0;
-      interp_period_ns_ = dt < period_ns() ? period_ns() : dt > 10 * period_ns() ? 10 * period_ns() : dt;
-      interp_start_ns_ = now;
+      control_.ramp = ramp_to(control_.ramp, have_position_cmd_ && cmd_.mode == c.mode, c.position_rad, now,
+                              now - last_command_ns_, period_ns());
       have_position_cmd_ = true;
     } else {
       have_position_cmd_ = false;
     }
-    if (c.mode != cmd_.mode) blending_ = true;
+    if (c.mode != cmd_.mode) control_.blending = true;
     cmd_ = c;
     last_command_ns_ = now;
     refusal_ = Fault::kNone;
     ++counters_.commands_ok;
-  }
-
-  double position_ref(int64_t now) const {
-    // The reference reaches the new setpoint one command period after it
-    // arrived, advancing one control period per tick from the arrival tick on.
-    const int64_t elapsed = now - interp_start_ns_ + period_ns();
-    if (elapsed >= interp_period_ns_) return interp_to_rad_;
-    const double a = static_cast<double>(elapsed) / static_cast<double>(interp_period_ns_);
-    return interp_from_rad_ + a * (interp_to_rad_ - interp_from_rad_);
-  }
-
-  double reaction_torque() const {
-    switch (safe_action_) {
-      case SafeAction::kDamping: return -config_.damping_Nm_s_rad * velocity_rad_s_;
-      case SafeAction::kTorqueOff: return 0.0;
-      case SafeAction::kHold:
-        return config_.hold_kp_Nm_rad * (hold_position_rad_ - position_rad_) -
-               config_.damping_Nm_s_rad * velocity_rad_s_;
-    }
-    return 0.0;
-  }
-
-  void apply_torque(int64_t now) {
-    double tau = 0.0;
-    double limit = config_.torque_limit_Nm;
-    bool cut = false;  // torque off: never blended, it is the safe direction
-    int law = 0;       // which control law produced tau; a change blends
-    if (state_ == NodeState::kOperational && drive_ == DriveState::kOperationEnabled) {
-      if (cmd_.torque_limit_Nm > 0) limit = std::fmin(limit, static_cast<double>(cmd_.torque_limit_Nm));
-      const double kp = cmd_.kp_Nm_rad > 0 ? cmd_.kp_Nm_rad : config_.default_kp_Nm_rad;
-      const double kd = cmd_.kd_Nm_s_rad > 0 ? cmd_.kd_Nm_s_rad : config_.default_kd_Nm_s_rad;
-      law = 10 + cmd_.mode;
-      switch (static_cast<CommandMode>(cmd_.mode)) {
-        case CommandMode::kPosition:
-          tau = kp * (position_ref(now) - position_rad_) + kd * (cmd_.velocity_rad_s - velocity_rad_s_) +
-                cmd_.torque_ff_Nm;
-          break;
-        case CommandMode::kImpedance:
-          tau = cmd_.kp_Nm_rad * (cmd_.position_rad - position_rad_) +
-                cmd_.kd_Nm_s_rad * (cmd_.velocity_rad_s - velocity_rad_s_) + cmd_.torque_ff_Nm;
-          break;
-        case CommandMode::kVelocity: {
-          const double dv_max = config_.accel_limit_rad_s2 * config_.control_period_s;
-          const double dv = cmd_.velocity_rad_s - velocity_ref_rad_s_;
-          if (std::fabs(dv) > dv_max) accel_limited_ = true;
-          velocity_ref_rad_s_ += std::fmin(std::fmax(dv, -dv_max), dv_max);
-          tau = kd * (velocity_ref_rad_s_ - velocity_rad_s_) + cmd_.torque_ff_Nm;
-          break;
-        }
-        case CommandMode::kTorque: tau = cmd_.torque_ff_Nm; break;
-        case CommandMode::kDisabled: tau = 0.0; break;
-      }
-      if (static_cast<CommandMode>(cmd_.mode) != CommandMode::kVelocity) velocity_ref_rad_s_ = velocity_rad_s_;
-    } else if (drive_ == DriveState::kFaultReactionActive || drive_ == DriveState::kFault) {
-      tau = reaction_torque();
-      cut = safe_action_ == SafeAction::kTorqueOff;
-      law = 20 + static_cast<int>(safe_action_);
-    } else if (drive_ == DriveState::kQuickStopActive && state_ == NodeState::kOperational) {
-      tau = -config_.damping_Nm_s_rad * velocity_rad_s_;
-      law = 30;
-    } else {
-      cut = true;  // Boot, PreOperational, Stopped, drive not enabled: no torque
-    }
-    if (cut) tau = 0.0;
-    torque_limited_ = std::fabs(tau) > limit;
-    if (torque_limited_) tau = std::copysign(limit, tau);
-
-    // A change of control law never steps the torque by more than
-    // mode_switch_step_Nm per tick.
-    if (law != law_) blending_ = true;
-    law_ = law;
-    if (blending_ && !cut) {
-      const double step = config_.mode_switch_step_Nm;
-      const double d = tau - torque_Nm_;
-      if (std::fabs(d) <= step) blending_ = false;
-      else tau = torque_Nm_ + std::copysign(step, d);
-    } else if (cut) {
-      blending_ = false;
-    }
-
-    // Output torque -> motor current, clamped to the (derated) current limit.
-    double current = tau / output_Nm_per_A();
-    if (std::fabs(current) > current_limit_A_) {
-      current = std::copysign(current_limit_A_, current);
-      torque_limited_ = true;
-    }
-    current_A_ = current;
-    torque_Nm_ = current * output_Nm_per_A();
-    hal_.set_motor_current_A(current);
-  }
-
-  template <class Msg>
-  void transmit(const Msg& msg_in, uint32_t id, bool protect) {
-    Msg msg = msg_in;
-    CanMessage out;
-    out.id = id;
-    out.fd = Msg::kFd;
-    out.len = Msg::kLength;
-    protocol::CodecStatus st;
-    if constexpr (Msg::kE2E) {
-      st = protect ? protocol::encode_e2e(msg, id, tx_counter_++ & 0x0F, out.data, sizeof(out.data))
-                   : protocol::encode(msg, out.data, sizeof(out.data));
-    } else {
-      st = protocol::encode(msg, out.data, sizeof(out.data));
-    }
-    if (st == protocol::CodecStatus::kOutOfRange || st == protocol::CodecStatus::kBadLength) return;
-    if (!hal_.can_send(out)) ++counters_.tx_dropped;
   }
 
   void send_state() {
@@ -868,36 +495,25 @@ class JointFirmware {
     s.drive_state = static_cast<uint8_t>(drive_);
     s.position_rad = position_rad_;
     s.velocity_rad_s = velocity_rad_s_;
-    s.torque_Nm = torque_Nm_;
+    s.torque_Nm = control_.torque_Nm;
     s.temperature_degC = hal_.temperature_C();
     s.status_watchdog = fault_ == Fault::kCommandTimeout;
-    s.status_limit = limit_flag_ || accel_limited_;
-    s.status_torque_limited = torque_limited_;
+    s.status_limit = limit_flag_ || control_.accel_limited;
+    s.status_torque_limited = control_.torque_limited;
     s.status_estop = estop_;
     s.status_derated = derated_;
     s.status_store_corrupt = store_corrupt_;
     s.status_fault_history = history_.count > 0;
     s.fault_code = static_cast<uint8_t>(fault_ != Fault::kNone ? fault_ : refusal_);
     s.mode = drive_ == DriveState::kOperationEnabled ? cmd_.mode : 0;
-    accel_limited_ = false;
-    transmit(s, protocol::JointState::id(config_.node_id), true);
+    control_.accel_limited = false;
+    transmit(hal_, s, protocol::JointState::id(config_.node_id), &tx_counter_, counters_);
   }
 
   void send_heartbeat() {
     protocol::Heartbeat hb;
     hb.state = static_cast<uint8_t>(state_);
-    transmit(hb, protocol::Heartbeat::id(config_.node_id), false);
-  }
-
-  void send_fw_info() {
-    protocol::FwInfo fi;
-    fi.version_major = version_.major;
-    fi.version_minor = version_.minor;
-    fi.version_patch = version_.patch;
-    fi.build_id = version_.build_id;
-    fi.slot = version_.slot;
-    fi.bootloader = bootloader_ ? 1 : 0;
-    transmit(fi, protocol::FwInfo::id(config_.node_id), false);
+    transmit(hal_, hb, protocol::Heartbeat::id(config_.node_id), nullptr, counters_);
   }
 
   void send_emcy(Fault f) {
@@ -905,13 +521,14 @@ class JointFirmware {
     e.error_code = emcy_error_code(f);
     e.fault_code = static_cast<uint8_t>(f);
     e.state = static_cast<uint8_t>(state_);
-    transmit(e, protocol::Emcy::id(config_.node_id), false);
+    transmit(hal_, e, protocol::Emcy::id(config_.node_id), nullptr, counters_);
   }
 
   Hal& hal_;
   const Config defaults_;
   Config config_;
-  FirmwareVersion version_;
+  RxCounters counters_;
+  UpdateService<Hal> update_;
   NodeState state_ = NodeState::kBoot;
   NodeState latched_from_ = NodeState::kPreOperational;
   DriveState drive_ = DriveState::kNotReady;
@@ -921,16 +538,13 @@ class JointFirmware {
   SafeAction safe_action_ = SafeAction::kDamping;
   bool estop_ = false;
   bool limit_flag_ = false;
-  bool accel_limited_ = false;
-  bool torque_limited_ = false;
   bool derated_ = false;
   bool store_corrupt_ = false;
-  bool blending_ = false;
-  int law_ = 0;
   protocol::JointCmd cmd_{};
+  ControlState control_;
+  bool have_position_cmd_ = false;
   e2e::E2EReceiver cmd_e2e_;
   e2e::E2EReceiver estop_e2e_;
-  RxCounters counters_;
   FaultHistory history_;
   float stored_values_[kParamCount] = {};
   uint8_t pending_node_id_ = 0;
@@ -938,16 +552,8 @@ class JointFirmware {
   double position_rad_ = 0.0;
   double velocity_rad_s_ = 0.0;
   double velocity_alpha_ = 1.0;
-  double velocity_ref_rad_s_ = 0.0;
-  double torque_Nm_ = 0.0;
-  double current_A_ = 0.0;
   double current_limit_A_ = 0.0;
   double hold_position_rad_ = 0.0;
-  bool have_position_cmd_ = false;
-  double interp_from_rad_ = 0.0;
-  double interp_to_rad_ = 0.0;
-  int64_t interp_start_ns_ = 0;
-  int64_t interp_period_ns_ = 1;
   bool have_tick_ = false;
   int64_t last_tick_ns_ = 0;
   int64_t last_command_ns_ = 0;
@@ -956,11 +562,6 @@ class JointFirmware {
   uint32_t state_ticks_ = 2;
   uint32_t heartbeat_ticks_ = 50;
   uint8_t tx_counter_ = 0;
-  isotp::Receiver<> transfer_rx_;
-  bool bootloader_ = false;
-  bool restart_pending_ = false;
-  uint64_t restart_tick_ = 0;
-  ImageError image_error_ = ImageError::kOk;
 };
 
 }  // namespace vcanoid::firmware

@@ -6,6 +6,20 @@ vcanoid_add_test(drive_state_test
   SOURCES drive_state_test.cc
   LIBS vcanoid_firmware_core
   LABELS unit)
+# The parts of the core on their own: NMT, the control laws, the parameters.
+vcanoid_add_test(nmt_test
+  SOURCES nmt_test.cc
+  LIBS vcanoid_firmware_core
+  LABELS unit)
+vcanoid_add_test(control_law_test
+  SOURCES control_law_test.cc
+  LIBS vcanoid_firmware_core
+  LABELS unit)
+# Reads docs/firmware.md's parameter table and checks it against params.h.
+vcanoid_add_test(param_table_test
+  SOURCES param_table_test.cc
+  LIBS vcanoid_firmware_core
+  LABELS unit)
 # Compiled without exceptions; counts heap allocations; scans firmware/core.
 vcanoid_add_test(firmware_discipline_test
   SOURCES firmware_discipline_test.cc

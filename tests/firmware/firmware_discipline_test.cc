@@ -126,7 +126,9 @@ TEST(FirmwareDiscipline, CoreIncludesNoOsHeaders) {
                                                  << " is not allowed in the firmware core";
     }
   }
-  EXPECT_GE(files, 5);
+  // joint_firmware, nmt, drive_state, control_law, params, flash_store,
+  // update_service, tx, isotp, fw_image, hal, errors
+  EXPECT_GE(files, 12);
 }
 
 }  // namespace

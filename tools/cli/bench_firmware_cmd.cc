@@ -61,7 +61,7 @@ double tick_cost_us(bool busy, int ticks) {
   for (int k = 0; k < ticks; ++k) {
     if (busy && k % 2 == 0) {
       protocol::JointCmd cmd;
-      cmd.mode = 1;
+      cmd.mode = static_cast<uint8_t>(fw::CommandMode::kPosition);
       cmd.position_rad = 0.3 * std::sin(k * 1e-3);
       cmd.kp_Nm_rad = 40;
       cmd.kd_Nm_s_rad = 1;
