@@ -9,11 +9,12 @@
 //   drive_state.h    the CiA 402 drive state machine, inside Operational
 //   control_law.h    the control laws and limits, pure functions
 //   params.h         the configuration and its parameters, declared once
+//   param_server.h   PARAM_REQ, the live configuration, the parameter store
 //   flash_store.h    the emulated flash: parameter values and fault history
 //   update_service.h firmware update: ISO-TP transfer, bootloader, A/B slots
 //   tx.h             encoding and queueing frames; the counters
 // What stays here: the command watchdog, fault latching and reactions, the
-// frame dispatch, the parameter server (PARAM_REQ) and the periodic frames.
+// frame dispatch, commands and controlwords, and the periodic frames.
 //
 // Torque flows only in the drive states OperationEnabled, QuickStopActive,
 // FaultReactionActive and Fault. A latched Safe/Fault puts the drive in
@@ -34,6 +35,7 @@
 #include "firmware/core/flash_store.h"
 #include "firmware/core/hal.h"
 #include "firmware/core/nmt.h"
+#include "firmware/core/param_server.h"
 #include "firmware/core/params.h"
 #include "firmware/core/tx.h"
 #include "firmware/core/update_service.h"
@@ -53,9 +55,10 @@ class JointFirmware {
   // `config` must pass validate(); the platform checks before constructing.
   // The parameter store, when valid, overrides it (node id included).
   JointFirmware(Hal& hal, const Config& config, FirmwareVersion version = {})
-      : hal_(hal), defaults_(config), config_(config), update_(hal, counters_, version),
+      : hal_(hal), params_(hal, config, counters_), update_(hal, counters_, version),
         cmd_e2e_(static_cast<int64_t>(config.watchdog_timeout_s * 1e9)), estop_e2e_(INT64_MAX / 2) {
-    load_store();
+    params_.load();
+    apply_config();
   }
 
   // One control tick. Call once per control period.
@@ -96,13 +99,12 @@ class JointFirmware {
       drive_ = DriveState::kFault;  // T14
     }
 
-    ControlInput in;
-    in.node = state_;
-    in.drive = drive_;
-    in.reaction = safe_action_;
-    in.hold_position_rad = hold_position_rad_;
-    in.current_limit_A = current_limit_A_;
-    in.now_ns = now;
+    const ControlInput in{.node = state_,
+                          .drive = drive_,
+                          .reaction = safe_action_,
+                          .hold_position_rad = hold_position_rad_,
+                          .current_limit_A = current_limit_A_,
+                          .now_ns = now};
     hal_.set_motor_current_A(control_step(config_, in, cmd_, measurement(), control_));
 
     // Periodic frames, staggered by node id so the nodes of one bus do not
@@ -122,8 +124,8 @@ class JointFirmware {
   double current_A() const { return control_.current_A; }
   double current_limit_A() const { return current_limit_A_; }
   bool derated() const { return derated_; }
-  bool store_corrupt() const { return store_corrupt_; }
-  const FaultHistory& fault_history() const { return history_; }
+  bool store_corrupt() const { return params_.store_corrupt(); }
+  const FaultHistory& fault_history() const { return params_.history(); }
   const RxCounters& counters() const { return counters_; }
   const Config& config() const { return config_; }
   // Firmware update: the bootloader state (a transfer is being received or
@@ -162,49 +164,6 @@ class JointFirmware {
     state_ticks_ = ticks_of(config_.state_period_s);
     heartbeat_ticks_ = ticks_of(config_.heartbeat_period_s);
   }
-
-  // Loads the emulated flash. A corrupt store leaves the defaults in place,
-  // raises STATUS_STORE_CORRUPT and records the fault.
-  void load_store() {
-    config_ = defaults_;
-    pending_node_id_ = 0;
-    uint8_t buf[kImageSize];
-    const size_t n = hal_.flash_read(buf, sizeof(buf));
-    float values[kParamCount];
-    FaultHistory h;
-    const ImageStatus st = n > sizeof(buf) ? ImageStatus::kBadSize : read_image(buf, n, values, h);
-    if (st == ImageStatus::kOk) {
-      Config c = defaults_;
-      if (values_to_config(values, c)) {
-        config_ = c;
-        history_ = h;
-        store_corrupt_ = false;
-        for (int i = 0; i < kParamCount; ++i) stored_values_[i] = values[i];
-        node_id_at_boot_ = config_.node_id;
-        apply_config();
-        return;
-      }
-    }
-    config_to_values(defaults_, stored_values_);
-    store_corrupt_ = st != ImageStatus::kMissing;
-    if (store_corrupt_) {
-      history_ = {};
-      history_.record(static_cast<uint8_t>(Fault::kStoreCorrupt), now_ms());
-      write_store();
-    }
-    node_id_at_boot_ = config_.node_id;
-    apply_config();
-  }
-
-  bool write_store() {
-    uint8_t buf[kImageSize];
-    write_image(stored_values_, history_, buf);
-    if (hal_.flash_write(buf, sizeof(buf))) return true;
-    ++counters_.store_writes_failed;
-    return false;
-  }
-
-  uint32_t now_ms() { return static_cast<uint32_t>(hal_.now_ns() / 1'000'000); }
 
   void read_encoder(int64_t now) {
     const double q = encoder_angle_rad(hal_.encoder_counts(), config_.encoder_counts_per_rev);
@@ -253,8 +212,7 @@ class JointFirmware {
     hold_position_rad_ = position_rad_;
     fault_time_ns_ = hal_.now_ns();
     drive_ = DriveState::kFaultReactionActive;  // T13
-    history_.record(static_cast<uint8_t>(f), now_ms());
-    write_store();
+    params_.record(f);
     send_emcy(f);
   }
 
@@ -266,7 +224,8 @@ class JointFirmware {
     estop_ = false;
     cmd_ = {};
     prev_controlword_ = 0;
-    load_store();     // a restart: the stored parameters apply again
+    params_.load();  // a restart: the stored parameters apply again
+    apply_config();
     update_.abort();  // an unfinished transfer is dropped: the old image stays
     cmd_e2e_.reset();
     estop_e2e_.reset();
@@ -360,92 +319,15 @@ class JointFirmware {
     refusal_ = Fault::kNone;
   }
 
-  // The parameter server (PARAM_REQ -> PARAM_RSP).
+  // PARAM_REQ: the parameter server answers; the rest follows its reply.
   void handle_param(const protocol::ParamReq& r) {
-    using protocol::ParamReqCommand;
-    protocol::ParamRsp rsp;
-    rsp.command = r.command;
-    rsp.index = r.index;
-    rsp.seq = r.seq;
-    rsp.value = 0;
-    ParamAbort abort = ParamAbort::kOk;
-    const auto id = static_cast<ParamId>(r.index);
-    switch (static_cast<ParamReqCommand>(r.command)) {
-      case ParamReqCommand::kRead: {
-        float v = 0;
-        if (get_param(config_, id, v)) {
-          rsp.value = v;
-        } else if (!read_status_param(id, rsp.value)) {
-          abort = ParamAbort::kUnknownParameter;
-        }
-        break;
-      }
-      case ParamReqCommand::kWrite: {
-        const bool drive_geometry = id == ParamId::kTorqueConstantNmA || id == ParamId::kGearRatio;
-        if (drive_geometry && drive_powered(drive_)) {
-          abort = ParamAbort::kWrongState;
-          break;
-        }
-        abort = set_param(config_, id, static_cast<float>(r.value));
-        if (abort == ParamAbort::kOk) {
-          // The node id takes effect at the next restart; the rest now.
-          if (id == ParamId::kNodeId) {
-            pending_node_id_ = config_.node_id;
-            config_.node_id = active_node_id();
-          }
-          apply_config_live();
-          float v = 0;
-          get_param(config_, id, v);
-          rsp.value = id == ParamId::kNodeId ? pending_node_id_ : v;
-        }
-        break;
-      }
-      case ParamReqCommand::kSave: {
-        config_to_values(config_, stored_values_);
-        if (pending_node_id_ != 0) stored_values_[static_cast<int>(ParamId::kNodeId) - 1] = pending_node_id_;
-        abort = write_store() ? ParamAbort::kOk : ParamAbort::kStoreFailed;
-        if (abort == ParamAbort::kOk) store_corrupt_ = false;
-        break;
-      }
-      case ParamReqCommand::kInfo:
-        update_.send_fw_info(config_.node_id);
-        break;
-      case ParamReqCommand::kFaultHistory: {
-        FaultRecord rec;
-        if (history_.newest(r.index & 0x7FFF, rec)) {
-          rsp.value = (r.index & 0x8000) ? static_cast<double>(rec.time_ms) : rec.code;
-        } else {
-          abort = ParamAbort::kOutOfRange;
-        }
-        break;
-      }
-      case ParamReqCommand::kRestoreDefaults: {
-        const uint8_t node = config_.node_id;
-        config_ = defaults_;
-        config_.node_id = node;
-        apply_config_live();
-        break;
-      }
-      default: abort = ParamAbort::kUnknownCommand; break;
-    }
-    if (abort != ParamAbort::kOk) ++counters_.param_aborts;
-    rsp.abort = static_cast<uint8_t>(abort);
-    transmit(hal_, rsp, protocol::ParamRsp::id(config_.node_id), nullptr, counters_);
+    const typename ParamServer<Hal>::Reply reply = params_.handle(r, drive_, update_.version());
+    if (reply.send_fw_info) update_.send_fw_info(config_.node_id);
+    if (reply.config_changed) apply_config_live();
+    transmit(hal_, reply.response, protocol::ParamRsp::id(config_.node_id), nullptr, counters_);
   }
 
-  // The read-only parameters (VCANOID_JOINT_STATUS_PARAMS); false for any other id.
-  bool read_status_param(ParamId id, double& out) const {
-    const FirmwareVersion& v = update_.version();
-    switch (id) {
-      case ParamId::kFirmwareVersion: out = v.major * 10000.0 + v.minor * 100.0 + v.patch; return true;
-      case ParamId::kBuildId: out = static_cast<double>(v.build_id & 0xFFFFFF); return true;  // exact in a float
-      case ParamId::kFaultCount: out = history_.count; return true;
-      case ParamId::kDriveState: out = static_cast<double>(drive_); return true;
-      default: return false;
-    }
-  }
-
-  uint8_t active_node_id() const { return node_id_at_boot_ != 0 ? node_id_at_boot_ : config_.node_id; }
+  uint8_t active_node_id() const { return params_.active_node_id(); }
 
   void handle_command(const CanMessage& m, int64_t now) {
     protocol::JointCmd c;
@@ -502,8 +384,8 @@ class JointFirmware {
     s.status_torque_limited = control_.torque_limited;
     s.status_estop = estop_;
     s.status_derated = derated_;
-    s.status_store_corrupt = store_corrupt_;
-    s.status_fault_history = history_.count > 0;
+    s.status_store_corrupt = params_.store_corrupt();
+    s.status_fault_history = params_.history().count > 0;
     s.fault_code = static_cast<uint8_t>(fault_ != Fault::kNone ? fault_ : refusal_);
     s.mode = drive_ == DriveState::kOperationEnabled ? cmd_.mode : 0;
     control_.accel_limited = false;
@@ -525,9 +407,9 @@ class JointFirmware {
   }
 
   Hal& hal_;
-  const Config defaults_;
-  Config config_;
   RxCounters counters_;
+  ParamServer<Hal> params_;
+  const Config& config_ = params_.config();  // the live configuration, owned by params_
   UpdateService<Hal> update_;
   NodeState state_ = NodeState::kBoot;
   NodeState latched_from_ = NodeState::kPreOperational;
@@ -539,16 +421,11 @@ class JointFirmware {
   bool estop_ = false;
   bool limit_flag_ = false;
   bool derated_ = false;
-  bool store_corrupt_ = false;
   protocol::JointCmd cmd_{};
   ControlState control_;
   bool have_position_cmd_ = false;
   e2e::E2EReceiver cmd_e2e_;
   e2e::E2EReceiver estop_e2e_;
-  FaultHistory history_;
-  float stored_values_[kParamCount] = {};
-  uint8_t pending_node_id_ = 0;
-  uint8_t node_id_at_boot_ = 0;
   double position_rad_ = 0.0;
   double velocity_rad_s_ = 0.0;
   double velocity_alpha_ = 1.0;

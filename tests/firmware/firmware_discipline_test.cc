@@ -126,9 +126,9 @@ TEST(FirmwareDiscipline, CoreIncludesNoOsHeaders) {
                                                  << " is not allowed in the firmware core";
     }
   }
-  // joint_firmware, nmt, drive_state, control_law, params, flash_store,
-  // update_service, tx, isotp, fw_image, hal, errors
-  EXPECT_GE(files, 12);
+  // joint_firmware, nmt, drive_state, control_law, params, param_server,
+  // flash_store, update_service, tx, isotp, fw_image, hal, errors
+  EXPECT_GE(files, 13);
 }
 
 }  // namespace

@@ -6,18 +6,19 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdio>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
 namespace vcanoid::firmware {
 namespace {
 
+// As printf's %g: the stream's default format.
 std::string number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
+  std::ostringstream out;
+  out << v;
+  return out.str();
 }
 
 std::string range_text(const ParamInfo& p) {
