@@ -31,6 +31,7 @@
 #include "host/language/voice.h"
 #include "host/safety_supervisor.h"
 #include "clock/clock.h"
+#include "dbc/vcanoid_protocol.h"
 #include "sim/control_socket.h"
 #include "robot/robot_description.h"
 
