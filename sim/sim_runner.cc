@@ -167,7 +167,20 @@ std::string handle_control_request(Plant& plant, const std::string& line) {
     }
     return buf;
   }
-  return "error: unknown request \"" + verb + "\" (known: push, grasp, release, snapshot, ping)";
+  if (verb == "body") {
+    // Ground truth for the console's status line (host/host_app.cc): the
+    // pelvis height and the trunk's tilt from vertical (the angle between
+    // the root's z axis and the ground's).
+    std::string extra;
+    if (in >> extra) return "error: usage: body";
+    const std::array<double, 4> q = plant.base_orientation_wxyz();
+    const double up_z = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]);
+    char body[160];
+    std::snprintf(body, sizeof(body), "%s pelvis_z_m=%.4f tilt_rad=%.4f", buf, plant.pelvis_height_m(),
+                  std::acos(std::clamp(up_z, -1.0, 1.0)));
+    return body;
+  }
+  return "error: unknown request \"" + verb + "\" (known: push, grasp, release, snapshot, body, ping)";
 }
 
 uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {

@@ -25,6 +25,7 @@
 #include "bus/embedded_channel.h"
 #include "text_file.h"
 #include "tests/support/scratch.h"
+#include "tests/support/process.h"
 
 namespace vcanoid::bus {
 namespace {
@@ -179,13 +180,7 @@ TEST(BridgeVcan, CanUtilsOnVcanExchangeFramesWithTheEmbeddedBus) {
   EmbeddedChannel node("leg_l", sock, o);
   Bridge bridge("embedded:leg_l@" + sock, "socketcan:" + iface);
   std::thread bridge_thread([&] { bridge.run(); });
-  const pid_t candump = ::fork();
-  if (candump == 0) {
-    const int fd = ::open(dump.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd < 0 || ::dup2(fd, 1) < 0) ::_exit(126);
-    ::execlp("candump", "candump", "-L", iface.c_str(), static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
+  const pid_t candump = vcanoid::testing::spawn({"candump", "-L", iface}, dump);
   struct Cleanup {
     BusDaemon& d;
     std::thread& dt;

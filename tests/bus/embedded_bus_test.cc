@@ -20,6 +20,7 @@
 #include "bus/embedded_bus.h"
 #include "bus/embedded_channel.h"
 #include "tests/support/scratch.h"
+#include "tests/support/process.h"
 
 namespace vcanoid::bus {
 namespace {
@@ -301,13 +302,7 @@ TEST(VcanoidBusExe, BadUsageExitsWith2) {
 
 TEST(VcanoidBusExe, SigtermExitsCleanlyAndRemovesTheSocket) {
   const std::string path = tmp_sock("exe");
-  const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    ::execl(kExe.c_str(), kExe.c_str(), "--socket", path.c_str(), "--bus", "can0", "--quiet",
-            static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
+  const pid_t pid = vcanoid::testing::spawn({kExe, "--socket", path, "--bus", "can0", "--quiet"}, path + ".out");
   // Wait until it serves: a channel can join.
   std::unique_ptr<EmbeddedChannel> ch;
   for (int i = 0; i < 2000 && !ch; ++i) {
@@ -319,10 +314,7 @@ TEST(VcanoidBusExe, SigtermExitsCleanlyAndRemovesTheSocket) {
   }
   ASSERT_TRUE(ch) << "vcanoid-bus never came up";
   ASSERT_EQ(::kill(pid, SIGTERM), 0);
-  int status = 0;
-  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-  EXPECT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0);
+  EXPECT_EQ(vcanoid::testing::wait_exit(pid), 0) << "vcanoid-bus did not exit 0 on SIGTERM";
   EXPECT_FALSE(exists(path));
   Frame f;
   EXPECT_EQ(ch->receive(f, 1'000'000'000), ChannelError::kDisconnected);

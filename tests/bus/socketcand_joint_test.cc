@@ -22,6 +22,8 @@
 #include "bus/socketcand.h"
 #include "dbc/vcanoid_protocol.h"
 #include "lockstep_fixture.h"
+#include "tests/support/process.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::bus {
 namespace {
@@ -44,14 +46,11 @@ TEST(SocketcandJoint, PythonCanStartsARealJointAndReadsItsHeartbeats) {
   Lockstep rig(1'000'000, {parse_bus_spec("leg_l")});
   auto listener = rig.open("leg_l", "listener");
 
-  const pid_t joint = ::fork();
-  if (joint == 0) {
-    const std::string spec = "embedded:leg_l@" + rig.daemon().socket_path();
-    ::execl(joint_bin.c_str(), joint_bin.c_str(), "--name", "knee", "--node", std::to_string(kNode).c_str(), "--can",
-            spec.c_str(), "--clock", rig.clock_path().c_str(), "--torque-limit", "50", "--pos-min", "-2",
-            "--pos-max", "2", "--vel-limit", "10", static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
+  const pid_t joint = vcanoid::testing::spawn(
+      {joint_bin, "--name", "knee", "--node", std::to_string(kNode), "--can",
+       "embedded:leg_l@" + rig.daemon().socket_path(), "--clock", rig.clock_path(), "--torque-limit", "50",
+       "--pos-min", "-2", "--pos-max", "2", "--vel-limit", "10"},
+      vcanoid::testing::scratch_path("joint.out"));
   ASSERT_GT(joint, 0);
   rig.wait_for({"bus", "knee"}, 20000);
 

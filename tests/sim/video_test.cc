@@ -87,6 +87,26 @@ TEST_F(Video, ThirdPersonViewShowsTheRobotAndTheHeadCameraInset) {
   EXPECT_EQ(v.at<cv::Vec3b>(4 + 100, 640 - 4 - 160 + 80), head.at<cv::Vec3b>(100, 80));
 }
 
+// `body` (the console's status line): the pelvis height and the trunk's tilt,
+// upright at the start, tilted once the unpowered body has fallen.
+TEST(ControlRequest, BodyGivesPelvisHeightAndTilt) {
+  Plant p(robot::load_robot(humanoid_json()));
+  EXPECT_EQ(handle_control_request(p, "body extra").rfind("error: usage", 0), 0u);
+  auto field = [](const std::string& reply, const std::string& key) {
+    const size_t at = reply.find(key + "=");
+    EXPECT_NE(at, std::string::npos) << reply;
+    return at == std::string::npos ? -1.0 : std::stod(reply.substr(at + key.size() + 1));
+  };
+  const std::string start = handle_control_request(p, "body");
+  ASSERT_EQ(start.rfind("ok ", 0), 0u) << start;
+  EXPECT_NEAR(field(start, "pelvis_z_m"), p.pelvis_height_m(), 1e-3);
+  EXPECT_LT(field(start, "tilt_rad"), 0.05);
+  p.step_to(3.0);  // no torque: the body falls
+  const std::string end = handle_control_request(p, "body");
+  EXPECT_LT(field(end, "pelvis_z_m"), 0.5 * field(start, "pelvis_z_m")) << end;
+  EXPECT_EQ(handle_control_request(p, "bodies").rfind("error: unknown request", 0), 0u);
+}
+
 TEST_F(Video, SnapshotOfARunningRobotOverTheControlProtocolAndOffline) {
   Plant p(robot::load_robot(humanoid_json()));
   const std::string png = dir_ + "/snap.png";
