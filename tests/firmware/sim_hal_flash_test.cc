@@ -14,32 +14,23 @@
 #include "firmware/core/fw_image.h"
 #include "firmware/core/joint_firmware.h"
 #include "firmware/platform/sim_hal.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::firmware {
 namespace {
 
 class SimHalFlashTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    char tmpl[] = "/tmp/vcanoid-flash-XXXXXX";
-    ASSERT_NE(::mkdtemp(tmpl), nullptr);
-    dir_ = tmpl;
-    path_ = dir_ + "/knee.flash";
-  }
-  void TearDown() override {
-    for (uint8_t slot : {0, 1}) std::remove(slot_path(path_, slot).c_str());
-    std::remove(boot_record_path(path_).c_str());
-    std::remove(path_.c_str());
-    std::remove((path_ + ".tmp").c_str());
-    ::rmdir(dir_.c_str());
-  }
+
   Config config() {
     Config c;
     c.node_id = 4;
     c.torque_limit_Nm = 30.0;
     return c;
   }
-  std::string dir_, path_;
+  vcanoid::testing::ScratchDir scratch_{"flash"};
+  std::string dir_ = scratch_.path();
+  std::string path_ = dir_ + "/knee.flash";
 };
 
 TEST_F(SimHalFlashTest, MissingFileMeansDefaultsAndNoCorruptFlag) {

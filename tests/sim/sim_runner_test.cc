@@ -10,10 +10,12 @@
 #include <sstream>
 #include <map>
 #include <string>
+#include <memory>
 #include <thread>
 
 #include "clock/clock.h"
 #include "sim/control_socket.h"
+#include "tests/support/scratch.h"
 
 namespace vcanoid::sim {
 namespace {
@@ -77,9 +79,6 @@ TEST(PushBounds, OutOfRangeForcesAndDurationsAreRefusedWithTheBounds) {
 class SimRunnerTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    char tmpl[] = "/tmp/vcanoid_sim_test.XXXXXX";
-    ASSERT_NE(::mkdtemp(tmpl), nullptr);
-    dir_ = tmpl;
     // A pendulum hung from a welded base: one joint, "swing".
     std::ofstream(dir_ + "/p.urdf") << R"(<?xml version="1.0"?>
 <robot name="p">
@@ -98,11 +97,8 @@ class SimRunnerTest : public ::testing::Test {
     cfg_.fixed_base = true;
     cfg_.join_timeout_s = 10;
   }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string dir_;
+  vcanoid::testing::ScratchDir scratch_{"sim-test"};
+  std::string dir_ = scratch_.path();
   SimConfig cfg_;
 };
 
@@ -136,10 +132,24 @@ std::pair<double, double> last_q_tau(const std::string& path) {
   return {v[4], v[6]};
 }
 
+// Joins the clock of a sim that another thread is starting: its socket file
+// exists from bind(), a moment before it listens, so refusals are retried
+// for up to 2 s.
+std::unique_ptr<clock::ClockClient> join_clock(const std::string& clock, clock::Role role, const std::string& name) {
+  for (int tries = 0;; ++tries) {
+    try {
+      return std::make_unique<clock::ClockClient>(clock, role, name);
+    } catch (const std::runtime_error&) {
+      if (tries >= 200) throw;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+}
+
 // A joint participant that holds q = 0.5 with PD, in a thread.
 void pd_joint(const std::string& clock, int max_ticks, std::vector<double>* seen) {
-  for (int tries = 0; tries < 200 && !fs::exists(clock); ++tries) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  clock::ClockClient c(clock, clock::Role::kJoint, "swing");
+  const std::unique_ptr<clock::ClockClient> client = join_clock(clock, clock::Role::kJoint, "swing");
+  clock::ClockClient& c = *client;
   clock::Tick t;
   double q_prev = 0;
   for (int n = 0; n < max_ticks && c.wait_tick(t); ++n) {
@@ -191,8 +201,8 @@ TEST_F(SimRunnerTest, AJointThatLeavesGetsZeroTorqueAndTheRunGoesOn) {
 // A participant that plays the host: answers every tick, asks to end the
 // run at tick end_at (never when < 0), leaves after `leave_after` ticks.
 void host_participant(const std::string& clock, int end_at, int leave_after) {
-  for (int tries = 0; tries < 200 && !fs::exists(clock); ++tries) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  clock::ClockClient c(clock, clock::Role::kHost, "host");
+  const std::unique_ptr<clock::ClockClient> client = join_clock(clock, clock::Role::kHost, "host");
+  clock::ClockClient& c = *client;
   clock::Tick t;
   for (int n = 0; n < leave_after && c.wait_tick(t); ++n) {
     if (n == end_at) c.request_end();
