@@ -60,7 +60,9 @@ TEST(RobotHil, AllJointsReachOperationalWithinOneSecond) {
   // is stamped with the tick in which the recorder reads it, and a frame the
   // kernel hands over late joins the next read with the same stamp: there
   // only the time order is checked.
-  if (!on_vcan()) EXPECT_EQ(ties_out_of_order, 0U);
+  if (!on_vcan()) {
+    EXPECT_EQ(ties_out_of_order, 0U);
+  }
   ASSERT_FALSE(log.empty());
   EXPECT_LT(log.front().timestamp_ns, 1'000'000'000) << "read_candump gives virtual time";
   EXPECT_EQ(read_file(r.dir + "/rec.log").substr(0, 12), "(1767225600.") << "recorded on the default epoch base";
