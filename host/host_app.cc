@@ -282,6 +282,13 @@ class Host {
       clock_->done();
       if (quit_) break;
     }
+    // Stay on the bus until the clock has stopped: the frames sent in the
+    // last tick go on the wire in that tick's bus phase, which reads them
+    // from this process's socket. Leaving at once raced with that read, so
+    // two runs of one script could record different last frames.
+    if (quit_) {
+      while (clock_->wait_tick(tick)) clock_->done();
+    }
     if (recorder_) recorder_->close();
     return status_;
   }

@@ -22,6 +22,7 @@
 #include <utility>
 
 #include "bus/channel.h"
+#include "trace/trace.h"
 #include "dbc/vcanoid_protocol.h"
 #include "robot/robot_description.h"
 #include "tests/hil/hil_support.h"
@@ -130,10 +131,14 @@ class RobotRun {
         const std::streamoff from = size > 4096 ? size - 4096 : 0;
         in.seekg(from);
         std::string tail((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-        // The last whole line: "(SEC.USEC) IFACE ID#DATA".
+        // The last whole line: "(SEC.USEC) IFACE ID#DATA", on the recording's
+        // epoch base (virtual time + trace::kDefaultEpochBase_s).
         const size_t end = tail.rfind('\n');
         const size_t start = end == std::string::npos ? std::string::npos : tail.rfind('(', end);
-        if (start != std::string::npos && std::strtod(tail.c_str() + start + 1, nullptr) >= t_s) return true;
+        if (start != std::string::npos &&
+            std::strtod(tail.c_str() + start + 1, nullptr) - static_cast<double>(trace::kDefaultEpochBase_s) >= t_s) {
+          return true;
+        }
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
