@@ -33,7 +33,11 @@ std::string script_for(const robot::RobotDescription& robot) {
 }
 constexpr double kWatchFrom_s = 2.4;          // 1 s after the e-stop
 constexpr double kMovingRad_s = 0.05;         // below this a joint is at rest
-constexpr double kMaxSignChangesPerS = 10.0;  // a 1 kHz ring gives ~1000
+// The failure this guards against is a ring at the control rate: the
+// velocity flips every period, about 1000 sign changes a second (the user
+// saw the wrists alternate every 1 ms). A foot rocking on its contact
+// points, as the G1's spheres do, flips tens of times a second.
+constexpr double kMaxSignChangesPerS = 100.0;
 constexpr double kMaxSaturatedShare = 0.05;
 
 void expect_safe_is_stable(const std::string& robot_path) {
