@@ -113,10 +113,15 @@ class RobotRun {
       wait_exit(pid_);
     }
   }
-  // The run folder once its clock socket exists ("" after 20 s).
+  // The run folder once the robot's clock and bus daemon are up ("" after
+  // 20 s): a flasher needs both, and the sim makes clock.sock before the
+  // launcher starts the bus.
   std::string wait_for_clock() const {
     for (int i = 0; i < 2000; ++i) {
-      if (::access((dir + "/run/clock.sock").c_str(), F_OK) == 0) return dir + "/run";
+      if (::access((dir + "/run/clock.sock").c_str(), F_OK) == 0 &&
+          ::access((dir + "/run/bus.sock").c_str(), F_OK) == 0) {
+        return dir + "/run";
+      }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     return "";
