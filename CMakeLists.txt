@@ -149,6 +149,6 @@ endif()
 # vcanoid front find their siblings beside themselves), loadable modules into
 # lib/vcanoid/ (found from bin/ as ../lib/vcanoid), the shipped data into
 # share/vcanoid/.
-install(TARGETS vcanoid ${VCANOID_CLI_TOOLS} vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host vcanoid-dbcgen
+install(TARGETS vcanoid ${VCANOID_CLI_TOOLS} vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host vcanoid-dbcgen
   RUNTIME DESTINATION bin)
 install(TARGETS vcanoid_trace_plot_png LIBRARY DESTINATION lib/vcanoid)

@@ -59,7 +59,7 @@ namespace {
 // Wire format of the socket. Every message is one SEQPACKET record of a
 // fixed struct; version mismatches are refused at hello time.
 constexpr uint32_t kMagic = 0x4B4C4356;  // "VCLK"
-constexpr uint32_t kVersion = 4;
+constexpr uint32_t kVersion = 5;  // 5: PlantIn carries sensor samples
 
 enum class MsgType : uint32_t { kHello = 1, kWelcome = 2, kTick = 3, kDone = 4 };
 
@@ -280,6 +280,10 @@ bool ClockClient::wait_tick(Tick& tick) {
       tick.next_time_ns = std::atomic_ref<int64_t>(shared_->next_time_ns).load(std::memory_order_relaxed);
       tick.plant.position_rad = std::atomic_ref<double>(slot.in.position_rad).load(std::memory_order_relaxed);
       tick.plant.temperature_C = std::atomic_ref<double>(slot.in.temperature_C).load(std::memory_order_relaxed);
+      for (int i = 0; i < 6; ++i) {
+        tick.plant.sample[i] = std::atomic_ref<double>(slot.in.sample[i]).load(std::memory_order_relaxed);
+      }
+      tick.plant.samples = std::atomic_ref<uint32_t>(slot.in.samples).load(std::memory_order_relaxed);
       std::atomic_thread_fence(std::memory_order_acquire);
       if (shared_->write_seq.load(std::memory_order_relaxed) == w) break;
     }
@@ -530,6 +534,8 @@ void ClockServer::send_phase(uint64_t index, int64_t time_ns, int64_t next_time_
     PlantIn& in = shared_->slots[p.slot].in;
     std::atomic_ref<double>(in.position_rad).store(p.in.position_rad, std::memory_order_relaxed);
     std::atomic_ref<double>(in.temperature_C).store(p.in.temperature_C, std::memory_order_relaxed);
+    for (int i = 0; i < 6; ++i) std::atomic_ref<double>(in.sample[i]).store(p.in.sample[i], std::memory_order_relaxed);
+    std::atomic_ref<uint32_t>(in.samples).store(p.in.samples, std::memory_order_relaxed);
     ++futex_count;
   }
   std::atomic_ref<uint64_t>(shared_->index).store(index, std::memory_order_relaxed);

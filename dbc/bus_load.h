@@ -2,8 +2,13 @@
 // robot's topology (`vcanoid dbc load`).
 //
 // Which frames a bus carries: a message with VcanoidPerNode = 1 exists once
-// per joint node on that bus (CAN id = message id + node); every other
-// message exists once on every bus (the host broadcasts on each). Only
+// per node on that bus (CAN id = message id + node) of the kinds it is for:
+// its transmitters other than HOST (BO_ and BO_TX_BU_), else its receivers,
+// else JOINT;
+// JOINT is a joint, IMU and FT are the robot's body sensors (robot.json
+// "sensors"). A sensor's own messages go at the sensor's rate, not the DBC
+// cycle. Every other message exists once on every bus (the host broadcasts
+// on each). Only
 // messages with a GenMsgCycleTime > 0 load the bus periodically; the others
 // are event messages, listed with no load (their worst case is bounded by
 // the protocol, not the DBC).
@@ -28,8 +33,8 @@ namespace vcanoid::dbc {
 
 struct FrameLoad {
   std::string message;
-  uint32_t copies = 0;     // per-node: joints on the bus; else 1
-  int64_t cycle_ms = 0;    // 0: event message, not counted
+  uint32_t copies = 0;     // per-node: its nodes on the bus; else 1
+  int64_t cycle_ms = 0;    // 0: event message, not counted; else the mean cycle of its copies
   bool fd = false;
   bool brs = false;
   bool extended = false;
@@ -44,6 +49,7 @@ struct BusLoad {
   int64_t data_bps = 0;
   bool fd = false;
   uint32_t joints = 0;
+  uint32_t sensors = 0;
   double frames_per_s = 0;
   double worst_case_load = 0;  // fraction of the bus time, 0..1 (may exceed 1)
   std::vector<FrameLoad> frames;

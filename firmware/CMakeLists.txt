@@ -10,3 +10,7 @@ target_link_libraries(vcanoid_sim_hal PUBLIC vcanoid_firmware_core vcanoid_chann
 
 add_executable(vcanoid-joint platform/joint_main.cc)
 target_link_libraries(vcanoid-joint PRIVATE vcanoid_sim_hal CLI11::CLI11)
+
+# The body sensor image (IMU, foot force/torque), one process per sensor.
+add_executable(vcanoid-sensor platform/sensor_main.cc)
+target_link_libraries(vcanoid-sensor PRIVATE vcanoid_sim_hal CLI11::CLI11)

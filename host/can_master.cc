@@ -122,7 +122,11 @@ std::string fault_text(int fault_code) {
 
 CanMaster::CanMaster(const robot::RobotDescription& robot, SafetySupervisor& safety,
                      std::vector<bus::Channel*> channels, MasterConfig config)
-    : robot_(robot), safety_(safety), channels_(std::move(channels)), config_(config) {
+    : robot_(robot), safety_(safety), channels_(std::move(channels)), config_(config), sensors_(robot) {
+  sensors_.on_lost = [this](const std::string&, const std::string& why) {
+    event("SENSOR LOST: " + why);
+    apply(safety_.sensor_lost(why));
+  };
   if (channels_.size() != robot.buses.size()) {
     throw std::runtime_error("CAN master: " + std::to_string(channels_.size()) + " channels for " +
                              std::to_string(robot.buses.size()) + " buses");
@@ -206,6 +210,7 @@ void CanMaster::on_frame(size_t bus, const bus::Frame& f, int64_t now_ns) {
     if (!own_echo(bus, f)) report_foreign(bus, f);
     return;
   }
+  if (sensors_.on_frame(bus, f, now_ns)) return;
   auto joint_for = [&](uint32_t base) -> JointView* {
     if (id <= base || id > base + 63) return nullptr;
     int idx = by_node_[bus][id - base];
@@ -257,8 +262,11 @@ void CanMaster::supervise(JointView& j) {
   why += ", fault " + fault_text(j.fault_code);
   event("JOINT LOST: " + why);
   const int index = static_cast<int>(&j - joints_.data());
-  const SafetySupervisor::Reaction r = safety_.node_lost(index, why);
-  // Hold: the setpoints stop where they are (the lost joint's own goal too,
+  apply(safety_.node_lost(index, why));
+}
+
+void CanMaster::apply(const SafetySupervisor::Reaction& r) {
+  // Hold: the setpoints stop where they are (a lost joint's own goal too,
   // so that if it comes back it returns to where the body is held).
   for (int k : r.hold) {
     JointView& h = joints_[static_cast<size_t>(k)];
@@ -311,6 +319,7 @@ void CanMaster::reset_all(int64_t now_ns) {
     j.in_operation = false;  // the host asked them to leave
     j.last_nmt_ns = now_ns;
   }
+  sensors_.reset();
   estop_announced_ = false;
 }
 
@@ -360,6 +369,7 @@ void CanMaster::tick(int64_t now_ns) {
     return;
   }
 
+  sensors_.tick(now_ns, [this](size_t bus, const bus::Frame& f) { send(bus, f); });
   for (size_t i = 0; i < joints_.size(); ++i) {
     JointView& j = joints_[i];
     if (!j.seen) continue;

@@ -18,6 +18,7 @@
 #include "dbc/e2e.h"
 #include "dbc/vcanoid_protocol.h"
 #include "host/safety_supervisor.h"
+#include "host/sensor_nodes.h"
 #include "robot/robot_description.h"
 
 namespace vcanoid::host {
@@ -95,6 +96,9 @@ class CanMaster {
   // Every joint is operational and streaming from a setpoint the master holds.
   bool all_operational() const;
   const std::vector<JointView>& joints() const { return joints_; }
+  // The body sensor nodes (IMU, foot force/torque): started, decoded and
+  // supervised here; a lost one latches the body stop.
+  const SensorNodes& sensors() const { return sensors_; }
   // Messages for the operator (heartbeat lost, e-stop sent, ...).
   std::function<void(const std::string&)> on_event;
   uint32_t tx_errors() const { return tx_errors_; }
@@ -117,12 +121,15 @@ class CanMaster {
   void supervise(JointView& j);
   void stream_command(size_t index, JointView& j);
   void event(const std::string& msg);
+  // Applies a safety reaction: the held joints stop where they are.
+  void apply(const SafetySupervisor::Reaction& r);
 
   const robot::RobotDescription& robot_;
   SafetySupervisor& safety_;
   std::vector<bus::Channel*> channels_;
   MasterConfig config_;
   std::vector<JointView> joints_;
+  SensorNodes sensors_;
   // (bus, node) -> joint index
   std::vector<std::vector<int>> by_node_;
   int64_t last_estop_tx_ns_ = -1'000'000'000;

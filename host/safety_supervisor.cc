@@ -48,15 +48,7 @@ SafetySupervisor::Reaction SafetySupervisor::node_lost(int joint_index, const st
   Reaction r;
   if (joint_index < 0 || joint_index >= static_cast<int>(roles_.limb_of.size())) return r;
   const size_t i = static_cast<size_t>(joint_index);
-  if (roles_.leg[i]) {
-    r.body_stop = true;
-    for (size_t k = 0; k < robot_.joints.size(); ++k) r.hold.push_back(static_cast<int>(k));
-    if (body_stopped()) return r;  // announced with the first loss; the joint's own line names it
-    body_stop_reason_ = "leg joint lost: " + why;
-    r.text = "CONTROLLED STOP (category 1, whole body): leg joint lost: " + why +
-             "; every joint holds where it is; 'reset' to recover";
-    return r;
-  }
+  if (roles_.leg[i]) return stop_body("leg joint lost", why);
   const size_t limb = static_cast<size_t>(roles_.limb_of[i]);
   r.hold = roles_.limbs[limb].joints;
   std::string held_names;
@@ -69,6 +61,21 @@ SafetySupervisor::Reaction SafetySupervisor::node_lost(int joint_index, const st
   r.text = "LIMB HOLD " + roles_.limbs[limb].name + ": " + why + "; " +
            (held_names.empty() ? std::string("no other joint in this limb") : "holding " + held_names) +
            "; the rest of the body continues; 'reset' to recover";
+  return r;
+}
+
+SafetySupervisor::Reaction SafetySupervisor::sensor_lost(const std::string& why) {
+  return stop_body("body sensor lost", why);
+}
+
+SafetySupervisor::Reaction SafetySupervisor::stop_body(const std::string& what, const std::string& why) {
+  Reaction r;
+  r.body_stop = true;
+  for (size_t k = 0; k < robot_.joints.size(); ++k) r.hold.push_back(static_cast<int>(k));
+  if (body_stopped()) return r;  // announced with the first loss; the loss's own line names it
+  body_stop_reason_ = what + ": " + why;
+  r.text = "CONTROLLED STOP (category 1, whole body): " + what + ": " + why +
+           "; every joint holds where it is; 'reset' to recover";
   return r;
 }
 

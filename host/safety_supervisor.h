@@ -5,8 +5,8 @@
 // every command frame passes admit() before it is sent. The supervisor owns
 // the latches, each held until the operator's explicit release():
 //   - the e-stop: no motion command leaves the host;
-//   - the body stop (a leg joint left operation): every joint holds where
-//     it is and no new target is accepted;
+//   - the body stop (a leg joint left operation, a body sensor was lost):
+//     every joint holds where it is and no new target is accepted;
 //   - limb holds (an arm, torso or neck joint left operation): the joints of
 //     that limb hold where they are; the rest of the body moves on.
 #pragma once
@@ -50,6 +50,9 @@ class SafetySupervisor {
   };
   // `why` names the joint and its state ("left_knee: STOPPED, fault 0 (none)").
   Reaction node_lost(int joint_index, const std::string& why);
+  // A body sensor (IMU, foot force/torque) went silent or stuck: the body
+  // can no longer balance, so the body stop latches. `why` names the sensor.
+  Reaction sensor_lost(const std::string& why);
 
   void trigger_estop(const std::string& reason);
   // The operator's `reset`: releases the e-stop, the body stop and every hold.
@@ -63,6 +66,7 @@ class SafetySupervisor {
   uint32_t refused_frames() const { return refused_frames_; }
 
  private:
+  Reaction stop_body(const std::string& what, const std::string& why);
   const robot::RobotDescription& robot_;
   NodeRoles roles_;
   bool estopped_ = false;

@@ -303,6 +303,99 @@ void read_actuator(const json& a, JointConfig& jc, const std::string& file, cons
 }
 }  // namespace
 
+namespace {
+// The feet of a bare URDF, for its force/torque sensors: below the first
+// link where the tree branches, each branch's lowest link with collision
+// geometry at the zero pose; of those, the two lowest, if they lie below the
+// branching link. Sorted by name, so that the result does not depend on the
+// file's order. Empty for a robot that does not stand on two such branches.
+std::vector<std::string> foot_links(const urdf::ModelInterface& model) {
+  urdf::LinkConstSharedPtr top = model.getRoot();
+  urdf::Pose X_top;  // top's pose in the root frame at q = 0
+  auto compose = [](urdf::Pose a, urdf::Pose b) {  // urdfdom's operators are not const
+    urdf::Pose out;
+    out.position = a.position + a.rotation * b.position;
+    out.rotation = a.rotation * b.rotation;
+    return out;
+  };
+  while (top && top->child_links.size() == 1) {
+    X_top = compose(X_top, top->child_joints[0]->parent_to_joint_origin_transform);
+    top = top->child_links[0];
+  }
+  if (!top || top->child_links.size() < 2) return {};
+  struct Lowest {
+    std::string link;
+    double z = 0;
+  };
+  std::vector<Lowest> branches;
+  for (size_t b = 0; b < top->child_links.size(); ++b) {
+    Lowest best{"", 0};
+    struct Item {
+      urdf::LinkConstSharedPtr link;
+      urdf::Pose X;
+    };
+    std::vector<Item> stack{{top->child_links[b], compose(X_top, top->child_joints[b]->parent_to_joint_origin_transform)}};
+    while (!stack.empty()) {
+      Item it = stack.back();
+      stack.pop_back();
+      if (!it.link->collision_array.empty() && (best.link.empty() || it.X.position.z < best.z)) {
+        best = {it.link->name, it.X.position.z};
+      }
+      for (size_t c = 0; c < it.link->child_links.size(); ++c) {
+        stack.push_back({it.link->child_links[c], compose(it.X, it.link->child_joints[c]->parent_to_joint_origin_transform)});
+      }
+    }
+    if (!best.link.empty() && best.z < X_top.position.z) branches.push_back(best);
+  }
+  if (branches.size() < 2) return {};
+  std::stable_sort(branches.begin(), branches.end(), [](const Lowest& a, const Lowest& b) { return a.z < b.z; });
+  std::vector<std::string> feet{branches[0].link, branches[1].link};
+  std::sort(feet.begin(), feet.end());
+  return feet;
+}
+}  // namespace
+
+void assign_sensor_nodes(RobotDescription& r, const urdf::ModelInterface& model, const std::string& file) {
+  if (r.buses.empty()) return;
+  std::map<std::string, std::vector<bool>> used;  // bus -> node id taken
+  for (const auto& b : r.buses) used[b.name].assign(64, false);
+  for (const auto& j : r.joints) used[j.bus][j.node] = true;
+  std::vector<std::pair<SensorNode*, std::pair<std::string, std::string>>> sensors;  // node, (name, link)
+  if (!r.sensors.imu.link.empty()) sensors.push_back({&r.sensors.imu, {r.sensors.imu.name, r.sensors.imu.link}});
+  for (auto& ft : r.sensors.force_torque) sensors.push_back({&ft, {ft.name, ft.link}});
+  // Explicit ones first, so that an automatic node never takes a node that
+  // robot.json gave to a later sensor.
+  for (auto& [s, id] : sensors) {
+    if (s->bus.empty() && s->node == 0) continue;
+    const std::string where = "sensor \"" + id.first + "\"";
+    if (s->bus.empty()) fail(file, where + ": node " + std::to_string(s->node) + " given without a bus");
+    if (!r.find_bus(s->bus)) fail(file, where + ": unknown bus \"" + s->bus + "\"");
+    if (s->node == 0) continue;
+    if (used[s->bus][s->node]) {
+      fail(file, where + ": node id " + std::to_string(s->node) + " is used twice on bus \"" + s->bus + "\"");
+    }
+    used[s->bus][s->node] = true;
+  }
+  for (auto& [s, id] : sensors) {
+    if (s->node != 0) continue;
+    if (s->bus.empty()) {
+      s->bus = r.buses.front().name;
+      for (auto l = model.getLink(id.second); l && l->parent_joint; l = l->getParent()) {
+        if (const JointConfig* j = r.find_joint(l->parent_joint->name)) {
+          s->bus = j->bus;
+          break;
+        }
+      }
+    }
+    auto& taken = used[s->bus];
+    uint8_t n = 1;
+    while (n < 64 && taken[n]) ++n;
+    if (n >= 64) fail(file, "sensor \"" + id.first + "\": no free node id left on bus \"" + s->bus + "\"");
+    s->node = n;
+    taken[n] = true;
+  }
+}
+
 RobotDescription robot_from_urdf(const std::string& urdf_path, int joints_per_bus) {
   if (joints_per_bus < 1 || joints_per_bus > 63) fail(urdf_path, "joints per bus must be 1..63");
   auto model = parse_urdf_file(urdf_path);
@@ -358,7 +451,21 @@ RobotDescription robot_from_urdf(const std::string& urdf_path, int joints_per_bu
   }
   if (r.joints.empty()) fail(urdf_path, "no revolute joint with a <limit>: nothing to drive");
   // An ideal IMU on the link named imu_link or imu, else on the root.
+  // Sensor noise as the reference humanoid's (a noiseless sensor would look
+  // stuck to the host, docs/host.md).
   r.sensors.imu.link = model->getLink("imu_link") ? "imu_link" : model->getLink("imu") ? "imu" : model->getRoot()->name;
+  r.sensors.imu.gyro_noise_rad_s = 0.002;
+  r.sensors.imu.accel_noise_m_s2 = 0.02;
+  for (const std::string& foot : foot_links(*model)) {
+    ForceTorqueConfig ft;
+    ft.name = foot + "_ft";
+    ft.link = foot;
+    ft.rate_hz = r.control_rate_hz;
+    ft.force_noise_N = 0.5;
+    ft.torque_noise_Nm = 0.05;
+    r.sensors.force_torque.push_back(ft);
+  }
+  assign_sensor_nodes(r, *model, urdf_path);
 
   r.poses["zero"] = stand;
   return r;
@@ -396,6 +503,16 @@ void read_sensors(const json& s, RobotDescription& r, const urdf::ModelInterface
     if (!model.getLink(name)) fail(file, where + ": link \"" + name + "\" is not in " + r.urdf_path);
     return name;
   };
+  auto node = [&](const json& o, const std::string& where, SensorNode& out) {
+    if (o.contains("bus")) out.bus = string_field(o, "bus", file, where);
+    if (o.contains("node")) {
+      const json& v = o["node"];
+      if (!v.is_number_integer() || v.get<int64_t>() < 1 || v.get<int64_t>() > 63) {
+        fail(file, where + ": node id " + v.dump() + " is outside 1..63");
+      }
+      out.node = static_cast<uint8_t>(v.get<int64_t>());
+    }
+  };
   if (s.contains("seed")) {
     const json& v = s["seed"];
     if (!v.is_number_unsigned()) fail(file, "sensors.seed must be an integer >= 0");
@@ -407,6 +524,7 @@ void read_sensors(const json& s, RobotDescription& r, const urdf::ModelInterface
     if (!o.is_object()) fail(file, where + " must be an object");
     ImuConfig& c = r.sensors.imu;
     c.link = link(o, where);
+    node(o, where, c);
     c.rate_hz = optional_number(o, "rate_hz", c.rate_hz, true, file, where);
     c.gyro_noise_rad_s = optional_number(o, "gyro_noise_rad_s", 0, false, file, where);
     c.accel_noise_m_s2 = optional_number(o, "accel_noise_m_s2", 0, false, file, where);
@@ -422,6 +540,10 @@ void read_sensors(const json& s, RobotDescription& r, const urdf::ModelInterface
       ForceTorqueConfig c;
       c.link = link(a[i], where);
       c.name = a[i].contains("name") ? string_field(a[i], "name", file, where) : c.link;
+      node(a[i], where, c);
+      if (c.name == r.sensors.imu.name || r.find_joint(c.name)) {
+        fail(file, where + ": sensor name \"" + c.name + "\" is taken by the IMU or a joint");
+      }
       for (const auto& other : r.sensors.force_torque) {
         if (other.name == c.name) fail(file, where + ": sensor name \"" + c.name + "\" used twice");
       }
@@ -534,6 +656,7 @@ RobotDescription load_robot(const std::string& json_path) {
   }
 
   if (doc.contains("sensors")) read_sensors(doc["sensors"], r, *model, file);
+  assign_sensor_nodes(r, *model, file);
 
   if (doc.contains("poses")) {
     const json& poses = doc["poses"];

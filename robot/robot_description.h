@@ -69,8 +69,18 @@ inline constexpr double kHoldKpNmRad = 50.0;
 inline constexpr double kProtectiveGainMargin = 0.25;
 
 // Body sensors the simulator samples (robot.json "sensors", docs/robot.md).
-// Each has its own rate and noise; all noise comes from `seed`.
-struct ImuConfig {
+// Each has its own rate and noise; all noise comes from `seed`. Each is a
+// node on a bus (a vcanoid-sensor process, like a joint's): `bus` and `node`
+// from robot.json, or, when robot.json gives none, the bus of the nearest
+// driven joint above the sensor's link (the first bus if none) and the
+// lowest node id free on that bus (assign_sensor_nodes()).
+struct SensorNode {
+  std::string bus;
+  uint8_t node = 0;  // 1..63, unique on its bus among joints and sensors
+};
+
+struct ImuConfig : SensorNode {
+  std::string name = "imu";  // its clock participant and process name
   std::string link;  // the sensor frame; empty: no IMU
   double rate_hz = 500.0;
   double gyro_noise_rad_s = 0.0;    // white noise stddev per sample
@@ -81,7 +91,7 @@ struct ImuConfig {
 
 // Contact force/torque of a link (a foot sole): the ground reaction on it,
 // force and torque about the link origin, in the link frame.
-struct ForceTorqueConfig {
+struct ForceTorqueConfig : SensorNode {
   std::string name;
   std::string link;
   double rate_hz = 500.0;
@@ -136,9 +146,19 @@ RobotDescription load_robot(const std::string& json_path);
 // (full effort at 0.25 rad error), kd = kp / 100. Rates: 1 kHz control,
 // 500 Hz command and state, 20 Hz heartbeat. Poses "zero" and "stand"
 // (every joint at 0, clamped into its limits). Continuous, prismatic and
-// unlimited joints stay passive (no process, zero torque). Throws like
+// unlimited joints stay passive (no process, zero torque). Sensors: an IMU
+// on the link named imu_link or imu, else the root; a force/torque sensor
+// "<link>_ft" on each foot (the lowest link with collision geometry of each
+// of the two lowest branches below the first branching link), at the
+// control rate; noise as the reference humanoid's. Throws like
 // load_robot, and when the URDF has no revolute joint with limits.
 RobotDescription robot_from_urdf(const std::string& urdf_path, int joints_per_bus = 6);
+
+// Gives every sensor without a bus or node one (the rule above ImuConfig)
+// and checks them all: a known bus, a node id in 1..63, not used twice on a
+// bus by joints and sensors together. Throws std::runtime_error naming
+// `file` and the sensor. load_robot() and robot_from_urdf() call it.
+void assign_sensor_nodes(RobotDescription& robot, const urdf::ModelInterface& model, const std::string& file);
 
 // $VCANOID_ROBOT if set, else the installed humanoid robot.json if present,
 // else the one in the source tree.

@@ -101,4 +101,55 @@ ScheduledPush parse_push(const std::string& spec) {
   return p;
 }
 
+const char* to_string(SensorFault::Kind k) {
+  switch (k) {
+    case SensorFault::Kind::kStuck: return "stuck";
+    case SensorFault::Kind::kBias: return "bias";
+    case SensorFault::Kind::kDropout: return "dropout";
+  }
+  return "?";
+}
+
+SensorFault parse_sensor_fault(const std::string& spec) {
+  auto bad = [&](const std::string& why) {
+    return std::runtime_error("--sensor-fault \"" + spec + "\": " + why +
+                              " (expected SENSOR:stuck@T, SENSOR:dropout@T or SENSOR:bias=CHANNEL,VALUE@T, each "
+                              "optionally +DURATION)");
+  };
+  const size_t colon = spec.find(':'), at = spec.rfind('@');
+  if (colon == std::string::npos || colon == 0 || at == std::string::npos || at < colon) throw bad("malformed");
+  SensorFault f;
+  f.sensor = spec.substr(0, colon);
+  const std::string kind = spec.substr(colon + 1, at - colon - 1);
+  if (kind == "stuck") {
+    f.kind = SensorFault::Kind::kStuck;
+  } else if (kind == "dropout") {
+    f.kind = SensorFault::Kind::kDropout;
+  } else if (kind.rfind("bias=", 0) == 0) {
+    f.kind = SensorFault::Kind::kBias;
+    const std::string args = kind.substr(5);
+    const size_t comma = args.find(',');
+    if (comma == std::string::npos) throw bad("bias needs CHANNEL,VALUE");
+    const std::optional<double> ch = parse_number(args.substr(0, comma));
+    const std::optional<double> v = parse_number(args.substr(comma + 1));
+    if (!ch || *ch != std::floor(*ch) || *ch < 0 || *ch > 5) throw bad("the bias channel must be 0..5");
+    if (!v) throw bad("the bias value is not a number");
+    f.channel = static_cast<int>(*ch);
+    f.bias = *v;
+  } else {
+    throw bad("unknown fault \"" + kind + "\"");
+  }
+  const std::string when = spec.substr(at + 1);
+  const size_t plus = when.find('+');
+  const std::optional<double> t = parse_number(when.substr(0, plus));
+  if (!t || *t < 0) throw bad("the start time must be a number of seconds >= 0");
+  f.at_s = *t;
+  if (plus != std::string::npos) {
+    const std::optional<double> d = parse_number(when.substr(plus + 1));
+    if (!d || !(*d > 0)) throw bad("the duration (after '+') must be a number of seconds > 0");
+    f.duration_s = *d;
+  }
+  return f;
+}
+
 }  // namespace vcanoid::sim

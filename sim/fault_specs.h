@@ -1,5 +1,5 @@
 // Fault-injection and perturbation specs of vcanoid-sim and vcanoid up
-// (--kill, --power-cycle, --push): one parser for each, shared by the sim,
+// (--kill, --power-cycle, --push, --sensor-fault): one parser for each, shared by the sim,
 // which carries them out, and the launcher, which checks them against the
 // robot and restarts power-cycled joints. Times are virtual seconds.
 #pragma once
@@ -40,6 +40,29 @@ struct PowerCycle {
   double at_s = 0;
   double off_s = 0.1;
 };
+
+// A body sensor's fault (fault injection): from at_s for duration_s
+// (forever when <= 0) the sensor node sees, instead of the body's samples:
+//   kStuck    the last sample before the fault, again and again (the sample
+//             count goes on: a frozen value, not a silent node);
+//   kBias     each sample with `bias` added to channel `channel` (0..5, the
+//             order of clock::PlantIn::sample);
+//   kDropout  no new sample (the node has nothing to send).
+struct SensorFault {
+  enum class Kind { kStuck, kBias, kDropout };
+  std::string sensor;
+  Kind kind = Kind::kStuck;
+  int channel = 0;
+  double bias = 0;
+  double at_s = 0;
+  double duration_s = 0;
+};
+const char* to_string(SensorFault::Kind k);
+
+// Parses "SENSOR:stuck@T[+DUR]", "SENSOR:dropout@T[+DUR]" or
+// "SENSOR:bias=CHANNEL,VALUE@T[+DUR]". Throws std::runtime_error naming the
+// spec and the expected form.
+SensorFault parse_sensor_fault(const std::string& spec);
 
 // Parses "NAME@T" (T in virtual seconds). Throws std::runtime_error on bad input.
 std::pair<std::string, double> parse_kill(const std::string& spec);

@@ -18,7 +18,7 @@ int main(int argc, char** argv) {
   vcanoid::sim::SimConfig cfg;
   cfg.robot_path = vcanoid::robot::default_robot_path();
   cfg.clock_path = vcanoid::clock::default_clock_path();
-  std::vector<std::string> expect, kills, pushes, power_cycles;
+  std::vector<std::string> expect, kills, pushes, power_cycles, sensor_faults;
   if (const char* rd = std::getenv("VCANOID_RUN_DIR"); rd && *rd) cfg.control_socket_path = std::string(rd) + "/sim.sock";
 
   CLI::App app{"vcanoid-sim: simulates the robot's body (Simbody) and owns the lockstep clock"};
@@ -38,6 +38,9 @@ int main(int argc, char** argv) {
   app.add_option("--power-cycle", power_cycles,
                  "NAME@T[+OFF]: SIGKILL participant NAME at virtual time T, then at T+OFF (default 0.1 s) wait for "
                  "it to join again (vcanoid up restarts it); repeatable");
+  app.add_option("--sensor-fault", sensor_faults,
+                 "SENSOR:stuck@T, SENSOR:dropout@T or SENSOR:bias=CHANNEL,VALUE@T, each optionally +DUR: the "
+                 "sensor's node gets a frozen value, no samples, or a biased channel from virtual time T (repeatable)");
   app.add_option("--state-log", cfg.state_log_path, "CSV: time_s, base x y z, q_/qd_/tau_ per joint");
   app.add_option("--sensor-log", cfg.sensor_log_path,
                  "CSV of the body sensors (robot.json \"sensors\"): time_s, sensor, 6 values per reading");
@@ -74,6 +77,7 @@ int main(int argc, char** argv) {
       }
     }
     for (const auto& p : pushes) cfg.pushes.push_back(vcanoid::sim::parse_push(p));
+    for (const auto& f : sensor_faults) cfg.sensor_faults.push_back(vcanoid::sim::parse_sensor_fault(f));
     // Test hook: the run fails at this virtual time, as a failed Simbody
     // step would (tests that the launcher names the sim as the cause).
     if (const char* env = std::getenv("VCANOID_SIM_FAIL_AT"); env && *env) {

@@ -90,31 +90,77 @@ class StateLog {
   CsvOut out_;
 };
 
+// The body sensors: sampled from the plant after every step, faults
+// applied (SimConfig::sensor_faults), then handed to the sensor nodes'
+// clock slots (delivered with the next tick) and written to the sensor log.
+// The log holds what the nodes were given, one row per delivered sample:
 // time_s,sensor,c0..c5: IMU rows gyro x y z (rad/s) then accel x y z
 // (m/s^2); force/torque rows force x y z (N) then torque x y z (N m); all in
 // the sensor frame.
-class SensorLog {
+class SensorFeed {
  public:
-  SensorLog(const std::string& path, const robot::SensorConfig& config, const Plant& plant)
-      : out_("sensor log", path) {
-    if (!out_.open()) return;
+  SensorFeed(const std::string& log_path, const robot::SensorConfig& config, const std::vector<SensorFault>& faults,
+             const Plant& plant)
+      : out_("sensor log", log_path), faults_(faults) {
+    if (!config.imu.link.empty()) names_.push_back(config.imu.name);
+    for (const auto& ft : config.force_torque) names_.push_back(ft.name);
+    for (const auto& f : faults_) {
+      if (std::find(names_.begin(), names_.end(), f.sensor) == names_.end()) {
+        throw std::runtime_error("--sensor-fault: unknown sensor \"" + f.sensor + "\" (the robot has: " +
+                                 join(names_) + ")");
+      }
+    }
+    if (names_.empty()) return;
     sensors_ = std::make_unique<BodySensors>(config, plant);
-    out_.write("time_s,sensor,c0,c1,c2,c3,c4,c5\n");
+    latest_.resize(names_.size());
+    if (out_.open()) out_.write("time_s,sensor,c0,c1,c2,c3,c4,c5\n");
   }
+  const std::vector<std::string>& names() const { return names_; }
+
   void update(const Plant& p) {
-    if (!out_.open()) return;
+    if (!sensors_) return;
     for (const auto& r : sensors_->update(p)) {
-      char buf[320];
-      std::snprintf(buf, sizeof(buf), "%.6f,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", r.time_s, r.name.c_str(), r.values[0],
-                    r.values[1], r.values[2], r.values[3], r.values[4], r.values[5]);
-      out_.write(buf);
+      const size_t i = index_of(r.name);
+      clock::PlantIn& in = latest_[i];
+      std::array<double, 6> v = r.values;
+      bool deliver = true;
+      for (const auto& f : faults_) {
+        if (f.sensor != r.name || r.time_s < f.at_s || (f.duration_s > 0 && r.time_s >= f.at_s + f.duration_s)) continue;
+        switch (f.kind) {
+          case SensorFault::Kind::kStuck: std::copy(in.sample, in.sample + 6, v.begin()); break;
+          case SensorFault::Kind::kBias: v[static_cast<size_t>(f.channel)] += f.bias; break;
+          case SensorFault::Kind::kDropout: deliver = false; break;
+        }
+      }
+      if (!deliver) continue;
+      std::copy(v.begin(), v.end(), in.sample);
+      ++in.samples;
+      if (out_.open()) {
+        char buf[320];
+        std::snprintf(buf, sizeof(buf), "%.6f,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", r.time_s, r.name.c_str(), v[0], v[1],
+                      v[2], v[3], v[4], v[5]);
+        out_.write(buf);
+      }
     }
   }
+  // The newest sample of sensor i (names()[i]), for its node's clock slot.
+  const clock::PlantIn& latest(size_t i) const { return latest_[i]; }
   void flush() { out_.flush(); }
 
  private:
+  static std::string join(const std::vector<std::string>& v) {
+    std::string out;
+    for (const auto& n : v) out += (out.empty() ? "" : ", ") + n;
+    return out.empty() ? "no sensors" : out;
+  }
+  size_t index_of(const std::string& name) const {
+    return static_cast<size_t>(std::find(names_.begin(), names_.end(), name) - names_.begin());
+  }
   CsvOut out_;
+  std::vector<SensorFault> faults_;
+  std::vector<std::string> names_;  // IMU first, then force/torque, as robot.json
   std::unique_ptr<BodySensors> sensors_;
+  std::vector<clock::PlantIn> latest_;
 };
 
 }  // namespace
@@ -238,7 +284,8 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
   std::unique_ptr<ControlSocket> control;
   if (!cfg.control_socket_path.empty()) control = std::make_unique<ControlSocket>(cfg.control_socket_path);
   StateLog log(cfg.state_log_path, plant);
-  SensorLog sensor_log(cfg.sensor_log_path, robot.sensors, plant);
+  SensorFeed sensor_log(cfg.sensor_log_path, robot.sensors, cfg.sensor_faults, plant);
+  std::vector<int> sensor_slot(sensor_log.names().size(), -1);
   std::unique_ptr<VideoRecorder> video;
   if (!cfg.video_path.empty()) {
     video = std::make_unique<VideoRecorder>(cfg.video_path, cfg.video_fps);
@@ -334,11 +381,15 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
         for (size_t j = 0; j < plant.joint_count(); ++j) {
           slot[j] = cfg.no_joint_processes ? -1 : server.find(plant.joint_name(j));
         }
+        for (size_t i = 0; i < sensor_slot.size(); ++i) sensor_slot[i] = server.find(sensor_log.names()[i]);
         slot_generation = server.generation();
       }
       auto& parts = server.participants();
       for (size_t j = 0; j < plant.joint_count(); ++j) {
         if (slot[j] >= 0) parts[slot[j]].in.position_rad = plant.joint_position_rad(j);
+      }
+      for (size_t i = 0; i < sensor_slot.size(); ++i) {
+        if (sensor_slot[i] >= 0) parts[sensor_slot[i]].in = sensor_log.latest(i);
       }
       server.run_participants(k, t_ns, t_ns + period_ns);
       if (!cfg.end_with.empty() && lost_end_ns == INT64_MAX && server.find(cfg.end_with) < 0) {

@@ -45,6 +45,10 @@ struct SimConfig {
   // Body sensors (robot.json "sensors": IMU, force/torque), one CSV row per
   // reading at each sensor's own rate; empty: not sampled.
   std::string sensor_log_path;
+  // Body sensor faults (fault injection; sim/fault_specs.h). A sensor's node
+  // (vcanoid-sensor) is a participant named as the sensor; the sim hands it
+  // its samples (clock::PlantIn) when it takes part (--expect it).
+  std::vector<SensorFault> sensor_faults;
   uint32_t state_log_every = 1;
   bool fixed_base = false;
   std::string initial_pose = "stand";

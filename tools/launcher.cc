@@ -8,6 +8,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -129,6 +130,35 @@ class Launcher {
       }
       ++restarts_left_[name];
     }
+    std::vector<std::string> sensors;
+    for (const auto& n : sensor_nodes()) sensors.push_back(n.name);
+    for (const auto& spec : o_.sensor_faults) {
+      std::string name;
+      try {
+        name = sim::parse_sensor_fault(spec).sensor;
+      } catch (const std::runtime_error& e) {
+        throw BadOption(std::string(e.what()) + ", e.g. imu:stuck@2.0");
+      }
+      if (std::find(sensors.begin(), sensors.end(), name) == sensors.end()) {
+        std::string known;
+        for (const auto& n : sensors) known += (known.empty() ? "" : ", ") + n;
+        throw BadOption("--sensor-fault " + spec + ": the robot has no sensor \"" + name + "\" (it has: " +
+                        (known.empty() ? "none" : known) + ")");
+      }
+    }
+  }
+
+  // The robot's body sensor nodes: the IMU, then the force/torque sensors.
+  struct SensorNode {
+    std::string name, kind, bus;
+    uint8_t node;
+  };
+  std::vector<SensorNode> sensor_nodes() const {
+    std::vector<SensorNode> out;
+    const auto& s = robot_.sensors;
+    if (!s.imu.link.empty()) out.push_back({s.imu.name, "imu", s.imu.bus, s.imu.node});
+    for (const auto& ft : s.force_torque) out.push_back({ft.name, "ft", ft.bus, ft.node});
+    return out;
   }
 
   // Every bus on SocketCAN is opened once, as its nodes would open it;
@@ -203,6 +233,7 @@ class Launcher {
     std::vector<std::string> expect = {"host"};
     if (any_embedded && !free_running()) expect.push_back("bus");
     if (!o_.record_path.empty() && !free_running()) expect.push_back("recorder");
+    for (const auto& n : sensor_nodes()) expect.push_back(n.name);
 
     // The sim: the clock.
     Child sim{"sim", "vcanoid-sim", {bin + "/vcanoid-sim", "--robot", o_.robot_path, "--clock", clock_path_}};
@@ -217,6 +248,7 @@ class Launcher {
     sim.argv.insert(sim.argv.end(), {"--end-with", "host"});
     for (const auto& k : o_.kills) sim.argv.insert(sim.argv.end(), {"--kill", k});
     for (const auto& k : o_.power_cycles) sim.argv.insert(sim.argv.end(), {"--power-cycle", k});
+    for (const auto& f : o_.sensor_faults) sim.argv.insert(sim.argv.end(), {"--sensor-fault", f});
     if (!o_.state_log_path.empty()) sim.argv.insert(sim.argv.end(), {"--state-log", o_.state_log_path});
     if (o_.fixed_base) sim.argv.push_back("--fixed-base");
     if (!o_.initial_pose.empty()) sim.argv.insert(sim.argv.end(), {"--initial-pose", o_.initial_pose});
@@ -264,6 +296,15 @@ class Launcher {
       // late is the machine, not the firmware (lockstep keeps the default 2).
       if (free_running()) c.argv.insert(c.argv.end(), {"--overrun-periods", "100"});
       c.essential = false;  // a dead joint is a fault the host must handle, not the end of the run
+      spawn(c);
+    }
+
+    for (const auto& n : sensor_nodes()) {
+      size_t b = static_cast<size_t>(robot_.find_bus(n.bus) - robot_.buses.data());
+      Child c{n.name, "vcanoid-sensor",
+              {bin + "/vcanoid-sensor", "--name", n.name, "--kind", n.kind, "--node", std::to_string(n.node), "--can",
+               spec_for(b), "--clock", clock_path_, "--heartbeat-rate", num(robot_.heartbeat_rate_hz)}};
+      c.essential = false;  // a dead sensor is a fault the host must handle
       spawn(c);
     }
 
@@ -329,8 +370,8 @@ class Launcher {
 
   void print_table() {
     if (o_.quiet) return;
-    std::fprintf(stderr, "vcanoid up: robot %s: %zu joints on %zu buses, %s\n", robot_.name.c_str(),
-                 robot_.joints.size(), robot_.buses.size(),
+    std::fprintf(stderr, "vcanoid up: robot %s: %zu joints and %zu sensors on %zu buses, %s\n", robot_.name.c_str(),
+                 robot_.joints.size(), sensor_nodes().size(), robot_.buses.size(),
                  free_running() ? "free-running (wall clock, no lockstep)" : paced() ? "lockstep paced" : "lockstep unpaced");
     std::fprintf(stderr, "  run dir  %s (logs in %s)\n", run_dir_.c_str(), log_dir_.c_str());
     for (const auto& c : children_) {
@@ -342,6 +383,9 @@ class Launcher {
       else {
         const auto* j = robot_.find_joint(c.name);
         where = j ? j->bus + " node " + std::to_string(j->node) : "";
+        for (const auto& n : sensor_nodes()) {
+          if (n.name == c.name) where = n.bus + " node " + std::to_string(n.node) + " (" + n.kind + " sensor)";
+        }
       }
       std::fprintf(stderr, "  %-20s pid %-7d %s\n", c.name.c_str(), c.pid, where.c_str());
     }

@@ -32,6 +32,8 @@ struct UpOptions {
   // held at the clock until T+OFF (vcanoid-sim --power-cycle), so the run
   // stays deterministic. The restarted image boots as on power-on.
   std::vector<std::string> power_cycles;
+  // SENSOR:KIND@T[+DUR]: a body sensor fault (vcanoid-sim --sensor-fault).
+  std::vector<std::string> sensor_faults;
   double duration_s = -1;                        // stop after this much virtual time
   bool fixed_base = false;
   std::string initial_pose;                      // sim's initial pose ("" = its default)

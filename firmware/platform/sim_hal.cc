@@ -33,11 +33,11 @@ void SimHal::begin_tick(const clock::Tick& tick) {
 
 void SimHal::set_motor_current_A(double current) { drive_.apply_current_A(current, velocity_rad_s_); }
 
-bool SimHal::can_receive(CanMessage& out) {
+bool channel_receive(bus::Channel* can, CanMessage& out) {
   bus::Frame f;
   for (;;) {
-    if (can_ == nullptr || can_->receive(f, 0) != bus::ChannelError::kOk) return false;
-    if (f.is_error() || f.is_rtr()) continue;  // the core handles data frames only
+    if (can == nullptr || can->receive(f, 0) != bus::ChannelError::kOk) return false;
+    if (f.is_error() || f.is_rtr()) continue;  // the cores handle data frames only
     out.id = f.id();
     out.extended = f.is_extended();
     out.fd = f.is_fd();
@@ -47,13 +47,31 @@ bool SimHal::can_receive(CanMessage& out) {
   }
 }
 
-bool SimHal::can_send(const CanMessage& msg) {
+bool channel_send(bus::Channel* can, const CanMessage& msg) {
   bus::Frame f;
   f.can_id = msg.id | (msg.extended ? bus::kEffFlag : 0);
   f.len = msg.len;
   f.flags = msg.fd ? (bus::kFdf | bus::kBrs) : 0;
   std::memcpy(f.data, msg.data, msg.len);
-  return can_ != nullptr && can_->send(f) == bus::ChannelError::kOk;
+  return can != nullptr && can->send(f) == bus::ChannelError::kOk;
+}
+
+bool SimHal::can_receive(CanMessage& out) { return channel_receive(can_, out); }
+bool SimHal::can_send(const CanMessage& msg) { return channel_send(can_, msg); }
+
+void SensorSimHal::begin_tick(const clock::Tick& tick) {
+  now_ns_ = tick.time_ns;
+  if (tick.plant.samples == seen_samples_) return;
+  seen_samples_ = tick.plant.samples;
+  std::memcpy(sample_, tick.plant.sample, sizeof(sample_));
+  fresh_ = true;
+}
+
+bool SensorSimHal::new_sample(double (&values)[6]) {
+  if (!fresh_) return false;
+  fresh_ = false;
+  std::memcpy(values, sample_, sizeof(sample_));
+  return true;
 }
 
 int32_t SimHal::encoder_counts() {

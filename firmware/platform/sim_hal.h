@@ -1,7 +1,7 @@
 // The simulator-backed HAL: CAN through a bus::Channel, encoder, motor and
 // tick through the lockstep clock's plant link, the drive model for current
 // -> torque and winding temperature, and a file as the emulated flash. This
-// is the only place where the joint image touches vcanoid's bus and clock
+// is the only place where the joint and sensor images touch vcanoid's bus and clock
 // libraries and the file system.
 #pragma once
 
@@ -57,6 +57,30 @@ class SimHal {
   double velocity_rad_s_ = 0.0;
   bool have_tick_ = false;
   int64_t now_ns_ = 0;
+};
+
+// A frame between the cores' CanMessage and a bus channel (nullptr: none).
+bool channel_receive(bus::Channel* can, CanMessage& out);
+bool channel_send(bus::Channel* can, const CanMessage& msg);
+
+// The HAL of a body sensor node (core/sensor_firmware.h): CAN through a
+// bus::Channel, samples through the clock's plant link. A sample is new when
+// the sim's sample count has moved since the last tick.
+class SensorSimHal {
+ public:
+  void attach(bus::Channel& can) { can_ = &can; }
+  void begin_tick(const clock::Tick& tick);
+  bool can_receive(CanMessage& out) { return channel_receive(can_, out); }
+  bool can_send(const CanMessage& msg) { return channel_send(can_, msg); }
+  int64_t now_ns() const { return now_ns_; }
+  bool new_sample(double (&values)[6]);
+
+ private:
+  bus::Channel* can_ = nullptr;
+  int64_t now_ns_ = 0;
+  uint32_t seen_samples_ = 0;
+  double sample_[6] = {0, 0, 0, 0, 0, 0};
+  bool fresh_ = false;
 };
 
 // What the boot loader starts: the image in the slot the boot record names,

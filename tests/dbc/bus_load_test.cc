@@ -74,6 +74,57 @@ TEST(BusLoad, CountsPerNodeFramesPerJointAndHostFramesOncePerBus) {
   EXPECT_DOUBLE_EQ(r.buses[1].frames_per_s, 100 + 1020.0);
 }
 
+// Sensor nodes: their own per-node messages once per sensor at the sensor's
+// rate (robot.json, not the DBC cycle), and the messages every node kind
+// sends (BO_TX_BU_) once per joint and sensor.
+TEST(BusLoad, CountsSensorNodesAtTheirOwnRates) {
+  const std::string dbc = std::string(kDbc) +
+                          "BO_ 448 IMU_DATA: 16 IMU\n"
+                          "BO_ 576 FT_DATA: 16 FT\n"
+                          "BO_TX_BU_ 768 : JOINT,IMU,FT;\n"
+                          "BA_ \"GenMsgCycleTime\" BO_ 448 2;\n"
+                          "BA_ \"VcanoidPerNode\" BO_ 448 1;\n"
+                          "BA_ \"GenMsgCycleTime\" BO_ 576 1;\n"
+                          "BA_ \"VcanoidPerNode\" BO_ 576 1;\n";
+  robot::RobotDescription robot = two_buses();
+  robot.sensors.imu.link = "torso";
+  robot.sensors.imu.bus = "b";
+  robot.sensors.imu.node = 2;
+  robot.sensors.imu.rate_hz = 250;
+  for (const char* foot : {"left", "right"}) {
+    robot::ForceTorqueConfig ft;
+    ft.name = std::string(foot) + "_ft";
+    ft.link = foot;
+    ft.bus = "a";
+    ft.node = foot[0] == 'l' ? 4 : 5;
+    ft.rate_hz = 1000;
+    robot.sensors.force_torque.push_back(ft);
+  }
+  const LoadReport r = bus_load(parse(dbc, "t.dbc"), robot);
+  EXPECT_TRUE(r.problems.empty()) << testing::PrintToString(r.problems);
+  const BusLoad& a = r.buses[0];
+  const BusLoad& b = r.buses[1];
+  EXPECT_EQ(a.sensors, 2U);
+  EXPECT_EQ(b.sensors, 1U);
+  auto frame = [](const BusLoad& bl, const std::string& name) {
+    for (const auto& f : bl.frames) {
+      if (f.message == name) return f;
+    }
+    ADD_FAILURE() << name;
+    return FrameLoad{};
+  };
+  EXPECT_EQ(frame(a, "FT_DATA").copies, 2U);
+  EXPECT_EQ(frame(a, "IMU_DATA").copies, 0U);
+  EXPECT_EQ(frame(b, "IMU_DATA").copies, 1U);
+  EXPECT_EQ(frame(b, "IMU_DATA").cycle_ms, 4);  // its 250 Hz, not the DBC's 2 ms
+  EXPECT_EQ(frame(a, "HEARTBEAT").copies, 5U);  // 3 joints + 2 sensors
+  EXPECT_EQ(frame(a, "JOINT_CMD").copies, 3U);  // joints only
+  // 100 SYNC + 3 joints * 1020 + 2 sensors * (1000 + 20 heartbeats)
+  EXPECT_DOUBLE_EQ(a.frames_per_s, 100 + 3 * 1020.0 + 2 * 1020.0);
+  // 100 SYNC + 1 joint * 1020 + the IMU's 250 + 20
+  EXPECT_DOUBLE_EQ(b.frames_per_s, 100 + 1020.0 + 270.0);
+}
+
 TEST(BusLoad, FrameTimesFollowFormatLengthAndBrs) {
   const LoadReport r = bus_load(parse(kDbc, "t.dbc"), two_buses());
   const BusLoad& a = r.buses[0];

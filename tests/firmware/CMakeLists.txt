@@ -2,6 +2,10 @@ vcanoid_add_test(joint_firmware_test
   SOURCES joint_firmware_test.cc
   LIBS vcanoid_firmware_core
   LABELS unit)
+vcanoid_add_test(sensor_firmware_test
+  SOURCES sensor_firmware_test.cc
+  LIBS vcanoid_firmware_core
+  LABELS unit)
 vcanoid_add_test(drive_state_test
   SOURCES drive_state_test.cc
   LIBS vcanoid_firmware_core
@@ -40,7 +44,7 @@ vcanoid_add_test(firmware_hil_test
   SOURCES firmware_hil_test.cc
   LIBS vcanoid_hil_support vcanoid_channel
   LABELS hil)
-add_dependencies(firmware_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
+add_dependencies(firmware_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
 set_tests_properties(firmware_hil_test PROPERTIES TIMEOUT 300)
 # Firmware update: ISO-TP, the image header, the update flow in the core.
 vcanoid_add_test(isotp_test

@@ -8,7 +8,7 @@ target_link_libraries(hil-at PRIVATE vcanoid_clock)
 
 vcanoid_add_test(robot_hil_test SOURCES robot_hil_test.cc LIBS vcanoid_hil_support vcanoid_channel LABELS hil)
 # The robot's processes must be built before the test runs them.
-add_dependencies(robot_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host hil-at)
+add_dependencies(robot_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host hil-at)
 set_tests_properties(robot_hil_test PROPERTIES TIMEOUT 900)
 
 # Tests 1, 2 and 4 of the walking skeleton on real vcan: every robot bus on
@@ -24,10 +24,22 @@ vcanoid_add_vcan_test(robot_hil_on_vcan
 
 # SAFE after a fall comes to rest on every robot (docs/robot.md: protective gains).
 vcanoid_add_test(safe_stability_hil_test EXTERNAL SOURCES safe_stability_hil_test.cc LIBS vcanoid_hil_support LABELS hil)
-add_dependencies(safe_stability_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
+add_dependencies(safe_stability_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
 set_tests_properties(safe_stability_hil_test PROPERTIES TIMEOUT 900)
 
 # The host's supervision of node states (docs/host.md, "Node supervision").
 vcanoid_add_test(robot_hil_supervision_test SOURCES robot_hil_supervision_test.cc LIBS vcanoid_hil_support LABELS hil)
-add_dependencies(robot_hil_supervision_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host hil-at)
+add_dependencies(robot_hil_supervision_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host hil-at)
 set_tests_properties(robot_hil_supervision_test PROPERTIES TIMEOUT 900)
+
+# The body sensors on CAN: frames, decoding, and the host's reaction to a
+# silent or stuck IMU (docs/host.md, "Sensor supervision").
+vcanoid_add_test(sensor_hil_test SOURCES sensor_hil_test.cc LIBS vcanoid_hil_support vcanoid_dbc LABELS hil)
+add_dependencies(sensor_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
+set_tests_properties(sensor_hil_test PROPERTIES TIMEOUT 600)
+vcanoid_add_vcan_test(sensor_hil_on_vcan
+  COMMAND sensor_hil_test --gtest_filter=SensorHil.ASilentImuStopsTheRobotUnderControl
+  ENV VCANOID_HIL_BACKEND=vcan
+  IFACES vcan0,vcan1,vcan2,vcan3
+  MEM 2G
+  TIMEOUT 900)

@@ -6,10 +6,10 @@ vcanoid_add_fuzzer(console_parser_fuzz SOURCES console_parser_fuzz.cc LIBS vcano
 
 # The console on a pseudo-terminal: plain-English request, plan, yes/no, steps.
 vcanoid_add_test(console_pty_test SOURCES console_pty_test.cc LIBS vcanoid_hil_support util LABELS hil)
-add_dependencies(console_pty_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
+add_dependencies(console_pty_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
 set_tests_properties(console_pty_test PROPERTIES TIMEOUT 600)
 vcanoid_add_test(console_script_test SOURCES console_script_test.cc LIBS vcanoid_hil_support vcanoid_voice LABELS hil)
-add_dependencies(console_script_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
+add_dependencies(console_script_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
 set_tests_properties(console_script_test PROPERTIES TIMEOUT 600)
 if(NOT VCANOID_WITH_VOICE)
   # Without the speech engines there is nothing to hear (voice_engines_off.cc).

@@ -239,7 +239,13 @@ robot::RobotDescription small_robot() {
   r.joints.push_back({"shoulder", "arm", 1, 50, 1, -1.0, 1.0, 5.0, 20.0});
   r.joints.push_back({"elbow", "arm", 2, 50, 1, -1.0, 1.0, 5.0, 20.0});
   r.joints.push_back({"neck", "arm", 3, 20, 1, -1.0, 1.0, 5.0, 5.0});
-  r.sensors.force_torque.push_back({"foot_ft", "foot", 1000, 0, 0});
+  robot::ForceTorqueConfig ft;
+  ft.name = "foot_ft";
+  ft.link = "foot";
+  ft.rate_hz = 1000;
+  ft.bus = "leg";
+  ft.node = 9;
+  r.sensors.force_torque.push_back(ft);
   return r;
 }
 
@@ -508,5 +514,130 @@ TEST_F(SupervisionTest, ForeignCommandFramesAreAnnouncedOncePerIdAndCounted) {
                        "counted, not shown)");
 }
 
+// One FT_DATA frame of the small robot's foot sensor (leg bus, node 9).
+bus::Frame ft_frame(double fz, uint16_t sample, uint8_t counter) {
+  p::FtData m;
+  m.state = 2;
+  m.force_z_N = fz;
+  m.sample = sample;
+  bus::Frame f;
+  f.can_id = p::FtData::id(9);
+  f.len = p::FtData::kLength;
+  f.flags = bus::kFdf;
+  EXPECT_EQ(p::encode_e2e(m, f.can_id, counter & 0xF, f.data, sizeof(f.data)), p::CodecStatus::kOk);
+  return f;
+}
+
+// The body sensors as the master sees them: started by NMT, decoded through
+// E2E, and a silent or stuck one stops the body.
+class SensorSupervisionTest : public SupervisionTest {
+ protected:
+  uint8_t ft_counter = 0;
+  uint16_t sample = 0;
+  void ft(double fz, bool corrupt = false) {
+    bus::Frame f = ft_frame(fz, ++sample, ft_counter++);
+    if (corrupt) f.data[4] ^= 0x10;
+    master.on_frame(0, f, now);
+  }
+  // n ticks of 1 ms with a sample each, of force fz(k) (noise-free unless fz varies).
+  template <class F>
+  void stream(int n, F fz) {
+    for (int k = 0; k < n; ++k) {
+      ft(fz(k));
+      tick();
+    }
+  }
+};
+
+TEST_F(SensorSupervisionTest, APreOperationalSensorIsStartedAndItsFramesDecoded) {
+  p::Heartbeat hb;
+  hb.state = 1;  // PRE_OPERATIONAL
+  master.on_frame(0, make_frame(hb, p::Heartbeat::id(9)), now);
+  leg.sent.clear();
+  tick();
+  bool started = false;
+  for (const auto& f : leg.sent) {
+    p::Nmt nmt;
+    if (f.can_id == p::Nmt::kId && p::decode(f.data, f.len, nmt) == p::CodecStatus::kOk && nmt.node == 9 &&
+        nmt.command == static_cast<uint8_t>(p::NmtCommand::kStart)) {
+      started = true;
+    }
+  }
+  EXPECT_TRUE(started);
+  stream(10, [](int k) { return 400.0 + k; });
+  const SensorView* s = master.sensors().find("foot_ft");
+  ASSERT_NE(s, nullptr);
+  EXPECT_TRUE(s->streaming);
+  EXPECT_NEAR(s->values[2], 409.0, 0.06);
+  EXPECT_EQ(s->good_frames, 10u);
+  EXPECT_TRUE(events.empty()) << all_events();
+}
+
+TEST_F(SensorSupervisionTest, ASilentSensorIsLostAndStopsTheBody) {
+  stream(50, [](int k) { return 400.0 + (k % 7); });
+  EXPECT_FALSE(safety.body_stopped());
+  tick(20);  // 5 periods of 1 ms, at least 10 ms: lost
+  EXPECT_TRUE(safety.body_stopped());
+  const std::string all = all_events();
+  EXPECT_NE(all.find("SENSOR LOST: foot_ft (leg node 9): silent"), std::string::npos) << all;
+  EXPECT_NE(all.find("CONTROLLED STOP"), std::string::npos) << all;
+  // Announced once, not every tick.
+  tick(100);
+  EXPECT_EQ(std::count_if(events.begin(), events.end(), [](const std::string& e) { return e.rfind("SENSOR LOST", 0) == 0; }), 1);
+  // Every joint holds: no goal is accepted.
+  EXPECT_FALSE(master.set_goal(2, 0.5));
+}
+
+TEST_F(SensorSupervisionTest, CorruptFramesDoNotKeepASensorAlive) {
+  stream(50, [](int k) { return 400.0 + (k % 7); });
+  for (int k = 0; k < 30; ++k) {
+    ft(401.0, /*corrupt=*/true);
+    tick();
+  }
+  EXPECT_TRUE(safety.body_stopped());
+  EXPECT_NE(all_events().find("foot_ft (leg node 9): silent"), std::string::npos) << all_events();
+}
+
+TEST_F(SensorSupervisionTest, AStuckNoisySensorIsLost) {
+  robot.sensors.force_torque[0].force_noise_N = 0.5;  // a real sensor is noisy
+  SafetySupervisor safety2{robot, classify_joints(robot, robot::parse_urdf_string(kSmallUrdf, "small.urdf").get())};
+  FakeChannel leg2, arm2;
+  CanMaster m2{robot, safety2, {&leg2, &arm2}};
+  std::vector<std::string> ev;
+  m2.on_event = [&](const std::string& e) { ev.push_back(e); };
+  auto send = [&](double fz) {
+    m2.on_frame(0, ft_frame(fz, ++sample, ft_counter++), now);
+    m2.tick(now);
+    now += 1'000'000;
+  };
+  for (int k = 0; k < 200; ++k) send(400.0 + (k % 5));
+  EXPECT_TRUE(ev.empty());
+  for (int k = 0; k < 99; ++k) send(402.0);  // frozen, while the frames keep coming
+  EXPECT_TRUE(ev.empty()) << ev.front();
+  for (int k = 0; k < 3; ++k) send(402.0);
+  ASSERT_FALSE(ev.empty());
+  EXPECT_NE(ev.front().find("SENSOR LOST: foot_ft (leg node 9): stuck"), std::string::npos) << ev.front();
+  EXPECT_TRUE(safety2.body_stopped());
+}
+
+TEST_F(SensorSupervisionTest, ANoiselessSensorIsNotCalledStuck) {
+  stream(300, [](int) { return 400.0; });  // the small robot's sensor has no noise
+  EXPECT_FALSE(safety.body_stopped()) << all_events();
+}
+
+TEST_F(SensorSupervisionTest, ResetSupervisesTheSensorAgainOnceItStreams) {
+  stream(50, [](int k) { return 400.0 + (k % 7); });
+  tick(20);
+  ASSERT_TRUE(safety.body_stopped());
+  safety.release();
+  master.reset_all(now);
+  events.clear();
+  tick(50);  // silent, but not streaming since the reset: no new loss
+  EXPECT_TRUE(events.empty()) << all_events();
+  stream(20, [](int k) { return 400.0 + (k % 7); });
+  tick(20);
+  EXPECT_NE(all_events().find("SENSOR LOST: foot_ft"), std::string::npos) << all_events();
+}
 }  // namespace
 }  // namespace vcanoid::host
+

@@ -129,6 +129,31 @@ TEST_F(RobotDescriptionTest, DuplicateNodeOnOneBus) {
   EXPECT_EQ(load_error(other), "");
 }
 
+// Sensor nodes: placed by robot.json or by the rule (the bus of the nearest
+// driven joint above the link, the lowest free node id), and checked.
+TEST_F(RobotDescriptionTest, SensorNodesAreAssignedAndChecked) {
+  const std::string with_sensors = replace(
+      kGoodJson, "\"poses\"",
+      "\"sensors\": {\"imu\": {\"link\": \"base\"}, \"force_torque\": [{\"name\": \"tip_ft\", \"link\": \"tip\"}]},\n  \"poses\"");
+  RobotDescription r = load_robot(write("robot.json", with_sensors));
+  EXPECT_EQ(r.sensors.imu.bus, "b0");
+  EXPECT_EQ(r.sensors.imu.node, 2);  // 1 is the shoulder's
+  EXPECT_EQ(r.sensors.force_torque.at(0).bus, "b0");
+  EXPECT_EQ(r.sensors.force_torque.at(0).node, 3);
+  // Given: kept, and an automatic one goes around it.
+  r = load_robot(write("robot.json", replace(with_sensors, "\"link\": \"base\"}", "\"link\": \"base\", \"bus\": \"b0\", \"node\": 3}")));
+  EXPECT_EQ(r.sensors.imu.node, 3);
+  EXPECT_EQ(r.sensors.force_torque.at(0).node, 2);
+  std::string msg = load_error(replace(with_sensors, "\"link\": \"base\"}", "\"link\": \"base\", \"bus\": \"b0\", \"node\": 1}"));
+  EXPECT_NE(msg.find("sensor \"imu\": node id 1 is used twice on bus \"b0\""), std::string::npos) << msg;
+  msg = load_error(replace(with_sensors, "\"link\": \"base\"}", "\"link\": \"base\", \"bus\": \"b7\"}"));
+  EXPECT_NE(msg.find("sensor \"imu\": unknown bus \"b7\""), std::string::npos) << msg;
+  msg = load_error(replace(with_sensors, "\"link\": \"base\"}", "\"link\": \"base\", \"bus\": \"b0\", \"node\": 64}"));
+  EXPECT_NE(msg.find("sensors.imu: node id 64 is outside 1..63"), std::string::npos) << msg;
+  msg = load_error(replace(with_sensors, "\"name\": \"tip_ft\"", "\"name\": \"shoulder\""));
+  EXPECT_NE(msg.find("sensor name \"shoulder\" is taken"), std::string::npos) << msg;
+}
+
 TEST_F(RobotDescriptionTest, UnknownBus) {
   std::string msg = load_error(replace(kGoodJson, "\"bus\": \"b0\"", "\"bus\": \"b9\""));
   EXPECT_NE(msg.find("unknown bus \"b9\""), std::string::npos) << msg;
@@ -287,6 +312,16 @@ TEST(ExternalUnitree, BareUrdfsLoadAsRobots) {
     ASSERT_TRUE(std::filesystem::exists(path)) << "test data missing: " << path;
     RobotDescription r = load_robot(path);
     EXPECT_GE(r.joints.size(), 19u) << f;
+    // A force/torque sensor on each foot, on the bus of its leg.
+    ASSERT_EQ(r.sensors.force_torque.size(), 2u) << f;
+    for (const auto& ft : r.sensors.force_torque) {
+      EXPECT_TRUE(ft.link.find("ankle") != std::string::npos) << f << ": foot sensor on " << ft.link;
+      EXPECT_GE(ft.node, 1);
+      EXPECT_NE(r.find_bus(ft.bus), nullptr);
+    }
+    EXPECT_NE(r.sensors.force_torque[0].link.find("left"), std::string::npos) << f;
+    EXPECT_NE(r.sensors.force_torque[1].link.find("right"), std::string::npos) << f;
+    EXPECT_GT(r.sensors.imu.gyro_noise_rad_s, 0) << f << ": a noiseless IMU would look stuck";
     for (const auto& b : r.buses) {
       int n = 0;
       for (const auto& j : r.joints) n += j.bus == b.name;

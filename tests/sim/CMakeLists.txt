@@ -14,7 +14,7 @@ vcanoid_add_test(sim_runner_test
   LABELS integration)
 
 vcanoid_add_test(sim_hil_test EXTERNAL SOURCES sim_hil_test.cc LIBS vcanoid_hil_support LABELS hil)
-add_dependencies(sim_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
+add_dependencies(sim_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
 set_tests_properties(sim_hil_test PROPERTIES TIMEOUT 900)
 
 vcanoid_add_fuzzer(urdf_loader_fuzz SOURCES urdf_loader_fuzz.cc LIBS vcanoid_plant)

@@ -45,6 +45,33 @@ TEST(ParsePowerCycle, ReadsNameTimeAndTimeOffAndRejectsMalformedSpecs) {
   }
 }
 
+TEST(ParseSensorFault, ReadsEachKindAndRejectsMalformedSpecs) {
+  auto f = parse_sensor_fault("imu:stuck@2");
+  EXPECT_EQ(f.sensor, "imu");
+  EXPECT_EQ(f.kind, SensorFault::Kind::kStuck);
+  EXPECT_DOUBLE_EQ(f.at_s, 2);
+  EXPECT_DOUBLE_EQ(f.duration_s, 0);  // for the rest of the run
+  f = parse_sensor_fault("left_foot_ft:dropout@1.5+0.25");
+  EXPECT_EQ(f.sensor, "left_foot_ft");
+  EXPECT_EQ(f.kind, SensorFault::Kind::kDropout);
+  EXPECT_DOUBLE_EQ(f.at_s, 1.5);
+  EXPECT_DOUBLE_EQ(f.duration_s, 0.25);
+  f = parse_sensor_fault("imu:bias=5,-0.75@3");
+  EXPECT_EQ(f.kind, SensorFault::Kind::kBias);
+  EXPECT_EQ(f.channel, 5);
+  EXPECT_DOUBLE_EQ(f.bias, -0.75);
+  for (const char* bad : {"", "imu", "imu:stuck", ":stuck@1", "imu:frozen@1", "imu:stuck@", "imu:stuck@-1",
+                          "imu:stuck@x", "imu:stuck@1+0", "imu:stuck@1+", "imu:bias@1", "imu:bias=6,1@1",
+                          "imu:bias=1.5,1@1", "imu:bias=1,x@1", "imu:bias=,1@1"}) {
+    EXPECT_THROW(parse_sensor_fault(bad), std::runtime_error) << bad;
+  }
+  try {
+    parse_sensor_fault("imu:frozen@1");
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown fault \"frozen\""), std::string::npos) << e.what();
+  }
+}
+
 TEST(ParsePush, ReadsBodyForceTimeAndDuration) {
   auto p = parse_push("pelvis:40,0,-1.5@3+0.1");
   EXPECT_EQ(p.body, "pelvis");

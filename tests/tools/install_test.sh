@@ -11,7 +11,7 @@ work=$(mktemp -d "${TMPDIR:-/tmp}/vcanoid-install-test-XXXXXX")
 fail() { echo "FAIL: $*"; echo "scratch files kept in $work"; exit 1; }
 
 cmake --install "$build" --prefix "$work/prefix" >"$work/install.txt" 2>&1 || { cat "$work/install.txt"; fail "cmake --install"; }
-for f in vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host; do
+for f in vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host; do
   [ -x "$work/prefix/bin/$f" ] || fail "bin/$f not installed"
 done
 # Every command tool the vcanoid front execs, and the plot module.

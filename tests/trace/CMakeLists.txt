@@ -19,7 +19,7 @@ vcanoid_add_test(trace_replay_test SOURCES trace_replay_test.cc
 vcanoid_add_test(trace_regression_hil_test SOURCES trace_regression_hil_test.cc LIBS vcanoid_hil_support LABELS hil)
 target_compile_definitions(trace_regression_hil_test PRIVATE VCANOID_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
   VCANOID_SOURCE_DIR="${VCANOID_SOURCE_DIR}")
-add_dependencies(trace_regression_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host)
+add_dependencies(trace_regression_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
 set_tests_properties(trace_regression_hil_test PROPERTIES TIMEOUT 900)
 # On real vcan (inside user-mode Linux here): canplayer -> trace record, trace replay -> candump.
 include(${VCANOID_SOURCE_DIR}/tests/vcan/vcan_test.cmake)

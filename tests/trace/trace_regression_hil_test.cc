@@ -47,7 +47,7 @@ std::string replay_bin_dir(const std::string& dir, const std::string& host_frame
   if (::mkdir(bin.c_str(), 0755) != 0) return "";
   // vcanoid execs its command tools from its own folder: vcanoid-up, and
   // vcanoid-trace for the recorder.
-  for (const char* exe : {"vcanoid", "vcanoid-up", "vcanoid-trace", "vcanoid-sim", "vcanoid-bus", "vcanoid-joint"}) {
+  for (const char* exe : {"vcanoid", "vcanoid-up", "vcanoid-trace", "vcanoid-sim", "vcanoid-bus", "vcanoid-joint", "vcanoid-sensor"}) {
     const std::string from = kBin + "/" + exe, to = bin + "/" + (std::string(exe) == "vcanoid-joint" ? "real-joint" : exe);
     if (::link(from.c_str(), to.c_str()) != 0 && ::symlink(from.c_str(), to.c_str()) != 0) return "";
   }

@@ -11,7 +11,7 @@ file(GLOB vcanoid_cli_sources CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_
 list(REMOVE_ITEM vcanoid_cli_sources groups_cmd.cc)
 include(${CMAKE_CURRENT_SOURCE_DIR}/command_table.cmake)
 # The robot's processes, whose names the command tools must not take.
-set(vcanoid_cli_taken vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-host vcanoid-dbcgen)
+set(vcanoid_cli_taken vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-sensor vcanoid-host vcanoid-dbcgen)
 string(REPLACE ";" "|" vcanoid_cli_taken_arg "${vcanoid_cli_taken}")
 set(vcanoid_cli_table "${VCANOID_GENERATED_DIR}/tools/cli/command_table.h")
 add_custom_command(

@@ -61,6 +61,7 @@ int run_load(const std::string& robot_path, const std::string& dbc_path, bool js
       jb["nominal_bps"] = b.nominal_bps;
       jb["data_bps"] = b.data_bps;
       jb["joints"] = b.joints;
+      jb["sensors"] = b.sensors;
       jb["frames"] = nlohmann::json::array();
       for (const auto& f : b.frames) {
         jb["frames"].push_back({{"message", f.message},
@@ -77,14 +78,14 @@ int run_load(const std::string& robot_path, const std::string& dbc_path, bool js
     out["problems"] = r.problems;
     std::printf("%s\n", out.dump().c_str());
   } else {
-    std::printf("%-10s %6s %10s %10s %7s\n", "bus", "joints", "bitrate", "frames/s", "load");
+    std::printf("%-10s %6s %7s %10s %10s %7s\n", "bus", "joints", "sensors", "bitrate", "frames/s", "load");
     for (const auto& b : r.buses) {
-      std::printf("%-10s %6u %4lld/%-5lld %10.0f %6.1f%%\n", b.bus.c_str(), b.joints,
+      std::printf("%-10s %6u %7u %4lld/%-5lld %10.0f %6.1f%%\n", b.bus.c_str(), b.joints, b.sensors,
                   static_cast<long long>(b.nominal_bps / 1000),
                   static_cast<long long>(b.data_bps / 1000), b.frames_per_s,
                   b.worst_case_load * 100);
       for (const auto& f : b.frames) {
-        if (f.cycle_ms == 0) continue;
+        if (f.cycle_ms == 0 || f.copies == 0) continue;
         std::printf("    %-16s %2u x every %3lld ms  %2u B%s%s  %6lld ns  %5.2f%%\n",
                     f.message.c_str(), f.copies, static_cast<long long>(f.cycle_ms), f.length,
                     f.fd ? " FD" : "", f.brs ? "+BRS" : "", static_cast<long long>(f.frame_ns),

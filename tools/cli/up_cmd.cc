@@ -37,6 +37,9 @@ int cmd_up(int argc, char** argv) {
   app.add_option("--power-cycle", o.power_cycles,
                  "JOINT@T[+OFF]: cut the joint's power at virtual time T and restore it at T+OFF (default 0.1 s): "
                  "its process is killed and started again, booting as on power-on (repeatable)");
+  app.add_option("--sensor-fault", o.sensor_faults,
+                 "SENSOR:stuck@T, SENSOR:dropout@T or SENSOR:bias=CHANNEL,VALUE@T, each optionally +DUR: the body "
+                 "sensor's node sees a frozen value, no samples or a biased channel from virtual time T (repeatable)");
   app.add_option("--duration", o.duration_s, "stop after this many virtual seconds");
   app.add_flag("--fixed-base", o.fixed_base, "bolt the pelvis to the world (robot on a stand)");
   app.add_option("--initial-pose", o.initial_pose, "pose the sim starts in");
