@@ -1,8 +1,14 @@
 # sim component targets
 
+# URDF -> plain tree with contact points, and the collision mesh readers:
+# Simbody-free, so that the launcher checks a robot's ground contact
+# without linking the physics.
+add_library(vcanoid_urdf urdf_model.cc mesh.cc)
+target_link_libraries(vcanoid_urdf PUBLIC vcanoid_robot)
+
 # The simulated body: URDF -> Simbody, contact, fixed-step integration.
-add_library(vcanoid_plant urdf_model.cc plant.cc scene.cc sensors.cc)
-target_link_libraries(vcanoid_plant PUBLIC vcanoid_robot PRIVATE vcanoid_common SimTKsimbody SimTKmath SimTKcommon nlohmann_json::nlohmann_json)
+add_library(vcanoid_plant plant.cc scene.cc sensors.cc)
+target_link_libraries(vcanoid_plant PUBLIC vcanoid_urdf vcanoid_robot PRIVATE vcanoid_common SimTKsimbody SimTKmath SimTKcommon nlohmann_json::nlohmann_json)
 # Simbody 3.7's headers do not compile as C++20: ContactGeometry.h's
 # TypeId operator== becomes ambiguous with C++20's rewritten comparisons.
 # The sources that include Simbody are C++17; their headers stay Simbody-free.

@@ -3,6 +3,11 @@ vcanoid_add_test(urdf_model_test
   LIBS vcanoid_plant
   LABELS unit)
 
+vcanoid_add_test(mesh_test
+  SOURCES mesh_test.cc
+  LIBS vcanoid_urdf
+  LABELS unit)
+
 vcanoid_add_test(plant_test EXTERNAL
   SOURCES plant_test.cc
   LIBS vcanoid_plant
@@ -18,6 +23,7 @@ add_dependencies(sim_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcan
 set_tests_properties(sim_hil_test PROPERTIES TIMEOUT 900)
 
 vcanoid_add_fuzzer(urdf_loader_fuzz SOURCES urdf_loader_fuzz.cc LIBS vcanoid_plant)
+vcanoid_add_fuzzer(mesh_fuzz SOURCES mesh_fuzz.cc LIBS vcanoid_urdf)
 
 vcanoid_add_test(camera_test SOURCES camera_test.cc LIBS vcanoid_camera LABELS integration)
 
