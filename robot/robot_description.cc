@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <console_bridge/console.h>
+#include <tinyxml.h>
 #include <urdf_model/model.h>
 #include <urdf_parser/urdf_parser.h>
 
@@ -193,10 +194,40 @@ void check_urdf_bytes(const std::string& xml, const std::string& path) {
     i += len;
   }
 }
+
+// Gazebo and Drake let a joint's parent be a "world" link that the file
+// never defines; urdfdom refuses that ("parent link [world] of joint ...
+// not found"). Such a file gets the link defined, so that the robot is
+// bolted to the world as if it had been. Any other file reaches urdfdom as
+// written.
+std::string with_world_link(const std::string& xml) {
+  if (xml.find("world") == std::string::npos) return xml;
+  TiXmlDocument doc;
+  doc.Parse(xml.c_str());
+  TiXmlElement* robot = doc.Error() ? nullptr : doc.FirstChildElement("robot");
+  if (robot == nullptr) return xml;  // urdfdom says what is wrong
+  auto named_world = [](const TiXmlElement* e, const char* attribute) {
+    const char* v = e != nullptr ? e->Attribute(attribute) : nullptr;
+    return v != nullptr && std::strcmp(v, "world") == 0;
+  };
+  bool referenced = false;
+  for (const TiXmlElement* e = robot->FirstChildElement(); e != nullptr; e = e->NextSiblingElement()) {
+    if (e->ValueStr() == "link" && named_world(e, "name")) return xml;
+    if (e->ValueStr() == "joint" && named_world(e->FirstChildElement("parent"), "link")) referenced = true;
+  }
+  if (!referenced) return xml;
+  TiXmlElement world("link");
+  world.SetAttribute("name", "world");
+  robot->InsertEndChild(world);
+  TiXmlPrinter printer;
+  doc.Accept(&printer);
+  return printer.CStr();
+}
 }  // namespace
 
-std::shared_ptr<urdf::ModelInterface> parse_urdf_string(const std::string& xml, const std::string& path) {
-  check_urdf_bytes(xml, path);
+std::shared_ptr<urdf::ModelInterface> parse_urdf_string(const std::string& text, const std::string& path) {
+  check_urdf_bytes(text, path);
+  const std::string xml = with_world_link(text);
   // console_bridge's handler is process-global.
   static std::mutex mutex;
   std::lock_guard<std::mutex> lock(mutex);
