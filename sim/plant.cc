@@ -402,7 +402,7 @@ struct Plant::Impl {
 };
 
 Plant::Plant(const robot::RobotDescription& robot, PlantOptions options)
-    : model_(load_urdf_model(robot.urdf_path)), options_(std::move(options)) {
+    : model_(load_urdf_model(robot.urdf_path, {options.package_path})), options_(std::move(options)) {
   std::vector<std::string> names;
   std::map<std::string, double> q0;
   std::vector<ActuatorModel> actuators;
@@ -417,7 +417,7 @@ Plant::Plant(const robot::RobotDescription& robot, PlantOptions options)
 }
 
 Plant::Plant(const std::string& urdf_path, PlantOptions options)
-    : model_(load_urdf_model(urdf_path)), options_(std::move(options)) {
+    : model_(load_urdf_model(urdf_path, {options.package_path})), options_(std::move(options)) {
   if (options_.initial_pose != "zero" && options_.initial_pose != "stand" && !options_.initial_pose.empty()) {
     throw std::runtime_error(urdf_path + ": unknown pose \"" + options_.initial_pose +
                              "\" (a bare URDF has only \"zero\")");
@@ -505,7 +505,7 @@ void Plant::build(const std::vector<std::string>& joint_names, const std::map<st
       im.bodies.push_back(mb);
       // Light links (hands, sensor mounts) get no ground contact: their
       // regularised friction would be too stiff for an explicit 1 ms step.
-      if ((l.mass_kg >= options_.contact.min_link_mass_kg || l.parent < 0) && !l.contacts.empty()) {
+      if (has_ground_contact(l, options_.contact.min_link_mass_kg)) {
         // Per-point tangential stiffness and damping, bounded so that the
         // link's own mass on its springs stays well inside the stable range
         // of an explicit step (omega dt < ~0.6).

@@ -34,7 +34,7 @@ struct ContactParams {
   // links get softer ones so that a 1 ms explicit step stays stable).
   double tangential_stiffness_N_m = 5e4;
   double tangential_damping_N_s_m = 50;
-  double min_link_mass_kg = 0.5;       // lighter links do not touch the ground
+  double min_link_mass_kg = kMinContactLinkMass_kg;  // lighter links do not touch the ground
 };
 
 // A joint's actuator as the plant applies it (robot.json
@@ -61,6 +61,8 @@ struct PlantOptions {
   // Scene objects (sim/scene.h): movable ones become free bodies with
   // ground contact; static boxes raise the floor under their top.
   std::vector<SceneObject> scene;
+  // Folders for the URDF's package:// meshes (before $ROS_PACKAGE_PATH).
+  std::vector<std::string> package_path;
 };
 
 class Plant {

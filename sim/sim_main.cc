@@ -44,6 +44,9 @@ int main(int argc, char** argv) {
   app.add_option("--state-log-every", cfg.state_log_every, "log every Nth tick (default 1)")->check(CLI::PositiveNumber);
   app.add_flag("--fixed-base", cfg.fixed_base, "weld the pelvis in the air instead of standing on the ground");
   app.add_option("--initial-pose", cfg.initial_pose, "pose from robot.json to start in (default stand)");
+  app.add_option("--package-path", cfg.package_path,
+                 "folder to find the URDF's package://NAME/... meshes in, as DIR/NAME/... (repeatable; before "
+                 "$ROS_PACKAGE_PATH)");
   app.add_option("--join-timeout", cfg.join_timeout_s, "wall seconds to wait for participants (default 30)");
   app.add_flag("--no-joint-processes", cfg.no_joint_processes,
                "run without joint participants (sim-only baseline): zero motor torque, or --pd-hold");

@@ -190,8 +190,16 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
   po.initial_pose = cfg.initial_pose;
   po.step_s = 1.0 / robot.control_rate_hz;
   if (!cfg.scene_path.empty()) po.scene = load_scene(cfg.scene_path).objects;
+  po.package_path = cfg.package_path;
   Plant plant(robot, po);
   for (const auto& w : plant.warnings()) std::cerr << "vcanoid-sim: warning: " << w << "\n";
+  // Never let a robot fall through the floor unseen (vcanoid up checks
+  // this before it starts anything; here for vcanoid-sim on its own).
+  if (!cfg.fixed_base) {
+    if (std::string e = robot_ground_contact_problem(plant.model(), robot, cfg.initial_pose); !e.empty()) {
+      throw std::runtime_error(e);
+    }
+  }
   if (cfg.state_log_every == 0) throw std::runtime_error("--state-log-every must be >= 1");
 
   if (cfg.pd_hold && !cfg.no_joint_processes) throw std::runtime_error("--pd-hold needs --no-joint-processes");

@@ -48,6 +48,8 @@ struct SimConfig {
   uint32_t state_log_every = 1;
   bool fixed_base = false;
   std::string initial_pose = "stand";
+  // Folders for the URDF's package:// meshes (before $ROS_PACKAGE_PATH).
+  std::vector<std::string> package_path;
   double join_timeout_s = 30;
   // Run the body without joint participants (a sim-only baseline for
   // benchmarks): every joint gets zero motor torque, or with pd_hold an

@@ -23,6 +23,7 @@
 #include "common/os.h"
 #include "robot/robot_description.h"
 #include "sim/fault_specs.h"
+#include "sim/urdf_model.h"
 
 namespace vcanoid::tools {
 namespace {
@@ -129,6 +130,18 @@ class Launcher {
       }
       ++restarts_left_[name];
     }
+    // A robot that nothing holds on the floor would fall through it: said
+    // here, before anything starts, in the pose the sim starts in.
+    if (!o_.fixed_base) {
+      const std::string pose = o_.initial_pose.empty() ? "stand" : o_.initial_pose;
+      sim::UrdfModel model;
+      try {
+        model = sim::load_urdf_model(robot_.urdf_path, {o_.package_path});
+      } catch (const std::runtime_error& e) {
+        throw BadOption(e.what());  // a malformed mesh file, say
+      }
+      if (std::string e = sim::robot_ground_contact_problem(model, robot_, pose); !e.empty()) throw BadOption(e);
+    }
   }
 
   // Every bus on SocketCAN is opened once, as its nodes would open it;
@@ -220,6 +233,7 @@ class Launcher {
     if (!o_.state_log_path.empty()) sim.argv.insert(sim.argv.end(), {"--state-log", o_.state_log_path});
     if (o_.fixed_base) sim.argv.push_back("--fixed-base");
     if (!o_.initial_pose.empty()) sim.argv.insert(sim.argv.end(), {"--initial-pose", o_.initial_pose});
+    for (const auto& d : o_.package_path) sim.argv.insert(sim.argv.end(), {"--package-path", d});
     spawn(sim);
     wait_for_socket(clock_path_, children_.back());
 

@@ -35,6 +35,7 @@ struct UpOptions {
   double duration_s = -1;                        // stop after this much virtual time
   bool fixed_base = false;
   std::string initial_pose;                      // sim's initial pose ("" = its default)
+  std::vector<std::string> package_path;         // folders for package:// meshes (vcanoid-sim --package-path)
   bool quiet = false;                            // do not print the process table
 };
 

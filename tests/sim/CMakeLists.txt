@@ -8,6 +8,13 @@ vcanoid_add_test(mesh_test
   LIBS vcanoid_urdf
   LABELS unit)
 
+# The mesh-only robot it writes, through the library and the built CLI.
+vcanoid_add_test(mesh_robot_test
+  SOURCES mesh_robot_test.cc
+  LIBS vcanoid_plant nlohmann_json::nlohmann_json
+  LABELS integration)
+add_dependencies(mesh_robot_test vcanoid-sim-cmd vcanoid-up)
+
 vcanoid_add_test(plant_test EXTERNAL
   SOURCES plant_test.cc
   LIBS vcanoid_plant

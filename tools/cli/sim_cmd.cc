@@ -1,5 +1,5 @@
 // `vcanoid sim`: the simulated body from the outside.
-//   vcanoid sim check URDF           what the simulator makes of a URDF
+//   vcanoid sim check URDF|ROBOT.json [--package-path DIR]...   what the simulator makes of a URDF
 //   vcanoid sim push BODY FX FY FZ DURATION   push a running robot
 //   vcanoid sim snapshot OUT.png [--offline ...]   a third-person PNG
 //   vcanoid sim plot STATE.csv -o OUT.png --joint J... [--trace REC.log]  joint tracking PNG
@@ -9,6 +9,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include <CLI/CLI.hpp>
@@ -66,9 +68,27 @@ std::vector<sim::CommandSteps> commands_from_trace(const std::string& trace_path
   return out;
 }
 
-int sim_check(const std::string& path, bool json_out) {
-  sim::Plant p(path);  // floating base, zero pose, lowest point on the ground
+// A robot.json is checked in its "stand" pose (or "zero"), a bare URDF at
+// zero angles, as vcanoid-sim would start it.
+int sim_check(const std::string& path, const std::vector<std::string>& package_path, bool json_out) {
+  sim::PlantOptions po;
+  po.package_path = package_path;
+  std::unique_ptr<sim::Plant> plant;
+  std::string pose = "zero", problem;
+  if (std::filesystem::path(path).extension() == ".json") {
+    const robot::RobotDescription r = robot::load_robot(path);
+    if (r.poses.count("stand") != 0) pose = "stand";
+    po.initial_pose = pose;
+    plant = std::make_unique<sim::Plant>(r, po);
+    problem = sim::robot_ground_contact_problem(plant->model(), r, pose);
+  } else {
+    plant = std::make_unique<sim::Plant>(path, po);
+    problem = sim::ground_contact_problem(plant->model(), std::map<std::string, double>{}, pose);
+  }
+  const sim::Plant& p = *plant;
   const sim::UrdfModel& m = p.model();
+  size_t contact_links = 0;
+  for (const auto& l : m.links) contact_links += sim::has_ground_contact(l) ? 1 : 0;
   double top_z = 0;
   for (const auto& l : m.links) top_z = std::max(top_z, p.link_position_m(l.name)[2]);
   const size_t dof = p.joint_count() + (m.root_fixed ? 0 : 6);
@@ -89,25 +109,35 @@ int sim_check(const std::string& path, bool json_out) {
     j["mass_kg"] = p.total_mass_kg();
     j["root_height_m"] = p.base_position_m()[2];
     j["standing_height_m"] = top_z;
-    j["fallbacks"] = p.warnings();
+    j["contact_points"] = m.ground_contact_point_count();
+    j["fallbacks"] = m.fallback_count();
+    j["fallback_links"] = m.fallback_links;
+    j["warnings"] = p.warnings();
+    j["ground_contact"] = problem.empty() ? "ok" : problem;
     std::cout << j.dump() << "\n";
-    return 0;
+  } else {
+    std::printf("%s: model \"%s\"\n", path.c_str(), m.name.c_str());
+    std::printf("  links: %zu (root \"%s\")\n", m.links.size(), m.links[0].name.c_str());
+    size_t n_joints = m.links.size() - 1;
+    std::printf("  joints: %zu\n", n_joints);
+    for (const auto& l : m.links) {
+      if (l.parent < 0) continue;
+      std::printf("    %-32s %-10s -> %s\n", l.joint_name.c_str(), sim::to_string(l.joint_type), l.name.c_str());
+    }
+    std::printf("  DoF: %zu (%zu actuated%s)\n", dof, p.joint_count(), m.root_fixed ? ", root welded" : " + 6 floating base");
+    std::printf("  total mass: %.3f kg\n", p.total_mass_kg());
+    std::printf("  standing height: %.3f m (highest link origin at pose %s, lowest contact on the floor); root at %.3f m\n",
+                top_z, pose.c_str(), p.base_position_m()[2]);
+    std::printf("  contact points: %zu on %zu links\n", m.ground_contact_point_count(), contact_links);
+    std::printf("  fallbacks: %zu\n", m.fallback_count());
+    for (const auto& l : m.fallback_links) std::printf("    %s\n", l.c_str());
+    std::printf("  warnings: %zu\n", p.warnings().size());
+    for (const auto& w : p.warnings()) std::printf("    %s\n", w.c_str());
   }
-  std::printf("%s: model \"%s\"\n", path.c_str(), m.name.c_str());
-  std::printf("  links: %zu (root \"%s\")\n", m.links.size(), m.links[0].name.c_str());
-  size_t n_joints = m.links.size() - 1;
-  std::printf("  joints: %zu\n", n_joints);
-  for (const auto& l : m.links) {
-    if (l.parent < 0) continue;
-    std::printf("    %-32s %-10s -> %s\n", l.joint_name.c_str(), sim::to_string(l.joint_type), l.name.c_str());
-  }
-  std::printf("  DoF: %zu (%zu actuated%s)\n", dof, p.joint_count(), m.root_fixed ? ", root welded" : " + 6 floating base");
-  std::printf("  total mass: %.3f kg\n", p.total_mass_kg());
-  std::printf("  standing height: %.3f m (highest link origin at zero pose, lowest contact on the floor); root at %.3f m\n",
-              top_z, p.base_position_m()[2]);
-  std::printf("  fallbacks: %zu\n", p.warnings().size());
-  for (const auto& w : p.warnings()) std::printf("    %s\n", w.c_str());
-  return 0;
+  if (problem.empty()) return 0;
+  std::fflush(stdout);
+  std::fprintf(stderr, "vcanoid sim check: %s\n", problem.c_str());
+  return 2;
 }
 
 int cmd_sim(int argc, char** argv) {
@@ -115,8 +145,12 @@ int cmd_sim(int argc, char** argv) {
   app.require_subcommand(1);
   std::string urdf;
   bool json_out = false;
-  auto* check = app.add_subcommand("check", "load a URDF; report links, joints, DoF, mass, standing height, fallbacks");
-  check->add_option("URDF", urdf, "the URDF file")->required();
+  std::vector<std::string> package_path;
+  auto* check = app.add_subcommand("check", "load a URDF or robot.json; report links, joints, DoF, mass, standing height, "
+                                            "contact points, fallbacks, warnings; exit 2 when nothing would hold it on the floor");
+  check->add_option("URDF", urdf, "the URDF file, or a robot.json (checked in its stand pose)")->required();
+  check->add_option("--package-path", package_path,
+                    "folder to find package://NAME/... meshes in, as DIR/NAME/... (repeatable; before $ROS_PACKAGE_PATH)");
   check->add_flag("--json", json_out, "one JSON object instead of text");
   std::string body, run_dir;
   double fx = 0, fy = 0, fz = 0, dur = 0;
@@ -163,7 +197,7 @@ int cmd_sim(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   try {
-    if (*check) return sim_check(urdf, json_out);
+    if (*check) return sim_check(urdf, package_path, json_out);
     if (*plot) {
       const auto r = robot::load_robot(plot_robot);
       std::vector<double> commanded;

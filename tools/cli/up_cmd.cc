@@ -40,6 +40,9 @@ int cmd_up(int argc, char** argv) {
   app.add_option("--duration", o.duration_s, "stop after this many virtual seconds");
   app.add_flag("--fixed-base", o.fixed_base, "bolt the pelvis to the world (robot on a stand)");
   app.add_option("--initial-pose", o.initial_pose, "pose the sim starts in");
+  app.add_option("--package-path", o.package_path,
+                 "folder to find the URDF's package://NAME/... meshes in, as DIR/NAME/... (repeatable; before "
+                 "$ROS_PACKAGE_PATH)");
   app.add_flag("--quiet", o.quiet, "do not print the process table");
   try {
     app.parse(argc, argv);
