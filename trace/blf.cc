@@ -8,6 +8,7 @@
 #include <limits>
 #include <map>
 
+#include "trace/byte_reader.h"
 #include "trace/formats.h"
 
 namespace vcanoid::trace::detail {
@@ -209,14 +210,15 @@ class BlfWriter : public Writer {
   std::set<uint16_t> used_;
 };
 
-class BlfReader : public Reader {
+// Little-endian throughout: swap_ stays false.
+class BlfReader : public ByteReader {
  public:
-  BlfReader(std::string bytes, std::string name) : bytes_(std::move(bytes)), name_(std::move(name)) {
-    const auto* p = reinterpret_cast<const unsigned char*>(bytes_.data());
-    if (bytes_.size() < 4 || std::memcmp(p, "LOGG", 4) != 0) fail(0, "not a BLF file (no 'LOGG' signature)");
-    if (bytes_.size() < 72) fail(bytes_.size(), "file header cut short");
+  BlfReader(std::string bytes, std::string name) : ByteReader(std::move(bytes), std::move(name)) {
+    const unsigned char* p = data();
+    if (size() < 4 || std::memcmp(p, "LOGG", 4) != 0) fail(0, "not a BLF file (no 'LOGG' signature)");
+    if (size() < 72) fail(size(), "file header cut short");
     const uint32_t hsize = get_le32(p + 4);
-    if (hsize < 72 || hsize > bytes_.size()) fail(4, "bad file header size " + std::to_string(hsize));
+    if (hsize < 72 || hsize > size()) fail(4, "bad file header size " + std::to_string(hsize));
     if (!get_systemtime(p + 40, start_ns_)) fail(40, "start time beyond the year 2262 (does not fit in nanoseconds)");
     pos_ = hsize;
   }
@@ -231,14 +233,10 @@ class BlfReader : public Reader {
   }
 
  private:
-  [[noreturn]] void fail(size_t offset, const std::string& msg) {
-    throw TraceError(name_ + ": byte " + std::to_string(offset) + ": " + msg);
-  }
-
   // Reads one top-level object; false at the end.
   bool advance() {
-    const auto* p = reinterpret_cast<const unsigned char*>(bytes_.data());
-    const size_t n = bytes_.size();
+    const unsigned char* p = data();
+    const size_t n = size();
     if (pos_ >= n) {
       truncated_bytes_ = inner_.size() - inner_pos_;
       return false;
@@ -281,9 +279,12 @@ class BlfReader : public Reader {
     return true;
   }
 
+  // The file ends inside an object: what is left of the file and of the
+  // last container is cut short.
   bool end_truncated() {
-    truncated_bytes_ = bytes_.size() - pos_ + (inner_.size() - inner_pos_);
-    pos_ = bytes_.size();
+    const size_t inner_left = inner_.size() - inner_pos_;
+    truncate();
+    truncated_bytes_ += inner_left;
     inner_.clear();
     inner_pos_ = 0;
     return false;
@@ -403,9 +404,6 @@ class BlfReader : public Reader {
     queue_.push_back(std::move(r));
   }
 
-  std::string bytes_;
-  std::string name_;
-  size_t pos_ = 0;
   int64_t start_ns_ = 0;
   std::string inner_;
   size_t inner_pos_ = 0;

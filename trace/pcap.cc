@@ -7,6 +7,7 @@
 #include <map>
 #include <vector>
 
+#include "trace/byte_reader.h"
 #include "trace/formats.h"
 
 namespace vcanoid::trace::detail {
@@ -15,8 +16,6 @@ namespace {
 constexpr uint32_t kLinktypeSocketcan = 227;
 constexpr int64_t kNs = 1'000'000'000;
 constexpr uint32_t kShb = 0x0A0D0D0A, kIdb = 1, kSpb = 3, kIsb = 5, kEpb = 6, kObsoletePacket = 2;
-
-inline uint32_t bswap32(uint32_t v) { return __builtin_bswap32(v); }
 
 }  // namespace
 
@@ -107,28 +106,28 @@ class PcapWriter : public Writer {
   std::string first_iface_;
 };
 
-class PcapReader : public Reader {
+class PcapReader : public ByteReader {
  public:
-  PcapReader(std::string bytes, std::string name) : bytes_(std::move(bytes)), name_(std::move(name)) {
-    const auto* p = reinterpret_cast<const unsigned char*>(bytes_.data());
-    if (bytes_.size() < 24) fail(0, "file shorter than the 24-byte pcap header");
+  PcapReader(std::string bytes, std::string name) : ByteReader(std::move(bytes), std::move(name)) {
+    const unsigned char* p = data();
+    if (size() < 24) fail(0, "file shorter than the 24-byte pcap header");
     const uint32_t magic = get_le32(p);
     if (magic == 0xA1B2C3D4 || magic == 0xA1B23C4D) {
       swap_ = false;
-    } else if (bswap32(magic) == 0xA1B2C3D4 || bswap32(magic) == 0xA1B23C4D) {
+    } else if (__builtin_bswap32(magic) == 0xA1B2C3D4 || __builtin_bswap32(magic) == 0xA1B23C4D) {
       swap_ = true;
     } else {
       fail(0, "not a pcap file (bad magic)");
     }
-    nano_ = (swap_ ? bswap32(magic) : magic) == 0xA1B23C4D;
+    nano_ = u32(p) == 0xA1B23C4D;
     const uint32_t link = u32(p + 20) & 0x0FFFFFFF;
     if (link != kLinktypeSocketcan) fail(20, "link type " + std::to_string(link) + ", expected 227 (CAN_SOCKETCAN)");
     pos_ = 24;
   }
 
   bool next(Record& out) override {
-    const auto* p = reinterpret_cast<const unsigned char*>(bytes_.data());
-    const size_t n = bytes_.size();
+    const unsigned char* p = data();
+    const size_t n = size();
     if (pos_ >= n) return false;
     if (n - pos_ < 16) return truncate();
     const uint32_t sec = u32(p + pos_), sub = u32(p + pos_ + 4), incl = u32(p + pos_ + 8);
@@ -145,19 +144,6 @@ class PcapReader : public Reader {
   }
 
  private:
-  uint32_t u32(const unsigned char* p) const { return swap_ ? bswap32(get_le32(p)) : get_le32(p); }
-  bool truncate() {
-    truncated_bytes_ = bytes_.size() - pos_;
-    pos_ = bytes_.size();
-    return false;
-  }
-  [[noreturn]] void fail(size_t offset, const std::string& msg) {
-    throw TraceError(name_ + ": byte " + std::to_string(offset) + ": " + msg);
-  }
-  std::string bytes_;
-  std::string name_;
-  size_t pos_ = 0;
-  bool swap_ = false;
   bool nano_ = false;
 };
 
@@ -257,17 +243,17 @@ class PcapngWriter : public Writer {
   std::map<uint32_t, uint64_t> drops_;
 };
 
-class PcapngReader : public Reader {
+class PcapngReader : public ByteReader {
  public:
-  PcapngReader(std::string bytes, std::string name) : bytes_(std::move(bytes)), name_(std::move(name)) {
-    if (bytes_.size() < 4 || get_le32(reinterpret_cast<const unsigned char*>(bytes_.data())) != kShb) {
+  PcapngReader(std::string bytes, std::string name) : ByteReader(std::move(bytes), std::move(name)) {
+    if (size() < 4 || get_le32(data()) != kShb) {
       fail(0, "not a pcapng file (no section header block)");
     }
   }
 
   bool next(Record& out) override {
-    const auto* p = reinterpret_cast<const unsigned char*>(bytes_.data());
-    const size_t n = bytes_.size();
+    const unsigned char* p = data();
+    const size_t n = size();
     while (pos_ < n) {
       if (n - pos_ < 12) return truncate();
       const uint32_t type = get_le32(p + pos_);
@@ -343,7 +329,7 @@ class PcapngReader : public Reader {
         bool have = false;
         parse_options(b + 12, bn - 12, at, [&](uint16_t code, const unsigned char* v, uint16_t vl) {
           if (code == 5 && vl >= 8) {
-            drops = swap_ ? __builtin_bswap64(get_le64(v)) : get_le64(v);
+            drops = u64(v);
             have = true;
           }
         });
@@ -405,24 +391,7 @@ class PcapngReader : public Reader {
       i += 4 + ((vl + 3u) & ~3u);
     }
   }
-  uint32_t u32(const unsigned char* p) const { return swap_ ? bswap32(get_le32(p)) : get_le32(p); }
-  uint16_t u16(const unsigned char* p) const {
-    const uint16_t v = get_le16(p);
-    return swap_ ? static_cast<uint16_t>(v >> 8 | v << 8) : v;
-  }
-  bool truncate() {
-    truncated_bytes_ = bytes_.size() - pos_;
-    pos_ = bytes_.size();
-    return false;
-  }
-  [[noreturn]] void fail(size_t offset, const std::string& msg) {
-    throw TraceError(name_ + ": byte " + std::to_string(offset) + ": " + msg);
-  }
 
-  std::string bytes_;
-  std::string name_;
-  size_t pos_ = 0;
-  bool swap_ = false;
   std::vector<Iface> ifaces_;
   std::map<uint32_t, uint64_t> drops_;
 };

@@ -7,6 +7,7 @@
 #include <limits>
 #include <random>
 
+#include "trace/byte_reader.h"
 #include "trace/formats.h"
 #include "trace/load.h"
 #include "tests/trace/trace_test_util.h"
