@@ -41,9 +41,6 @@ bool iequals(std::string_view a, std::string_view b) {
 class AscWriter : public Writer {
  public:
   AscWriter(const std::string& path, WriterOptions o) : Writer(path, o) {}
-  ~AscWriter() override {
-    close_quietly();
-  }
 
  protected:
   void encode(const Record& r) override {
@@ -389,11 +386,6 @@ class AscReader : public Reader {
 
 }  // namespace
 
-std::unique_ptr<Reader> make_asc_reader(std::string bytes, std::string name) {
-  return std::make_unique<AscReader>(std::move(bytes), std::move(name));
-}
-std::unique_ptr<Writer> make_asc_writer(const std::string& path, WriterOptions o) {
-  return std::make_unique<AscWriter>(path, o);
-}
+constinit const Codec kAscCodec = codec_of<AscReader, AscWriter>();
 
 }  // namespace vcanoid::trace::detail

@@ -65,9 +65,6 @@ class BlfWriter : public Writer {
     buffer_ += header();
     uncompressed_ = kFileHeaderSize;
   }
-  ~BlfWriter() override {
-    close_quietly();
-  }
 
  protected:
   void encode(const Record& r) override {
@@ -413,11 +410,6 @@ class BlfReader : public ByteReader {
 
 }  // namespace
 
-std::unique_ptr<Reader> make_blf_reader(std::string bytes, std::string name) {
-  return std::make_unique<BlfReader>(std::move(bytes), std::move(name));
-}
-std::unique_ptr<Writer> make_blf_writer(const std::string& path, WriterOptions o) {
-  return std::make_unique<BlfWriter>(path, o);
-}
+constinit const Codec kBlfCodec = codec_of<BlfReader, BlfWriter>();
 
 }  // namespace vcanoid::trace::detail

@@ -10,19 +10,33 @@
 
 namespace vcanoid::trace::detail {
 
-std::unique_ptr<Reader> make_candump_reader(std::string bytes, std::string name);
-std::unique_ptr<Reader> make_csv_reader(std::string bytes, std::string name);
-std::unique_ptr<Reader> make_asc_reader(std::string bytes, std::string name);
-std::unique_ptr<Reader> make_blf_reader(std::string bytes, std::string name);
-std::unique_ptr<Reader> make_pcap_reader(std::string bytes, std::string name);
-std::unique_ptr<Reader> make_pcapng_reader(std::string bytes, std::string name);
+// One format's reader and writer. trace.cc picks the codec of a Format;
+// each format's file defines its own as codec_of<ItsReader, ItsWriter>().
+struct Codec {
+  std::unique_ptr<Reader> (*make_reader)(std::string bytes, std::string name);
+  std::unique_ptr<Writer> (*make_writer)(const std::string& path, WriterOptions o);
+};
+extern const Codec kCandumpCodec, kCsvCodec, kAscCodec, kBlfCodec, kPcapCodec, kPcapngCodec;
 
-std::unique_ptr<Writer> make_candump_writer(const std::string& path, WriterOptions o);
-std::unique_ptr<Writer> make_csv_writer(const std::string& path, WriterOptions o);
-std::unique_ptr<Writer> make_asc_writer(const std::string& path, WriterOptions o);
-std::unique_ptr<Writer> make_blf_writer(const std::string& path, WriterOptions o);
-std::unique_ptr<Writer> make_pcap_writer(const std::string& path, WriterOptions o);
-std::unique_ptr<Writer> make_pcapng_writer(const std::string& path, WriterOptions o);
+// A writer closes in its destructor, while the format's finish() still
+// exists: the most derived class, this one, does it for every format.
+template <class W>
+class Closing final : public W {
+ public:
+  using W::W;
+  ~Closing() override { this->close_quietly(); }
+};
+
+// R is built from (bytes, name), W from (path, options).
+template <class R, class W>
+constexpr Codec codec_of() {
+  return {[](std::string bytes, std::string name) -> std::unique_ptr<Reader> {
+            return std::make_unique<R>(std::move(bytes), std::move(name));
+          },
+          [](const std::string& path, WriterOptions o) -> std::unique_ptr<Writer> {
+            return std::make_unique<Closing<W>>(path, o);
+          }};
+}
 
 // Splits bytes into lines, counting them from 1.
 class LineCursor {

@@ -80,9 +80,6 @@ class PcapWriter : public Writer {
     put_le32(buffer_, 72);
     put_le32(buffer_, kLinktypeSocketcan);
   }
-  ~PcapWriter() override {
-    close_quietly();
-  }
 
  protected:
   void encode(const Record& r) override {
@@ -179,9 +176,6 @@ class PcapngWriter : public Writer {
     pad4(shb);
     put_le32(shb, 0);
     buffer_ += block(kShb, shb);
-  }
-  ~PcapngWriter() override {
-    close_quietly();
   }
 
  protected:
@@ -398,17 +392,7 @@ class PcapngReader : public ByteReader {
 
 }  // namespace
 
-std::unique_ptr<Reader> make_pcap_reader(std::string bytes, std::string name) {
-  return std::make_unique<PcapReader>(std::move(bytes), std::move(name));
-}
-std::unique_ptr<Reader> make_pcapng_reader(std::string bytes, std::string name) {
-  return std::make_unique<PcapngReader>(std::move(bytes), std::move(name));
-}
-std::unique_ptr<Writer> make_pcap_writer(const std::string& path, WriterOptions o) {
-  return std::make_unique<PcapWriter>(path, o);
-}
-std::unique_ptr<Writer> make_pcapng_writer(const std::string& path, WriterOptions o) {
-  return std::make_unique<PcapngWriter>(path, o);
-}
+constinit const Codec kPcapCodec = codec_of<PcapReader, PcapWriter>();
+constinit const Codec kPcapngCodec = codec_of<PcapngReader, PcapngWriter>();
 
 }  // namespace vcanoid::trace::detail

@@ -68,16 +68,26 @@ std::string canonical_name_of_channel(unsigned channel) {
   return "can" + std::to_string(channel == 0 ? 0 : channel - 1);
 }
 
-std::unique_ptr<Reader> make_reader(Format format, std::string bytes, std::string name) {
+namespace {
+
+// Throws for a value outside the enum, naming `where` (the file).
+const detail::Codec& codec(Format format, const std::string& where) {
   switch (format) {
-    case Format::kCandump: return detail::make_candump_reader(std::move(bytes), std::move(name));
-    case Format::kAsc: return detail::make_asc_reader(std::move(bytes), std::move(name));
-    case Format::kBlf: return detail::make_blf_reader(std::move(bytes), std::move(name));
-    case Format::kPcap: return detail::make_pcap_reader(std::move(bytes), std::move(name));
-    case Format::kPcapng: return detail::make_pcapng_reader(std::move(bytes), std::move(name));
-    case Format::kCsv: return detail::make_csv_reader(std::move(bytes), std::move(name));
+    case Format::kCandump: return detail::kCandumpCodec;
+    case Format::kAsc: return detail::kAscCodec;
+    case Format::kBlf: return detail::kBlfCodec;
+    case Format::kPcap: return detail::kPcapCodec;
+    case Format::kPcapng: return detail::kPcapngCodec;
+    case Format::kCsv: return detail::kCsvCodec;
   }
-  throw std::runtime_error(name + ": unknown format");
+  throw std::runtime_error(where + ": unknown format");
+}
+
+}  // namespace
+
+std::unique_ptr<Reader> make_reader(Format format, std::string bytes, std::string name) {
+  const detail::Codec& c = codec(format, name);
+  return c.make_reader(std::move(bytes), std::move(name));
 }
 
 std::unique_ptr<Reader> open_reader(const std::string& path, std::optional<Format> format) {
@@ -185,16 +195,7 @@ void Writer::pwrite_at(uint64_t offset, const void* data, size_t n) {
 }
 
 std::unique_ptr<Writer> open_writer(const std::string& path, std::optional<Format> format, WriterOptions o) {
-  const Format f = format ? *format : require_format(path);
-  switch (f) {
-    case Format::kCandump: return detail::make_candump_writer(path, o);
-    case Format::kAsc: return detail::make_asc_writer(path, o);
-    case Format::kBlf: return detail::make_blf_writer(path, o);
-    case Format::kPcap: return detail::make_pcap_writer(path, o);
-    case Format::kPcapng: return detail::make_pcapng_writer(path, o);
-    case Format::kCsv: return detail::make_csv_writer(path, o);
-  }
-  throw std::runtime_error(path + ": unknown format");
+  return codec(format ? *format : require_format(path), path).make_writer(path, o);
 }
 
 int64_t to_virtual_ns(int64_t timestamp_ns, int64_t epoch_base_s) {
@@ -329,9 +330,6 @@ class CandumpReader : public Reader {
 class CandumpTraceWriter : public Writer {
  public:
   CandumpTraceWriter(const std::string& path, WriterOptions o) : Writer(path, o) {}
-  ~CandumpTraceWriter() override {
-    close_quietly();
-  }
 
  protected:
   void encode(const Record& r) override {
@@ -364,9 +362,6 @@ class CsvTraceWriter : public Writer {
   CsvTraceWriter(const std::string& path, WriterOptions o) : Writer(path, o) {
     buffer_ += kCsvHeader;
     buffer_.push_back('\n');
-  }
-  ~CsvTraceWriter() override {
-    close_quietly();
   }
 
  protected:
@@ -580,18 +575,8 @@ bool decode_base64(std::string_view text, uint8_t* out, size_t capacity, size_t&
   return true;
 }
 
-std::unique_ptr<Reader> make_candump_reader(std::string bytes, std::string name) {
-  return std::make_unique<CandumpReader>(std::move(bytes), std::move(name));
-}
-std::unique_ptr<Reader> make_csv_reader(std::string bytes, std::string name) {
-  return std::make_unique<CsvReader>(std::move(bytes), std::move(name));
-}
-std::unique_ptr<Writer> make_candump_writer(const std::string& path, WriterOptions o) {
-  return std::make_unique<CandumpTraceWriter>(path, o);
-}
-std::unique_ptr<Writer> make_csv_writer(const std::string& path, WriterOptions o) {
-  return std::make_unique<CsvTraceWriter>(path, o);
-}
+constinit const Codec kCandumpCodec = codec_of<CandumpReader, CandumpTraceWriter>();
+constinit const Codec kCsvCodec = codec_of<CsvReader, CsvTraceWriter>();
 
 }  // namespace detail
 }  // namespace vcanoid::trace
