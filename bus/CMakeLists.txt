@@ -50,7 +50,7 @@ add_executable(vcanoid-bus bus_main.cc)
 target_link_libraries(vcanoid-bus PRIVATE vcanoid_bus_daemon CLI11::CLI11)
 
 add_library(vcanoid_candump_log STATIC candump_log.cc)
-target_link_libraries(vcanoid_candump_log PUBLIC vcanoid_frame)
+target_link_libraries(vcanoid_candump_log PUBLIC vcanoid_frame PRIVATE vcanoid_common)
 # vcanoid bus bridge: forwards between two channels (embedded bus <-> SocketCAN).
 add_library(vcanoid_bus_bridge STATIC bridge.cc)
 target_link_libraries(vcanoid_bus_bridge PUBLIC vcanoid_channel)

@@ -9,6 +9,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "common/os.h"
+
 namespace vcanoid::bus {
 
 namespace {
@@ -214,17 +216,9 @@ void CandumpWriter::write(int64_t timestamp_ns, const std::string& iface, const 
 
 void CandumpWriter::flush() {
   size_t done = 0;
-  while (done < buffer_.size()) {
-    const ssize_t n = ::write(fd_, buffer_.data() + done, buffer_.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const int err = errno;
-      buffer_.erase(0, done);
-      throw std::runtime_error("candump log " + path_ + ": write failed: " + std::strerror(err));
-    }
-    done += static_cast<size_t>(n);
-  }
-  buffer_.clear();
+  const int err = common::write_all(fd_, buffer_.data(), buffer_.size(), done);
+  buffer_.erase(0, done);
+  if (err != 0) throw std::runtime_error("candump log " + path_ + ": write failed: " + std::strerror(err));
   pending_frames_ = 0;
 }
 

@@ -1,6 +1,7 @@
 #include "common/os.h"
 
 #include <time.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
@@ -42,6 +43,19 @@ sockaddr_un unix_address(const std::string& path, const std::string& what) {
   }
   std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
   return addr;
+}
+
+int write_all(int fd, const char* data, size_t n, size_t& written) {
+  written = 0;
+  while (written < n) {
+    const ssize_t k = ::write(fd, data + written, n - written);
+    if (k < 0) {
+      if (errno == EINTR) continue;
+      return errno;
+    }
+    written += static_cast<size_t>(k);
+  }
+  return 0;
 }
 
 std::string errno_text(int err) { return std::strerror(err); }

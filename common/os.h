@@ -6,6 +6,7 @@
 #include <sys/socket.h>
 #include <sys/un.h>
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
@@ -23,6 +24,11 @@ void sleep_until_monotonic_ns(int64_t deadline_ns);
 // The address of the Unix socket at `path`. Throws std::runtime_error naming
 // `what` and the path when the path does not fit in sun_path.
 sockaddr_un unix_address(const std::string& path, const std::string& what);
+
+// Writes the n bytes at `data` to `fd`, retrying on EINTR and after short
+// writes. Returns 0, or the errno of the write that failed; `written` is how
+// many bytes went out either way, for the caller to keep the rest.
+int write_all(int fd, const char* data, size_t n, size_t& written);
 
 // strerror(err) as a std::string.
 std::string errno_text(int err);

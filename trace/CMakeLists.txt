@@ -1,7 +1,7 @@
 # CAN trace formats: candump, ASC, BLF, pcap, pcapng, CSV (trace/trace.h).
 find_package(ZLIB REQUIRED)
 add_library(vcanoid_trace STATIC trace.cc asc.cc blf.cc pcap.cc)
-target_link_libraries(vcanoid_trace PUBLIC vcanoid_candump_log vcanoid_frame PRIVATE ZLIB::ZLIB)
+target_link_libraries(vcanoid_trace PUBLIC vcanoid_candump_log vcanoid_frame PRIVATE vcanoid_common ZLIB::ZLIB)
 # Replay onto live buses (trace/replay.h): lockstep, paced, SocketCAN.
 add_library(vcanoid_trace_replay STATIC replay.cc)
 target_link_libraries(vcanoid_trace_replay PUBLIC vcanoid_trace vcanoid_channel PRIVATE vcanoid_clock vcanoid_common)

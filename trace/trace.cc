@@ -9,6 +9,7 @@
 #include <cstring>
 
 #include "bus/candump_log.h"
+#include "common/os.h"
 #include "trace/formats.h"
 
 namespace vcanoid::trace {
@@ -148,18 +149,10 @@ void Writer::write(const Record& r) {
 
 void Writer::write_buffer() {
   size_t done = 0;
-  while (done < buffer_.size()) {
-    const ssize_t n = ::write(fd_, buffer_.data() + done, buffer_.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const int err = errno;
-      buffer_.erase(0, done);
-      throw std::runtime_error(path_ + ": write failed: " + std::strerror(err));
-    }
-    done += static_cast<size_t>(n);
-    written_ += static_cast<uint64_t>(n);
-  }
-  buffer_.clear();
+  const int err = common::write_all(fd_, buffer_.data(), buffer_.size(), done);
+  written_ += done;
+  buffer_.erase(0, done);
+  if (err != 0) throw std::runtime_error(path_ + ": write failed: " + std::strerror(err));
 }
 
 void Writer::flush() {
