@@ -32,9 +32,8 @@ bool filter_matches(const Filter& f, uint32_t can_id) {
 
 EmbeddedChannel::EmbeddedChannel(const std::string& bus, const std::string& socket_path,
                                  const ChannelOptions& options)
-    : options_(options) {
+    : SocketChannel("embedded:" + bus + (socket_path.empty() ? "" : "@" + socket_path)), options_(options) {
   const std::string path = socket_path.empty() ? wire::default_socket_path() : socket_path;
-  spec_ = "embedded:" + bus + (socket_path.empty() ? "" : "@" + socket_path);
   if (bus.empty() || bus.size() >= wire::kNameBytes) {
     throw std::runtime_error(spec_ + ": bus name must be 1.." + std::to_string(wire::kNameBytes - 1) +
                              " characters");
@@ -94,10 +93,6 @@ EmbeddedChannel::EmbeddedChannel(const std::string& bus, const std::string& sock
   bitrate_ = BusBitrate{welcome.nominal_bps, welcome.data_bps};
   time_mode_ = welcome.time_mode;
   tx_capacity_ = welcome.tx_queue_frames;
-}
-
-EmbeddedChannel::~EmbeddedChannel() {
-  if (fd_ >= 0) ::close(fd_);
 }
 
 uint64_t EmbeddedChannel::tx_in_flight() const {

@@ -21,12 +21,14 @@
 #include <string>
 
 #include "bus/bit_timing.h"
-#include "bus/channel.h"
 #include "bus/embedded_protocol.h"
+#include "bus/socket_channel.h"
 
 namespace vcanoid::bus {
 
-class EmbeddedChannel final : public Channel {
+// dropped() counts the frames the daemon dropped for this channel because
+// its socket was full (see Channel::dropped()).
+class EmbeddedChannel final : public SocketChannel {
  public:
   // Connects to the daemon at `socket_path` ("" = wire::default_socket_path())
   // and joins `bus`. Throws std::runtime_error naming the spec: no daemon
@@ -34,7 +36,6 @@ class EmbeddedChannel final : public Channel {
   // handshake failure.
   EmbeddedChannel(const std::string& bus, const std::string& socket_path,
                   const ChannelOptions& options);
-  ~EmbeddedChannel() override;
 
   // kInvalidFrame (validate()), kNotSupported (FD frame on a classic bus or a
   // non-FD channel), kNoBufferSpace (the daemon's TX queue for this node is
@@ -50,12 +51,6 @@ class EmbeddedChannel final : public Channel {
   // kTimeout, kDisconnected (daemon gone), kIo (malformed message from the daemon).
   ChannelError receive(Frame& out, int64_t timeout_ns) override;
   ChannelError set_filters(std::span<const Filter> filters) override;
-  int fd() const override { return fd_; }
-  const std::string& spec() const override { return spec_; }
-  int last_errno() const override { return last_errno_; }
-  // Frames the daemon dropped for this channel because its socket was full
-  // (see Channel::dropped()).
-  uint64_t dropped() const override { return rx_drops_; }
 
   bool lockstep() const { return time_mode_ == wire::TimeMode::kLockstep; }
   const BusBitrate& bitrate() const { return bitrate_; }
@@ -80,10 +75,7 @@ class EmbeddedChannel final : public Channel {
   // errno of a failed send(2)/sendmmsg(2) as a channel error.
   ChannelError send_error(int err);
 
-  std::string spec_;
   ChannelOptions options_;
-  int fd_ = -1;
-  int last_errno_ = 0;
   bool disconnected_ = false;
   wire::TimeMode time_mode_ = wire::TimeMode::kFreeRunning;
   BusBitrate bitrate_;
@@ -92,7 +84,6 @@ class EmbeddedChannel final : public Channel {
   uint64_t drained_total_ = 0;
   uint32_t tx_queued_ = 0;
   uint32_t tx_overflows_ = 0;
-  uint64_t rx_drops_ = 0;
   int64_t last_rx_ns_ = 0;
   std::deque<wire::WireFrame> rx_;
 };

@@ -53,7 +53,7 @@ bool kernel_has_can() {
 }
 
 SocketCanChannel::SocketCanChannel(const std::string& iface, const ChannelOptions& options)
-    : spec_("socketcan:" + iface), options_(options) {
+    : SocketChannel("socketcan:" + iface), options_(options) {
   if (iface.empty() || iface.size() >= IFNAMSIZ) {
     throw std::runtime_error(spec_ + ": interface name must be 1.." + std::to_string(IFNAMSIZ - 1) +
                              " characters");
@@ -117,10 +117,6 @@ SocketCanChannel::SocketCanChannel(const std::string& iface, const ChannelOption
   if (::bind(fd_, reinterpret_cast<struct sockaddr*>(&addr), sizeof(addr)) != 0) {
     fail_setup("bind to '" + iface + "'");
   }
-}
-
-SocketCanChannel::~SocketCanChannel() {
-  if (fd_ >= 0) ::close(fd_);
 }
 
 ChannelError SocketCanChannel::fail(int err) {

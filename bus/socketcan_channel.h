@@ -7,18 +7,19 @@
 #include <cstdint>
 #include <string>
 
-#include "bus/channel.h"
+#include "bus/socket_channel.h"
 
 namespace vcanoid::bus {
 
-class SocketCanChannel final : public Channel {
+// dropped() is the kernel's SO_RXQ_OVFL count: frames dropped because this
+// socket's receive queue was full, as of the last frame read.
+class SocketCanChannel final : public SocketChannel {
  public:
   // Opens CAN_RAW on `iface` with every option applied (FD, filters,
   // receive_own, error mask, SO_TIMESTAMPNS). Throws std::runtime_error
   // naming the spec and what to do (no CAN in the kernel, no such interface,
   // a failed setsockopt with its errno).
   SocketCanChannel(const std::string& iface, const ChannelOptions& options);
-  ~SocketCanChannel() override;
 
   // kInvalidFrame (validate() failed), kNotSupported (FD frame on a non-FD
   // channel or an interface with classic MTU), kNoBufferSpace (ENOBUFS/EAGAIN:
@@ -30,21 +31,11 @@ class SocketCanChannel final : public Channel {
   // Replaces the kernel filters (CAN_RAW_FILTER, CAN_INV_FILTER for inverted);
   // an empty list passes everything. kIo on setsockopt failure.
   ChannelError set_filters(std::span<const Filter> filters) override;
-  int fd() const override { return fd_; }
-  const std::string& spec() const override { return spec_; }
-  int last_errno() const override { return last_errno_; }
-  // The kernel's SO_RXQ_OVFL count: frames dropped because this socket's
-  // receive queue was full, as of the last frame read.
-  uint64_t dropped() const override { return rx_drops_; }
 
  private:
   ChannelError fail(int err);
 
-  std::string spec_;
   ChannelOptions options_;
-  int fd_ = -1;
-  int last_errno_ = 0;
-  uint64_t rx_drops_ = 0;
   uint32_t rx_drops_kernel_ = 0;
 };
 
