@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 
 #include "bus/channel.h"
+#include "common/cli_args.h"
 #include "host/host_app.h"
 #include "clock/clock.h"
 #include "robot/robot_description.h"
@@ -28,11 +29,7 @@ int main(int argc, char** argv) {
                  "append supervision events (joint lost, stops, foreign NMT, e-stop) to FILE "
                  "(default $VCANOID_RUN_DIR/logs/host.log when that folder exists)");
   app.add_option("--name", o.name, "clock participant name")->capture_default_str();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = vcanoid::common::parse_args(app, argc, argv)) return *exit_code;
   if (std::string e = vcanoid::bus::parse_bus_assignments(buses, o.bus_specs); !e.empty()) {
     std::fprintf(stderr, "vcanoid-host: %s\n", e.c_str());
     return 2;

@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 
 #include "bus/channel.h"
+#include "common/cli_args.h"
 #include "firmware/core/joint_firmware.h"
 #include "firmware/platform/sim_hal.h"
 #include "clock/clock.h"
@@ -94,11 +95,7 @@ int run(int argc, char** argv) {
   app.add_option("--flash-dir", flash_dir,
                  "folder of the emulated flash: parameters and fault history in DIR/NAME.flash "
                  "(default: none, nothing persists)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = vcanoid::common::parse_args(app, argc, argv)) return *exit_code;
   if (node < 1 || node > 63) {
     std::fprintf(stderr, "vcanoid-joint %s: --node %d: node id must be 1..63\n", name.c_str(), node);
     return 2;

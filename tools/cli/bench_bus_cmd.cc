@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bus/bus_bench.h"
+#include "common/cli_args.h"
 #include "tools/cli/registry.h"
 
 namespace vcanoid::cli {
@@ -22,11 +23,7 @@ int bench_bus(int argc, char** argv) {
   app.add_option("--spin-us", spin_us, "the daemon's free-running spin in us (default: vcanoid-bus's default; 0 = always sleep)")
       ->check(CLI::Range(int64_t{0}, int64_t{1'000'000}));
   app.add_flag("--json", json, "print one JSON object");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   if (spin_us >= 0) o.spin_ns = spin_us * 1000;
   bus::BusBenchResult r;
   try {

@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/cli_args.h"
 #include "common/resource.h"
 #include "tools/cli/registry.h"
 #include "tools/startup_bench.h"
@@ -28,11 +29,7 @@ int bench_cli(int argc, char** argv) {
   app.add_option("--runs", runs, "spawns of each command")->capture_default_str()->check(CLI::Range(1, 100000));
   app.add_option("--baseline", baseline, "the do-nothing executable spawned as the baseline")->capture_default_str();
   app.add_flag("--json", json, "print one JSON object");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   const std::string dir = common::executable_dir();
   const std::string vcanoid = dir + "/vcanoid";
   if (dir.empty() || !std::filesystem::exists(vcanoid)) {

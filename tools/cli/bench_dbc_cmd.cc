@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/cli_args.h"
 #include "dbc/bus_load.h"
 #include "dbc/dbc_bench.h"
 #include "tools/cli/registry.h"
@@ -24,11 +25,7 @@ int bench_dbc(int argc, char** argv) {
   app.add_option("--dbc", dbc_path, "robot DBC (JOINT_STATE is decoded)")->capture_default_str();
   app.add_option("--seconds", seconds, "time per decode measurement")->capture_default_str()->check(CLI::Range(0.01, 60.0));
   app.add_flag("--json", json, "print one JSON object");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   dbc::BenchResult r;
   try {
     r = dbc::run_bench(file, dbc_path, seconds);

@@ -19,6 +19,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/cli_args.h"
 #include "firmware/core/joint_firmware.h"
 #include "clock/clock.h"
 #include "firmware/platform/fake_hal.h"
@@ -259,11 +260,7 @@ int run_bench_firmware(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   app.add_flag("--json", json, "print one JSON object");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   try {
     return bench_firmware(duration_s, json);
   } catch (const std::exception& e) {

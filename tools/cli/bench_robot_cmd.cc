@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/cli_args.h"
 #include "robot/robot_description.h"
 #include "tools/cli/registry.h"
 #include "tools/launcher.h"
@@ -93,11 +94,7 @@ int run_bench_robot(int argc, char** argv) {
   app.add_option("--robot", robot_path, "robot description")->capture_default_str();
   app.add_option("--duration", duration_s, "virtual seconds to measure")->capture_default_str()->check(CLI::PositiveNumber);
   app.add_flag("--json", json, "print one JSON object");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   return bench_robot(robot_path, duration_s, json);
 }
 

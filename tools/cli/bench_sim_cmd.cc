@@ -22,6 +22,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/cli_args.h"
 #include "sim/plant.h"
 #include "robot/robot_description.h"
 #include "tools/cli/registry.h"
@@ -204,11 +205,7 @@ int bench_sim(int argc, char** argv) {
   app.add_option("--model", models,
                  "robot.json or .urdf (repeatable; default: the default robot; e.g. add "
                  "--model path/to/h1.urdf for a Unitree H1)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   if (models.empty()) {
     models.push_back(robot::default_robot_path());
   }

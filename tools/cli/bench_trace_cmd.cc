@@ -25,6 +25,7 @@
 
 #include "bus/channel.h"
 #include "bus/embedded_bus.h"
+#include "common/cli_args.h"
 #include "trace/replay.h"
 #include "trace/trace.h"
 #include "clock/clock.h"
@@ -309,11 +310,7 @@ int run_bench_trace(int argc, char** argv) {
   app.add_option("--lines", lines, "frames in the generated log")->capture_default_str();
   app.add_option("--replay-frames", replay_frames, "frames replayed in paced mode")->capture_default_str();
   app.add_flag("--json", json, "print one JSON object");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   char tmpl[] = "/tmp/vcanoid-bench-trace-XXXXXX";
   if (::mkdtemp(tmpl) == nullptr) throw std::runtime_error("mkdtemp failed");
   const std::string dir = tmpl;

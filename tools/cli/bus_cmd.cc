@@ -21,6 +21,7 @@
 #include "bus/bus_control.h"
 #include "bus/socketcand.h"
 #include "bus/embedded_protocol.h"
+#include "common/cli_args.h"
 #include "tools/cli/registry.h"
 
 namespace vcanoid::cli {
@@ -151,11 +152,7 @@ int cmd_bus(int argc, char** argv) {
   double bridge_report_s = 0;
   bridge->add_option("--report", bridge_report_s, "print the counters every S seconds (default: only at exit)")
       ->check(CLI::Range(0.0, 3600.0));
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   const std::string path = daemon_socket(socket, run_dir);
   try {
     if (*scd) {

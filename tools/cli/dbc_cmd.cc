@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/cli_args.h"
 #include "dbc/bus_load.h"
 #include "dbc/dbc.h"
 #include "dbc/dbc_check.h"
@@ -150,11 +151,7 @@ int cmd_dbc(int argc, char** argv) {
   auto* write = app.add_subcommand("write", "parse a DBC and write it back in canonical form");
   write->add_option("FILE", file, "DBC file")->required();
   write->add_option("-o,--out", out_path, "output file (default: stdout)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   if (check->parsed()) return run_check(file, quiet);
   if (load->parsed()) return run_load(robot_path, dbc_path, json, limit);
   return run_write(file, out_path);

@@ -9,6 +9,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/cli_args.h"
 #include "host/language/evaluation.h"
 #include "tools/cli/registry.h"
 
@@ -36,11 +37,7 @@ int eval_language(int argc, char** argv) {
   app.add_option("--paraphrase-set", paraphrases, "paraphrase set (JSON lines, same format)")->capture_default_str();
   app.add_flag("--json", json, "print one JSON object");
   app.add_flag("-v,--verbose", verbose, "list every miss");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   std::vector<language::EvalItem> items, para_items;
   try {
     items = language::load_eval_set(set);

@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/cli_args.h"
 #include "host/language/voice.h"
 #include "tools/cli/registry.h"
 
@@ -27,11 +28,7 @@ int eval_voice(int argc, char** argv) {
   app.add_option("--wav-dir", wav_dir, "keep the synthesised WAV files here");
   app.add_flag("--json", json, "print one JSON object");
   app.add_flag("-v,--verbose", verbose, "list every miss");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   language::VoiceEvalResult r;
   try {
     r = language::evaluate_voice(set, wav_dir,

@@ -9,6 +9,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/cli_args.h"
 #include "host/firmware_update.h"
 #include "robot/robot_description.h"
 #include "tools/cli/registry.h"
@@ -109,11 +110,7 @@ int cmd_flash(int argc, char** argv) {
   std::string info_path;
   CLI::App* info = app.add_subcommand("info", "check and describe an image");
   info->add_option("IMAGE", info_path, "image file")->required();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   try {
     if (pack->parsed()) return run_pack(version, build_id, pack_node, board, payload_path, payload_size, out_path);
     if (info->parsed()) return run_info(info_path);

@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/cli_args.h"
 #include "host/language/interpreter.h"
 #include "host/language/llm_interpreter.h"
 #include "host/language/validator.h"
@@ -25,11 +26,7 @@ int cmd_plan(int argc, char** argv) {
   app.add_option("--llm-model", llm_model, "model name sent to the server")->capture_default_str();
   app.add_flag("--holding", holding, "the robot holds the red cup");
   app.add_flag("--estopped", estopped, "the e-stop is latched");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   language::WorldState world = language::default_world();
   if (holding) world.holding = "red_cup";
   world.estopped = estopped;

@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/cli_args.h"
 #include "host/language/interpreter.h"
 #include "host/language/validator.h"
 #include "host/language/voice.h"
@@ -23,11 +24,7 @@ int cmd_say(int argc, char** argv) {
   app.add_option("--reply-wav", reply_wav, "with --wav: speak the reply into this WAV");
   app.add_option("--tts", tts, "text to speak");
   app.add_option("--out", out, "with --tts: WAV file to write");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   try {
     if (!tts.empty()) {
       if (out.empty()) {

@@ -13,6 +13,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/cli_args.h"
 #include "trace/plot.h"
 #include "trace/signals.h"
 #include "trace/trace.h"
@@ -157,11 +158,7 @@ int cmd_sim(int argc, char** argv) {
                                           "position is each joint's JOINT_CMD POSITION over time")
       ->check(CLI::ExistingFile);
   plot->add_option("--dbc", plot_dbc, "DBC for --trace")->check(CLI::ExistingFile)->capture_default_str();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   try {
     if (*check) return sim_check(urdf, json_out);
     if (*plot) {

@@ -11,6 +11,7 @@
 
 #include "bus/bit_timing.h"
 #include "bus/channel.h"
+#include "common/cli_args.h"
 #include "trace/load.h"
 #include "trace/plot.h"
 #include "trace/replay.h"
@@ -385,11 +386,7 @@ int cmd_trace(int argc, char** argv) {
   dif->add_option("--time-tol", dopt.time_tolerance_s, "paired frames' offsets must agree within this, s (default: not compared)");
   dif->add_option("--max-report", dopt.max_report, "differences shown")->capture_default_str();
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   try {
     if (*rec) {
       if (std::string e = bus::parse_bus_assignments(buses, o.buses); !e.empty()) {

@@ -1,6 +1,7 @@
 #include <CLI/CLI.hpp>
 
 #include "bus/channel.h"
+#include "common/cli_args.h"
 #include "robot/robot_description.h"
 #include "tools/cli/registry.h"
 #include "tools/launcher.h"
@@ -41,11 +42,7 @@ int cmd_up(int argc, char** argv) {
   app.add_flag("--fixed-base", o.fixed_base, "bolt the pelvis to the world (robot on a stand)");
   app.add_option("--initial-pose", o.initial_pose, "pose the sim starts in");
   app.add_flag("--quiet", o.quiet, "do not print the process table");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   if (std::string e = bus::parse_bus_assignments(buses, o.bus_specs); !e.empty()) {
     std::fprintf(stderr, "vcanoid up: %s\n", e.c_str());
     return 2;

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "common/cli_args.h"
 #include "tools/cli/vcan_cmd.h"
 #include "tools/cli/registry.h"
 #include "tools/vcan.h"
@@ -45,12 +46,7 @@ int cmd_vcan(int argc, char** argv) {
 
   CLI::App* status = app.add_subcommand("status", "list the CAN interfaces: kind, state, MTU");
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    // Help goes to stdout with status 0; usage errors to stderr with status 2.
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
 
   if (up->parsed()) {
     try {
