@@ -245,6 +245,7 @@ class AscReader : public Reader {
     if (ext) s.remove_suffix(1);
     return parse_num(s, base_, ext ? kEffMask : kSffMask, "CAN ID");
   }
+  unsigned channel(std::string_view s) { return parse_num(s, 10, 65535, "channel"); }
   std::string iface(unsigned ch) {
     auto it = names_.find(ch);
     return it != names_.end() ? it->second : canonical_name_of_channel(ch);
@@ -255,11 +256,11 @@ class AscReader : public Reader {
     // "// vcanoid channel N = NAME" and "// vcanoid dropped N on channel C"
     if (tok.size() >= 5 && tok[0] == "//" && tok[1] == "vcanoid" && tok[2] == "channel" && tok[4] == "=" &&
         tok.size() == 6 && is_digits(tok[3])) {
-      names_[parse_num(tok[3], 10, 65535, "channel")] = std::string(tok[5]);
+      names_[channel(tok[3])] = std::string(tok[5]);
     } else if (tok.size() == 7 && tok[0] == "//" && tok[1] == "vcanoid" && tok[2] == "dropped" && is_digits(tok[3]) &&
                tok[5] == "channel" && is_digits(tok[6])) {
       out.dropped = parse_num(tok[3], 10, 0xFFFFFFFFULL, "drop count");
-      out.iface = iface(parse_num(tok[6], 10, 65535, "channel"));
+      out.iface = iface(channel(tok[6]));
       out.timestamp_ns = last_ns_;
     }
   }
@@ -297,15 +298,19 @@ class AscReader : public Reader {
     }
   }
 
+  // ASC keeps no error class: an "ErrorFrame" event reads back as a
+  // controller error frame (CAN_ERR_BUSERROR) of 8 zero bytes.
+  static bool error_frame(std::string_view event, Frame& f) {
+    if (!iequals(event, "ErrorFrame")) return false;
+    f.can_id = kErrFlag | 0x80;
+    f.len = 8;
+    return true;
+  }
+
   bool classic(const std::vector<std::string_view>& tok, Record& out) {
-    const unsigned ch = parse_num(tok[1], 10, 65535, "channel");
-    out.iface = iface(ch);
+    out.iface = iface(channel(tok[1]));
     Frame& f = out.frame;
-    if (iequals(tok[2], "ErrorFrame")) {
-      f.can_id = kErrFlag | 0x80;
-      f.len = 8;
-      return true;
-    }
+    if (error_frame(tok[2], f)) return true;
     if (tok.size() < 5) return false;  // other event
     if (tok[3] != "Rx" && tok[3] != "Tx") return false;
     out.tx = tok[3] == "Tx";
@@ -332,14 +337,9 @@ class AscReader : public Reader {
   bool canfd(const std::vector<std::string_view>& tok, Record& out) {
     // ts CANFD ch dir id [name] brs esi dlc len data... [duration bits flags ...]
     if (tok.size() < 5) fail(0, "short CANFD line");
-    const unsigned ch = parse_num(tok[2], 10, 65535, "channel");
-    out.iface = iface(ch);
+    out.iface = iface(channel(tok[2]));
     Frame& f = out.frame;
-    if (iequals(tok[4], "ErrorFrame")) {
-      f.can_id = kErrFlag | 0x80;
-      f.len = 8;
-      return true;
-    }
+    if (error_frame(tok[4], f)) return true;
     if (tok[3] != "Rx" && tok[3] != "Tx") fail(0, "expected Rx or Tx in a CANFD line");
     out.tx = tok[3] == "Tx";
     bool ext = false;

@@ -59,6 +59,16 @@ bool get_systemtime(const unsigned char* p, int64_t& out) {
   return add_ns(out, static_cast<int64_t>(get_le16(p + 14) % 1000) * 1'000'000, out);
 }
 
+// The start of every object: signature, header size, header version 1,
+// object size, object type.
+void put_object_header(std::string& s, uint16_t header_size, uint32_t object_size, uint32_t type) {
+  s += "LOBJ";
+  put_le16(s, header_size);
+  put_le16(s, 1);
+  put_le32(s, object_size);
+  put_le32(s, type);
+}
+
 class BlfWriter : public Writer {
  public:
   BlfWriter(const std::string& path, WriterOptions o) : Writer(path, o) {
@@ -122,12 +132,7 @@ class BlfWriter : public Writer {
       lose("timestamps before the first record");
       rel = 0;
     }
-    const uint32_t obj_size = 32 + static_cast<uint32_t>(body.size());
-    pending_ += "LOBJ";
-    put_le16(pending_, 32);
-    put_le16(pending_, 1);
-    put_le32(pending_, obj_size);
-    put_le32(pending_, type);
+    put_object_header(pending_, 32, 32 + static_cast<uint32_t>(body.size()), type);
     put_le32(pending_, 2);  // TIME_ONE_NANS
     put_le16(pending_, 0);
     put_le16(pending_, 0);
@@ -147,11 +152,7 @@ class BlfWriter : public Writer {
     if (rc != Z_OK) throw std::runtime_error(path() + ": zlib compress failed (" + std::to_string(rc) + ")");
     z.resize(cap);
     const uint32_t obj_size = 32 + static_cast<uint32_t>(z.size());
-    buffer_ += "LOBJ";
-    put_le16(buffer_, 16);
-    put_le16(buffer_, 1);
-    put_le32(buffer_, obj_size);
-    put_le32(buffer_, kLogContainer);
+    put_object_header(buffer_, 16, obj_size, kLogContainer);
     put_le16(buffer_, 2);  // zlib deflate
     buffer_.append(6, '\0');
     put_le32(buffer_, static_cast<uint32_t>(pending_.size()));
