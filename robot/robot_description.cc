@@ -95,6 +95,21 @@ std::string string_field(const json& obj, const char* key, const std::string& fi
   return s;
 }
 
+// Calls f(entry, name, where) for each object of the non-empty array
+// doc[key], each with a "name"; `where` is `key[i] ("name")`, for messages.
+template <class F>
+void for_each_named(const json& doc, const char* key, const std::string& file, F&& f) {
+  const json& entries = require(doc, key, file, "robot");
+  if (!entries.is_array() || entries.empty()) fail(file, std::string("\"") + key + "\" must be a non-empty array");
+  for (size_t i = 0; i < entries.size(); ++i) {
+    const json& e = entries[i];
+    std::string where = std::string(key) + "[" + std::to_string(i) + "]";
+    if (!e.is_object()) fail(file, where + " must be an object");
+    const std::string name = string_field(e, "name", file, where);
+    f(e, name, where + " (\"" + name + "\")");
+  }
+}
+
 const char* joint_type_name(int type) {
   switch (type) {
     case urdf::Joint::REVOLUTE: return "revolute";
@@ -457,15 +472,9 @@ RobotDescription load_robot(const std::string& json_path) {
   r.state_rate_hz = positive_number(doc, "state_rate_hz", file, "robot");
   r.heartbeat_rate_hz = positive_number(doc, "heartbeat_rate_hz", file, "robot");
 
-  const json& buses = require(doc, "buses", file, "robot");
-  if (!buses.is_array() || buses.empty()) fail(file, "\"buses\" must be a non-empty array");
-  for (size_t i = 0; i < buses.size(); ++i) {
-    const json& b = buses[i];
-    std::string where = "buses[" + std::to_string(i) + "]";
-    if (!b.is_object()) fail(file, where + " must be an object");
+  for_each_named(doc, "buses", file, [&](const json& b, const std::string& name, const std::string& where) {
     BusConfig bc;
-    bc.name = string_field(b, "name", file, where);
-    where += " (\"" + bc.name + "\")";
+    bc.name = name;
     if (r.find_bus(bc.name)) fail(file, where + ": bus name used twice");
     double br = positive_number(b, "bitrate", file, where);
     if (br > 1e9 || br != std::floor(br)) fail(file, where + ": bitrate must be an integer bit/s");
@@ -481,20 +490,14 @@ RobotDescription load_robot(const std::string& json_path) {
       bc.fd = b["fd"].get<bool>();
     }
     r.buses.push_back(bc);
-  }
+  });
 
   auto model = parse_urdf_file(r.urdf_path);
 
-  const json& joints = require(doc, "joints", file, "robot");
-  if (!joints.is_array() || joints.empty()) fail(file, "\"joints\" must be a non-empty array");
   std::set<std::pair<std::string, int>> used_nodes;
-  for (size_t i = 0; i < joints.size(); ++i) {
-    const json& j = joints[i];
-    std::string where = "joints[" + std::to_string(i) + "]";
-    if (!j.is_object()) fail(file, where + " must be an object");
+  for_each_named(doc, "joints", file, [&](const json& j, const std::string& name, const std::string& where) {
     JointConfig jc;
-    jc.name = string_field(j, "name", file, where);
-    where += " (\"" + jc.name + "\")";
+    jc.name = name;
     if (r.find_joint(jc.name)) fail(file, where + ": joint listed twice");
     jc.bus = string_field(j, "bus", file, where);
     if (!r.find_bus(jc.bus)) fail(file, where + ": unknown bus \"" + jc.bus + "\"");
@@ -531,7 +534,7 @@ RobotDescription load_robot(const std::string& json_path) {
     if (j.contains("actuator")) read_actuator(j["actuator"], jc, file, where + ".actuator");
     set_protective_gains(jc, *uj, *model, r.control_rate_hz);
     r.joints.push_back(jc);
-  }
+  });
 
   if (doc.contains("sensors")) read_sensors(doc["sensors"], r, *model, file);
 
