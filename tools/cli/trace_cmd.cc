@@ -41,19 +41,30 @@ void add_epoch_option(CLI::App* app, int64_t& epoch_base_s, const std::string& w
 }
 
 // --time virtual|epoch and --epoch: which timestamps a command shows.
-void add_time_options(CLI::App* app, std::string& view, int64_t& epoch_base_s) {
-  app->add_option("--time", view,
+// --time and --epoch of a command that shows a recording's timestamps.
+struct TimeArgs {
+  std::string view;  // "", "virtual" or "epoch"
+  int64_t epoch_base_s = tr::kDefaultEpochBase_s;
+
+  tr::TimeOptions options() const {
+    tr::TimeOptions t;
+    if (!view.empty()) t.view = *tr::time_view_from_name(view);
+    t.epoch_base_s = epoch_base_s;
+    return t;
+  }
+};
+
+void add_time_options(CLI::App* app, TimeArgs& t) {
+  app->add_option("--time", t.view,
                   "timestamps: virtual (a lockstep run's time from 0: recorded time less the --epoch base) or epoch "
                   "(virtual time plus the base); default: as recorded")
       ->check(CLI::IsMember({"virtual", "epoch"}));
-  add_epoch_option(app, epoch_base_s, "the recording's epoch base");
+  add_epoch_option(app, t.epoch_base_s, "the recording's epoch base");
 }
 
-tr::TimeOptions time_options(const std::string& view, int64_t epoch_base_s) {
-  tr::TimeOptions t;
-  if (!view.empty()) t.view = *tr::time_view_from_name(view);
-  t.epoch_base_s = epoch_base_s;
-  return t;
+// --from, the input format of every subcommand that reads a trace.
+void add_from_option(CLI::App* app, std::string& from) {
+  app->add_option("--from", from, "input format (default: by extension)");
 }
 
 int run_convert(const std::string& in, const std::string& out, const std::string& from, const std::string& to,
@@ -292,18 +303,17 @@ int cmd_trace(int argc, char** argv) {
   std::string in, out, from, to;
   conv->add_option("IN", in, "input trace")->required();
   conv->add_option("OUT", out, "output trace")->required();
-  conv->add_option("--from", from, "input format (default: by extension)");
+  add_from_option(conv, from);
   conv->add_option("--to", to, "output format (default: by extension)");
-  std::string conv_time;
-  int64_t conv_epoch = tr::kDefaultEpochBase_s;
-  add_time_options(conv, conv_time, conv_epoch);
+  TimeArgs conv_time;
+  add_time_options(conv, conv_time);
 
   auto* stats = app.add_subcommand("stats", "per ID counts, rates, gaps and jitter; bus load over time; a PNG plot of bus load and signals");
   std::string stats_in;
   double window_s = 1.0;
   int64_t bitrate = 1'000'000, data_bitrate = 5'000'000;
   stats->add_option("IN", stats_in, "trace")->required();
-  stats->add_option("--from", from, "input format (default: by extension)");
+  add_from_option(stats, from);
   stats->add_option("--window", window_s, "bus load window, seconds")->capture_default_str()->check(CLI::PositiveNumber);
   stats->add_option("--bitrate", bitrate, "nominal bit rate, bit/s")->capture_default_str()->check(CLI::PositiveNumber);
   stats->add_option("--data-bitrate", data_bitrate, "FD data bit rate, bit/s")->capture_default_str();
@@ -323,7 +333,7 @@ int cmd_trace(int argc, char** argv) {
                   "(vcan0=can0, leg_l=leg_r); IFACE=SPEC names the channel (leg_l=socketcan:vcan0). Default: every "
                   "interface onto the bus of its name");
   rep->add_option("--map", ro.mappings, "an interface assignment, as ASSIGN (repeatable)");
-  rep->add_option("--from", from, "input format (default: by extension)");
+  add_from_option(rep, from);
   rep->add_option("--backend", ro.backend, "backend for bare bus names: embedded or socketcan")
       ->capture_default_str()
       ->check(CLI::IsMember({"embedded", "socketcan"}));
@@ -364,11 +374,10 @@ int cmd_trace(int argc, char** argv) {
   bool dec_json = false;
   dec->add_option("FILE", dec_in, "trace")->required();
   dec->add_option("--dbc", dec_dbc, "DBC file; VcanoidPerNode messages match ID + node")->required()->check(CLI::ExistingFile);
-  dec->add_option("--from", from, "input format (default: by extension)");
+  add_from_option(dec, from);
   dec->add_flag("--json", dec_json, "one JSON object per line");
-  std::string dec_time;
-  int64_t dec_epoch = tr::kDefaultEpochBase_s;
-  add_time_options(dec, dec_time, dec_epoch);
+  TimeArgs dec_time;
+  add_time_options(dec, dec_time);
 
   auto* dif = app.add_subcommand("diff", "compare two traces signal by signal; exit 0 match, 1 differ, 2 bad input");
   std::string diff_a, diff_b, diff_dbc;
@@ -400,9 +409,9 @@ int cmd_trace(int argc, char** argv) {
       }
       return tools::run_record(o);
     }
-    if (*conv) return run_convert(in, out, from, to, time_options(conv_time, conv_epoch));
+    if (*conv) return run_convert(in, out, from, to, conv_time.options());
     if (*rep) return run_replay(ro, rep_ids, rep_excludes, from, rep_dbc, rep_sender);
-    if (*dec) return run_decode(dec_in, from, dec_dbc, dec_json, time_options(dec_time, dec_epoch));
+    if (*dec) return run_decode(dec_in, from, dec_dbc, dec_json, dec_time.options());
     if (*dif) return run_diff(diff_a, diff_b, diff_dbc, diff_tols, dopt);
     if (*stats) {
       if (!plot.signals.empty() && plot.out_path.empty()) throw CLI::ValidationError("--plot needs -o FILE.png");
