@@ -8,6 +8,7 @@
 #include <limits>
 #include <map>
 
+#include "trace/byte_reader.h"
 #include "trace/formats.h"
 
 namespace vcanoid::trace::detail {
@@ -58,14 +59,21 @@ bool get_systemtime(const unsigned char* p, int64_t& out) {
   return add_ns(out, static_cast<int64_t>(get_le16(p + 14) % 1000) * 1'000'000, out);
 }
 
+// The start of every object: signature, header size, header version 1,
+// object size, object type.
+void put_object_header(std::string& s, uint16_t header_size, uint32_t object_size, uint32_t type) {
+  s += "LOBJ";
+  put_le16(s, header_size);
+  put_le16(s, 1);
+  put_le32(s, object_size);
+  put_le32(s, type);
+}
+
 class BlfWriter : public Writer {
  public:
   BlfWriter(const std::string& path, WriterOptions o) : Writer(path, o) {
     buffer_ += header();
     uncompressed_ = kFileHeaderSize;
-  }
-  ~BlfWriter() override {
-    close_quietly();
   }
 
  protected:
@@ -124,12 +132,7 @@ class BlfWriter : public Writer {
       lose("timestamps before the first record");
       rel = 0;
     }
-    const uint32_t obj_size = 32 + static_cast<uint32_t>(body.size());
-    pending_ += "LOBJ";
-    put_le16(pending_, 32);
-    put_le16(pending_, 1);
-    put_le32(pending_, obj_size);
-    put_le32(pending_, type);
+    put_object_header(pending_, 32, 32 + static_cast<uint32_t>(body.size()), type);
     put_le32(pending_, 2);  // TIME_ONE_NANS
     put_le16(pending_, 0);
     put_le16(pending_, 0);
@@ -149,11 +152,7 @@ class BlfWriter : public Writer {
     if (rc != Z_OK) throw std::runtime_error(path() + ": zlib compress failed (" + std::to_string(rc) + ")");
     z.resize(cap);
     const uint32_t obj_size = 32 + static_cast<uint32_t>(z.size());
-    buffer_ += "LOBJ";
-    put_le16(buffer_, 16);
-    put_le16(buffer_, 1);
-    put_le32(buffer_, obj_size);
-    put_le32(buffer_, kLogContainer);
+    put_object_header(buffer_, 16, obj_size, kLogContainer);
     put_le16(buffer_, 2);  // zlib deflate
     buffer_.append(6, '\0');
     put_le32(buffer_, static_cast<uint32_t>(pending_.size()));
@@ -209,14 +208,15 @@ class BlfWriter : public Writer {
   std::set<uint16_t> used_;
 };
 
-class BlfReader : public Reader {
+// Little-endian throughout: swap_ stays false.
+class BlfReader : public ByteReader {
  public:
-  BlfReader(std::string bytes, std::string name) : bytes_(std::move(bytes)), name_(std::move(name)) {
-    const auto* p = reinterpret_cast<const unsigned char*>(bytes_.data());
-    if (bytes_.size() < 4 || std::memcmp(p, "LOGG", 4) != 0) fail(0, "not a BLF file (no 'LOGG' signature)");
-    if (bytes_.size() < 72) fail(bytes_.size(), "file header cut short");
+  BlfReader(std::string bytes, std::string name) : ByteReader(std::move(bytes), std::move(name)) {
+    const unsigned char* p = data();
+    if (size() < 4 || std::memcmp(p, "LOGG", 4) != 0) fail(0, "not a BLF file (no 'LOGG' signature)");
+    if (size() < 72) fail(size(), "file header cut short");
     const uint32_t hsize = get_le32(p + 4);
-    if (hsize < 72 || hsize > bytes_.size()) fail(4, "bad file header size " + std::to_string(hsize));
+    if (hsize < 72 || hsize > size()) fail(4, "bad file header size " + std::to_string(hsize));
     if (!get_systemtime(p + 40, start_ns_)) fail(40, "start time beyond the year 2262 (does not fit in nanoseconds)");
     pos_ = hsize;
   }
@@ -231,14 +231,10 @@ class BlfReader : public Reader {
   }
 
  private:
-  [[noreturn]] void fail(size_t offset, const std::string& msg) {
-    throw TraceError(name_ + ": byte " + std::to_string(offset) + ": " + msg);
-  }
-
   // Reads one top-level object; false at the end.
   bool advance() {
-    const auto* p = reinterpret_cast<const unsigned char*>(bytes_.data());
-    const size_t n = bytes_.size();
+    const unsigned char* p = data();
+    const size_t n = size();
     if (pos_ >= n) {
       truncated_bytes_ = inner_.size() - inner_pos_;
       return false;
@@ -281,9 +277,12 @@ class BlfReader : public Reader {
     return true;
   }
 
+  // The file ends inside an object: what is left of the file and of the
+  // last container is cut short.
   bool end_truncated() {
-    truncated_bytes_ = bytes_.size() - pos_ + (inner_.size() - inner_pos_);
-    pos_ = bytes_.size();
+    const size_t inner_left = inner_.size() - inner_pos_;
+    truncate();
+    truncated_bytes_ += inner_left;
     inner_.clear();
     inner_pos_ = 0;
     return false;
@@ -403,9 +402,6 @@ class BlfReader : public Reader {
     queue_.push_back(std::move(r));
   }
 
-  std::string bytes_;
-  std::string name_;
-  size_t pos_ = 0;
   int64_t start_ns_ = 0;
   std::string inner_;
   size_t inner_pos_ = 0;
@@ -415,11 +411,6 @@ class BlfReader : public Reader {
 
 }  // namespace
 
-std::unique_ptr<Reader> make_blf_reader(std::string bytes, std::string name) {
-  return std::make_unique<BlfReader>(std::move(bytes), std::move(name));
-}
-std::unique_ptr<Writer> make_blf_writer(const std::string& path, WriterOptions o) {
-  return std::make_unique<BlfWriter>(path, o);
-}
+constinit const Codec kBlfCodec = codec_of<BlfReader, BlfWriter>();
 
 }  // namespace vcanoid::trace::detail
