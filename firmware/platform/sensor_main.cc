@@ -9,6 +9,7 @@
 
 #include "bus/channel.h"
 #include "clock/clock.h"
+#include "common/cli_args.h"
 #include "firmware/core/sensor_firmware.h"
 #include "firmware/platform/sim_hal.h"
 
@@ -29,11 +30,7 @@ int run(int argc, char** argv) {
   app.add_option("--heartbeat-rate", heartbeat_rate_hz, "heartbeat rate, Hz")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (auto exit_code = vcanoid::common::parse_args(app, argc, argv)) return *exit_code;
   vcanoid::firmware::SensorNodeConfig c;
   if (node < 1 || node > 63) {
     std::fprintf(stderr, "vcanoid-sensor %s: --node %d: node id must be 1..63\n", name.c_str(), node);
