@@ -307,6 +307,10 @@ bool CanMaster::set_goal(int joint_index, double position_rad) {
   return true;
 }
 
+void CanMaster::set_torque_ff(const std::vector<double>& torque_Nm) {
+  for (size_t i = 0; i < joints_.size(); ++i) joints_[i].torque_ff_Nm = i < torque_Nm.size() ? torque_Nm[i] : 0.0;
+}
+
 void CanMaster::reset_all(int64_t now_ns) {
   now_ns_ = now_ns;
   p::Nmt nmt;
@@ -420,6 +424,7 @@ void CanMaster::stream_command(size_t index, JointView& j) {
   j.setpoint_velocity_rad_s = std::fabs(err) > vmax * dt ? step / dt : 0.0;
 
   const double torque_limit = std::min(jc.effort_limit_Nm, 255.0);
+  const double tau_ff = std::clamp(j.torque_ff_Nm, -torque_limit, torque_limit);
   if (!safety_.admit(static_cast<int>(index), j.setpoint_rad, j.setpoint_velocity_rad_s, std::floor(torque_limit))) {
     return;
   }
@@ -427,6 +432,7 @@ void CanMaster::stream_command(size_t index, JointView& j) {
   c.mode = static_cast<uint8_t>(p::JointCmdMode::kPosition);
   c.position_rad = j.setpoint_rad;
   c.velocity_rad_s = j.setpoint_velocity_rad_s;
+  c.torque_ff_Nm = std::isfinite(tau_ff) ? tau_ff : 0.0;
   c.kp_Nm_rad = jc.kp_Nm_rad;
   c.kd_Nm_s_rad = jc.kd_Nm_s_rad;
   c.torque_limit_Nm = static_cast<uint8_t>(std::floor(torque_limit));

@@ -66,6 +66,9 @@ struct JointView {
   // back to it. reset_all() (the operator's `reset`) drops every goal.
   bool goal_valid = false;
   double goal_rad = 0, setpoint_rad = 0, setpoint_velocity_rad_s = 0;
+  // Feed-forward torque sent with every JOINT_CMD (the balance controller's
+  // leg torques, host/wbc); bounded by the effort limit in the supervisor.
+  double torque_ff_Nm = 0;
   e2e::E2EReceiver state_rx{100'000'000};
   uint8_t cmd_counter = 0;
   int64_t last_nmt_ns = -1'000'000'000;
@@ -90,6 +93,9 @@ class CanMaster {
   // Sets a goal the supervisor has approved. Returns false when the joint
   // has no valid setpoint yet (not operational).
   bool set_goal(int joint_index, double position_rad);
+  // Feed-forward torques for every joint's next commands (0 when the vector
+  // is shorter than the joint list).
+  void set_torque_ff(const std::vector<double>& torque_Nm);
   // Sends NMT RESET_NODE to every node and forgets setpoints.
   void reset_all(int64_t now_ns);
 

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -24,6 +25,7 @@
 #include "bus/candump_log.h"
 #include "bus/channel.h"
 #include "host/can_master.h"
+#include "host/wbc/balance.h"
 #include "host/console_parser.h"
 #include "host/language/dialogue.h"
 #include "host/language/interpreter.h"
@@ -224,6 +226,16 @@ class Host {
     master_ = std::make_unique<CanMaster>(robot_, safety_, raw);
     open_event_log(o.event_log_path);
     master_->on_event = [this](const std::string& m) { announce(m); };
+    // Balance needs an IMU and foot sensors; a robot without them stands on
+    // its joints' PD alone.
+    if (o.balance && !robot_.sensors.imu.link.empty() && !robot_.sensors.force_torque.empty()) {
+      balance_ = std::make_unique<wbc::BalanceController>(robot_);
+    }
+    if (!o.control_log_path.empty()) {
+      control_log_.open(o.control_log_path);
+      if (!control_log_) throw std::runtime_error("control log " + o.control_log_path + ": cannot open: " + std::strerror(errno));
+      control_log_ << "time_s,active,base_x_m,base_y_m,base_z_m,com_x_m,com_y_m,com_z_m,dcm_x_m,dcm_y_m,com_rel_x_m,com_rel_y_m,com_vel_x_m_s,com_vel_y_m_s,roll_rad,pitch_rad,cost_us\n";
+    }
 
     std::vector<std::string> joint_names, pose_names;
     for (const auto& j : robot_.joints) joint_names.push_back(j.name);
@@ -277,6 +289,7 @@ class Host {
       check_body();
       advance_plan();
       run_console();
+      run_balance();
       master_->tick(now_);
       if (quit_) clock_->request_end();  // the run ends with this tick, in every run the same
       clock_->done();
@@ -294,6 +307,47 @@ class Host {
   }
 
  private:
+  // The balance controller, once per command period, from what the master
+  // decoded: its leg torques go out with the next commands.
+  void run_balance() {
+    if (!balance_) return;
+    const int64_t period_ns = static_cast<int64_t>(std::llround(1e9 / robot_.command_rate_hz));
+    if (last_balance_ns_ >= 0 && now_ - last_balance_ns_ < period_ns) return;
+    last_balance_ns_ = now_;
+    const auto t0 = std::chrono::steady_clock::now();
+    wbc::BalanceInput in;
+    in.now_ns = now_;
+    for (const auto& j : master_->joints()) {
+      in.q_rad.push_back(j.position_rad);
+      in.qd_rad_s.push_back(j.velocity_rad_s);
+    }
+    bool all = master_->all_operational();
+    if (const SensorView* imu = master_->sensors().find(robot_.sensors.imu.name)) {
+      in.imu_valid = imu->streaming && !imu->lost;
+      in.imu = imu->values;
+    }
+    for (const auto& ft : robot_.sensors.force_torque) {
+      const SensorView* s = master_->sensors().find(ft.name);
+      in.foot_valid.push_back(s != nullptr && s->streaming && !s->lost);
+      in.foot_force_z_N.push_back(s != nullptr ? s->values[2] : 0.0);
+    }
+    if (!all) in.imu_valid = false;  // nothing to balance with until every joint is taken over
+    const wbc::BalanceOutput& out = balance_->update(in);
+    master_->set_torque_ff(out.active ? out.torque_ff_Nm : std::vector<double>{});
+    const double cost_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+    balance_cost_us_.push_back(cost_us);
+    if (control_log_.is_open()) {
+      char line[400];
+      std::snprintf(line, sizeof(line),
+                    "%.6f,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.2f\n",
+                    static_cast<double>(now_) * 1e-9, out.active ? 1 : 0, out.base_position_m.x(),
+                    out.base_position_m.y(), out.base_position_m.z(), out.com_m.x(), out.com_m.y(), out.com_m.z(),
+                    out.dcm_error_m.x(), out.dcm_error_m.y(), out.com_rel_m.x(), out.com_rel_m.y(),
+                    out.com_vel_m_s.x(), out.com_vel_m_s.y(), out.roll_rad, out.pitch_rad, cost_us);
+      control_log_ << line;
+    }
+  }
+
   // Interactive mode: feed readline while waiting for the next tick.
   bool wait_for_clock() {
     for (;;) {
@@ -789,6 +843,10 @@ class Host {
   std::unique_ptr<clock::ClockClient> clock_;
   std::vector<std::unique_ptr<bus::Channel>> channels_;
   std::unique_ptr<CanMaster> master_;
+  std::unique_ptr<wbc::BalanceController> balance_;
+  int64_t last_balance_ns_ = -1;
+  std::vector<double> balance_cost_us_;
+  std::ofstream control_log_;
   std::unique_ptr<LineSource> source_;
   ReadlineSource* readline_ = nullptr;
   std::unique_ptr<bus::CandumpWriter> recorder_;

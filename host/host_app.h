@@ -17,6 +17,10 @@ struct HostOptions {
   std::string sim_control_path;                    // `push`: "" = $VCANOID_RUN_DIR/sim.sock
   std::string confirm = "significant";             // language plans: always | significant | never
   std::string event_log_path;                      // supervision events; "" = $VCANOID_RUN_DIR/logs/host.log
+  // The balance controller's log (CSV per command tick: estimate, centre of
+  // mass, DCM error, cost); "" = none.
+  std::string control_log_path;
+  bool balance = true;  // run the balance controller when the robot has an IMU and foot sensors
 };
 
 // The body line of `status` from the sim's answer to its control request

@@ -7,8 +7,8 @@ find_library(VCANOID_TINYXML_LIBRARY tinyxml)
 if(NOT VCANOID_TINYXML_LIBRARY)
   message(FATAL_ERROR "libtinyxml not found (Debian: libtinyxml-dev, a dependency of liburdfdom-dev)")
 endif()
-add_library(vcanoid_robot robot_description.cc)
+add_library(vcanoid_robot robot_description.cc kinematics.cc)
 target_link_libraries(vcanoid_robot
-  PUBLIC urdfdom::urdfdom_model
+  PUBLIC urdfdom::urdfdom_model Eigen3::Eigen
   PRIVATE vcanoid_common nlohmann_json::nlohmann_json ${VCANOID_TINYXML_LIBRARY})
 

@@ -23,6 +23,7 @@
 #include <stdexcept>
 
 #include "common/resource.h"
+#include "robot/kinematics.h"
 
 namespace vcanoid::robot {
 namespace {
@@ -474,8 +475,6 @@ RobotDescription robot_from_urdf(const std::string& urdf_path, int joints_per_bu
       if (!(jc.effort_limit_Nm > 0) || !(jc.velocity_limit_rad_s > 0)) {
         fail(urdf_path, "joint \"" + jc.name + "\": <limit> effort and velocity must be > 0");
       }
-      jc.kp_Nm_rad = 4.0 * jc.effort_limit_Nm;
-      jc.kd_Nm_s_rad = jc.kp_Nm_rad / 100.0;
       set_urdf_actuator_defaults(jc, uj);
       set_protective_gains(jc, uj, *model, r.control_rate_hz);
       const size_t i = r.joints.size();
@@ -514,7 +513,131 @@ RobotDescription robot_from_urdf(const std::string& urdf_path, int joints_per_bu
   assign_sensor_nodes(r, *model, urdf_path);
 
   r.poses["zero"] = stand;
+  const Kinematics kin(*model);
+  std::vector<std::string> feet;
+  for (const auto& ft : r.sensors.force_torque) feet.push_back(ft.link);
+  set_automatic_gains(r, kin, feet);
+  for (const auto& [joint, angle] : derive_stand_pose(kin, r, feet)) stand[joint] = angle;
   return r;
+}
+
+void set_automatic_gains(RobotDescription& r, const Kinematics& kin, const std::vector<std::string>& feet) {
+  const auto X = kin.forward(kin.zero());
+  const double dt = 1.0 / r.control_rate_hz;
+  const double wn = 2 * M_PI * kGainNaturalFrequencyHz;
+  for (auto& jc : r.joints) {
+    const int i = kin.find_joint(jc.name);
+    if (i < 0) continue;
+    bool leg = false;
+    for (const auto& f : feet) leg |= kin.find_link(f) >= 0 && kin.in_subtree(kin.find_link(f), i);
+    const double distal = std::max(jc.inertia_kg_m2, 1e-6);
+    const double J = leg ? std::max(distal, kin.proximal_inertia(X, i)) : distal;
+    double kp = J * wn * wn;
+    kp = std::min(kp, jc.effort_limit_Nm / kGainFullEffortErrorRad);
+    kp = std::min(kp, kProtectiveGainMargin * distal / (dt * dt));
+    kp = std::min(kp, kGainMaxKp);
+    double kd = 2 * kGainDampingRatio * std::sqrt(kp * J);
+    kd = std::min(kd, 2 * kProtectiveGainMargin * distal / dt);
+    kd = std::min(kd, kGainMaxKd);
+    jc.kp_Nm_rad = kp;
+    jc.kd_Nm_s_rad = kd;
+  }
+}
+
+std::map<std::string, double> derive_stand_pose(const Kinematics& kin, const RobotDescription& r,
+                                                const std::vector<std::string>& feet) {
+  std::map<std::string, double> pose;
+  std::vector<double> q = kin.zero();
+  auto clamp_into = [&](int i, double v) {
+    const KinLink& l = kin.links()[static_cast<size_t>(i)];
+    return l.lower < l.upper ? std::clamp(v, l.lower, l.upper) : v;
+  };
+  for (size_t i = 1; i < kin.links().size(); ++i) q[i] = clamp_into(static_cast<int>(i), 0.0);
+  const auto X0 = kin.forward(q);
+  struct Leg {
+    int hip, knee, ankle, foot;
+    double sh, sk, sa;  // sign of each pitch axis along the world y axis
+  };
+  std::vector<Leg> legs;
+  for (const auto& f : feet) {
+    const int foot = kin.find_link(f);
+    if (foot < 0) continue;
+    std::vector<int> pitch;
+    for (int i : kin.path_from_root(foot)) {
+      if (kin.links()[static_cast<size_t>(i)].type != KinLink::Type::kRevolute || !r.find_joint(kin.links()[static_cast<size_t>(i)].joint)) continue;
+      if (std::fabs(kin.joint_axis_world(X0, i).y()) > std::cos(M_PI / 6)) pitch.push_back(i);
+    }
+    if (pitch.size() < 3) return {};  // not a leg that can bend its knee
+    Leg leg{pitch.front(), pitch[pitch.size() / 2], pitch.back(), foot, 0, 0, 0};
+    leg.sh = kin.joint_axis_world(X0, leg.hip).y() > 0 ? 1 : -1;
+    leg.sk = kin.joint_axis_world(X0, leg.knee).y() > 0 ? 1 : -1;
+    leg.sa = kin.joint_axis_world(X0, leg.ankle).y() > 0 ? 1 : -1;
+    legs.push_back(leg);
+  }
+  if (legs.empty()) return {};
+  // Knee flexion moves the foot backwards, i.e. a positive rotation about
+  // world +y of the shank: the knee bends by kStandKneeRad that way, the hip
+  // pitches so that the foot lies `shift` behind its zero-pose place under
+  // the hip, and the ankle keeps the sole level. The trunk stays upright
+  // (the simulator starts the root level, so a lean would start the soles
+  // on their edges); `shift` moves the feet until the centre of mass is
+  // above their middle (their links' centres of mass stand in for the
+  // soles' middles).
+  std::vector<double> bend(legs.size());
+  for (size_t k = 0; k < legs.size(); ++k) {
+    const KinLink& knee = kin.links()[static_cast<size_t>(legs[k].knee)];
+    const double want = legs[k].sk * kStandKneeRad;
+    bend[k] = knee.lower < knee.upper ? std::clamp(want, knee.lower, knee.upper) : want;
+    if (std::fabs(bend[k]) < 0.05) return {};  // the knee does not bend that way
+  }
+  auto place = [&](double shift) {  // false when a leg cannot reach
+    for (size_t k = 0; k < legs.size(); ++k) {
+      const Leg& leg = legs[k];
+      q[static_cast<size_t>(leg.knee)] = bend[k];
+      const double x0 = X0[static_cast<size_t>(leg.foot)].translation().x() -
+                        X0[static_cast<size_t>(leg.hip)].translation().x() - shift;
+      auto dx = [&](double hip) {
+        q[static_cast<size_t>(leg.hip)] = hip;
+        q[static_cast<size_t>(leg.ankle)] = -(leg.sh * hip + leg.sk * bend[k]) / leg.sa;
+        const auto X = kin.forward(q);
+        return X[static_cast<size_t>(leg.foot)].translation().x() - X[static_cast<size_t>(leg.hip)].translation().x() - x0;
+      };
+      double a = 0, b = -leg.sh * std::fabs(bend[k]) / 2, fa = dx(a), fb = dx(b);
+      for (int it = 0; it < 30 && std::fabs(fb) > 1e-7 && std::fabs(fb - fa) > 1e-12; ++it) {
+        const double c = b - fb * (b - a) / (fb - fa);
+        a = b, fa = fb, b = c, fb = dx(b);
+      }
+      dx(b);
+      if (std::fabs(fb) > 1e-4) return false;
+    }
+    return true;
+  };
+  auto com_ahead = [&](double shift) {  // centre of mass ahead of the soles' middle
+    if (!place(shift)) return std::nan("");
+    const auto X = kin.forward(q);
+    double sx = 0;
+    for (const Leg& leg : legs) {
+      sx += (X[static_cast<size_t>(leg.foot)] * kin.links()[static_cast<size_t>(leg.foot)].com).x();
+    }
+    return kin.com(X).x() - sx / static_cast<double>(legs.size());
+  };
+  double a = 0, b = 0.01, fa = com_ahead(a), fb = com_ahead(b);
+  for (int it = 0; it < 20 && std::isfinite(fb) && std::fabs(fb) > 1e-4 && std::fabs(fb - fa) > 1e-12; ++it) {
+    const double c = b - fb * (b - a) / (fb - fa);
+    a = b, fa = fb, b = c, fb = com_ahead(b);
+  }
+  if (!std::isfinite(fb) || std::fabs(fb) > 0.005 || std::fabs(b) > 0.15) {
+    b = 0;  // the feet under the hips, as bent
+    if (!place(b)) return {};
+  }
+  for (const Leg& leg : legs) {
+    for (int i : {leg.hip, leg.knee, leg.ankle}) {
+      const double v = q[static_cast<size_t>(i)];
+      if (std::fabs(clamp_into(i, v) - v) > 1e-9) return {};  // outside its limits: keep the straight pose
+      pose[kin.links()[static_cast<size_t>(i)].joint] = v;
+    }
+  }
+  return pose;
 }
 
 namespace {

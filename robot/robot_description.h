@@ -142,10 +142,10 @@ RobotDescription load_robot(const std::string& json_path);
 // joint with a <limit> becomes a joint process, in the URDF's tree order
 // (parents first, children in file order), on CAN FD buses "bus0", "bus1",
 // ... (1 Mbit/s arbitration, 5 Mbit/s data) at most `joints_per_bus` per
-// bus, nodes 1..n. Gains come from the effort limit: kp = 4 effort
-// (full effort at 0.25 rad error), kd = kp / 100. Rates: 1 kHz control,
-// 500 Hz command and state, 20 Hz heartbeat. Poses "zero" and "stand"
-// (every joint at 0, clamped into its limits). Continuous, prismatic and
+// bus, nodes 1..n. Gains: set_automatic_gains(). Rates: 1 kHz control,
+// 500 Hz command and state, 20 Hz heartbeat. Poses "zero" (every joint at
+// 0, clamped into its limits) and "stand" (derive_stand_pose(), else the
+// same as "zero"). Continuous, prismatic and
 // unlimited joints stay passive (no process, zero torque). Sensors: an IMU
 // on the link named imu_link or imu, else the root; a force/torque sensor
 // "<link>_ft" on each foot (the lowest link with collision geometry of each
@@ -159,6 +159,30 @@ RobotDescription robot_from_urdf(const std::string& urdf_path, int joints_per_bu
 // bus by joints and sensors together. Throws std::runtime_error naming
 // `file` and the sensor. load_robot() and robot_from_urdf() call it.
 void assign_sensor_nodes(RobotDescription& robot, const urdf::ModelInterface& model, const std::string& file);
+
+// The automatic gains of a bare URDF's joints (docs/robot.md, "Automatic
+// gains"): a natural frequency and a damping ratio on the inertia the joint
+// carries (a leg joint: the larger of what is beyond it and everything else,
+// which it carries when the foot stands), bounded so that the effort limit is
+// reached at kGainFullEffortErrorRad, the discrete loop stays stable with the
+// distal side free, and the JOINT_CMD fields can carry them.
+inline constexpr double kGainNaturalFrequencyHz = 3.0;
+inline constexpr double kGainDampingRatio = 0.7;
+inline constexpr double kGainFullEffortErrorRad = 0.1;
+inline constexpr double kGainMaxKp = 1000.0;  // JOINT_CMD.KP reaches 1023.75
+inline constexpr double kGainMaxKd = 40.0;    // JOINT_CMD.KD reaches 40.95
+// Knee bend of a derived stand pose.
+inline constexpr double kStandKneeRad = 0.5;
+class Kinematics;
+void set_automatic_gains(RobotDescription& robot, const Kinematics& kin, const std::vector<std::string>& feet);
+// A stand pose for a robot that has none: on each leg (the root-to-foot
+// chain of a foot sensor link) the knee bends by kStandKneeRad, the ankle
+// keeps the sole level and the trunk stays upright, and the hip pitch
+// places the feet so that the centre of mass is over their middle.
+// Empty when the legs have no hip, knee and ankle pitch joints (axes within
+// 30 degrees of lateral) or the pose would leave a joint's limits.
+std::map<std::string, double> derive_stand_pose(const Kinematics& kin, const RobotDescription& robot,
+                                                const std::vector<std::string>& feet);
 
 // $VCANOID_ROBOT if set, else the installed humanoid robot.json if present,
 // else the one in the source tree.

@@ -292,7 +292,9 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
   std::unique_ptr<ControlSocket> control;
   if (!cfg.control_socket_path.empty()) control = std::make_unique<ControlSocket>(cfg.control_socket_path);
   StateLog log(cfg.state_log_path, plant);
-  SensorFeed sensor_log(cfg.sensor_log_path, robot.sensors, cfg.sensor_faults, plant);
+  robot::SensorConfig sensors = robot.sensors;
+  if (cfg.sensor_seed >= 0) sensors.seed = static_cast<uint64_t>(cfg.sensor_seed);
+  SensorFeed sensor_log(cfg.sensor_log_path, sensors, cfg.sensor_faults, plant);
   std::vector<int> sensor_slot(sensor_log.names().size(), -1);
   std::unique_ptr<VideoRecorder> video;
   if (!cfg.video_path.empty()) {

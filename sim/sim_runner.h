@@ -50,6 +50,8 @@ struct SimConfig {
   // its samples (clock::PlantIn) when it takes part (--expect it).
   std::vector<SensorFault> sensor_faults;
   uint32_t state_log_every = 1;
+  // The body sensors' noise seed, instead of robot.json sensors.seed; < 0: robot.json's.
+  int64_t sensor_seed = -1;
   bool fixed_base = false;
   std::string initial_pose = "stand";
   // Folders for the URDF's package:// meshes (before $ROS_PACKAGE_PATH).

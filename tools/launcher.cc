@@ -23,6 +23,8 @@
 #include "bus/channel.h"
 #include "common/os.h"
 #include "robot/robot_description.h"
+
+#include <urdf_model/model.h>
 #include "sim/fault_specs.h"
 #include "sim/urdf_model.h"
 
@@ -130,6 +132,17 @@ class Launcher {
         throw BadOption("--power-cycle " + spec + ": the robot has no joint \"" + name + "\" (only joints can be power-cycled)");
       }
       ++restarts_left_[name];
+    }
+    for (const auto& spec : o_.pushes) {
+      sim::ScheduledPush p;
+      try {
+        p = sim::parse_push(spec);
+      } catch (const std::runtime_error& e) {
+        throw BadOption(std::string(e.what()) + ", e.g. pelvis:40,0,0@3+0.1");
+      }
+      if (robot::parse_urdf_file(robot_.urdf_path)->getLink(p.body) == nullptr) {
+        throw BadOption("--push " + spec + ": the robot has no link \"" + p.body + "\"");
+      }
     }
     std::vector<std::string> sensors;
     for (const auto& n : sensor_nodes()) sensors.push_back(n.name);
@@ -262,7 +275,11 @@ class Launcher {
     for (const auto& k : o_.kills) sim.argv.insert(sim.argv.end(), {"--kill", k});
     for (const auto& k : o_.power_cycles) sim.argv.insert(sim.argv.end(), {"--power-cycle", k});
     for (const auto& f : o_.sensor_faults) sim.argv.insert(sim.argv.end(), {"--sensor-fault", f});
-    if (!o_.state_log_path.empty()) sim.argv.insert(sim.argv.end(), {"--state-log", o_.state_log_path});
+    for (const auto& p : o_.pushes) sim.argv.insert(sim.argv.end(), {"--push", p});
+    if (!o_.state_log_path.empty()) {
+      sim.argv.insert(sim.argv.end(), {"--state-log", o_.state_log_path, "--state-log-every", std::to_string(o_.state_log_every)});
+    }
+    if (o_.seed >= 0) sim.argv.insert(sim.argv.end(), {"--seed", std::to_string(o_.seed)});
     if (o_.fixed_base) sim.argv.push_back("--fixed-base");
     if (!o_.initial_pose.empty()) sim.argv.insert(sim.argv.end(), {"--initial-pose", o_.initial_pose});
     for (const auto& d : o_.package_path) sim.argv.insert(sim.argv.end(), {"--package-path", d});
@@ -327,6 +344,8 @@ class Launcher {
       host.argv.insert(host.argv.end(), {"--bus", robot_.buses[b].name + "=" + spec_for(b)});
     }
     if (!o_.script_path.empty()) host.argv.insert(host.argv.end(), {"--script", o_.script_path});
+    if (!o_.control_log_path.empty()) host.argv.insert(host.argv.end(), {"--control-log", o_.control_log_path});
+    if (o_.no_balance) host.argv.push_back("--no-balance");
     host.log_path = "";  // the console is this terminal
     spawn(host);
     print_table();

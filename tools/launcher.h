@@ -26,12 +26,18 @@ struct UpOptions {
   std::string record_path;                       // standalone recorder of every bus (candump log)
   std::string record_epoch_s;                    // the recording's epoch base (trace record --epoch); "" = its default
   std::string state_log_path;                    // the sim's state log (CSV)
+  uint32_t state_log_every = 1;                  // its row every Nth tick
+  int64_t seed = -1;                             // the sim's sensor noise seed (vcanoid-sim --seed); < 0: robot.json's
+  std::string control_log_path;                  // the host's balance controller log (CSV)
+  bool no_balance = false;                       // vcanoid-host --no-balance
   std::vector<std::string> kills;                // NAME@T: SIGKILL a participant at virtual time T
   // NAME@T[+OFF]: cut a joint's power at virtual time T and restore it at
   // T+OFF (default 0.1 s): its process is SIGKILLed, restarted at once, and
   // held at the clock until T+OFF (vcanoid-sim --power-cycle), so the run
   // stays deterministic. The restarted image boots as on power-on.
   std::vector<std::string> power_cycles;
+  // BODY:FX,FY,FZ@T+DUR: a push on the body (vcanoid-sim --push).
+  std::vector<std::string> pushes;
   // SENSOR:KIND@T[+DUR]: a body sensor fault (vcanoid-sim --sensor-fault).
   std::vector<std::string> sensor_faults;
   double duration_s = -1;                        // stop after this much virtual time

@@ -43,3 +43,8 @@ vcanoid_add_vcan_test(sensor_hil_on_vcan
   IFACES vcan0,vcan1,vcan2,vcan3
   MEM 2G
   TIMEOUT 900)
+
+# Standing balance on the host (docs/control.md).
+vcanoid_add_test(balance_hil_test EXTERNAL SOURCES balance_hil_test.cc LIBS vcanoid_hil_support LABELS hil)
+add_dependencies(balance_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
+set_tests_properties(balance_hil_test PROPERTIES TIMEOUT 600)

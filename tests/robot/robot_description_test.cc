@@ -1,4 +1,8 @@
 #include "robot/robot_description.h"
+#include "robot/kinematics.h"
+
+#include <algorithm>
+#include <cmath>
 #include "tests/support/scratch.h"
 
 #include <gtest/gtest.h>
@@ -284,8 +288,14 @@ TEST_F(TempDir, BareUrdfBecomesARobotWithAutomaticBusesAndGains) {
   }
   const JointConfig* j3 = r.find_joint("j3");
   EXPECT_DOUBLE_EQ(j3->effort_limit_Nm, 30);
-  EXPECT_DOUBLE_EQ(j3->kp_Nm_rad, 120);
-  EXPECT_DOUBLE_EQ(j3->kd_Nm_s_rad, 1.2);
+  // The automatic gains (not a leg: no foot): 3 Hz and damping ratio 0.7 on
+  // the inertia beyond it, within full effort at 0.1 rad and the discrete
+  // bounds at 1 kHz.
+  const double J = j3->inertia_kg_m2, wn = 2 * M_PI * 3.0, dt = 1e-3;
+  ASSERT_GT(J, 0);
+  const double kp = std::min({J * wn * wn, 30 / 0.1, 0.25 * J / (dt * dt), 1000.0});
+  EXPECT_NEAR(j3->kp_Nm_rad, kp, 1e-9 * kp);
+  EXPECT_NEAR(j3->kd_Nm_s_rad, std::min({2 * 0.7 * std::sqrt(kp * J), 0.5 * J / dt, 40.0}), 1e-9);
   EXPECT_EQ(r.find_joint("j4"), nullptr) << "continuous joints stay passive";
   EXPECT_DOUBLE_EQ(r.pose_angle_rad("stand", "j2"), 0.1) << "0 clamped into [0.1, 1]";
   EXPECT_DOUBLE_EQ(r.pose_angle_rad("stand", "j3"), 0.0);
@@ -327,6 +337,52 @@ TEST(ExternalUnitree, BareUrdfsLoadAsRobots) {
       for (const auto& j : r.joints) n += j.bus == b.name;
       EXPECT_LE(n, 6) << f << " " << b.name;
       EXPECT_GE(n, 1) << f << " " << b.name;
+    }
+  }
+}
+
+// The bare H1 and G1: a derived stand pose with bent knees, and automatic
+// gains whose ankles together are stiffer than the body's toppling
+// stiffness m g h (an inverted pendulum on PD ankles stands only then).
+TEST(ExternalUnitree, BareUrdfsGetABentStandPoseAndAnklesThatHoldTheBody) {
+  for (const char* f : {"unitree_h1/h1.urdf", "unitree_g1/g1_29dof.urdf"}) {
+    const std::string path = std::string(VCANOID_TESTDATA_DIR) + "/robots/" + f;
+    RobotDescription r = load_robot(path);
+    const auto& stand = r.poses.at("stand");
+    int knees = 0;
+    for (const auto& [joint, angle] : stand) {
+      const JointConfig* j = r.find_joint(joint);
+      ASSERT_NE(j, nullptr) << f << " " << joint;
+      EXPECT_GE(angle, j->lower_rad) << f << " " << joint;
+      EXPECT_LE(angle, j->upper_rad) << f << " " << joint;
+      if (joint.find("knee") != std::string::npos) {
+        ++knees;
+        EXPECT_NEAR(std::fabs(angle), kStandKneeRad, 1e-9) << f;
+      }
+    }
+    EXPECT_EQ(knees, 2) << f;
+    const Kinematics kin(*parse_urdf_file(path));
+    const auto X = kin.forward(kin.zero());
+    double ankle_kp = 0, ankle_z = 0;
+    for (const auto& ft : r.sensors.force_torque) {
+      const int foot = kin.find_link(ft.link);
+      ASSERT_GE(foot, 0);
+      for (int i : kin.path_from_root(foot)) {
+        const JointConfig* j = r.find_joint(kin.links()[static_cast<size_t>(i)].joint);
+        if (j == nullptr || std::fabs(kin.joint_axis_world(X, i).y()) < 0.9) continue;
+        ankle_z = X[static_cast<size_t>(i)].translation().z();  // the last pitch joint: the ankle
+        if (i == kin.path_from_root(foot).back() || kin.links()[static_cast<size_t>(i)].joint.find("ankle") != std::string::npos) {
+          ankle_kp += j->kp_Nm_rad;
+        }
+      }
+    }
+    const double h = kin.com(X).z() - ankle_z;
+    EXPECT_GT(ankle_kp, kin.total_mass() * 9.81 * h) << f << ": ankles " << ankle_kp << " N m/rad, m g h "
+                                                    << kin.total_mass() * 9.81 * h;
+    for (const auto& j : r.joints) {
+      EXPECT_GT(j.kp_Nm_rad, 0) << f << " " << j.name;
+      EXPECT_LE(j.kp_Nm_rad, kGainMaxKp) << f << " " << j.name;
+      EXPECT_LE(j.kd_Nm_s_rad, kGainMaxKd) << f << " " << j.name;
     }
   }
 }

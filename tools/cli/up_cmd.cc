@@ -34,10 +34,20 @@ int cmd_up(int argc, char** argv) {
                  "with --record: recorded time = virtual time + SECONDS since 1970 (default 2026-01-01T00:00:00Z)")
       ->check(CLI::Range(int64_t{0}, trace::kMaxEpochBase_s));
   app.add_option("--state-log", o.state_log_path, "the sim's state log (CSV)");
+  app.add_option("--state-log-every", o.state_log_every, "a state log row every Nth tick (default 1)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--seed", o.seed, "the body sensors' noise seed (default: robot.json sensors.seed)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--no-balance", o.no_balance, "the host runs no balance controller: the joints' PD alone holds the body");
+  app.add_option("--control-log", o.control_log_path,
+                 "the host's balance controller log (CSV: its base estimate, centre of mass, DCM error, cost)");
   app.add_option("--kill", o.kills, "NAME@T: SIGKILL process NAME (host, a joint) at virtual time T (repeatable)");
   app.add_option("--power-cycle", o.power_cycles,
                  "JOINT@T[+OFF]: cut the joint's power at virtual time T and restore it at T+OFF (default 0.1 s): "
                  "its process is killed and started again, booting as on power-on (repeatable)");
+  app.add_option("--push", o.pushes,
+                 "BODY:FX,FY,FZ@T+DUR: push link BODY's centre of mass with (FX,FY,FZ) N (ground frame) at virtual "
+                 "time T for DUR s (repeatable)");
   app.add_option("--sensor-fault", o.sensor_faults,
                  "SENSOR:stuck@T, SENSOR:dropout@T or SENSOR:bias=CHANNEL,VALUE@T, each optionally +DUR: the body "
                  "sensor's node sees a frozen value, no samples or a biased channel from virtual time T (repeatable)");

@@ -1,0 +1,96 @@
+// Standing balance on the host, from what arrives over CAN only: joint
+// encoders (JOINT_STATE), the IMU (IMU_DATA) and the foot force/torque
+// sensors (FT_DATA). docs/control.md.
+//
+// Each command tick:
+//   1. Base orientation: the IMU's gyro integrated, its accelerometer
+//      pulling roll and pitch towards gravity (a complementary filter; yaw
+//      is not observable and is kept).
+//   2. Kinematics (robot/kinematics.h) at the measured joint angles, turned
+//      by the estimated tilt: the centre of mass, the feet, and the support
+//      point, the middle of the stance feet (a foot carrying under 10% of the
+//      weight, by its sensor, is not in contact).
+//   3. Base position: the stance feet are anchored where they touched
+//      down; the base is where leg kinematics put it from them.
+//   4. The divergent component of motion xi = c + k_v c_dot / omega0 about
+//      the support point, and the wrench that moves the centre of pressure
+//      to p = xi (1 + k_xi), kept inside the feet: a moment at each foot
+//      (pitch; roll for a single stance foot) and, between two feet, a
+//      shift of normal force (roll).
+//   5. Joint torques for it by the transpose of each stance leg's Jacobian
+//      (the moment on the ankle joints only), sent as JOINT_CMD feed-forward
+//      on the leg joints; the firmware's PD keeps holding the posture.
+#pragma once
+
+#include <Eigen/Dense>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "robot/kinematics.h"
+#include "robot/robot_description.h"
+
+namespace vcanoid::host::wbc {
+
+struct BalanceInput {
+  int64_t now_ns = 0;
+  std::vector<double> q_rad, qd_rad_s;  // per robot joint (robot.joints order)
+  bool imu_valid = false;
+  std::array<double, 6> imu{};          // gyro x y z, accel x y z, IMU frame
+  std::vector<double> foot_force_z_N;   // per foot (robot.sensors.force_torque order), sensor frame z
+  std::vector<bool> foot_valid;
+};
+
+struct BalanceOutput {
+  bool active = false;                // feet loaded and the IMU streaming
+  std::vector<double> torque_ff_Nm;   // per robot joint
+  Eigen::Vector3d base_position_m = Eigen::Vector3d::Zero();  // estimate, world (the anchor frame)
+  Eigen::Vector3d com_m = Eigen::Vector3d::Zero();
+  Eigen::Vector2d dcm_error_m = Eigen::Vector2d::Zero();  // xi about the support point
+  Eigen::Vector2d com_rel_m = Eigen::Vector2d::Zero();    // c about the support point
+  Eigen::Vector2d com_vel_m_s = Eigen::Vector2d::Zero();
+  double roll_rad = 0, pitch_rad = 0;
+};
+
+class BalanceController {
+ public:
+  // Throws std::runtime_error when the robot has no IMU or no foot sensor,
+  // or its URDF cannot be read.
+  explicit BalanceController(const robot::RobotDescription& robot);
+  const BalanceOutput& update(const BalanceInput& in);
+  const BalanceOutput& output() const { return out_; }
+  // The feet's sensors (robot.sensors.force_torque order) and their links.
+  size_t foot_count() const { return feet_.size(); }
+  // p = (1 + dcm_gain) (r + velocity_gain v / omega0): the DCM with its
+  // velocity part weighted (2: the H1 swayed at 0.7 Hz with 1, the plain
+  // DCM; docs/control.md has the figures).
+  double dcm_gain = 1.0;
+  double velocity_gain = 2.0;
+  double max_torque_share = 0.5;  // feed-forward bounded to this share of each joint's effort
+
+ private:
+  struct Foot {
+    int link = -1;
+    std::vector<int> joints;  // robot joint indices on its leg
+    std::vector<int> ankle;   // of those, the ankle's (below the knee)
+    bool contact = false;
+    Eigen::Vector3d anchor = Eigen::Vector3d::Zero();  // world sole point at touch-down
+  };
+  const robot::RobotDescription& robot_;
+  std::unique_ptr<robot::Kinematics> kin_;
+  std::vector<int> joint_link_;  // robot joint -> kinematics link
+  int imu_link_ = -1;
+  std::vector<Foot> feet_;
+  Eigen::Matrix3d R_WB_ = Eigen::Matrix3d::Identity();  // base orientation estimate
+  bool have_orientation_ = false;
+  int64_t since_ns_ = 0;  // the orientation estimate started
+  int64_t last_ns_ = -1;
+  Eigen::Vector2d com_rel_prev_ = Eigen::Vector2d::Zero();
+  Eigen::Vector2d com_vel_ = Eigen::Vector2d::Zero();
+  bool have_com_ = false;
+  BalanceOutput out_;
+};
+
+}  // namespace vcanoid::host::wbc

@@ -1,0 +1,295 @@
+// `vcanoid eval motion [--robot R] [--seeds A..B] [--json]`: what the
+// whole robot does with its host's balance controller, each scenario run in
+// lockstep with `vcanoid up --script` and judged from the sim's state log
+// (ground truth) and the host's control log (docs/control.md):
+//   stand_60s                  1 if the pelvis stays above 90% of its
+//                              standing height (at 2 s) for 60 s
+//   push_max_Ns                the largest pelvis push impulse survived,
+//                              forward and sideways (the smaller), 0.1 s
+//                              pushes stepped by 4 N s; survived: the pelvis
+//                              stays above 80% of its standing height
+//   estimator_position_error_m the host's base position estimate against the
+//                              sim's, both from where balance started: the
+//                              largest 3D error while standing
+//   controller_cost_us_p99     the balance update's cost per command tick,
+//                              against tick_budget_us (the command period)
+// Walking, turning and reaching have no controller yet: their keys are null
+// and listed under "unavailable". Over several seeds (the sensor noise),
+// each figure is the worst seed's.
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <urdf_model/model.h>
+
+#include "common/cli_args.h"
+#include "robot/robot_description.h"
+#include "tools/cli/registry.h"
+#include "tools/launcher.h"
+
+namespace vcanoid::cli {
+namespace {
+
+constexpr double kPushStep_Ns = 4.0;
+constexpr double kPushDuration_s = 0.1;
+constexpr double kPushAt_s = 3.0;
+constexpr double kSettle_s = 2.0;  // standing height measured here
+
+struct Table {
+  std::vector<std::string> header;
+  std::vector<std::vector<double>> rows;
+  size_t column(const std::string& name) const {
+    for (size_t i = 0; i < header.size(); ++i) {
+      if (header[i] == name) return i;
+    }
+    throw std::runtime_error("no column " + name);
+  }
+};
+
+Table read_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  Table t;
+  std::string line, cell;
+  if (!std::getline(in, line)) throw std::runtime_error(path + ": empty");
+  std::istringstream h(line);
+  while (std::getline(h, cell, ',')) t.header.push_back(cell);
+  while (std::getline(in, line)) {
+    std::istringstream r(line);
+    std::vector<double> row;
+    while (std::getline(r, cell, ',')) row.push_back(std::strtod(cell.c_str(), nullptr));
+    if (row.size() == t.header.size()) t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+
+struct Run {
+  std::string dir;
+  Table state, control;
+};
+
+// `vcanoid up --script` in a fresh folder; its output in up.log there.
+Run run_robot(const std::string& robot, int64_t seed, const std::string& script, const std::vector<std::string>& extra,
+              const std::string& keep) {
+  std::string dir;
+  if (keep.empty()) {
+    char tmpl[] = "/tmp/vcanoid-eval-motion-XXXXXX";
+    if (::mkdtemp(tmpl) == nullptr) throw std::runtime_error("mkdtemp /tmp failed");
+    dir = tmpl;
+  } else {
+    static int n = 0;
+    dir = keep + "/run" + std::to_string(++n);
+    std::filesystem::create_directories(dir);
+  }
+  std::ofstream(dir + "/script.vcs") << script;
+  std::vector<std::string> args = {tools::binary_dir() + "/vcanoid", "up", "--robot", robot, "--script",
+                                   dir + "/script.vcs", "--pace", "unpaced", "--run-dir", dir + "/run", "--quiet",
+                                   "--state-log", dir + "/state.csv", "--state-log-every", "10", "--control-log",
+                                   dir + "/control.csv", "--seed", std::to_string(seed)};
+  args.insert(args.end(), extra.begin(), extra.end());
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error("fork failed");
+  if (pid == 0) {
+    const int out = ::open((dir + "/up.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int in = ::open("/dev/null", O_RDONLY);
+    if (out < 0 || in < 0 || ::dup2(in, 0) < 0 || ::dup2(out, 1) < 0 || ::dup2(out, 2) < 0) ::_exit(126);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    throw std::runtime_error("the run failed (status " + std::to_string(status) + "); see " + dir + "/up.log");
+  }
+  Run r{dir, read_csv(dir + "/state.csv"), read_csv(dir + "/control.csv")};
+  if (keep.empty()) std::filesystem::remove_all(dir);
+  return r;
+}
+
+// The pelvis height at `at_s`, and its lowest value from then on.
+std::pair<double, double> pelvis_heights(const Table& s, double at_s) {
+  const size_t t = s.column("time_s"), z = s.column("base_z_m");
+  double z0 = std::nan(""), low = INFINITY;
+  for (const auto& row : s.rows) {
+    if (row[t] < at_s) continue;
+    if (std::isnan(z0)) z0 = row[z];
+    low = std::min(low, row[z]);
+  }
+  return {z0, low};
+}
+
+// The largest distance between the host's base estimate and the sim's base
+// position, each taken from its value when balance started.
+double estimator_error(const Run& r) {
+  const Table& c = r.control;
+  const size_t ct = c.column("time_s"), ca = c.column("active");
+  const size_t cx = c.column("base_x_m"), cy = c.column("base_y_m"), cz = c.column("base_z_m");
+  const Table& s = r.state;
+  const size_t st = s.column("time_s"), sx = s.column("base_x_m"), sy = s.column("base_y_m"), sz = s.column("base_z_m");
+  std::optional<std::array<double, 3>> est0, truth0;
+  double worst = 0;
+  size_t k = 0;
+  for (const auto& row : c.rows) {
+    if (row[ca] < 0.5) continue;
+    while (k + 1 < s.rows.size() && s.rows[k + 1][st] <= row[ct] + 1e-9) ++k;
+    if (k >= s.rows.size() || std::fabs(s.rows[k][st] - row[ct]) > 0.006) continue;  // state rows every 10 ms
+    const std::array<double, 3> e{row[cx], row[cy], row[cz]}, g{s.rows[k][sx], s.rows[k][sy], s.rows[k][sz]};
+    if (!est0) est0 = e, truth0 = g;
+    double d2 = 0;
+    for (int i = 0; i < 3; ++i) d2 += std::pow((e[i] - (*est0)[i]) - (g[i] - (*truth0)[i]), 2);
+    worst = std::max(worst, std::sqrt(d2));
+  }
+  return worst;
+}
+
+double p99(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(std::ceil(0.99 * static_cast<double>(v.size()))) - 1)];
+}
+
+int eval_motion(int argc, char** argv) {
+  CLI::App app{"vcanoid eval motion: the whole robot under its host's balance controller, in lockstep: stand 60 s, "
+               "pushes forward and sideways, the estimator's error and the controller's cost (docs/control.md)."};
+  std::string robot_path = robot::default_robot_path(), seeds = "1..1", keep;
+  double stand_s = 60, max_push_Ns = 60;
+  bool json = false;
+  app.add_option("--robot", robot_path, "robot.json or bare URDF")->capture_default_str();
+  app.add_option("--seeds", seeds, "A..B: sensor noise seeds to run; each figure is the worst seed's")
+      ->capture_default_str();
+  app.add_option("--stand-seconds", stand_s, "length of the stand scenario (virtual s)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--max-push", max_push_Ns, "largest push impulse tried, N s (0.1 s pushes)")
+      ->check(CLI::Range(kPushStep_Ns, 200.0))
+      ->capture_default_str();
+  app.add_option("--keep", keep, "keep every run's folder (logs, state and control logs) under DIR");
+  app.add_flag("--json", json, "print one JSON object");
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
+  int64_t seed_a = 0, seed_b = 0;
+  {
+    const size_t dots = seeds.find("..");
+    char* end = nullptr;
+    seed_a = std::strtoll(seeds.c_str(), &end, 10);
+    const bool ok_a = end == seeds.c_str() + (dots == std::string::npos ? seeds.size() : dots);
+    seed_b = dots == std::string::npos ? seed_a : std::strtoll(seeds.c_str() + dots + 2, &end, 10);
+    if (!ok_a || *end != '\0' || seed_a < 0 || seed_b < seed_a || seed_b - seed_a > 99) {
+      std::fprintf(stderr, "vcanoid eval motion: --seeds %s: expected A..B with 0 <= A <= B, at most 100 seeds\n",
+                   seeds.c_str());
+      return 2;
+    }
+  }
+  robot::RobotDescription robot;
+  std::string root;
+  try {
+    robot = robot::load_robot(robot_path);
+    root = robot::parse_urdf_file(robot.urdf_path)->getRoot()->name;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vcanoid eval motion: %s\n", e.what());
+    return 2;
+  }
+  if (robot.poses.count("stand") == 0) {
+    std::fprintf(stderr, "vcanoid eval motion: %s has no stand pose\n", robot_path.c_str());
+    return 2;
+  }
+  const double tick_budget_us = 1e6 / robot.command_rate_hz;
+  int stand_60s = 1;
+  double push_fwd = INFINITY, push_side = INFINITY, est_err = 0, cost = 0;
+  try {
+    for (int64_t seed = seed_a; seed <= seed_b; ++seed) {
+      std::fprintf(stderr, "eval motion: seed %lld: stand %.0f s...\n", static_cast<long long>(seed), stand_s);
+      std::ostringstream script;
+      script << "wait operational 1\npose stand\nwait " << stand_s + kSettle_s << "\n";
+      const Run stand = run_robot(robot_path, seed, script.str(), {}, keep);
+      const auto [z0, low] = pelvis_heights(stand.state, kSettle_s);
+      const bool stood = std::isfinite(z0) && low > 0.9 * z0;
+      std::fprintf(stderr, "eval motion: seed %lld: standing height %.3f m, lowest %.3f m: %s\n",
+                   static_cast<long long>(seed), z0, low, stood ? "stood" : "FELL");
+      stand_60s = std::min(stand_60s, stood ? 1 : 0);
+      est_err = std::max(est_err, estimator_error(stand));
+      std::vector<double> costs;
+      const size_t cc = stand.control.column("cost_us"), ca = stand.control.column("active");
+      for (const auto& row : stand.control.rows) {
+        if (row[ca] > 0.5) costs.push_back(row[cc]);
+      }
+      cost = std::max(cost, p99(costs));
+      for (int dir = 0; dir < 2; ++dir) {
+        double survived = 0;
+        for (double impulse = kPushStep_Ns; impulse <= max_push_Ns + 1e-9; impulse += kPushStep_Ns) {
+          const double f = impulse / kPushDuration_s;
+          char push[160];
+          std::snprintf(push, sizeof(push), "%s:%g,%g,0@%g+%g", root.c_str(), dir == 0 ? f : 0.0, dir == 1 ? f : 0.0,
+                        kPushAt_s, kPushDuration_s);
+          std::ostringstream s2;
+          s2 << "wait operational 1\npose stand\nwait " << kPushAt_s + 3 << "\n";
+          const Run r = run_robot(robot_path, seed, s2.str(), {"--push", push}, keep);
+          const auto [h0, h_low] = pelvis_heights(r.state, kSettle_s);
+          const bool ok = std::isfinite(h0) && h_low > 0.8 * h0;
+          std::fprintf(stderr, "eval motion: seed %lld: push %s %.0f N s: %s (pelvis down to %.0f%%)\n",
+                       static_cast<long long>(seed), dir == 0 ? "forward" : "sideways", impulse,
+                       ok ? "survived" : "fell", 100 * h_low / h0);
+          if (!ok) break;
+          survived = impulse;
+        }
+        (dir == 0 ? push_fwd : push_side) = std::min(dir == 0 ? push_fwd : push_side, survived);
+      }
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vcanoid eval motion: %s\n", e.what());
+    return 1;
+  }
+  const std::vector<std::string> unavailable = {"walk_5m_success", "walk_speed_m_s", "walk_lateral_drift_m",
+                                                "turn_90_error_deg", "reach_error_m"};
+  if (json) {
+    nlohmann::json j;
+    j["robot"] = robot.name;
+    j["seeds"] = seeds;
+    j["stand_60s"] = stand_60s;
+    j["stand_seconds"] = stand_s;
+    j["push_max_Ns"] = std::min(push_fwd, push_side);
+    j["push_max_forward_Ns"] = push_fwd;
+    j["push_max_sideways_Ns"] = push_side;
+    j["push_max_tried_Ns"] = max_push_Ns;
+    j["estimator_position_error_m"] = est_err;
+    j["controller_cost_us_p99"] = cost;
+    j["tick_budget_us"] = tick_budget_us;
+    j["controller_cost_share_p99"] = cost / tick_budget_us;
+    for (const auto& k : unavailable) j[k] = nullptr;
+    j["unavailable"] = unavailable;
+    j["unavailable_reason"] = "no walking, turning or arm controller yet (issue 16)";
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    std::printf("robot %s, seeds %s\n", robot.name.c_str(), seeds.c_str());
+    std::printf("  stand %.0f s                  %s\n", stand_s, stand_60s ? "stood" : "FELL");
+    std::printf("  push survived, forward      %.0f N s (of %.0f tried)\n", push_fwd, max_push_Ns);
+    std::printf("  push survived, sideways     %.0f N s\n", push_side);
+    std::printf("  estimator position error    %.4f m (worst)\n", est_err);
+    std::printf("  controller cost p99         %.1f us of a %.0f us tick (%.1f%%)\n", cost, tick_budget_us,
+                100 * cost / tick_budget_us);
+    std::printf("  not measured (no controller yet): walk, turn, reach\n");
+  }
+  return 0;
+}
+
+}  // namespace
+
+VCANOID_EVAL(motion, "stand, pushes, estimator error and controller cost of the balance controller", eval_motion);
+
+}  // namespace vcanoid::cli
