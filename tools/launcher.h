@@ -58,4 +58,10 @@ int run_up(const UpOptions& options);
 // Directory holding the vcanoid executables (the one this binary is in).
 std::string binary_dir();
 
+// Runs argv[0] with `args` (stdin /dev/null, stdout and stderr to
+// `log_path`), waits, and returns its wait status. For tools that run the
+// robot as a child (vcanoid bench robot, vcanoid eval motion): the robot's
+// own output stays out of their figures.
+int run_logged(const std::vector<std::string>& args, const std::string& log_path);
+
 }  // namespace vcanoid::tools

@@ -34,20 +34,8 @@ double timed_run(const std::string& robot, double virtual_s) {
   std::vector<std::string> args = {self,   "up",        "--robot",   robot,   "--script", script,
                                    "--pace", "unpaced", "--run-dir", dir + "/run", "--quiet"};
   auto t0 = std::chrono::steady_clock::now();
-  pid_t pid = ::fork();
-  if (pid == 0) {
-    // The robot's own output goes to a file: stdout carries only the figures.
-    int out = ::open((dir + "/up.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    int in = ::open("/dev/null", O_RDONLY);
-    if (out < 0 || in < 0 || ::dup2(in, 0) < 0 || ::dup2(out, 1) < 0 || ::dup2(out, 2) < 0) ::_exit(126);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
+  // The robot's own output goes to a file: stdout carries only the figures.
+  const int status = tools::run_logged(args, dir + "/up.log");
   auto t1 = std::chrono::steady_clock::now();
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     throw std::runtime_error("bench run of " + std::to_string(virtual_s) + " s failed; see " + dir + "/up.log and " + dir + "/run/logs");

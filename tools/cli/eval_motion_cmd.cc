@@ -16,7 +16,6 @@
 // Walking, turning and reaching have no controller yet: their keys are null
 // and listed under "unavailable". Over several seeds (the sensor noise),
 // each figure is the worst seed's.
-#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -101,20 +100,7 @@ Run run_robot(const std::string& robot, int64_t seed, const std::string& script,
                                    "--state-log", dir + "/state.csv", "--state-log-every", "10", "--control-log",
                                    dir + "/control.csv", "--seed", std::to_string(seed)};
   args.insert(args.end(), extra.begin(), extra.end());
-  const pid_t pid = ::fork();
-  if (pid < 0) throw std::runtime_error("fork failed");
-  if (pid == 0) {
-    const int out = ::open((dir + "/up.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int in = ::open("/dev/null", O_RDONLY);
-    if (out < 0 || in < 0 || ::dup2(in, 0) < 0 || ::dup2(out, 1) < 0 || ::dup2(out, 2) < 0) ::_exit(126);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
+  const int status = tools::run_logged(args, dir + "/up.log");
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     throw std::runtime_error("the run failed (status " + std::to_string(status) + "); see " + dir + "/up.log");
   }
