@@ -21,7 +21,7 @@ set(VCANOID_PROTOCOL_CC "${VCANOID_GENERATED_DIR}/dbc/vcanoid_protocol.cc")
 add_custom_command(
   OUTPUT "${VCANOID_PROTOCOL_H}" "${VCANOID_PROTOCOL_CC}"
   COMMAND ${CMAKE_COMMAND} -E make_directory "${VCANOID_GENERATED_DIR}/dbc"
-  COMMAND vcanoid-dbcgen "${CMAKE_CURRENT_SOURCE_DIR}/vcanoid.dbc"
+  COMMAND vcanoid-dbcgen "${CMAKE_CURRENT_SOURCE_DIR}/vcanoid.dbc" --strict
           --namespace vcanoid::protocol
           --out-header "${VCANOID_PROTOCOL_H}"
           --out-source "${VCANOID_PROTOCOL_CC}"

@@ -5,10 +5,13 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <cctype>
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <set>
 #include <sstream>
+#include <utility>
 
 namespace vcanoid::dbc {
 
@@ -107,10 +110,24 @@ constexpr std::string_view kTolerated[] = {
     "BA_DEF_REL_",  "BA_REL_",       "BA_DEF_DEF_REL_", "BU_SG_REL_",
     "BU_EV_REL_",   "BU_BO_REL_",    "NS_DESC_"};
 
+// Every statement keyword: what may follow a statement whose ';' is missing,
+// and what ends a BU_ node list that goes on over several lines.
+bool is_keyword(std::string_view w) {
+  static constexpr std::string_view kModelled[] = {
+      "VERSION", "NS_", "BS_", "BU_", "BO_", "SG_", "CM_", "BA_DEF_", "BA_DEF_DEF_", "BA_",
+      "VAL_", "VAL_TABLE_", "SIG_VALTYPE_", "BO_TX_BU_", "SG_MUL_VAL_"};
+  return std::find(std::begin(kModelled), std::end(kModelled), w) != std::end(kModelled) ||
+         std::find(std::begin(kTolerated), std::end(kTolerated), w) != std::end(kTolerated);
+}
+
+// Vector's pseudo-message for signals that belong to no frame
+// (VECTOR__INDEPENDENT_SIG_MSG), as CANdb++ and Kvaser's editor write it.
+bool is_pseudo_message_id(uint32_t dbc_id) { return dbc_id == 0xC0000000U || dbc_id == 0x40000000U; }
+
 class Parser {
  public:
-  Parser(std::string_view text, std::string file)
-      : text_(to_utf8(text)), file_(std::move(file)) {
+  Parser(std::string_view text, std::string file, const ParseOptions& options)
+      : text_(to_utf8(text)), file_(std::move(file)), options_(options) {
     db_.file = file_;
   }
 
@@ -177,31 +194,85 @@ class Parser {
     position(at, line, column);
     throw ParseError(file_, line, column, "expected " + expected + ", found " + found);
   }
+  // A deviation the parser tolerates: a warning, or in strict mode an error
+  // with the same text.
   void warn(size_t at, const std::string& message) {
     int line = 0, column = 0;
     position(at, line, column);
+    if (options_.strict) throw ParseError(file_, line, column, message);
     db_.warnings.push_back(file_ + ":" + std::to_string(line) + ":" + std::to_string(column) +
                            ": " + message);
+  }
+  // A deviation that strict mode reports as "expected X, found Y"; the
+  // lenient warning adds what the parser did about it.
+  void deviation(size_t at, const std::string& expected, const std::string& found,
+                 const std::string& action) {
+    if (options_.strict) fail_at(at, expected, found);
+    warn(at, "expected " + expected + ", found " + found + "; " + action);
   }
   [[noreturn]] void fail(size_t at, const std::string& expected) const {
     fail_at(at, expected, describe(at));
   }
 
   // ---- lexing
-  void skip_ws() {
+  void skip_ws() { skip_space(true); }
+  // Whitespace that does not end the line.
+  void skip_inline_ws() { skip_space(false); }
+  void skip_space(bool across_lines) {
     while (!eof()) {
       const char c = text_[pos_];
-      if (c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v') {
+      if (c == ' ' || c == '\t' || c == '\r' ||
+          (across_lines && (c == '\n' || c == '\f' || c == '\v'))) {
         ++pos_;
+      } else if (c == '/' && line_comment()) {
+        continue;
       } else {
         break;
       }
     }
   }
-  // Whitespace that does not end the line.
-  void skip_inline_ws() {
-    while (!eof() && (text_[pos_] == ' ' || text_[pos_] == '\t' || text_[pos_] == '\r'))
+  // `// text` to the end of the line, which some generators write and
+  // cantools skips: skipped up to the newline, with a warning.
+  bool line_comment() {
+    if (pos_ + 1 >= text_.size() || text_[pos_ + 1] != '/') return false;
+    warn(pos_, "'//' comment (not DBC syntax) skipped to the end of the line");
+    while (!eof() && text_[pos_] != '\n') ++pos_;
+    return true;
+  }
+  // Whether the line from `at` holds only node names.
+  bool node_names_line(size_t at) const {
+    bool any = false;
+    while (at < text_.size() && text_[at] != '\n') {
+      const char c = text_[at];
+      if (c == ' ' || c == '\t' || c == '\r') {
+        ++at;
+        continue;
+      }
+      if (!is_ident_char(c) || is_digit(c) || keyword_at(at)) return false;
+      while (at < text_.size() && is_ident_char(text_[at])) ++at;
+      any = true;
+    }
+    return any;
+  }
+  bool keyword_at(size_t at) const {
+    size_t end = at;
+    while (end < text_.size() && is_ident_char(text_[end])) ++end;
+    return end > at && is_keyword(std::string_view(text_).substr(at, end - at));
+  }
+  // The ';' that ends a statement. Some generators leave it out: then the
+  // next statement's keyword (or the end of the file) ends it, with a warning.
+  void end_of_statement(const char* what) {
+    const size_t end_at = pos_;  // where the ';' belongs
+    skip_ws();
+    if (peek() == ';') {
       ++pos_;
+      return;
+    }
+    if (eof() || keyword_at(pos_)) {
+      deviation(end_at, std::string("';' after the ") + what, describe(pos_), "the statement ends here");
+      return;
+    }
+    fail(pos_, (std::string("';' after the ") + what).c_str());
   }
 
   std::string ident(const char* what) {
@@ -342,21 +413,31 @@ class Parser {
   }
 
   // ---- lookups
-  Message& message_ref(size_t at, uint32_t dbc_id) {
+  // A CM_, VAL_, BA_, ... naming a message, signal or node the file never
+  // defines: cantools and canmatrix ignore the item, so does the lenient
+  // parser (with a warning; `what` says what is ignored). nullptr then. Items
+  // on what the parser dropped on purpose (the pseudo-message, a signal with
+  // a bare `m`) are ignored without a second warning.
+  Message* message_ref(size_t at, uint32_t dbc_id, const char* what) {
     const auto it = db_.by_dbc_id.find(dbc_id);
-    if (it == db_.by_dbc_id.end())
-      fail_at(at, "the id of a message defined by BO_", "'" + std::to_string(dbc_id) + "'");
-    return db_.messages[it->second];
+    if (it != db_.by_dbc_id.end()) return &db_.messages[it->second];
+    if (!is_pseudo_message_id(dbc_id))
+      deviation(at, "the id of a message defined by BO_", "'" + std::to_string(dbc_id) + "'",
+                std::string(what) + " ignored");
+    return nullptr;
   }
-  Signal& signal_ref(size_t at, Message& m, const std::string& name) {
+  Signal* signal_ref(size_t at, Message& m, const std::string& name, const char* what) {
     for (auto& s : m.signals)
-      if (s.name == name) return s;
-    fail_at(at, "a signal of message " + m.name, "'" + name + "'");
+      if (s.name == name) return &s;
+    if (dropped_signals_.count({m.dbc_id(), name}) == 0)
+      deviation(at, "a signal of message " + m.name, "'" + name + "'", std::string(what) + " ignored");
+    return nullptr;
   }
-  Node& node_ref(size_t at, const std::string& name) {
+  Node* node_ref(size_t at, const std::string& name, const char* what) {
     for (auto& n : db_.nodes)
-      if (n.name == name) return n;
-    fail_at(at, "a node defined by BU_", "'" + name + "'");
+      if (n.name == name) return &n;
+    deviation(at, "a node defined by BU_", "'" + name + "'", std::string(what) + " ignored");
+    return nullptr;
   }
 
   // ---- statements
@@ -383,15 +464,15 @@ class Parser {
     } else if (kw == "BA_DEF_DEF_") {
       attribute_default();
     } else if (kw == "BA_") {
-      attribute();
+      attribute(at);
     } else if (kw == "VAL_") {
       value_descriptions();
     } else if (kw == "SIG_VALTYPE_") {
-      signal_value_type();
+      signal_value_type(at);
     } else if (kw == "BO_TX_BU_") {
-      message_transmitters();
+      message_transmitters(at);
     } else if (kw == "SG_MUL_VAL_") {
-      extended_multiplexing();
+      extended_multiplexing(at);
     } else if (std::find(std::begin(kTolerated), std::end(kTolerated), kw) !=
                std::end(kTolerated)) {
       skip_statement(at);
@@ -430,19 +511,34 @@ class Parser {
 
   void nodes() {
     expect(':', "':' after BU_");
+    bool continued = false;
     while (true) {
       skip_inline_ws();
-      if (!is_ident_char(peek())) break;
-      Node n;
-      n.name = ident("a node name");
-      if (std::none_of(db_.nodes.begin(), db_.nodes.end(),
-                       [&](const Node& o) { return o.name == n.name; }))
-        db_.nodes.push_back(std::move(n));
+      if (is_ident_char(peek())) {
+        Node n;
+        n.name = ident("a node name");
+        if (std::none_of(db_.nodes.begin(), db_.nodes.end(),
+                         [&](const Node& o) { return o.name == n.name; }))
+          db_.nodes.push_back(std::move(n));
+        continue;
+      }
+      if (peek() == ';') {
+        ++pos_;
+        skip_inline_ws();
+        if (!eof() && peek() != '\n') fail(pos_, "a node name or end of line");
+        return;
+      }
+      if (!eof() && peek() != '\n') fail(pos_, "a node name or end of line");
+      // The list is one line; some writers wrap it. A next line of nothing
+      // but names (none a keyword, none starting with a digit) goes on with
+      // the list, as cantools reads it (canmatrix keeps the first line only).
+      size_t next = pos_;
+      while (next < text_.size() && std::isspace(static_cast<unsigned char>(text_[next]))) ++next;
+      if (next >= text_.size() || !node_names_line(next)) return;
+      pos_ = next;
+      if (!continued) warn(pos_, "the BU_ node list goes on over several lines; all its nodes are kept");
+      continued = true;
     }
-    skip_inline_ws();
-    if (peek() == ';') ++pos_;
-    skip_inline_ws();
-    if (!eof() && peek() != '\n') fail(pos_, "a node name or end of line");
   }
 
   ValueDescriptions value_pairs() {
@@ -461,6 +557,12 @@ class Parser {
       }
       if (!is_number_start(peek())) fail(pos_, "a value or ';'");
       const int64_t v = integer("a value");
+      skip_ws();
+      if (peek() != '"' && (eof() || peek() == ';' || keyword_at(pos_))) {
+        deviation(pos_, "the value's description string", describe(pos_),
+                  "value " + std::to_string(v) + " dropped");
+        continue;
+      }
       out[v] = quoted("the value's description string");
     }
   }
@@ -477,6 +579,10 @@ class Parser {
     const uint32_t dbc_id = unsigned32("the message id");
     m.extended = (dbc_id & 0x80000000U) != 0;
     m.id = dbc_id & 0x7FFFFFFFU;
+    if (is_pseudo_message_id(dbc_id)) {
+      pseudo_message(id_at, dbc_id);
+      return;
+    }
     if (m.id > 0x1FFFFFFFU)
       fail_at(id_at, "an 11-bit id or a 29-bit id with bit 31 set",
               "'" + std::to_string(dbc_id) + "'");
@@ -513,6 +619,26 @@ class Parser {
     db_.messages.push_back(std::move(m));
   }
 
+  // BO_ 3221225472 VECTOR__INDEPENDENT_SIG_MSG: 0 Vector__XXX, with the
+  // signals that belong to no frame. No frame carries it: cantools and
+  // canmatrix drop it, so does vcanoid (after reading it to check its
+  // syntax), and the CM_, BA_ and VAL_ on it are ignored.
+  void pseudo_message(size_t id_at, uint32_t dbc_id) {
+    Message m;
+    m.name = ident("the message name");
+    expect(':', "':' after the message name");
+    m.length = unsigned32("the message length in bytes");
+    m.transmitter = ident("the transmitting node");
+    while (peek_word() == "SG_") {
+      const size_t sg_at = pos_;
+      ident("SG_");
+      signal(m, sg_at);
+    }
+    warn(id_at, "BO_ " + std::to_string(dbc_id) + " " + m.name +
+                    " is Vector's pseudo-message for signals in no frame; dropped with its " +
+                    std::to_string(m.signals.size()) + " signal(s)");
+  }
+
   void signal(Message& m, size_t at) {
     Signal s;
     s.line = line_of(at);
@@ -521,10 +647,17 @@ class Parser {
     if (m.find_signal(s.name) != nullptr)
       fail_at(name_at, "a signal name unique in message " + m.name, "'" + s.name + "'");
     skip_ws();
+    bool bare_m = false;
     if (peek() != ':') {
       const size_t mux_at = pos_;
       const std::string mux = ident("':' or a multiplexer indicator (M, mN)");
-      if (mux == "M") {
+      if (mux == "m") {
+        // Multiplexed, but by which value? canmatrix drops such a signal,
+        // cantools refuses the file.
+        deviation(mux_at, "a multiplexer indicator (M, mN or mNM)", "'m'",
+                  "signal " + s.name + " dropped (no multiplexer value)");
+        bare_m = true;
+      } else if (mux == "M") {
         s.mux_role = MuxRole::kMultiplexor;
       } else if (mux.size() >= 2 && mux[0] == 'm' && is_digit(mux[1])) {
         size_t i = 1;
@@ -580,10 +713,13 @@ class Parser {
       s.receivers.push_back(ident("a receiving node"));
     }
     if (s.factor == 0) fail_at(name_at, "a non-zero factor for signal " + s.name, "0");
-    if (bytes_needed(s) > m.length)
-      warn(name_at, "signal " + s.name + " needs " + std::to_string(bytes_needed(s)) +
-                        " bytes, more than the " + std::to_string(m.length) +
-                        "-byte payload of " + m.name);
+    if (bare_m) {
+      dropped_signals_.insert({m.dbc_id(), s.name});
+      return;
+    }
+    // A signal reaching past its payload is well-formed DBC with a defect in
+    // its content: check() reports it (outside-frame), the code generator
+    // refuses it, and the runtime codec reads its missing bits as 0.
     m.signals.push_back(std::move(s));
   }
 
@@ -594,28 +730,34 @@ class Parser {
     } else {
       const size_t at = pos_;
       const std::string obj = ident("BU_, BO_, SG_, EV_ or a comment string");
+      std::string* target = nullptr;  // stays null for an item that is ignored
       if (obj == "BU_") {
         const size_t n_at = (skip_ws(), pos_);
-        Node& n = node_ref(n_at, ident("a node name"));
-        n.comment = quoted("the comment string");
+        if (Node* n = node_ref(n_at, ident("a node name"), "comment")) target = &n->comment;
       } else if (obj == "BO_") {
         const size_t id_at = (skip_ws(), pos_);
-        Message& m = message_ref(id_at, unsigned32("a message id"));
-        m.comment = quoted("the comment string");
+        if (Message* m = message_ref(id_at, unsigned32("a message id"), "comment")) target = &m->comment;
       } else if (obj == "SG_") {
         const size_t id_at = (skip_ws(), pos_);
-        Message& m = message_ref(id_at, unsigned32("a message id"));
+        Message* m = message_ref(id_at, unsigned32("a message id"), "comment");
         const size_t s_at = (skip_ws(), pos_);
-        Signal& s = signal_ref(s_at, m, ident("a signal name"));
-        s.comment = quoted("the comment string");
+        if (peek() == '"') {
+          // CM_ SG_ 304 "text"; (opendbc's generated Honda files)
+          deviation(s_at, "a signal name", "a string", "comment ignored");
+        } else {
+          const std::string name = ident("a signal name");
+          if (m != nullptr)
+            if (Signal* s = signal_ref(s_at, *m, name, "comment")) target = &s->comment;
+        }
       } else if (obj == "EV_") {
         ident("an environment variable name");
-        quoted("the comment string");
       } else {
         fail_at(at, "BU_, BO_, SG_, EV_ or a comment string", "'" + obj + "'");
       }
+      std::string text = quoted("the comment string");
+      if (target != nullptr) *target = std::move(text);
     }
-    expect(';', "';' after the comment");
+    end_of_statement("comment");
   }
 
   void attribute_definition() {
@@ -722,7 +864,7 @@ class Parser {
     expect(';', "';' after the attribute default");
   }
 
-  void attribute() {
+  void attribute(size_t stmt_at) {
     const size_t at = (skip_ws(), pos_);
     const std::string name = quoted("the attribute name");
     const AttributeDefinition* def = definition(name);
@@ -734,20 +876,24 @@ class Parser {
     if (is_ident_char(peek()) && !is_digit(peek())) {
       const size_t obj_at = pos_;
       const std::string obj = ident("BU_, BO_, SG_, EV_ or the attribute value");
+      target = nullptr;  // stays null for an attribute on an undefined object
       if (obj == "BU_") {
         scope = AttributeScope::kNode;
         const size_t n_at = (skip_ws(), pos_);
-        target = &node_ref(n_at, ident("a node name")).attributes;
+        if (Node* n = node_ref(n_at, ident("a node name"), "attribute")) target = &n->attributes;
       } else if (obj == "BO_") {
         scope = AttributeScope::kMessage;
         const size_t id_at = (skip_ws(), pos_);
-        target = &message_ref(id_at, unsigned32("a message id")).attributes;
+        if (Message* m = message_ref(id_at, unsigned32("a message id"), "attribute"))
+          target = &m->attributes;
       } else if (obj == "SG_") {
         scope = AttributeScope::kSignal;
         const size_t id_at = (skip_ws(), pos_);
-        Message& m = message_ref(id_at, unsigned32("a message id"));
+        Message* m = message_ref(id_at, unsigned32("a message id"), "attribute");
         const size_t s_at = (skip_ws(), pos_);
-        target = &signal_ref(s_at, m, ident("a signal name")).attributes;
+        const std::string name = ident("a signal name");
+        if (m != nullptr)
+          if (Signal* s = signal_ref(s_at, *m, name, "attribute")) target = &s->attributes;
       } else if (obj == "EV_") {
         scope = AttributeScope::kEnvVar;
         ident("an environment variable name");
@@ -761,6 +907,10 @@ class Parser {
       fail_at(at, std::string("an attribute defined for ") + kNames[static_cast<int>(scope)],
               "'\"" + name + "\"' (defined for " + kNames[static_cast<int>(def->scope)] + ")");
     }
+    if (target == nullptr) {
+      skip_statement(stmt_at);
+      return;
+    }
     (*target)[name] = attribute_value(def);
     expect(';', "';' after the attribute value");
   }
@@ -773,17 +923,25 @@ class Parser {
       return;
     }
     const size_t id_at = pos_;
-    Message& m = message_ref(id_at, unsigned32("a message id"));
+    Message* m = message_ref(id_at, unsigned32("a message id"), "value descriptions");
     const size_t s_at = (skip_ws(), pos_);
-    Signal& s = signal_ref(s_at, m, ident("a signal name"));
-    s.value_descriptions = value_pairs();
+    const std::string name = ident("a signal name");
+    Signal* s = m == nullptr ? nullptr : signal_ref(s_at, *m, name, "value descriptions");
+    ValueDescriptions values = value_pairs();
+    if (s != nullptr) s->value_descriptions = std::move(values);
   }
 
-  void signal_value_type() {
+  void signal_value_type(size_t stmt_at) {
     const size_t id_at = (skip_ws(), pos_);
-    Message& m = message_ref(id_at, unsigned32("a message id"));
+    Message* m = message_ref(id_at, unsigned32("a message id"), "SIG_VALTYPE_");
     const size_t s_at = (skip_ws(), pos_);
-    Signal& s = signal_ref(s_at, m, ident("a signal name"));
+    const std::string name = ident("a signal name");
+    Signal* sp = m == nullptr ? nullptr : signal_ref(s_at, *m, name, "SIG_VALTYPE_");
+    if (sp == nullptr) {
+      skip_statement(stmt_at);
+      return;
+    }
+    Signal& s = *sp;
     accept(':');
     skip_ws();
     const size_t t_at = pos_;
@@ -798,14 +956,22 @@ class Parser {
   }
 
   // SG_MUL_VAL_ id signal multiplexor lo-hi, lo-hi ;
-  void extended_multiplexing() {
+  void extended_multiplexing(size_t stmt_at) {
     const size_t id_at = (skip_ws(), pos_);
-    Message& m = message_ref(id_at, unsigned32("a message id"));
+    Message* mp = message_ref(id_at, unsigned32("a message id"), "SG_MUL_VAL_");
     const size_t s_at = (skip_ws(), pos_);
-    Signal& s = signal_ref(s_at, m, ident("a signal name"));
+    const std::string name = ident("a signal name");
+    Signal* sp = mp == nullptr ? nullptr : signal_ref(s_at, *mp, name, "SG_MUL_VAL_");
     const size_t x_at = (skip_ws(), pos_);
     const std::string mux = ident("the multiplexor signal name");
-    const Signal& x = signal_ref(x_at, m, mux);
+    const Signal* xp = sp == nullptr ? nullptr : signal_ref(x_at, *mp, mux, "SG_MUL_VAL_");
+    if (xp == nullptr) {
+      skip_statement(stmt_at);
+      return;
+    }
+    Message& m = *mp;
+    Signal& s = *sp;
+    const Signal& x = *xp;
     if (x.mux_role != MuxRole::kMultiplexor && !x.also_multiplexor)
       fail_at(x_at, "a multiplexor signal (M or mNM) of message " + m.name, "'" + mux + "'");
     if (mux == s.name) fail_at(x_at, "a multiplexor other than the signal itself", "'" + mux + "'");
@@ -839,9 +1005,14 @@ class Parser {
     return v;
   }
 
-  void message_transmitters() {
+  void message_transmitters(size_t stmt_at) {
     const size_t id_at = (skip_ws(), pos_);
-    Message& m = message_ref(id_at, unsigned32("a message id"));
+    Message* mp = message_ref(id_at, unsigned32("a message id"), "BO_TX_BU_");
+    if (mp == nullptr) {
+      skip_statement(stmt_at);
+      return;
+    }
+    Message& m = *mp;
     expect(':', "':' after the message id");
     while (true) {
       skip_ws();
@@ -859,8 +1030,11 @@ class Parser {
 
   std::string text_;
   std::string file_;
+  ParseOptions options_;
   size_t pos_ = 0;
   Database db_;
+  // Signals dropped on purpose (bare `m`), by message dbc id and name.
+  std::set<std::pair<uint32_t, std::string>> dropped_signals_;
   mutable size_t cache_pos_ = 0;
   mutable int cache_line_ = 1;
   mutable size_t cache_line_start_ = 0;
@@ -959,11 +1133,11 @@ std::optional<double> as_double(const std::optional<AttributeValue>& value) {
   return std::nullopt;
 }
 
-Database parse(std::string_view text, const std::string& file) {
-  return Parser(text, file).run();
+Database parse(std::string_view text, const std::string& file, const ParseOptions& options) {
+  return Parser(text, file, options).run();
 }
 
-Database load(const std::string& path) {
+Database load(const std::string& path, const ParseOptions& options) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     throw std::runtime_error("cannot open DBC file '" + path + "': " + std::strerror(errno));
@@ -973,7 +1147,7 @@ Database load(const std::string& path) {
   if (in.bad()) {
     throw std::runtime_error("cannot read DBC file '" + path + "': " + std::strerror(errno));
   }
-  return parse(buffer.str(), path);
+  return parse(buffer.str(), path, options);
 }
 
 // ------------------------------------------------------------- bit packing

@@ -150,10 +150,14 @@ struct Database {
   std::vector<AttributeDefinition> attribute_definitions;
   Attributes attributes;  // network (BA_ without object)
   std::string comment;    // network CM_
-  // Defects real files have that do not stop the parse, each as
-  // "FILE:LINE:COLUMN: message": an 11-bit-flagged id above 0x7FF (taken as
-  // extended), a signal reaching past its payload (the runtime codec reads
-  // such bits as 0 and never writes them; the code generator refuses it).
+  // Deviations from the format that real files have and that do not stop a
+  // lenient parse, each as "FILE:LINE:COLUMN: message" (docs/dbc.md lists
+  // them): e.g. an 11-bit-flagged id above 0x7FF (taken as extended),
+  // Vector's VECTOR__INDEPENDENT_SIG_MSG (dropped), a CM_/VAL_/BA_ naming an
+  // undefined message or signal (ignored). Empty after a strict parse, which
+  // throws at the first one instead. Defects of content in well-formed text
+  // (a signal reaching past its payload, overlapping signals) are not parse
+  // warnings: check() (dbc/dbc_check.h) reports them.
   std::vector<std::string> warnings;
 
   // Lookup maps into messages, rebuilt by index().
@@ -179,11 +183,19 @@ struct Database {
   void index();
 };
 
+struct ParseOptions {
+  // Lenient (false, the default): the deviations real files have become
+  // Database::warnings and the parse goes on. Strict: the first one throws a
+  // ParseError at its position.
+  bool strict = false;
+};
+
 // Parses DBC text. `file` is only used in error messages.
-Database parse(std::string_view text, const std::string& file = "<string>");
+Database parse(std::string_view text, const std::string& file = "<string>",
+               const ParseOptions& options = {});
 // Reads and parses a file; a file that cannot be read throws
 // std::runtime_error naming it and the errno text.
-Database load(const std::string& path);
+Database load(const std::string& path, const ParseOptions& options = {});
 
 // Numeric helpers for attribute values (ints and floats convert, strings do
 // not).

@@ -167,8 +167,6 @@ void check_message(const Database& db, const Message& m, std::vector<Finding>& o
 std::vector<Finding> check(const Database& db) {
   std::vector<Finding> out;
   for (const auto& w : db.warnings) {
-    if (w.find(" more than the ") != std::string::npos && w.find("-byte payload of") != std::string::npos)
-      continue;  // reported as outside-frame
     const auto colon = w.find(": ");
     std::string location = colon == std::string::npos ? db.file : w.substr(0, colon);
     // FILE:LINE:COLUMN -> FILE:LINE

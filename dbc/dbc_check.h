@@ -20,9 +20,8 @@
 //                    a scaled or signed multiplexor, an SG_MUL_VAL_ range the
 //                    multiplexor cannot hold, `mNM` nesting without SG_MUL_VAL_
 //                    to say which multiplexor selects which signal
-//   parse-warning    a defect the parser tolerated (dbc::Database::warnings)
-//                    other than a signal past its payload (that is
-//                    outside-frame)
+//   parse-warning    a deviation from the format the lenient parser
+//                    tolerated (dbc::Database::warnings)
 #pragma once
 
 #include <string>

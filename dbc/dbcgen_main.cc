@@ -43,7 +43,10 @@ int main(int argc, char** argv) {
   std::string input, header, source, include;
   vcanoid::dbc::GenOptions options;
   bool quiet = false;
+  vcanoid::dbc::ParseOptions parse_options;
   app.add_option("input", input, "DBC file")->required();
+  app.add_flag("--strict", parse_options.strict,
+               "refuse a DBC file that deviates from the format (default: warnings)");
   app.add_option("--namespace", options.cpp_namespace, "C++ namespace of the generated code");
   app.add_option("--out-header", header, "generated header")->required();
   app.add_option("--out-source", source, "generated source (else everything is inline in the header)");
@@ -52,7 +55,7 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "do not print parser warnings");
   CLI11_PARSE(app, argc, argv);
   try {
-    const vcanoid::dbc::Database db = vcanoid::dbc::load(input);
+    const vcanoid::dbc::Database db = vcanoid::dbc::load(input, parse_options);
     if (!quiet)
       for (const auto& w : db.warnings) std::cerr << "warning: " << w << "\n";
     if (!source.empty()) {

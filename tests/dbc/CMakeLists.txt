@@ -46,6 +46,9 @@ if(_testgen_headers)
 endif()
 vcanoid_add_test(dbc_writer_test EXTERNAL SOURCES dbc_writer_test.cc LIBS vcanoid_dbc LABELS unit)
 vcanoid_add_test(dbc_check_test EXTERNAL SOURCES dbc_check_test.cc LIBS vcanoid_dbc LABELS unit)
+# The hand-written deviation corpus (tests/dbc/corpus/): golden findings,
+# strict refusals, round trip.
+vcanoid_add_test(dbc_corpus_test SOURCES dbc_corpus_test.cc LIBS vcanoid_dbc LABELS unit)
 vcanoid_add_test(bus_load_test SOURCES bus_load_test.cc LIBS vcanoid_dbc_load LABELS unit)
 
 # Fuzz targets (tests/CMakeLists.txt: NAME_replay with gcc, NAME_fuzz with clang).

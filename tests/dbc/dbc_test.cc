@@ -21,14 +21,15 @@ const std::string kTestDbcDir = std::string(VCANOID_TESTDATA_DIR) + "/dbc";
 const std::string kVcanoidDbc = std::string(VCANOID_SOURCE_DIR) + "/dbc/vcanoid.dbc";
 
 // The message of the ParseError thrown by parsing `text` as file "t.dbc".
-std::string parse_error(const std::string& text) {
+std::string parse_error(const std::string& text, ParseOptions options = {}) {
   try {
-    parse(text, "t.dbc");
+    parse(text, "t.dbc", options);
   } catch (const ParseError& e) {
     return e.what();
   }
   return "<no error>";
 }
+std::string strict_parse_error(const std::string& text) { return parse_error(text, {.strict = true}); }
 
 const std::string kHeader = "VERSION \"\"\nBU_: A B\n";
 
@@ -82,14 +83,25 @@ TEST(DbcParseError, UnterminatedStringPointsAtItsStart) {
             "t.dbc:3:5: expected a closing '\"' for the string started here, found end of file");
 }
 
-TEST(DbcParseError, CommentOnUnknownMessage) {
-  EXPECT_EQ(parse_error(kHeader + "CM_ BO_ 42 \"no such message\";\n"),
+TEST(DbcParseError, StrictCommentOnUnknownMessage) {
+  EXPECT_EQ(strict_parse_error(kHeader + "CM_ BO_ 42 \"no such message\";\n"),
             "t.dbc:3:9: expected the id of a message defined by BO_, found '42'");
 }
 
-TEST(DbcParseError, CommentOnUnknownSignal) {
-  EXPECT_EQ(parse_error(kHeader + "BO_ 1 M: 8 A\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" B\nCM_ SG_ 1 T \"x\";\n"),
+TEST(DbcParseError, StrictCommentOnUnknownSignal) {
+  EXPECT_EQ(strict_parse_error(kHeader + "BO_ 1 M: 8 A\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" B\nCM_ SG_ 1 T \"x\";\n"),
             "t.dbc:5:11: expected a signal of message M, found 'T'");
+}
+
+TEST(DbcParseError, LenientCommentOnUnknownMessageOrSignalIsAWarningAndIgnored) {
+  const Database db = parse(kHeader + "BO_ 1 M: 8 A\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" B\n"
+                                      "CM_ BO_ 42 \"no such message\";\nCM_ SG_ 1 T \"x\";\n",
+                            "t.dbc");
+  ASSERT_EQ(db.warnings.size(), 2U);
+  EXPECT_EQ(db.warnings[0], "t.dbc:5:9: expected the id of a message defined by BO_, found '42'; comment ignored");
+  EXPECT_EQ(db.warnings[1], "t.dbc:6:11: expected a signal of message M, found 'T'; comment ignored");
+  EXPECT_EQ(db.messages[0].comment, "");
+  EXPECT_EQ(db.messages[0].signals[0].comment, "");
 }
 
 TEST(DbcParseError, AttributeWithoutDefinition) {
@@ -301,10 +313,11 @@ TEST(DbcGrammar, TolerableDefectsBecomeWarningsWithPositions) {
       "VAL_ 4660 S 0 \"a\"\n"
       "BO_ 1 N: 8 X\n",
       "w.dbc");
-  ASSERT_EQ(db.warnings.size(), 3U);
+  // The signal past its payload is well-formed: check() reports it, the
+  // parser does not.
+  ASSERT_EQ(db.warnings.size(), 2U);
   EXPECT_EQ(db.warnings[0], "w.dbc:1:5: id 4660 does not fit 11 bits and lacks the extended flag (bit 31); taken as extended");
-  EXPECT_EQ(db.warnings[1], "w.dbc:2:6: signal S needs 9 bytes, more than the 8-byte payload of BIG");
-  EXPECT_EQ(db.warnings[2], "w.dbc:4:1: missing ';' at the end of the value descriptions");
+  EXPECT_EQ(db.warnings[1], "w.dbc:4:1: missing ';' at the end of the value descriptions");
   EXPECT_TRUE(db.find_message(4660, true)->extended);
   EXPECT_EQ(db.find_message(4660, true)->signals[0].value_descriptions.at(0), "a");
 }
@@ -577,7 +590,7 @@ TEST(DbcExtendedMux, SgMulValIsParsedAndItsErrorsArePositioned) {
   EXPECT_EQ(p->mux_ranges[1].hi, 6U);
   const auto error = [&](const std::string& line) {
     try {
-      parse(base + line, "x.dbc");
+      parse(base + line, "x.dbc", {.strict = true});
     } catch (const ParseError& e) {
       return std::string(e.what());
     }

@@ -13,21 +13,35 @@
 #include "dbc/dbc_check.h"
 #include "dbc/dbc_writer.h"
 #include "robot/robot_description.h"
+#include "tools/cli/dbc_options.h"
 #include "tools/cli/registry.h"
 
 namespace vcanoid::cli {
 namespace {
 
-// 0 clean, 1 findings, 2 the file cannot be read or parsed.
-int run_check(const std::string& path, bool quiet) {
+// 0 clean, 1 findings (the deviations a lenient parse tolerated among
+// them), 2 the file cannot be read or parsed (with --strict: deviates).
+int run_check(const std::string& path, const dbc::ParseOptions& options, bool quiet, bool json) {
   dbc::Database db;
   try {
-    db = dbc::load(path);
+    db = dbc::load(path, options);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "vcanoid dbc check: %s\n", e.what());
+    if (json) {
+      std::printf("%s\n", nlohmann::json{{"file", path}, {"error", e.what()}}.dump().c_str());
+    } else {
+      std::fprintf(stderr, "vcanoid dbc check: %s\n", e.what());
+    }
     return 2;
   }
   const auto findings = dbc::check(db);
+  if (json) {
+    nlohmann::json out{{"file", path}, {"messages", db.messages.size()}, {"warnings", db.warnings}};
+    out["findings"] = nlohmann::json::array();
+    for (const auto& f : findings)
+      out["findings"].push_back({{"check", f.check}, {"location", f.location}, {"message", f.message}});
+    std::printf("%s\n", out.dump().c_str());
+    return findings.empty() ? 0 : 1;
+  }
   for (const auto& f : findings) std::printf("%s\n", f.text().c_str());
   if (!quiet)
     std::fprintf(stderr, "%s: %zu messages, %zu finding(s)\n", path.c_str(), db.messages.size(),
@@ -35,12 +49,13 @@ int run_check(const std::string& path, bool quiet) {
   return findings.empty() ? 0 : 1;
 }
 
-int run_load(const std::string& robot_path, const std::string& dbc_path, bool json, double limit) {
+int run_load(const std::string& robot_path, const std::string& dbc_path,
+             const dbc::ParseOptions& dbc_options, bool json, double limit) {
   robot::RobotDescription robot;
   dbc::Database db;
   try {
     robot = robot::load_robot(robot_path);
-    db = dbc::load(dbc_path);
+    db = json ? dbc::load(dbc_path, dbc_options) : load_dbc(dbc_path, dbc_options, "vcanoid dbc load");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vcanoid dbc load: %s\n", e.what());
     return 2;
@@ -77,6 +92,7 @@ int run_load(const std::string& robot_path, const std::string& dbc_path, bool js
       out["buses"].push_back(jb);
     }
     out["problems"] = r.problems;
+    out["dbc_warnings"] = db.warnings;
     std::printf("%s\n", out.dump().c_str());
   } else {
     std::printf("%-10s %6s %7s %10s %10s %7s\n", "bus", "joints", "sensors", "bitrate", "frames/s", "load");
@@ -100,10 +116,12 @@ int run_load(const std::string& robot_path, const std::string& dbc_path, bool js
   return over || !r.problems.empty() ? 1 : 0;
 }
 
-int run_write(const std::string& in, const std::string& out_path) {
+// Writes what the (lenient) reader kept: the deviations are repaired or
+// left out, so the result reads cleanly with --strict.
+int run_write(const std::string& in, const dbc::ParseOptions& options, const std::string& out_path) {
   std::string text;
   try {
-    text = dbc::write(dbc::load(in));
+    text = dbc::write(load_dbc(in, options, "vcanoid dbc write"));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vcanoid dbc write: %s\n", e.what());
     return 2;
@@ -130,11 +148,16 @@ int cmd_dbc(int argc, char** argv) {
   std::string file;
   bool quiet = false;
   auto* check = app.add_subcommand(
-      "check", "report overlapping signals, bits outside the frame, duplicate ids or names, "
-               "cyclic messages without a cycle time and multiplexer inconsistencies; exit 0 "
-               "clean, 1 findings, 2 unreadable file");
+      "check", "report the deviations from the format the reader tolerated, overlapping signals, "
+               "bits outside the frame, duplicate ids or names, cyclic messages without a cycle "
+               "time and multiplexer inconsistencies; exit 0 clean, 1 findings, 2 unreadable file");
   check->add_option("FILE", file, "DBC file")->required();
   check->add_flag("-q,--quiet", quiet, "no summary line on stderr");
+  dbc::ParseOptions options;
+  bool check_json = false;
+  add_strict_flag(check, options);
+  check->add_flag("--json", check_json,
+                  "print one JSON object: file, messages, warnings, findings (or error)");
 
   std::string robot_path = robot::default_robot_path();
   std::string dbc_path = dbc::default_dbc_path();
@@ -147,15 +170,17 @@ int cmd_dbc(int argc, char** argv) {
   load->add_option("--dbc", dbc_path, "DBC file")->capture_default_str();
   load->add_option("--limit", limit, "highest acceptable load (fraction)")->capture_default_str()->check(CLI::Range(0.0, 1.0));
   load->add_flag("--json", json, "print one JSON object");
+  add_strict_flag(load, options);
 
   std::string out_path;
   auto* write = app.add_subcommand("write", "parse a DBC and write it back in canonical form");
   write->add_option("FILE", file, "DBC file")->required();
   write->add_option("-o,--out", out_path, "output file (default: stdout)");
+  add_strict_flag(write, options);
   if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
-  if (check->parsed()) return run_check(file, quiet);
-  if (load->parsed()) return run_load(robot_path, dbc_path, json, limit);
-  return run_write(file, out_path);
+  if (check->parsed()) return run_check(file, options, quiet, check_json);
+  if (load->parsed()) return run_load(robot_path, dbc_path, options, json, limit);
+  return run_write(file, options, out_path);
 }
 
 VCANOID_COMMAND(dbc, "check DBC files, bus load, rewrite", cmd_dbc);

@@ -21,6 +21,7 @@
 #include "trace/trace.h"
 #include "dbc/bus_load.h"
 #include "dbc/dbc.h"
+#include "tools/cli/dbc_options.h"
 #include "sim/control_socket.h"
 #include "sim/fault_specs.h"
 #include "sim/plant.h"
@@ -40,9 +41,10 @@ namespace {
 // the run's virtual time plus the default epoch base (trace/trace.h); the
 // state log's are virtual time.
 std::vector<sim::CommandSteps> commands_from_trace(const std::string& trace_path, const std::string& dbc_path,
+                                                   const dbc::ParseOptions& dbc_options,
                                                    const robot::RobotDescription& r,
                                                    const std::vector<std::string>& joints) {
-  const dbc::Database db = dbc::load(dbc_path);
+  const dbc::Database db = cli::load_dbc(dbc_path, dbc_options, "vcanoid sim plot");
   const trace::SignalDecoder d(db);
   const std::vector<trace::Record> records = trace::read_all(trace_path).records;
   std::vector<sim::CommandSteps> out;
@@ -192,6 +194,8 @@ int cmd_sim(int argc, char** argv) {
                                           "position is each joint's JOINT_CMD POSITION over time")
       ->check(CLI::ExistingFile);
   plot->add_option("--dbc", plot_dbc, "DBC for --trace")->check(CLI::ExistingFile)->capture_default_str();
+  dbc::ParseOptions plot_dbc_options;
+  cli::add_strict_flag(plot, plot_dbc_options);
   if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   try {
     if (*check) return sim_check(urdf, package_path, json_out);
@@ -205,7 +209,7 @@ int cmd_sim(int argc, char** argv) {
       const std::vector<sim::TrackingSeries> series =
           plot_trace.empty() ? sim::tracking_from_state_log(state_log, plot_joints, commanded)
                              : sim::tracking_with_commands(state_log, plot_joints,
-                                                           commands_from_trace(plot_trace, plot_dbc, r, plot_joints));
+                                                           commands_from_trace(plot_trace, plot_dbc, plot_dbc_options, r, plot_joints));
       for (const auto& s : series) {
         if (!plot_trace.empty() && std::all_of(s.commanded_rad.begin(), s.commanded_rad.end(), [](double q) { return std::isnan(q); })) {
           throw std::runtime_error(plot_trace + ": no command for joint \"" + s.joint + "\" within the state log's " +

@@ -17,6 +17,7 @@
 #include "trace/replay.h"
 #include "trace/signals.h"
 #include "dbc/dbc.h"
+#include "tools/cli/dbc_options.h"
 #include "trace/trace.h"
 #include "tools/cli/registry.h"
 #include "tools/recorder.h"
@@ -86,6 +87,7 @@ struct PlotRequest {
   std::vector<std::string> signals;
   std::string dbc_path;
   std::string out_path;
+  dbc::ParseOptions dbc_options;
 };
 
 int run_stats(const std::string& in, const std::string& from, double window_s, int64_t bitrate, int64_t data_bitrate,
@@ -93,7 +95,7 @@ int run_stats(const std::string& in, const std::string& from, double window_s, i
   if (!plot.signals.empty() && plot.dbc_path.empty()) throw CLI::ValidationError("--plot needs --dbc");
   if (!plot.out_path.empty() && !plot.out_path.ends_with(".png")) throw CLI::ValidationError("-o " + plot.out_path + ": expected a .png file");
   std::optional<dbc::Database> db;
-  if (!plot.dbc_path.empty()) db = dbc::load(plot.dbc_path);
+  if (!plot.dbc_path.empty()) db = load_dbc(plot.dbc_path, plot.dbc_options, "vcanoid trace stats");
   struct IdStats {
     uint64_t count = 0;
     int64_t first = 0, last = 0;
@@ -190,9 +192,9 @@ int run_stats(const std::string& in, const std::string& from, double window_s, i
   return 0;
 }
 
-int run_decode(const std::string& in, const std::string& from, const std::string& dbc_path, bool json,
-               const tr::TimeOptions& time) {
-  const dbc::Database db = dbc::load(dbc_path);
+int run_decode(const std::string& in, const std::string& from, const std::string& dbc_path,
+               const dbc::ParseOptions& dbc_options, bool json, const tr::TimeOptions& time) {
+  const dbc::Database db = load_dbc(dbc_path, dbc_options, "vcanoid trace decode");
   const tr::SignalDecoder dec(db);
   auto reader = tr::open_reader(in, parse_format(from, "--from"));
   tr::Record r;
@@ -203,8 +205,8 @@ int run_decode(const std::string& in, const std::string& from, const std::string
   return 0;
 }
 
-int run_diff(const std::string& a, const std::string& b, const std::string& dbc_path, const std::vector<std::string>& tols,
-             tr::DiffOptions o) {
+int run_diff(const std::string& a, const std::string& b, const std::string& dbc_path,
+             const dbc::ParseOptions& dbc_options, const std::vector<std::string>& tols, tr::DiffOptions o) {
   for (const auto& t : tols) {
     const size_t eq = t.find('=');
     double v = -1;
@@ -219,7 +221,7 @@ int run_diff(const std::string& a, const std::string& b, const std::string& dbc_
   // --tol naming no signal) is exit 2: "differ" must mean the traces differ.
   tr::DiffResult res;
   try {
-    const dbc::Database db = dbc::load(dbc_path);
+    const dbc::Database db = load_dbc(dbc_path, dbc_options, "vcanoid trace diff");
     const tr::SignalDecoder dec(db);
     const auto ra = tr::read_all(a), rb = tr::read_all(b);
     res = tr::diff_traces(dec, ra.records, rb.records, o);
@@ -241,13 +243,14 @@ volatile bool g_replay_stop = false;
 void on_replay_signal(int) { g_replay_stop = true; }
 
 int run_replay(tr::ReplayOptions o, const std::vector<std::string>& ids, const std::vector<std::string>& excludes,
-               const std::string& from, const std::string& dbc_path, const std::string& sender) {
+               const std::string& from, const std::string& dbc_path, const dbc::ParseOptions& dbc_options,
+               const std::string& sender) {
   o.format = parse_format(from, "--from");
   std::optional<dbc::Database> db;
   std::optional<tr::SignalDecoder> dec;
   if (!sender.empty()) {
     if (dbc_path.empty()) throw CLI::ValidationError("--sender needs --dbc");
-    db = dbc::load(dbc_path);
+    db = load_dbc(dbc_path, dbc_options, "vcanoid trace replay");
     if (db->find_node(sender) == nullptr) throw CLI::ValidationError("--sender " + sender + ": no such node in " + dbc_path);
     dec.emplace(*db);
     o.select = [&dec, &sender](const tr::Record& r) { return tr::sent_by(*dec, r.frame, sender); };
@@ -321,6 +324,7 @@ int cmd_trace(int argc, char** argv) {
   stats->add_option("--plot", plot.signals, "also plot these signals: SIGNAL, MESSAGE.SIGNAL or MESSAGE[node].SIGNAL (needs --dbc)")
       ->expected(1, -1);
   stats->add_option("--dbc", plot.dbc_path, "DBC for --plot")->check(CLI::ExistingFile);
+  add_strict_flag(stats, plot.dbc_options);
   stats->add_option("-o,--out", plot.out_path, "write a PNG of bus load over time (and the --plot signals)");
 
   auto* rep = app.add_subcommand("replay", "play a trace onto buses with its original timing (embedded bus in lockstep or "
@@ -350,6 +354,8 @@ int cmd_trace(int argc, char** argv) {
   rep->add_flag("--only-tx", ro.only_tx, "play only frames marked Tx in the file")->excludes("--skip-tx");
   std::string rep_dbc, rep_sender;
   rep->add_option("--dbc", rep_dbc, "DBC for --sender")->check(CLI::ExistingFile);
+  dbc::ParseOptions rep_dbc_options, dec_dbc_options, diff_dbc_options;
+  add_strict_flag(rep, rep_dbc_options);
   rep->add_option("--sender", rep_sender, "play only the messages the DBC says NODE transmits (e.g. HOST)");
   rep->add_flag("--realtime", ro.realtime, "paced: run the pacing thread SCHED_FIFO when allowed (tighter timing on a loaded machine)");
   rep->add_option("--cpu", ro.cpu,
@@ -374,6 +380,7 @@ int cmd_trace(int argc, char** argv) {
   bool dec_json = false;
   dec->add_option("FILE", dec_in, "trace")->required();
   dec->add_option("--dbc", dec_dbc, "DBC file; VcanoidPerNode messages match ID + node")->required()->check(CLI::ExistingFile);
+  add_strict_flag(dec, dec_dbc_options);
   add_from_option(dec, from);
   dec->add_flag("--json", dec_json, "one JSON object per line");
   TimeArgs dec_time;
@@ -386,6 +393,7 @@ int cmd_trace(int argc, char** argv) {
   dif->add_option("A", diff_a, "first trace")->required();
   dif->add_option("B", diff_b, "second trace")->required();
   dif->add_option("--dbc", diff_dbc, "DBC file")->required()->check(CLI::ExistingFile);
+  add_strict_flag(dif, diff_dbc_options);
   dif->add_option("--tol", diff_tols, "SIGNAL=X or MESSAGE.SIGNAL=X: allowed |A-B| in physical units (repeatable; default 0)");
   dif->add_option("--ignore", dopt.ignore, "SIGNAL or MESSAGE.SIGNAL not to compare (repeatable)");
   dif->add_option("--sender", dopt.sender, "compare only messages the DBC says NODE transmits");
@@ -410,9 +418,9 @@ int cmd_trace(int argc, char** argv) {
       return tools::run_record(o);
     }
     if (*conv) return run_convert(in, out, from, to, conv_time.options());
-    if (*rep) return run_replay(ro, rep_ids, rep_excludes, from, rep_dbc, rep_sender);
-    if (*dec) return run_decode(dec_in, from, dec_dbc, dec_json, dec_time.options());
-    if (*dif) return run_diff(diff_a, diff_b, diff_dbc, diff_tols, dopt);
+    if (*rep) return run_replay(ro, rep_ids, rep_excludes, from, rep_dbc, rep_dbc_options, rep_sender);
+    if (*dec) return run_decode(dec_in, from, dec_dbc, dec_dbc_options, dec_json, dec_time.options());
+    if (*dif) return run_diff(diff_a, diff_b, diff_dbc, diff_dbc_options, diff_tols, dopt);
     if (*stats) {
       if (!plot.signals.empty() && plot.out_path.empty()) throw CLI::ValidationError("--plot needs -o FILE.png");
       return run_stats(stats_in, from, window_s, bitrate, data_bitrate, plot);
