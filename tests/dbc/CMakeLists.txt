@@ -51,6 +51,21 @@ vcanoid_add_test(dbc_check_test EXTERNAL SOURCES dbc_check_test.cc LIBS vcanoid_
 vcanoid_add_test(dbc_corpus_test SOURCES dbc_corpus_test.cc LIBS vcanoid_dbc LABELS unit)
 vcanoid_add_test(bus_load_test SOURCES bus_load_test.cc LIBS vcanoid_dbc_load LABELS unit)
 
+# Decoding agrees with canmatrix (Debian's python3-canmatrix, run by
+# /usr/bin/python3; tools/install-deps --test installs it): random payloads
+# for every message, every physical value compared, the disagreements that
+# are canmatrix's documented in the script. The corpus and vcanoid.dbc here;
+# the shared real-world files in _external (label external).
+set(_crosscheck /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/canmatrix_crosscheck.py --vcanoid $<TARGET_FILE:vcanoid>)
+add_test(NAME dbc_canmatrix_test COMMAND ${_crosscheck} --min-values 5000
+         ${CMAKE_CURRENT_SOURCE_DIR}/corpus ${VCANOID_SOURCE_DIR}/dbc/vcanoid.dbc)
+set_tests_properties(dbc_canmatrix_test PROPERTIES LABELS integration TIMEOUT 120)
+add_test(NAME dbc_canmatrix_test_external COMMAND ${_crosscheck} --min-values 50000 ${_testdbc})
+set_tests_properties(dbc_canmatrix_test_external PROPERTIES LABELS external TIMEOUT 300)
+if(NOT VCANOID_HAVE_TESTDATA)
+  set_tests_properties(dbc_canmatrix_test_external PROPERTIES DISABLED TRUE)
+endif()
+
 # Fuzz targets (tests/CMakeLists.txt: NAME_replay with gcc, NAME_fuzz with clang).
 vcanoid_add_fuzzer(dbc_parser_fuzz SOURCES dbc_parser_fuzz.cc LIBS vcanoid_dbc)
 vcanoid_add_fuzzer(dbc_decoder_fuzz SOURCES dbc_decoder_fuzz.cc LIBS vcanoid_dbc)
