@@ -49,6 +49,9 @@ vcanoid_add_test(dbc_check_test EXTERNAL SOURCES dbc_check_test.cc LIBS vcanoid_
 # The hand-written deviation corpus (tests/dbc/corpus/): golden findings,
 # strict refusals, round trip.
 vcanoid_add_test(dbc_corpus_test SOURCES dbc_corpus_test.cc LIBS vcanoid_dbc LABELS unit)
+add_test(NAME dbc_check_cli_test COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/dbc_check_cli_test.sh
+         $<TARGET_FILE:vcanoid> ${CMAKE_CURRENT_SOURCE_DIR}/corpus)
+set_tests_properties(dbc_check_cli_test PROPERTIES LABELS integration TIMEOUT 120)
 vcanoid_add_test(bus_load_test SOURCES bus_load_test.cc LIBS vcanoid_dbc_load LABELS unit)
 
 # Decoding agrees with canmatrix (Debian's python3-canmatrix, run by

@@ -2,7 +2,10 @@
 // a database or throw dbc::ParseError whose message starts with
 // "FILE:LINE:COLUMN: expected"; never crash, hang or throw anything else.
 // A database it returns must survive the checks, and write -> parse must give
-// an equal database (the writer refuses only strings ending in a backslash).
+// an equal database (the writer refuses only strings ending in a backslash)
+// that parses in strict mode without a warning. The strict parse of the
+// same text agrees with the lenient one: the same database when there were
+// no warnings, else an error at the first warning's position.
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -21,8 +24,9 @@ namespace {
   std::abort();
 }
 
-bool positioned(const std::string& what) {
-  // "f.dbc:LINE:COLUMN: expected ..."
+// "f.dbc:LINE:COLUMN: expected ..." (strict: "f.dbc:LINE:COLUMN: " and the
+// warning's text).
+bool positioned(const std::string& what, bool strict = false) {
   const std::string prefix = "f.dbc:";
   if (what.compare(0, prefix.size(), prefix) != 0) return false;
   size_t i = prefix.size();
@@ -32,7 +36,24 @@ bool positioned(const std::string& what) {
     if (i == start || i >= what.size() || what[i] != ':') return false;
     ++i;
   }
-  return what.compare(i, 10, " expected ") == 0;
+  return strict ? what.compare(i, 1, " ") == 0 : what.compare(i, 10, " expected ") == 0;
+}
+
+void check_strict(std::string_view text, const vcanoid::dbc::Database& lenient) {
+  try {
+    const vcanoid::dbc::Database strict = vcanoid::dbc::parse(text, "f.dbc", {.strict = true});
+    if (!lenient.warnings.empty()) die("strict parse accepted a deviation", lenient.warnings.front());
+    if (!strict.warnings.empty()) die("strict parse warned", strict.warnings.front());
+    const std::string diff = vcanoid::dbc::first_difference(lenient, strict);
+    if (!diff.empty()) die("strict and lenient parses differ", diff);
+  } catch (const vcanoid::dbc::ParseError& e) {
+    if (!positioned(e.what(), true)) die("unpositioned strict error", e.what());
+    if (lenient.warnings.empty()) die("strict parse refused a clean text", e.what());
+    const std::string& w = lenient.warnings.front();
+    const std::string where = w.substr(0, w.find(": ") + 2);
+    if (std::string(e.what()).compare(0, where.size(), where) != 0)
+      die("strict error not at the first warning", std::string(e.what()) + " vs " + w);
+  }
 }
 
 }  // namespace
@@ -48,6 +69,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     return 0;
   }
   (void)vcanoid::dbc::check(db);
+  check_strict(text, db);
   std::string written;
   try {
     written = vcanoid::dbc::write(db);
@@ -56,7 +78,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     return 0;
   }
   try {
-    const vcanoid::dbc::Database again = vcanoid::dbc::parse(written, "f.dbc");
+    const vcanoid::dbc::Database again = vcanoid::dbc::parse(written, "f.dbc", {.strict = true});
     const std::string diff = vcanoid::dbc::first_difference(db, again);
     if (!diff.empty()) die("round trip differs", diff + "\n" + written);
   } catch (const vcanoid::dbc::ParseError& e) {
