@@ -15,6 +15,12 @@
 // statements and the other rarely used statements are tolerated: read up to
 // their terminating ';' and dropped.
 //
+// Lenient by default: the deviations real files have (Vector's
+// VECTOR__INDEPENDENT_SIG_MSG, items on undefined messages or signals, a
+// wrapped BU_ list, a missing ';', a bare `m`, `//` comments, ...; the list
+// is in docs/dbc.md) are read as cantools and canmatrix read them, each with
+// a warning in Database::warnings; ParseOptions::strict refuses them.
+//
 // Text may be UTF-8 or Windows-1252: a file that is not valid UTF-8 is read as
 // cp1252 and its strings converted to UTF-8. A leading UTF-8 BOM is skipped.
 //
@@ -42,7 +48,8 @@ namespace vcanoid::dbc {
 
 // A syntax or semantic error in a DBC text. what() reads
 // "FILE:LINE:COLUMN: expected X, found Y" (LINE and COLUMN from 1, COLUMN in
-// characters).
+// characters); a deviation refused by a strict parse reads
+// "FILE:LINE:COLUMN: " and the text its warning would have.
 class ParseError : public std::runtime_error {
  public:
   ParseError(std::string file, int line, int column, const std::string& message);
