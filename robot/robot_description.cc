@@ -517,7 +517,8 @@ RobotDescription robot_from_urdf(const std::string& urdf_path, int joints_per_bu
   std::vector<std::string> feet;
   for (const auto& ft : r.sensors.force_torque) feet.push_back(ft.link);
   set_automatic_gains(r, kin, feet);
-  for (const auto& [joint, angle] : derive_stand_pose(kin, r, feet)) stand[joint] = angle;
+  r.poses.erase("stand");
+  add_derived_poses(r, kin, feet);
   return r;
 }
 
@@ -544,8 +545,25 @@ void set_automatic_gains(RobotDescription& r, const Kinematics& kin, const std::
   }
 }
 
+void add_derived_poses(RobotDescription& r, const Kinematics& kin, const std::vector<std::string>& feet) {
+  // Only the stand pose: derived squats (knee 1.1 rad) and sits (1.6 rad)
+  // put the centre of mass over the feet in the model, yet every robot
+  // tipped forward in them within 2 s (docs/control.md), so none is derived.
+  for (const auto& [name, knee] : {std::pair<const char*, double>{"stand", kStandKneeRad}}) {
+    if (r.poses.count(name) != 0) continue;
+    auto pose = derive_stand_pose(kin, r, feet, knee);
+    if (pose.empty() && std::string(name) != "stand") continue;
+    auto& out = r.poses[name];
+    for (const auto& j : r.joints) {
+      const double q0 = std::clamp(0.0, j.lower_rad, j.upper_rad);
+      if (q0 != 0.0) out[j.name] = q0;
+    }
+    for (const auto& [joint, angle] : pose) out[joint] = angle;
+  }
+}
+
 std::map<std::string, double> derive_stand_pose(const Kinematics& kin, const RobotDescription& r,
-                                                const std::vector<std::string>& feet) {
+                                                const std::vector<std::string>& feet, double knee_rad) {
   std::map<std::string, double> pose;
   std::vector<double> q = kin.zero();
   auto clamp_into = [&](int i, double v) {
@@ -586,7 +604,7 @@ std::map<std::string, double> derive_stand_pose(const Kinematics& kin, const Rob
   std::vector<double> bend(legs.size());
   for (size_t k = 0; k < legs.size(); ++k) {
     const KinLink& knee = kin.links()[static_cast<size_t>(legs[k].knee)];
-    const double want = legs[k].sk * kStandKneeRad;
+    const double want = legs[k].sk * knee_rad;
     bend[k] = knee.lower < knee.upper ? std::clamp(want, knee.lower, knee.upper) : want;
     if (std::fabs(bend[k]) < 0.05) return {};  // the knee does not bend that way
   }
@@ -837,6 +855,9 @@ RobotDescription load_robot(const std::string& json_path) {
       }
     }
   }
+  std::vector<std::string> feet;
+  for (const auto& ft : r.sensors.force_torque) feet.push_back(ft.link);
+  if (!feet.empty()) add_derived_poses(r, Kinematics(*model), feet);
   return r;
 }
 

@@ -171,7 +171,7 @@ inline constexpr double kGainDampingRatio = 0.7;
 inline constexpr double kGainFullEffortErrorRad = 0.1;
 inline constexpr double kGainMaxKp = 1000.0;  // JOINT_CMD.KP reaches 1023.75
 inline constexpr double kGainMaxKd = 40.0;    // JOINT_CMD.KD reaches 40.95
-// Knee bend of a derived stand pose.
+// Knee bend of the derived stand pose.
 inline constexpr double kStandKneeRad = 0.5;
 class Kinematics;
 void set_automatic_gains(RobotDescription& robot, const Kinematics& kin, const std::vector<std::string>& feet);
@@ -182,7 +182,10 @@ void set_automatic_gains(RobotDescription& robot, const Kinematics& kin, const s
 // Empty when the legs have no hip, knee and ankle pitch joints (axes within
 // 30 degrees of lateral) or the pose would leave a joint's limits.
 std::map<std::string, double> derive_stand_pose(const Kinematics& kin, const RobotDescription& robot,
-                                                const std::vector<std::string>& feet);
+                                                const std::vector<std::string>& feet, double knee_rad = kStandKneeRad);
+// Adds the derived "stand" pose when `robot` defines none (robot_from_urdf
+// and load_robot call it; a robot.json's own pose wins).
+void add_derived_poses(RobotDescription& robot, const Kinematics& kin, const std::vector<std::string>& feet);
 
 // $VCANOID_ROBOT if set, else the installed humanoid robot.json if present,
 // else the one in the source tree.
