@@ -32,7 +32,11 @@ std::string script_for(const robot::RobotDescription& robot) {
   return s.str();
 }
 constexpr double kWatchFrom_s = 2.4;          // 1 s after the e-stop
-constexpr double kMovingRad_s = 0.05;         // below this a joint is at rest
+// Below this a joint is at rest. A ring at the control rate moves fast even
+// when small (0.1 mrad at 500 Hz is 0.3 rad/s); a limb lying on the floor
+// jitters slower (the G1's shoulders: 3 mrad at 0.09 rad/s, 150 crossings
+// a second), which is contact, not the loop.
+constexpr double kMovingRad_s = 0.2;
 // The failure this guards against is a ring at the control rate: the
 // velocity flips every period, about 1000 sign changes a second (the user
 // saw the wrists alternate every 1 ms). A foot rocking on its contact
