@@ -1,6 +1,8 @@
 #include "host/host_app.h"
 
 #include <poll.h>
+#include <sys/socket.h>
+#include <sys/un.h>
 #include <readline/history.h>
 #include <readline/readline.h>
 #include <unistd.h>
@@ -32,6 +34,7 @@
 #include "host/safety_supervisor.h"
 #include "clock/clock.h"
 #include "dbc/vcanoid_protocol.h"
+#include "common/os.h"
 #include "sim/control_socket.h"
 #include "robot/robot_description.h"
 
@@ -50,6 +53,12 @@ class LineSource {
   virtual bool finished() const = 0;
   // Where the last line came from, for messages ("script.vcs:3").
   virtual std::string where() const = 0;
+  // The last line handed out has finished at now_ns with `status` (0 ok, 1
+  // a check failed at run time, 2 rejected as bad input).
+  virtual void line_done(int64_t now_ns, int status) {
+    (void)now_ns;
+    (void)status;
+  }
 };
 
 class ScriptSource : public LineSource {
@@ -90,6 +99,86 @@ class StreamSource : public LineSource {
  private:
   bool eof_ = false;
   size_t line_no_ = 0;
+};
+
+// A program that drives the console (vcanoid hil run) over a Unix
+// SOCK_SEQPACKET socket it listens on (--console-socket). One message per
+// packet, times in virtual nanoseconds:
+//   to the host:    "line T TEXT"   run TEXT at the first tick at or after T
+//   from the host:  "done T STATUS" the last line finished at tick T (0 ok,
+//                                   1 a check failed, 2 rejected as bad input)
+//                   "say T TEXT"    what the console printed at tick T
+// The host never blocks on it: lines are read when they are due and the
+// driver reads replies stamped before its current tick. Both sides write
+// before they end their tick, so what the other reads at the next tick does
+// not depend on the scheduler: a driven run is as deterministic as a script.
+// The driver closing the socket ends the script.
+class ConsoleSocketSource : public LineSource {
+ public:
+  ConsoleSocketSource(const std::string& path, const int64_t* now_ns) : path_(path), now_ns_(now_ns) {
+    fd_ = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);
+    if (fd_ < 0) throw std::runtime_error("console socket " + path + ": socket: " + std::strerror(errno));
+    const sockaddr_un addr = common::unix_address(path, "console socket");
+    if (::connect(fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) {
+      const int e = errno;
+      ::close(fd_);
+      throw std::runtime_error("console socket " + path + ": connect: " + std::strerror(e));
+    }
+    instance_ = this;
+  }
+  ~ConsoleSocketSource() override {
+    instance_ = nullptr;
+    ::close(fd_);
+  }
+  std::optional<std::string> next_line() override {
+    read_pending();
+    if (queue_.empty() || queue_.front().first > *now_ns_) return std::nullopt;
+    std::string l = std::move(queue_.front().second);
+    queue_.pop_front();
+    ++line_no_;
+    return l;
+  }
+  bool finished() const override { return eof_ && queue_.empty(); }
+  std::string where() const override { return "console socket:" + std::to_string(line_no_); }
+  void line_done(int64_t now_ns, int status) override {
+    send_message("done " + std::to_string(now_ns) + " " + std::to_string(status));
+  }
+  // Every console message goes to the driver too.
+  static void echo(const std::string& msg) {
+    if (instance_ != nullptr) instance_->send_message("say " + std::to_string(*instance_->now_ns_) + " " + msg);
+  }
+
+ private:
+  void read_pending() {
+    char buf[8192];
+    while (!eof_) {
+      const ssize_t n = ::recv(fd_, buf, sizeof(buf), MSG_DONTWAIT);
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) return;
+      if (n <= 0) {
+        eof_ = true;  // the driver is gone: the script has ended
+        return;
+      }
+      const std::string m(buf, static_cast<size_t>(n));
+      char* end = nullptr;
+      const long long t = m.rfind("line ", 0) == 0 ? std::strtoll(m.c_str() + 5, &end, 10) : -1;
+      if (t < 0 || end == nullptr || *end != ' ') {
+        throw std::runtime_error("console socket " + path_ + ": malformed message \"" + m + "\" (expected: line T TEXT)");
+      }
+      queue_.emplace_back(t, std::string(end + 1));
+    }
+  }
+  void send_message(const std::string& m) {
+    if (eof_) return;
+    if (::send(fd_, m.data(), m.size(), MSG_NOSIGNAL) < 0 && errno != EINTR) eof_ = true;
+  }
+  static inline ConsoleSocketSource* instance_ = nullptr;
+  std::string path_;
+  const int64_t* now_ns_;
+  int fd_ = -1;
+  std::deque<std::pair<int64_t, std::string>> queue_;
+  size_t line_no_ = 0;
+  bool eof_ = false;
 };
 
 // Interactive terminal: readline in callback mode, so the host keeps ticking
@@ -177,6 +266,7 @@ class ReadlineSource : public LineSource {
 
 void say(const std::string& msg) {
   ReadlineSource::print(msg);
+  ConsoleSocketSource::echo(msg);
   std::fflush(stdout);
 }
 
@@ -201,7 +291,7 @@ class Host {
       : options_(o), robot_(robot::load_robot(o.robot_path)), safety_(robot_) {
     // At a terminal the host waits on the clock and stdin together, so it
     // takes its ticks on the clock socket, which poll() can watch.
-    const bool interactive = o.script_path.empty() && isatty(STDIN_FILENO);
+    const bool interactive = o.script_path.empty() && o.console_socket_path.empty() && isatty(STDIN_FILENO);
     clock_ = std::make_unique<clock::ClockClient>(o.clock_path, clock::Role::kHost, o.name,
                                                   interactive ? clock::Wake::kSocket : clock::Wake::kFutex);
     std::vector<bus::Channel*> raw;
@@ -228,9 +318,11 @@ class Host {
     std::vector<std::string> joint_names, pose_names;
     for (const auto& j : robot_.joints) joint_names.push_back(j.name);
     for (const auto& [p, _] : robot_.poses) pose_names.push_back(p);
-    if (!o.script_path.empty()) {
+    if (!o.console_socket_path.empty()) {
+      source_ = std::make_unique<ConsoleSocketSource>(o.console_socket_path, &now_);
+    } else if (!o.script_path.empty()) {
       source_ = std::make_unique<ScriptSource>(o.script_path);
-    } else if (isatty(STDIN_FILENO)) {
+    } else if (interactive) {
       auto rl = std::make_unique<ReadlineSource>(joint_names, pose_names);
       readline_ = rl.get();
       source_ = std::move(rl);
@@ -329,7 +421,7 @@ class Host {
         wait_operational_deadline_ns_ = -1;
       } else if (now_ >= wait_operational_deadline_ns_) {
         say("error: " + wait_where_ + ": wait operational: timed out; not operational: " + not_operational());
-        if (readline_ == nullptr) status_ = std::max(status_, 1);
+        fail_status(1);
         wait_operational_deadline_ns_ = -1;
       } else {
         return;
@@ -339,11 +431,15 @@ class Host {
     // at a terminal the operator may type on (`stop`, `estop`, status).
     auto blocked = [this] { return readline_ == nullptr && (plan_.active || push_reply_.valid() || body_reply_.valid()); };
     while (!quit_ && wait_until_ns_ < 0 && wait_operational_deadline_ns_ < 0 && !blocked()) {
+      if (line_open_) source_->line_done(now_, line_status_);
+      line_open_ = false;
       std::optional<std::string> line = source_->next_line();
       if (!line) {
         if (source_->finished()) quit_ = true;
         return;
       }
+      line_open_ = true;
+      line_status_ = 0;
       execute(*line);
     }
   }
@@ -352,7 +448,15 @@ class Host {
   // and pipes turn bad input into the exit status.
   void fail_input(const std::string& msg) {
     say("error: " + source_->where() + ": " + msg + "; nothing sent");
-    if (readline_ == nullptr) status_ = 2;
+    fail_status(2);
+  }
+
+  // A line failed (1: a check at run time, 2: bad input). Only scripts and
+  // pipes turn it into the exit status; the line's own status goes to a
+  // console driver (LineSource::line_done).
+  void fail_status(int s) {
+    line_status_ = std::max(line_status_, s);
+    if (readline_ == nullptr) status_ = std::max(status_, s);
   }
 
   void execute(const std::string& line) {
@@ -510,10 +614,10 @@ class Host {
       say("[" + format_time(now_) + "] push accepted by the sim (sim time " + sim_time + " s)");
     } else if (reply.rfind("error:", 0) == 0) {
       say("error: " + push_where_ + ": push: the sim refused it: " + reply.substr(7));
-      if (readline_ == nullptr) status_ = 2;
+      fail_status(2);
     } else {
       say("error: " + push_where_ + ": push: " + reply);
-      if (readline_ == nullptr) status_ = std::max(status_, 1);
+      fail_status(1);
     }
   }
 
@@ -644,7 +748,7 @@ class Host {
     say("[" + format_time(now_) + "] " + step_label() + ": failed: " + why +
         (plan_.step + 1 < plan_.steps.size() ? "; the remaining steps are cancelled" : ""));
     plan_.active = false;
-    if (readline_ == nullptr) status_ = std::max(status_, 1);
+    fail_status(1);
   }
 
   // Runs the plan's steps in order; steps that finish at once (say, stop,
@@ -798,6 +902,8 @@ class Host {
   int64_t wait_operational_deadline_ns_ = -1;
   std::string wait_where_;
   int status_ = 0;
+  int line_status_ = 0;     // of the line running or last run
+  bool line_open_ = false;  // a line ran whose end the source has not been told
   bool quit_ = false;
   // The language pipeline and what it is running.
   language::WorldState world_ = language::default_world();

@@ -12,6 +12,7 @@ struct HostOptions {
   std::string clock_path;                          // lockstep clock socket
   std::map<std::string, std::string> bus_specs;    // robot bus name -> channel spec (default embedded:NAME)
   std::string script_path;                         // "" reads stdin (a terminal gets readline)
+  std::string console_socket_path;                 // lines from a driver listening here (host_app.cc ConsoleSocketSource)
   std::string record_path;                         // record from the first tick when set
   std::string name = "host";                       // clock participant name
   std::string sim_control_path;                    // `push`: "" = $VCANOID_RUN_DIR/sim.sock

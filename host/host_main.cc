@@ -24,6 +24,8 @@ int main(int argc, char** argv) {
   app.add_option("--clock", o.clock_path, "lockstep clock socket (default $VCANOID_RUN_DIR/clock.sock)");
   app.add_option("--bus", buses, "NAME=SPEC: channel for a robot bus (default embedded:NAME), repeatable");
   app.add_option("--script", o.script_path, "run console commands from FILE, then exit");
+  app.add_option("--console-socket", o.console_socket_path,
+                 "take console lines from a program listening on this Unix socket (vcanoid hil run; docs/hil.md)");
   app.add_option("--record", o.record_path, "record every bus from the first tick (candump log)");
   app.add_option("--event-log", o.event_log_path,
                  "append supervision events (joint lost, stops, foreign NMT, e-stop) to FILE "

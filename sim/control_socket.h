@@ -7,11 +7,24 @@
 //                                 starting at the next tick; refused
 //                                 outside |F| <= 2000 N, 0 < DURATION <= 2 s
 //                                 (sim/fault_specs.h check_push_bounds)
+//   query QUANTITY...             body quantities now, as NAME=VALUE after
+//                                 "ok T": pelvis_z_m, tilt_rad, com_z_m,
+//                                 contact_z_N (vertical ground reaction, N),
+//                                 contact_z_N:LINK, joint_rad:JOINT
+//   kill PARTICIPANT              SIGKILL a clock participant now
+//   power-cycle JOINT OFF_S       cut a joint's power from the next tick for
+//                                 OFF_S (vcanoid up --allow-power-cycle
+//                                 restarts its image)
+//   sensor-fault SPEC             as vcanoid up --sensor-fault, from the
+//                                 next tick at the earliest
 //   ping                          liveness
 //
 // Replies: "ok <virtual time s>" or "error: <what was wrong>". The sim polls
-// the socket once per tick without blocking, so requests act at a tick
-// boundary (virtual time is in the reply).
+// the socket every 10th tick without blocking, so requests act at a tick
+// boundary (virtual time is in the reply: for kill, power-cycle and
+// sensor-fault the time the fault takes effect). A client that writes its
+// request before it ends a tick finds the reply there when a later tick
+// starts: requests made in lockstep are answered deterministically.
 #pragma once
 
 #include <functional>

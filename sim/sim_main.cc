@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
   app.add_option("--sensor-log", cfg.sensor_log_path,
                  "CSV of the body sensors (robot.json \"sensors\"): time_s, sensor, 6 values per reading");
   app.add_option("--state-log-every", cfg.state_log_every, "log every Nth tick (default 1)")->check(CLI::PositiveNumber);
+  app.add_option("--seed", cfg.seed, "seed of the sensor noise (default: robot.json sensors.seed)")->check(CLI::NonNegativeNumber);
   app.add_flag("--fixed-base", cfg.fixed_base, "weld the pelvis in the air instead of standing on the ground");
   app.add_option("--initial-pose", cfg.initial_pose, "pose from robot.json to start in (default stand)");
   app.add_option("--package-path", cfg.package_path,

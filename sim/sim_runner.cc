@@ -116,6 +116,15 @@ class SensorFeed {
     if (out_.open()) out_.write("time_s,sensor,c0,c1,c2,c3,c4,c5\n");
   }
   const std::vector<std::string>& names() const { return names_; }
+  // A fault injected while the body runs (the control socket's sensor-fault).
+  // Returns "" or what is wrong.
+  std::string add_fault(const SensorFault& f) {
+    if (std::find(names_.begin(), names_.end(), f.sensor) == names_.end()) {
+      return "unknown sensor \"" + f.sensor + "\" (the robot has: " + join(names_) + ")";
+    }
+    faults_.push_back(f);
+    return "";
+  }
 
   void update(const Plant& p) {
     if (!sensors_) return;
@@ -165,6 +174,47 @@ class SensorFeed {
 
 }  // namespace
 
+
+namespace {
+
+// The angle between the root link's z axis and the vertical.
+double tilt_rad(const Plant& plant) {
+  const std::array<double, 4> q = plant.base_orientation_wxyz();
+  const double up_z = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]);
+  return std::acos(std::clamp(up_z, -1.0, 1.0));
+}
+
+// One body quantity by name (the control socket's query), or an error text
+// starting with "error: ".
+std::string query_value(const Plant& plant, const std::string& name, double& value) {
+  const size_t colon = name.find(':');
+  const std::string kind = name.substr(0, colon), arg = colon == std::string::npos ? "" : name.substr(colon + 1);
+  if (name == "pelvis_z_m") {
+    value = plant.pelvis_height_m();
+  } else if (name == "tilt_rad") {
+    value = tilt_rad(plant);
+  } else if (name == "com_z_m") {
+    value = plant.center_of_mass_m()[2];
+  } else if (name == "contact_z_N") {
+    value = plant.contact_forces().total_N[2];
+  } else if (kind == "joint_rad" && !arg.empty()) {
+    const int j = plant.joint_index(arg);
+    if (j < 0) return "error: query " + name + ": no joint \"" + arg + "\"";
+    value = plant.joint_position_rad(static_cast<size_t>(j));
+  } else if (kind == "contact_z_N" && !arg.empty()) {
+    if (plant.model().find_link(arg) < 0) return "error: query " + name + ": no link \"" + arg + "\"";
+    value = 0;  // a link that touches nothing
+    for (const auto& [link, f] : plant.contact_forces().per_link_N) {
+      if (link == arg) value = f[2];
+    }
+  } else {
+    return "error: query " + name + ": unknown quantity (known: pelvis_z_m, tilt_rad, com_z_m, contact_z_N, "
+           "contact_z_N:LINK, joint_rad:JOINT)";
+  }
+  return "";
+}
+
+}  // namespace
 
 std::string handle_control_request(Plant& plant, const std::string& line) {
   std::istringstream in(line);
@@ -219,18 +269,34 @@ std::string handle_control_request(Plant& plant, const std::string& line) {
     // the root's z axis and the ground's).
     std::string extra;
     if (in >> extra) return "error: usage: body";
-    const std::array<double, 4> q = plant.base_orientation_wxyz();
-    const double up_z = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]);
     char body[160];
-    std::snprintf(body, sizeof(body), "%s pelvis_z_m=%.4f tilt_rad=%.4f", buf, plant.pelvis_height_m(),
-                  std::acos(std::clamp(up_z, -1.0, 1.0)));
+    std::snprintf(body, sizeof(body), "%s pelvis_z_m=%.4f tilt_rad=%.4f", buf, plant.pelvis_height_m(), tilt_rad(plant));
     return body;
   }
-  return "error: unknown request \"" + verb + "\" (known: push, grasp, release, snapshot, body, ping)";
+  if (verb == "query") {
+    std::string out = buf, name;
+    int n = 0;
+    while (in >> name) {
+      double v = 0;
+      if (std::string e = query_value(plant, name, v); !e.empty()) return e;
+      char one[64];
+      std::snprintf(one, sizeof(one), "=%.9g", v);
+      out += " " + name + one;
+      ++n;
+    }
+    if (n == 0) return "error: usage: query QUANTITY...";
+    return out;
+  }
+  return "error: unknown request \"" + verb + "\" (known: push, grasp, release, snapshot, body, query, ping; "
+         "kill, power-cycle and sensor-fault in a running robot)";
 }
 
 uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
-  const robot::RobotDescription robot = robot::load_robot(cfg.robot_path);
+  const robot::RobotDescription robot = [&] {
+    robot::RobotDescription r = robot::load_robot(cfg.robot_path);
+    if (cfg.seed >= 0) r.sensors.seed = static_cast<uint64_t>(cfg.seed);
+    return r;
+  }();
   PlantOptions po;
   po.fixed_base = cfg.fixed_base;
   po.initial_pose = cfg.initial_pose;
@@ -300,7 +366,9 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
     video->update(plant);
   }
   std::vector<bool> killed(cfg.kills.size(), false);
-  std::vector<int> cycle_state(cfg.power_cycles.size(), 0);  // 0 on, 1 off, 2 back
+  // --power-cycle, and those the control socket asks for while the body runs.
+  std::vector<PowerCycle> power_cycles = cfg.power_cycles;
+  std::vector<int> cycle_state(power_cycles.size(), 0);  // 0 on, 1 off, 2 back
   const int64_t start_ns = paced ? wall_now_ns() : 0;
   const int64_t end_ns = cfg.duration_s < 0 ? INT64_MAX : static_cast<int64_t>(std::llround(cfg.duration_s * 1e9));
 
@@ -343,8 +411,8 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
         }
       }
     }
-    for (size_t i = 0; i < cfg.power_cycles.size(); ++i) {
-      const auto& pc = cfg.power_cycles[i];
+    for (size_t i = 0; i < power_cycles.size(); ++i) {
+      const auto& pc = power_cycles[i];
       if (!server_owner) break;
       if (cycle_state[i] == 0 && t_ns >= static_cast<int64_t>(std::llround(pc.at_s * 1e9))) {
         cycle_state[i] = 1;
@@ -367,7 +435,49 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
         plant.push(p.body, p.force_N, p.duration_s);
       }
     }
-    if (control && k % 10 == 0) control->poll([&](const std::string& line) { return handle_control_request(plant, line); });
+    // Faults asked for while the body runs act at this tick (kill), or from
+    // the next one on (power-cycle, sensor-fault); the reply gives the time.
+    auto handle_fault_request = [&](const std::string& line) -> std::optional<std::string> {
+      std::istringstream in(line);
+      std::string verb, name, extra;
+      in >> verb;
+      char now[64];
+      std::snprintf(now, sizeof(now), "ok %.6f", static_cast<double>(t_ns) * 1e-9);
+      char next[64];
+      std::snprintf(next, sizeof(next), "ok %.6f", static_cast<double>(t_ns + period_ns) * 1e-9);
+      if (verb == "kill") {
+        if (!(in >> name) || (in >> extra)) return "error: usage: kill PARTICIPANT";
+        if (!server_owner || !server_owner->kill(name)) return "error: kill " + name + ": no live participant of that name";
+        return now;
+      }
+      if (verb == "power-cycle") {
+        double off_s = 0;
+        if (!(in >> name >> off_s) || (in >> extra) || !(off_s > 0)) return "error: usage: power-cycle JOINT OFF_SECONDS (> 0)";
+        if (!server_owner || server_owner->find(name) < 0) return "error: power-cycle " + name + ": no live participant of that name";
+        power_cycles.push_back({name, static_cast<double>(t_ns + period_ns) * 1e-9, off_s});
+        cycle_state.push_back(0);
+        return next;
+      }
+      if (verb == "sensor-fault") {
+        std::string spec;
+        if (!(in >> spec) || (in >> extra)) return "error: usage: sensor-fault SENSOR:KIND@T[+DUR]";
+        try {
+          SensorFault f = parse_sensor_fault(spec);
+          f.at_s = std::max(f.at_s, static_cast<double>(t_ns + period_ns) * 1e-9);
+          if (std::string e = sensor_log.add_fault(f); !e.empty()) return "error: sensor-fault " + spec + ": " + e;
+        } catch (const std::exception& e) {
+          return std::string("error: ") + e.what();
+        }
+        return next;
+      }
+      return std::nullopt;
+    };
+    if (control && k % 10 == 0) {
+      control->poll([&](const std::string& line) {
+        if (auto r = handle_fault_request(line)) return *r;
+        return handle_control_request(plant, line);
+      });
+    }
     if (!server_owner) {
       for (size_t j = 0; j < plant.joint_count(); ++j) {
         double tau = 0.0;

@@ -50,6 +50,8 @@ struct SimConfig {
   // its samples (clock::PlantIn) when it takes part (--expect it).
   std::vector<SensorFault> sensor_faults;
   uint32_t state_log_every = 1;
+  // Overrides robot.json's sensors.seed (the sensor noise); < 0: keep it.
+  int64_t seed = -1;
   bool fixed_base = false;
   std::string initial_pose = "stand";
   // Folders for the URDF's package:// meshes (before $ROS_PACKAGE_PATH).

@@ -16,6 +16,7 @@
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -131,6 +132,12 @@ class Launcher {
       }
       ++restarts_left_[name];
     }
+    for (const auto& name : o_.allow_power_cycle) {
+      if (robot_.find_joint(name) == nullptr) {
+        throw BadOption("--allow-power-cycle " + name + ": the robot has no joint of that name");
+      }
+      restarts_left_[name] = std::numeric_limits<int>::max();  // as often as the control socket asks
+    }
     std::vector<std::string> sensors;
     for (const auto& n : sensor_nodes()) sensors.push_back(n.name);
     for (const auto& spec : o_.sensor_faults) {
@@ -219,12 +226,7 @@ class Launcher {
     bus_path_ = run_dir_ + "/bus.sock";
   }
 
-  std::string spec_for(size_t bus_index) const {
-    const std::string& name = robot_.buses[bus_index].name;
-    if (auto it = o_.bus_specs.find(name); it != o_.bus_specs.end()) return it->second;
-    if (o_.vcan) return "socketcan:vcan" + std::to_string(bus_index);
-    return "embedded:" + name;
-  }
+  std::string spec_for(size_t bus_index) const { return bus_spec(o_, robot_.buses[bus_index].name, bus_index); }
 
   bool paced() const { return o_.pace.empty() ? o_.script_path.empty() : o_.pace != "unpaced"; }
   // Wall-clock time, no lockstep: the sim's clock waits for nobody, and the
@@ -247,6 +249,7 @@ class Launcher {
     if (any_embedded && !free_running()) expect.push_back("bus");
     if (!o_.record_path.empty() && !free_running()) expect.push_back("recorder");
     for (const auto& n : sensor_nodes()) expect.push_back(n.name);
+    for (const auto& n : o_.joins) expect.push_back(n);
 
     // The sim: the clock.
     Child sim{"sim", "vcanoid-sim", {bin + "/vcanoid-sim", "--robot", o_.robot_path, "--clock", clock_path_}};
@@ -265,6 +268,7 @@ class Launcher {
     if (!o_.state_log_path.empty()) sim.argv.insert(sim.argv.end(), {"--state-log", o_.state_log_path});
     if (o_.fixed_base) sim.argv.push_back("--fixed-base");
     if (!o_.initial_pose.empty()) sim.argv.insert(sim.argv.end(), {"--initial-pose", o_.initial_pose});
+    if (o_.seed >= 0) sim.argv.insert(sim.argv.end(), {"--seed", std::to_string(o_.seed)});
     for (const auto& d : o_.package_path) sim.argv.insert(sim.argv.end(), {"--package-path", d});
     spawn(sim);
     wait_for_socket(clock_path_, children_.back());
@@ -327,6 +331,9 @@ class Launcher {
       host.argv.insert(host.argv.end(), {"--bus", robot_.buses[b].name + "=" + spec_for(b)});
     }
     if (!o_.script_path.empty()) host.argv.insert(host.argv.end(), {"--script", o_.script_path});
+    if (!o_.console_socket_path.empty()) {
+      host.argv.insert(host.argv.end(), {"--console-socket", o_.console_socket_path});
+    }
     host.log_path = "";  // the console is this terminal
     spawn(host);
     print_table();
@@ -337,6 +344,8 @@ class Launcher {
       if (k.substr(0, k.find('@')) == c.name) c.kill_expected = true;
     }
     if (restarts_left_.count(c.name) != 0) c.kill_expected = true;
+    // A console driver may kill anything through the sim (its kill request).
+    if (!o_.console_socket_path.empty() && c.name != "sim" && c.name != "bus") c.kill_expected = true;
     if (c.name != "host") c.log_path = log_dir_ + "/" + c.name + ".log";
     const pid_t parent = ::getpid();
     pid_t pid = ::fork();
@@ -599,6 +608,12 @@ class Launcher {
 };
 
 }  // namespace
+
+std::string bus_spec(const UpOptions& o, const std::string& bus_name, size_t bus_index) {
+  if (auto it = o.bus_specs.find(bus_name); it != o.bus_specs.end()) return it->second;
+  if (o.vcan) return "socketcan:vcan" + std::to_string(bus_index);
+  return "embedded:" + bus_name;
+}
 
 std::string binary_dir() {
   char buf[4096];

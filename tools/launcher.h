@@ -38,6 +38,19 @@ struct UpOptions {
   bool fixed_base = false;
   std::string initial_pose;                      // sim's initial pose ("" = its default)
   std::vector<std::string> package_path;         // folders for package:// meshes (vcanoid-sim --package-path)
+  // The host takes its console lines from a program listening on this Unix
+  // socket (vcanoid-host --console-socket; vcanoid hil run) instead of
+  // --script or the terminal.
+  std::string console_socket_path;
+  // Clock participants started outside vcanoid up (vcanoid hil run joins as
+  // one) that the sim waits for before its first tick, so that they take
+  // part from tick 0 in every run.
+  std::vector<std::string> joins;
+  // Joints whose power may be cut while the robot runs (the sim's control
+  // socket: power-cycle): their SIGKILL is expected and their image is
+  // started again each time.
+  std::vector<std::string> allow_power_cycle;
+  int64_t seed = -1;                             // sensor noise seed (vcanoid-sim --seed); < 0: robot.json's
   bool quiet = false;                            // do not print the process table
 };
 
@@ -48,6 +61,10 @@ struct UpOptions {
 // cannot run without failed (the first to fail is named: the sim, not the
 // processes that stopped in its wake), 2 on bad options.
 int run_up(const UpOptions& options);
+
+// The channel spec of the robot's bus_index-th bus under `options`: its
+// --bus assignment, socketcan:vcanN with --vcan, else embedded:NAME.
+std::string bus_spec(const UpOptions& options, const std::string& bus_name, size_t bus_index);
 
 // Directory holding the vcanoid executables (the one this binary is in).
 std::string binary_dir();

@@ -107,6 +107,27 @@ TEST(ControlRequest, BodyGivesPelvisHeightAndTilt) {
   EXPECT_EQ(handle_control_request(p, "bodies").rfind("error: unknown request", 0), 0u);
 }
 
+// `query` (vcanoid hil's expect_sim): named body quantities, each the
+// plant's own value; an unknown name is an error that lists the known ones.
+TEST(ControlRequest, QueryGivesNamedBodyQuantities) {
+  Plant p(robot::load_robot(humanoid_json()));
+  p.step_to(0.2);
+  const std::string r = handle_control_request(p, "query pelvis_z_m joint_rad:left_knee contact_z_N");
+  ASSERT_EQ(r.rfind("ok 0.2", 0), 0u) << r;
+  auto field = [&](const std::string& key) {
+    const size_t at = r.find(" " + key + "=");
+    EXPECT_NE(at, std::string::npos) << r;
+    return at == std::string::npos ? NAN : std::stod(r.substr(at + key.size() + 2));
+  };
+  EXPECT_NEAR(field("pelvis_z_m"), p.pelvis_height_m(), 1e-6);
+  EXPECT_NEAR(field("joint_rad:left_knee"), p.joint_position_rad(static_cast<size_t>(p.joint_index("left_knee"))), 1e-6);
+  EXPECT_NEAR(field("contact_z_N"), p.contact_forces().total_N[2], 1e-3);
+  EXPECT_GT(field("contact_z_N"), 0);  // the body is on the floor
+  EXPECT_EQ(handle_control_request(p, "query"), "error: usage: query QUANTITY...");
+  EXPECT_EQ(handle_control_request(p, "query joint_rad:left_kne"), "error: query joint_rad:left_kne: no joint \"left_kne\"");
+  EXPECT_EQ(handle_control_request(p, "query knee").rfind("error: query knee: unknown quantity (known: pelvis_z_m", 0), 0u);
+}
+
 TEST_F(Video, SnapshotOfARunningRobotOverTheControlProtocolAndOffline) {
   Plant p(robot::load_robot(humanoid_json()));
   const std::string png = dir_ + "/snap.png";

@@ -47,6 +47,16 @@ int cmd_up(int argc, char** argv) {
   app.add_option("--package-path", o.package_path,
                  "folder to find the URDF's package://NAME/... meshes in, as DIR/NAME/... (repeatable; before "
                  "$ROS_PACKAGE_PATH)");
+  app.add_option("--seed", o.seed, "seed of the sensor noise (default: robot.json sensors.seed)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--console-socket", o.console_socket_path,
+                 "the host's console lines come from a program listening on this Unix socket (vcanoid hil run)");
+  app.add_option("--join", o.joins,
+                 "NAME: a clock participant started outside vcanoid up that the sim waits for before the first tick "
+                 "(repeatable)");
+  app.add_option("--allow-power-cycle", o.allow_power_cycle,
+                 "JOINT: its power may be cut while the robot runs (the sim control socket's power-cycle); its image "
+                 "is started again each time (repeatable)");
   app.add_flag("--quiet", o.quiet, "do not print the process table");
   if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   if (std::string e = bus::parse_bus_assignments(buses, o.bus_specs); !e.empty()) {
