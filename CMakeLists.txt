@@ -37,6 +37,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(yaml-cpp REQUIRED)  # HIL scenario files (tools/hil/scenario.h)
 
 # Optional parts, each ON by default when its package is installed. A command
 # that needs a part left out says "built without X (configure with

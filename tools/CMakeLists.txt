@@ -11,5 +11,13 @@ target_link_libraries(vcanoid_tools PUBLIC vcanoid_fault_specs vcanoid_urdf vcan
 add_library(vcanoid_startup_bench STATIC startup_bench.cc)
 target_link_libraries(vcanoid_startup_bench PRIVATE vcanoid_common)
 
+# HIL scenarios (vcanoid hil, docs/hil.md): the file format alone (its
+# fuzzer links only this), then the step engine, the runner and reports.
+add_library(vcanoid_hil_scenario STATIC hil/scenario.cc)
+target_link_libraries(vcanoid_hil_scenario PUBLIC yaml-cpp vcanoid_dbc vcanoid_robot)
+add_library(vcanoid_hil STATIC hil/engine.cc hil/runner.cc hil/report.cc)
+target_link_libraries(vcanoid_hil PUBLIC vcanoid_hil_scenario vcanoid_tools vcanoid_trace_signals vcanoid_e2e
+  vcanoid_bus_control vcanoid_channel vcanoid_clock vcanoid_common nlohmann_json::nlohmann_json)
+
 add_subdirectory(cli)
 set(VCANOID_CLI_TOOLS "${VCANOID_CLI_TOOLS}" PARENT_SCOPE)

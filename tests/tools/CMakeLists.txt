@@ -11,3 +11,8 @@ set_tests_properties(cli_front_test PROPERTIES LABELS integration TIMEOUT 120)
 # cmake --install gives a tree that works with the source folder out of sight.
 add_test(NAME install_test COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${VCANOID_SOURCE_DIR})
 set_tests_properties(install_test PROPERTIES LABELS integration TIMEOUT 600)
+
+# HIL scenario files and the step engine, in-process (docs/hil.md).
+vcanoid_add_test(hil_test SOURCES hil_test.cc LIBS vcanoid_hil LABELS unit)
+vcanoid_add_fuzzer(hil_scenario_fuzz SOURCES hil_scenario_fuzz.cc LIBS vcanoid_hil_scenario)
+

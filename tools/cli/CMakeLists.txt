@@ -46,6 +46,7 @@ set(vcanoid_cli_libs_dbc vcanoid_dbc_load vcanoid_dbc vcanoid_robot)
 set(vcanoid_cli_libs_eval_language vcanoid_language)
 set(vcanoid_cli_libs_eval_voice vcanoid_voice)
 set(vcanoid_cli_libs_flash vcanoid_firmware_update vcanoid_robot)
+set(vcanoid_cli_libs_hil vcanoid_hil)
 set(vcanoid_cli_libs_plan vcanoid_language vcanoid_language_llm)
 set(vcanoid_cli_libs_say vcanoid_language vcanoid_voice)
 set(vcanoid_cli_libs_sim vcanoid_sim_runner vcanoid_video vcanoid_trace_plot vcanoid_trace_signals vcanoid_dbc_load
