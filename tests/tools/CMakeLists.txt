@@ -16,3 +16,25 @@ set_tests_properties(install_test PROPERTIES LABELS integration TIMEOUT 600)
 vcanoid_add_test(hil_test SOURCES hil_test.cc LIBS vcanoid_hil LABELS unit)
 vcanoid_add_fuzzer(hil_scenario_fuzz SOURCES hil_scenario_fuzz.cc LIBS vcanoid_hil_scenario)
 
+# vcanoid hil run on the whole robot: every step kind passes and fails,
+# JUnit read by junitparser, determinism, malformed files, a firmware with a
+# longer watchdog (needs the robot's processes built: ninja vcanoid).
+add_test(NAME hil_run_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hil_run_test.py
+  ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${VCANOID_SOURCE_DIR})
+set_tests_properties(hil_run_test PROPERTIES LABELS hil TIMEOUT 900)
+
+# The example library (examples/hil/): every scenario passes on the embedded
+# bus, and the ones without bus faults on vcan in user-mode Linux.
+file(GLOB vcanoid_hil_examples CONFIGURE_DEPENDS ${VCANOID_SOURCE_DIR}/examples/hil/*.yaml)
+add_test(NAME hil_examples COMMAND $<TARGET_FILE:vcanoid> hil run ${vcanoid_hil_examples}
+  --out ${CMAKE_CURRENT_BINARY_DIR}/hil_examples --junit ${CMAKE_CURRENT_BINARY_DIR}/hil_examples.xml)
+set_tests_properties(hil_examples PROPERTIES LABELS hil TIMEOUT 600)
+include(${VCANOID_SOURCE_DIR}/tests/vcan/vcan_test.cmake)
+vcanoid_add_vcan_test(hil_examples_on_vcan
+  COMMAND vcanoid hil run --bus vcan --out ${CMAKE_CURRENT_BINARY_DIR}/hil_examples_on_vcan
+    ${VCANOID_SOURCE_DIR}/examples/hil/host_loss.yaml ${VCANOID_SOURCE_DIR}/examples/hil/estop.yaml
+    ${VCANOID_SOURCE_DIR}/examples/hil/joint_loss.yaml
+  IFACES vcan0,vcan1,vcan2,vcan3
+  MEM 2G
+  TIMEOUT 1200)
+

@@ -1,0 +1,40 @@
+# A regression scenario made from a recorded trace: the left knee's answer
+# to `joint left_knee pos 0.5`, as recorded once and now held to. The
+# figures come from the recording of host_loss.yaml's first case:
+#
+#   vcanoid hil run examples/hil/host_loss.yaml --keep-recordings --out rec
+#   vcanoid trace decode rec/host-loss/the-left-knee-reaches-its-target-within-1-s/recording.log \
+#       --dbc dbc/vcanoid.dbc --json --time virtual | grep '"JOINT_STATE","node":4' | grep leg_l
+#
+# The command went out at t=0.018 s; JOINT_STATE[left_knee].POSITION was
+# first >= 0.25 rad at 0.186 s and >= 0.49 rad at 0.352 s, never above
+# 0.4996 rad (no overshoot), and settled at 0.4913 rad (the knee sags under
+# its shank's weight on the stand). Each time below is the recorded one with
+# 10-15 ms either side: a slower or faster ramp, an overshoot or a different
+# resting point fails the case.
+suite: regression knee step (recorded)
+up: {fixed_base: true, initial_pose: zero}
+cases:
+  - name: the knee's step response is the recorded one
+    always:
+      - signal: JOINT_STATE[left_knee].POSITION
+        "<=": 0.505
+    steps:
+      - console: wait operational 2
+      - console: joint left_knee pos 0.5
+      - hold: JOINT_STATE[left_knee].POSITION        # not at half way before 0.174 s
+        "<": 0.25
+        for: 0.155
+      - wait_for: JOINT_STATE[left_knee].POSITION    # but by 0.199 s
+        ">=": 0.25
+        within: 0.025
+      - hold: JOINT_STATE[left_knee].POSITION        # not at 0.49 before 0.342 s
+        "<": 0.49
+        for: 0.155
+      - wait_for: JOINT_STATE[left_knee].POSITION    # but by 0.367 s
+        ">=": 0.49
+        within: 0.025
+      - wait: 0.15
+      - hold: JOINT_STATE[left_knee].POSITION        # resting where it rested
+        in: [0.486, 0.496]
+        for: 0.05
