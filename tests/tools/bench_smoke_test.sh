@@ -99,4 +99,14 @@ fi
 if run robot --duration 0.2; then
   check robot real_time_factor joints buses
 fi
+if run hil --duration 0.1 --repeat 1; then
+  check hil scenario_overhead_vs_plain_run scenario_wall_s plain_wall_s virtual_s
+  # Both runs cover the script: at least its wait of virtual time.
+  python3 -c '
+import json, sys
+d = json.load(open(sys.argv[1]))
+if not (d["virtual_s"] >= 0.1 and d["scenario_wall_s"] > 0 and d["plain_wall_s"] > 0):
+    sys.exit("FAIL: bench hil: %r" % d)
+' "$work/hil.json" || fail=1
+fi
 exit "$fail"

@@ -37,6 +37,7 @@ set(vcanoid_cli_libs_bench_bus vcanoid_bus_bench)
 set(vcanoid_cli_libs_bench_cli vcanoid_startup_bench vcanoid_common)
 set(vcanoid_cli_libs_bench_dbc vcanoid_dbc_load vcanoid_dbc_bench)
 set(vcanoid_cli_libs_bench_firmware vcanoid_tools vcanoid_firmware_core vcanoid_clock)
+set(vcanoid_cli_libs_bench_hil vcanoid_hil)
 set(vcanoid_cli_libs_bench_robot vcanoid_tools vcanoid_robot)
 set(vcanoid_cli_libs_bench_sim vcanoid_plant vcanoid_robot ${VCANOID_MUJOCO_LIBRARY})
 set(vcanoid_cli_libs_bench_trace vcanoid_channel vcanoid_bus_daemon vcanoid_trace_replay vcanoid_trace vcanoid_clock

@@ -64,8 +64,9 @@ class Fd {
   int fd_;
 };
 
-// `vcanoid up`, dying with this process, its output in a file.
-pid_t spawn_up(const std::vector<std::string>& argv, const std::string& log_path) {
+}  // namespace
+
+int spawn_logged(const std::vector<std::string>& argv, const std::string& log_path) {
   const int out = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (out < 0) throw std::runtime_error(log_path + ": " + common::errno_text(errno));
   const pid_t parent = ::getpid();
@@ -89,9 +90,7 @@ pid_t spawn_up(const std::vector<std::string>& argv, const std::string& log_path
   return pid;
 }
 
-// Waits up to timeout_ms for the child; kills it after that. Returns its
-// exit status (128 + signal when it died of one).
-int reap(pid_t pid, int timeout_ms) {
+int wait_child(int pid, int timeout_ms) {
   int status = 0;
   for (int waited = 0;; waited += 10) {
     const pid_t r = ::waitpid(pid, &status, WNOHANG);
@@ -103,6 +102,8 @@ int reap(pid_t pid, int timeout_ms) {
   }
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
+
+namespace {
 
 std::string tail(const std::string& path, size_t lines) {
   std::ifstream in(path);
@@ -273,7 +274,7 @@ CaseResult run_case(const LoadedSuite& loaded, const Case& c, const RunOptions& 
   ec.timeout_s = c.up.timeout_s.value_or(suite.up.timeout_s.value_or(60.0));
   CaseEngine engine(suite, c, decoder, ec);
 
-  const pid_t up = spawn_up(argv, up_log);
+  const pid_t up = spawn_logged(argv, up_log);
   std::string failure;  // this run's own trouble: an error verdict
   int64_t now = 0;
   try {
@@ -384,7 +385,7 @@ CaseResult run_case(const LoadedSuite& loaded, const Case& c, const RunOptions& 
   }
   engine.on_clock_end(now);
   ::kill(up, SIGTERM);  // it ends on its own when the clock has; this is for a run that never started
-  res.up_status = reap(up, 60'000);
+  res.up_status = wait_child(up, 60'000);
 
   res.steps = engine.steps();
   for (const auto& r : engine.conditions()) res.steps.push_back(r);

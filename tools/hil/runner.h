@@ -54,6 +54,14 @@ LoadedSuite load_and_resolve(const std::string& file, const RunOptions& o);
 // socket, no fork); everything about the robot ends in the verdict.
 CaseResult run_case(const LoadedSuite& s, const Case& c, const RunOptions& o);
 
+// Starts argv (argv[0] a path) with stdin from /dev/null and stdout and
+// stderr into log_path; it gets SIGTERM when this process dies. Throws when
+// it cannot fork or open the log.
+int spawn_logged(const std::vector<std::string>& argv, const std::string& log_path);
+// Waits up to timeout_ms for the child, then SIGTERM, 5 s later SIGKILL.
+// Returns its exit status, 128 + N when it died of signal N.
+int wait_child(int pid, int timeout_ms);
+
 // Loads and resolves every file (nothing runs if one is malformed: throws
 // ScenarioError), then runs every case, calling progress after each.
 std::vector<CaseResult> run_files(const std::vector<std::string>& files, const RunOptions& o,
