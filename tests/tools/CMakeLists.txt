@@ -38,3 +38,9 @@ vcanoid_add_vcan_test(hil_examples_on_vcan
   MEM 2G
   TIMEOUT 1200)
 
+# The Python ways in (examples/python, docs/hil.md "From Python"): python-can
+# through vcanoid bus socketcand, and a scenario file from pytest.
+add_test(NAME hil_python_test COMMAND ${CMAKE_COMMAND} -E env VCANOID_BIN=${CMAKE_RUNTIME_OUTPUT_DIRECTORY}
+  /usr/bin/python3 -m pytest -q -p no:cacheprovider ${VCANOID_SOURCE_DIR}/examples/python
+  --junitxml=${CMAKE_CURRENT_BINARY_DIR}/hil_python_test.xml)
+set_tests_properties(hil_python_test PROPERTIES LABELS hil TIMEOUT 600)
