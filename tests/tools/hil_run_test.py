@@ -86,7 +86,7 @@ class HilRun(unittest.TestCase):
             "wait_for times out": ("failure", "wait_for JOINT_STATE[left_knee].POSITION > 0.4: not > 0.4 within 0.1 s "
                                               "(timed out at t=0.117000 s): JOINT_STATE[left_knee].POSITION was"),
             "hold is broken": ("failure", "hold JOINT_STATE[left_knee].POSITION in [-0.01, 0.01]: left the range at"),
-            "expect_absent sees the frame": ("failure", "a frame of ESTOP (leg_l:ESTOP) on leg_l at t="),
+            "expect_absent sees the frame": ("failure", "a frame of leg_l:ESTOP on leg_l at t="),
             "check_period finds another period": ("failure", "period 0.002 s between frames 1 and 2"),
             "expect_sim out of bounds": ("failure", "expect_sim pelvis_z_m > 5: pelvis_z_m = 0.935 at sim time"),
             "fault refused": ("error", "refused: error: push: unknown body \"no_such_link\""),
@@ -120,6 +120,30 @@ class HilRun(unittest.TestCase):
         self.assertIn("malformed.yaml:8:9: wait_for: unknown key \"witihn\" (known: wait_for, within,", r.stderr)
         self.assertFalse(os.path.exists(os.path.join(self.dir, "out")), "a case ran")
         self.assertFalse(os.path.exists(os.path.join(self.dir, "m.xml")))
+
+    def test_a_campaign_run_whole_equals_its_shards_run_one_by_one_and_merged(self):
+        spec = test_file("campaign.yaml")
+        r = hil("campaign", spec, "--out", "whole", cwd=self.dir)
+        self.assertEqual(r.returncode, 1, r.stdout + r.stderr)  # the 0.1 s cells fail by design
+        self.assertIn("campaign joint faults: 4 of 8 cases passed (50.0%) in 4 shards", r.stdout)
+        self.assertIn("  limit      0.1                             0/4       0.0%", r.stdout)
+        for i in range(4):
+            s = hil("campaign", spec, "--shard", "%d/4" % i, "--out", "one", cwd=self.dir)
+            self.assertEqual(s.returncode, 0 if i < 2 else 1, s.stdout + s.stderr)
+        shards = [os.path.join(self.dir, "one", "shard-%d-of-4.json" % i) for i in (2, 0, 3, 1)]
+        m = hil("merge", *shards, "--json", "merged.json", "--junit", "merged.xml", cwd=self.dir)
+        self.assertEqual(m.returncode, 1, m.stdout + m.stderr)
+        for name in ("merged.json", "merged.xml"):
+            with open(os.path.join(self.dir, "whole", name), "rb") as a, open(os.path.join(self.dir, name), "rb") as b:
+                self.assertEqual(a.read(), b.read(), name)
+        with open(os.path.join(self.dir, "merged.json")) as f:
+            merged = json.load(f)
+        self.assertEqual([c["run"] for c in merged["cases"]], list(range(8)))
+        self.assertEqual(merged["axes"]["limit"]["0.25"], {"passed": 4, "total": 4, "rate": 1.0})
+        # A shard missing is named and fails the merge.
+        m = hil("merge", *shards[:3], cwd=self.dir)
+        self.assertEqual(m.returncode, 1)
+        self.assertIn("shard 1/4: no results", m.stdout)
 
     def test_a_firmware_with_a_longer_watchdog_fails_the_host_loss_example(self):
         # A build folder whose vcanoid-joint is the same image with the

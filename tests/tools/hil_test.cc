@@ -9,6 +9,7 @@
 #include "dbc/dbc.h"
 #include "dbc/e2e.h"
 #include "robot/robot_description.h"
+#include "tools/hil/campaign.h"
 #include "tools/hil/engine.h"
 #include "tools/hil/report.h"
 #include "tools/hil/scenario.h"
@@ -289,7 +290,7 @@ TEST(HilEngine, ExpectAbsentFailsOnOneFrame) {
   f.engine->on_frame(2, f.frame("ESTOP", "", {}, 2'000'000));
   f.tick();
   EXPECT_EQ(f.step(0), Verdict::kFail);
-  EXPECT_EQ(f.message(0), "a frame of ESTOP (ESTOP) on arm_l at t=0.002000 s, 0.002 s into the 0.005 s in which none may come");
+  EXPECT_EQ(f.message(0), "a frame of ESTOP on arm_l at t=0.002000 s, 0.002 s into the 0.005 s in which none may come");
 }
 
 TEST(HilEngine, CheckPeriodJudgesEveryGap) {
@@ -405,6 +406,72 @@ TEST(HilEngine, AStepTheRunEndsBeforeIsInconclusive) {
   EXPECT_EQ(h.step(0), Verdict::kInconclusive);
   EXPECT_EQ(h.step(1), Verdict::kNotRun);
   EXPECT_EQ(h.engine->verdict(), Verdict::kInconclusive);
+}
+
+// ---------------------------------------------------------------- campaigns
+
+TEST(HilCampaign, TheMatrixExpandsInOneOrderAndShardsRoundRobin) {
+  CampaignSpec spec;
+  spec.scenarios = {"a.yaml", "b.yaml"};
+  spec.parameters = {{"joint", {"left_knee", "right_knee"}}, {"force", {"10", "20", "30"}}};
+  spec.seeds = {1, 2};
+  const auto runs = expand(spec);
+  ASSERT_EQ(runs.size(), 2u * 2 * 3 * 2);
+  EXPECT_EQ(runs[0].axes(spec), (std::vector<std::pair<std::string, std::string>>{
+                                    {"scenario", "a.yaml"}, {"joint", "left_knee"}, {"force", "10"}, {"seed", "1"}}));
+  EXPECT_EQ(runs[1].seed, 2);
+  EXPECT_EQ(runs[2].params[1].second, "20");
+  EXPECT_EQ(runs[6].params[0].second, "right_knee");
+  EXPECT_EQ(runs[12].scenario, 1u);
+  size_t total = 0;
+  for (int i = 0; i < 5; ++i) {
+    const auto mine = shard_of(runs, i, 5);
+    for (const auto& r : mine) EXPECT_EQ(r.index % 5, static_cast<size_t>(i));
+    total += mine.size();
+  }
+  EXPECT_EQ(total, runs.size());
+  int shard = -1, shards = 0;
+  EXPECT_EQ(parse_shard("3/4", shard, shards), "");
+  EXPECT_EQ(shard, 3);
+  EXPECT_EQ(shards, 4);
+  EXPECT_NE(parse_shard("4/4", shard, shards), "");
+  EXPECT_NE(parse_shard("1", shard, shards), "");
+  EXPECT_NE(parse_shard("-1/4", shard, shards), "");
+}
+
+TEST(HilCampaign, ParametersAreSubstitutedAndAnUnknownOneIsPositioned) {
+  EXPECT_EQ(substitute("kill: ${joint}\nwithin: ${t}\n", {{"joint", "left_knee"}, {"t", "0.2"}}, "f.yaml"),
+            "kill: left_knee\nwithin: 0.2\n");
+  try {
+    substitute("a: 1\n  b: ${jiont}\n", {{"joint", "x"}}, "f.yaml");
+    FAIL() << "no error";
+  } catch (const ScenarioError& e) {
+    EXPECT_STREQ(e.what(), "f.yaml:2:6: ${jiont}: no such campaign parameter (known: joint)");
+  }
+}
+
+TEST(HilReport, ShardResultsReadBackAndMergeInRunOrder) {
+  CaseResult a;
+  a.suite = "s";
+  a.name = "a";
+  a.verdict = Verdict::kPass;
+  a.run = 1;
+  a.axes = {{"scenario", "x.yaml"}, {"seed", "1"}};
+  a.steps.push_back({Verdict::kPass, "step 1", "", 0, 1'000'000});
+  CaseResult b = a;
+  b.name = "b";
+  b.run = 0;
+  b.verdict = Verdict::kFail;
+  b.message = "broken";
+  b.axes = {{"scenario", "x.yaml"}, {"seed", "2"}};
+  const ResultsFile back = read_results_json(shard_json({a, b}, "c", 1, 2), "s.json");
+  ASSERT_EQ(back.cases.size(), 2u);
+  EXPECT_EQ(back.campaign, "c");
+  EXPECT_EQ(back.shard, 1);
+  EXPECT_EQ(back.cases[1].verdict, Verdict::kFail);
+  EXPECT_EQ(back.cases[1].axes, b.axes);
+  EXPECT_EQ(back.cases[0].steps[0].end_ns, 1'000'000);
+  EXPECT_THROW(read_results_json("{}", "bad.json"), std::runtime_error);
 }
 
 TEST(HilReport, JunitEscapesAndCountsByVerdict) {

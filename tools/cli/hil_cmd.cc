@@ -1,5 +1,6 @@
 // vcanoid hil: HIL tests that users write as scenario files (docs/hil.md).
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -8,6 +9,7 @@
 
 #include "common/cli_args.h"
 #include "tools/cli/registry.h"
+#include "tools/hil/campaign.h"
 #include "tools/hil/report.h"
 #include "tools/hil/runner.h"
 
@@ -55,9 +57,84 @@ int cmd_hil(int argc, char** argv) {
   check->add_option("files", files, "scenario files")->required();
   check->add_option("--dbc", o.dbc_path, "the DBC that names the signals (default: the shipped vcanoid.dbc)");
 
+  CLI::App* campaign = app.add_subcommand(
+      "campaign", "expand a matrix of scenarios x parameters x seeds into shards; run one (--shard I/N), all of them "
+                  "here, and merge");
+  std::string spec_path, shard_text;
+  bool list = false;
+  std::string campaign_out = "hil-campaign";
+  campaign->add_option("spec", spec_path, "campaign file (YAML; docs/hil.md)")->required();
+  campaign->add_option("--shard", shard_text, "run only shard I of N (0-based: $SLURM_ARRAY_TASK_ID/N, "
+                                              "$JOB_COMPLETION_INDEX/N)");
+  campaign->add_option("--out", campaign_out, "folder for the shards' results and the cases")->capture_default_str();
+  campaign->add_flag("--list", list, "print the runs of each shard and run nothing");
+  campaign->add_option("--bus", bus, "embedded or vcan, as for run")->check(CLI::IsMember({"embedded", "vcan"}));
+  campaign->add_flag("--keep-recordings", o.keep_recordings, "keep the recordings of cases that passed too");
+  campaign->add_option("--bin-dir", o.bin_dir, "start the robot from this folder's vcanoid binaries");
+
+  CLI::App* merge = app.add_subcommand("merge", "merge campaign shards' JSON results into one report with pass rates per axis");
+  std::vector<std::string> shard_files;
+  merge->add_option("files", shard_files, "shard-I-of-N.json files")->required();
+  merge->add_option("--json", json, "write the merged results as JSON here");
+  merge->add_option("--junit", junit, "write the merged JUnit XML here");
+
   if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   o.vcan = bus == "vcan";
   try {
+    auto write_merged = [&](const hil::Merged& m, const std::string& json_path, const std::string& junit_path) {
+      std::fputs(m.summary().c_str(), stdout);
+      if (!json_path.empty() && !write_file(json_path, m.json())) return 1;
+      if (!junit_path.empty() && !write_file(junit_path, hil::junit_xml(m.cases, -1))) return 1;
+      return m.all_passed() ? 0 : 1;
+    };
+    if (merge->parsed()) return write_merged(hil::merge_shards(shard_files), json, junit);
+    if (campaign->parsed()) {
+      const hil::CampaignSpec spec = hil::load_campaign(spec_path);
+      int shard = -1, shards = spec.shards;
+      if (!shard_text.empty()) {
+        if (std::string e = hil::parse_shard(shard_text, shard, shards); !e.empty()) {
+          std::fprintf(stderr, "vcanoid hil campaign: %s\n", e.c_str());
+          return 2;
+        }
+      }
+      const auto runs = hil::expand(spec);
+      if (list) {
+        for (int i = 0; i < shards; ++i) {
+          std::printf("shard %d/%d:\n", i, shards);
+          for (const auto& r : hil::shard_of(runs, i, shards)) {
+            std::string cell;
+            for (const auto& [k, v] : r.axes(spec)) cell += " " + k + "=" + v;
+            std::printf("  run %zu:%s\n", r.index, cell.c_str());
+          }
+        }
+        return 0;
+      }
+      std::filesystem::create_directories(campaign_out);
+      o.out_dir = campaign_out;
+      std::vector<std::string> files;
+      for (int i = 0; i < shards; ++i) {
+        if (shard >= 0 && i != shard) continue;
+        const auto results = hil::run_shard(spec, i, shards, o, [&](size_t done, size_t total, const hil::CaseResult& r) {
+          std::printf("shard %d/%d ", i, shards);
+          std::fputs(hil::progress_line(done, total, r).c_str(), stdout);
+          std::fflush(stdout);
+        });
+        const std::string stem = hil::shard_stem(campaign_out, i, shards);
+        if (!write_file(stem + ".json", hil::shard_json(results, spec.name, i, shards)) ||
+            !write_file(stem + ".xml", hil::junit_xml(results, -1))) {
+          return 1;
+        }
+        files.push_back(stem + ".json");
+        if (shard >= 0) {
+          std::fputs(hil::summary_line(results).c_str(), stdout);
+          for (const auto& r : results) {
+            if (r.verdict != hil::Verdict::kPass) return 1;
+          }
+          return 0;
+        }
+      }
+      return write_merged(hil::merge_shards(files), campaign_out + "/merged.json", campaign_out + "/merged.xml");
+    }
     if (check->parsed()) {
       size_t cases = 0;
       for (const auto& f : files) cases += hil::load_and_resolve(f, o).suite.cases.size();
@@ -77,6 +154,10 @@ int cmd_hil(int argc, char** argv) {
     return 0;
   } catch (const hil::ScenarioError& e) {
     std::fprintf(stderr, "vcanoid hil: %s\n", e.what());
+    return 2;
+  } catch (const std::runtime_error& e) {
+    if (!merge->parsed()) throw;  // tool_main names the failure, exit 1
+    std::fprintf(stderr, "vcanoid hil merge: %s\n", e.what());
     return 2;
   }
 }

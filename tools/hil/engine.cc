@@ -68,6 +68,14 @@ std::string CaseEngine::label_of(size_t i) const {
   return "step " + std::to_string(i + 1) + " (" + where(suite_, s.pos) + ") " + to_string(s.kind) + " " + what;
 }
 
+// "JOINT_STATE[left_knee].POSITION", or "leg_r:ESTOP.ACTIVE" for a message
+// that is not per node.
+std::string CaseEngine::stream_text(const SignalRef& r, size_t stream) const {
+  const std::string sig = r.signal.empty() ? "" : "." + r.signal;
+  if (r.streams[stream].node == 0) return (r.bus.empty() ? "" : r.bus + ":") + r.message + sig;
+  return r.message + "[" + r.streams[stream].label + "]" + sig;
+}
+
 std::string CaseEngine::time_text(int64_t t_ns) const {
   char b[32];
   std::snprintf(b, sizeof(b), "t=%.6f s", static_cast<double>(t_ns) * 1e-9);
@@ -223,8 +231,7 @@ void CaseEngine::on_frame(int bus, const bus::Frame& f) {
     }
     const double v = dbc::decode_physical(f.data, f.len, *c.ref.sig);
     if (!c.cmp.holds(v)) {
-      fail_condition(c, t, c.ref.message + "[" + c.ref.streams[si].label + "]." + c.ref.signal + " = " +
-                               value_text(c.ref.sig, v));
+      fail_condition(c, t, stream_text(c.ref, si) + " = " + value_text(c.ref.sig, v));
       return;
     }
   }
@@ -249,15 +256,15 @@ void CaseEngine::on_frame(int bus, const bus::Frame& f) {
       if (!s.cmp.holds(v)) {
         finish(Verdict::kFail, t,
                "left the range at " + time_text(t) + ", " + num(static_cast<double>(t - r.start_ns) * 1e-9) +
-                   " s into the hold: " + s.ref.message + "[" + s.ref.streams[si].label + "]." + s.ref.signal + " = " +
-                   value_text(s.ref.sig, v) + ", expected " + s.cmp.describe());
+                   " s into the hold: " + stream_text(s.ref, si) + " = " + value_text(s.ref.sig, v) + ", expected " +
+                   s.cmp.describe());
       }
       return;
     }
     case Step::Kind::kExpectAbsent: {
       if (!stream_matches(s.ref, bus, f, si) || t >= r.start_ns + to_ns(s.for_s)) return;
       finish(Verdict::kFail, t,
-             "a frame of " + s.ref.message + " (" + s.ref.streams[si].label + ") on " +
+             "a frame of " + stream_text(s.ref, si) + " on " +
                  config_.bus_names[static_cast<size_t>(bus)] + " at " + time_text(t) + ", " +
                  num(static_cast<double>(t - r.start_ns) * 1e-9) + " s into the " + num(s.for_s) +
                  " s in which none may come");
@@ -453,8 +460,7 @@ void CaseEngine::run_step(int64_t now_ns, Actions& a) {
         if (latest_[i].ok) continue;
         ++bad;
         if (bad > 4) continue;
-        const auto& st = s.ref.streams[i];
-        seen += std::string(seen.empty() ? "" : "; ") + s.ref.message + "[" + st.label + "]." + s.ref.signal + " " +
+        seen += std::string(seen.empty() ? "" : "; ") + stream_text(s.ref, i) + " " +
                 (latest_[i].seen ? "was " + value_text(s.ref.sig, latest_[i].value) + " at " + time_text(latest_[i].t_ns)
                                  : "never came");
       }

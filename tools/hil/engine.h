@@ -120,6 +120,7 @@ class CaseEngine {
   void fail_condition(const Condition& c, int64_t t_ns, const std::string& observed);
   bool stream_matches(const SignalRef& r, int bus, const bus::Frame& f, size_t& stream) const;
   std::string value_text(const dbc::Signal* sig, double v) const;
+  std::string stream_text(const SignalRef& r, size_t stream) const;
   std::string time_text(int64_t t_ns) const;
   std::string label_of(size_t index) const;
   bus::Frame build_frame(const Step& s, int bus, unsigned counter) const;

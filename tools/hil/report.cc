@@ -2,8 +2,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <map>
+#include <stdexcept>
 
 namespace vcanoid::hil {
 
@@ -96,12 +98,18 @@ std::string junit_xml(const std::vector<CaseResult>& results, int64_t seed) {
   return x;
 }
 
-std::string results_json(const std::vector<CaseResult>& results, int64_t seed) {
-  nlohmann::ordered_json j;
-  j["seed"] = seed;
-  j["cases"] = nlohmann::ordered_json::array();
+namespace {
+
+nlohmann::ordered_json cases_json(const std::vector<CaseResult>& results) {
+  nlohmann::ordered_json cases = nlohmann::ordered_json::array();
   for (const auto& r : results) {
     nlohmann::ordered_json c;
+    if (r.run >= 0) {
+      c["run"] = r.run;
+      nlohmann::ordered_json axes = nlohmann::ordered_json::object();
+      for (const auto& [k, v] : r.axes) axes[k] = v;
+      c["axes"] = axes;
+    }
     c["suite"] = r.suite;
     c["case"] = r.name;
     c["file"] = r.file;
@@ -118,9 +126,72 @@ std::string results_json(const std::vector<CaseResult>& results, int64_t seed) {
                             {"start_s", static_cast<double>(s.start_ns) * 1e-9},
                             {"end_s", static_cast<double>(s.end_ns) * 1e-9}});
     }
-    j["cases"].push_back(c);
+    cases.push_back(c);
   }
+  return cases;
+}
+
+}  // namespace
+
+std::string results_json(const std::vector<CaseResult>& results, int64_t seed) {
+  nlohmann::ordered_json j;
+  j["seed"] = seed;
+  j["cases"] = cases_json(results);
   return j.dump(2) + "\n";
+}
+
+std::string shard_json(const std::vector<CaseResult>& results, const std::string& campaign, int shard, int shards) {
+  nlohmann::ordered_json j;
+  j["campaign"] = campaign;
+  j["shard"] = shard;
+  j["shards"] = shards;
+  j["cases"] = cases_json(results);
+  return j.dump(2) + "\n";
+}
+
+Verdict verdict_from_string(const std::string& s) {
+  for (Verdict v : {Verdict::kPass, Verdict::kInconclusive, Verdict::kFail, Verdict::kError, Verdict::kNotRun}) {
+    if (s == to_string(v)) return v;
+  }
+  throw std::runtime_error("unknown verdict \"" + s + "\"");
+}
+
+ResultsFile read_results_json(const std::string& text, const std::string& file) {
+  ResultsFile out;
+  try {
+    const nlohmann::ordered_json j = nlohmann::ordered_json::parse(text);
+    out.campaign = j.value("campaign", "");
+    out.shard = j.value("shard", -1);
+    out.shards = j.value("shards", 0);
+    for (const auto& c : j.at("cases")) {
+      CaseResult r;
+      r.suite = c.at("suite").get<std::string>();
+      r.name = c.at("case").get<std::string>();
+      r.file = c.at("file").get<std::string>();
+      r.line = c.at("line").get<int>();
+      r.verdict = verdict_from_string(c.at("verdict").get<std::string>());
+      r.message = c.at("message").get<std::string>();
+      r.virtual_s = c.at("virtual_s").get<double>();
+      r.recording = c.at("recording").get<std::string>();
+      r.run = c.value("run", -1);
+      if (c.contains("axes")) {
+        for (const auto& [k, v] : c.at("axes").items()) r.axes.emplace_back(k, v.get<std::string>());
+      }
+      for (const auto& s : c.at("steps")) {
+        StepResult st;
+        st.label = s.at("step").get<std::string>();
+        st.verdict = verdict_from_string(s.at("verdict").get<std::string>());
+        st.message = s.at("message").get<std::string>();
+        st.start_ns = static_cast<int64_t>(std::llround(s.at("start_s").get<double>() * 1e9));
+        st.end_ns = static_cast<int64_t>(std::llround(s.at("end_s").get<double>() * 1e9));
+        r.steps.push_back(st);
+      }
+      out.cases.push_back(std::move(r));
+    }
+  } catch (const std::exception& e) {
+    throw std::runtime_error(file + ": not a vcanoid hil results file: " + e.what());
+  }
+  return out;
 }
 
 std::string progress_line(size_t done, size_t total, const CaseResult& r) {

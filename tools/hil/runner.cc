@@ -201,9 +201,10 @@ std::string robot_path_of(const Suite& s) {
 
 }  // namespace
 
-LoadedSuite load_and_resolve(const std::string& file, const RunOptions& o) {
+LoadedSuite load_and_resolve(const std::string& file, const RunOptions& o,
+                             const std::vector<std::pair<std::string, std::string>>& params) {
   LoadedSuite l;
-  l.suite = load_suite(file);
+  l.suite = params.empty() ? load_suite(file) : parse_suite(substitute(read_text(file), params, file), file);
   l.robot_path = robot_path_of(l.suite);
   try {
     l.db = std::make_shared<const dbc::Database>(dbc::load(default_dbc(o)));
@@ -403,9 +404,14 @@ CaseResult run_case(const LoadedSuite& loaded, const Case& c, const RunOptions& 
   } else if (::access(recording.c_str(), F_OK) == 0) {
     res.recording = recording;
   }
+  // A case that did not pass keeps every process's log beside its
+  // recording; the run's folder in /tmp goes either way.
   std::error_code ec2;
-  if (res.verdict == Verdict::kPass) fs::remove_all(run_dir, ec2);
-  else res.log.push_back("run folder kept: " + run_dir);
+  if (res.verdict != Verdict::kPass && fs::is_directory(run_dir + "/run/logs", ec2)) {
+    fs::copy(run_dir + "/run/logs", res.dir + "/logs", fs::copy_options::recursive | fs::copy_options::overwrite_existing,
+             ec2);
+  }
+  fs::remove_all(run_dir, ec2);
   res.wall_s = static_cast<double>(common::monotonic_ns() - wall_start) * 1e-9;
   return res;
 }

@@ -8,6 +8,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "tools/hil/engine.h"
@@ -36,6 +37,9 @@ struct CaseResult {
   std::string recording;             // kept recording ("" when removed)
   std::vector<std::string> log;      // steps as they ran, and what the host printed
   int up_status = -1;
+  // In a campaign (tools/hil/campaign.h): its run and the run's cell.
+  int run = -1;
+  std::vector<std::pair<std::string, std::string>> axes;
 };
 
 // A suite with the DBC and robot its references point into.
@@ -46,9 +50,11 @@ struct LoadedSuite {
   std::string robot_path;
 };
 
-// Loads and resolves one file against the robot it names and the DBC.
-// Throws ScenarioError.
-LoadedSuite load_and_resolve(const std::string& file, const RunOptions& o);
+// Loads and resolves one file against the robot it names and the DBC, each
+// ${NAME} in its text first replaced by params' value (a campaign's cell;
+// a ${NAME} params lacks is an error). Throws ScenarioError.
+LoadedSuite load_and_resolve(const std::string& file, const RunOptions& o,
+                             const std::vector<std::pair<std::string, std::string>>& params = {});
 
 // Runs one case of `s`. Throws only for this process's own failures (no
 // socket, no fork); everything about the robot ends in the verdict.

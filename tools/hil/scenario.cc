@@ -545,12 +545,48 @@ Suite parse_suite(const std::string& text, const std::string& file) {
   }
 }
 
-Suite load_suite(const std::string& path) {
+std::string read_text(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ScenarioError(path, {}, std::string("cannot open: ") + std::strerror(errno));
   std::ostringstream s;
   s << in.rdbuf();
-  return parse_suite(s.str(), path);
+  return s.str();
+}
+
+Suite load_suite(const std::string& path) { return parse_suite(read_text(path), path); }
+
+std::string substitute(const std::string& text, const std::vector<std::pair<std::string, std::string>>& params,
+                       const std::string& file) {
+  std::string out;
+  int line = 1, column = 1;
+  for (size_t i = 0; i < text.size(); ++i) {
+    if (text.compare(i, 2, "${") != 0) {
+      out += text[i];
+      if (text[i] == '\n') {
+        ++line;
+        column = 1;
+      } else {
+        ++column;
+      }
+      continue;
+    }
+    const size_t close = text.find('}', i + 2);
+    if (close == std::string::npos || text.find('\n', i) < close) {
+      throw ScenarioError(file, {line, column}, "unclosed ${");
+    }
+    const std::string name = text.substr(i + 2, close - i - 2);
+    auto it = std::find_if(params.begin(), params.end(), [&](const auto& p) { return p.first == name; });
+    if (it == params.end()) {
+      std::string known;
+      for (const auto& p : params) known += (known.empty() ? "" : ", ") + p.first;
+      throw ScenarioError(file, {line, column}, "${" + name + "}: no such campaign parameter (" +
+                                                    (known.empty() ? "none" : "known: " + known) + ")");
+    }
+    out += it->second;
+    column += static_cast<int>(close - i + 1);
+    i = close;
+  }
+  return out;
 }
 
 // ------------------------------------------------------------ names

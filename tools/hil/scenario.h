@@ -30,6 +30,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace vcanoid::dbc {
@@ -204,6 +205,13 @@ struct Suite {
 Suite parse_suite(const std::string& text, const std::string& file);
 // Reads and parses a file; an unreadable file is a ScenarioError at 0:0.
 Suite load_suite(const std::string& path);
+// A file's text; an unreadable file is a ScenarioError at 0:0.
+std::string read_text(const std::string& path);
+// Replaces every ${NAME} with its value in params (a campaign's cell). A
+// ${NAME} that params lacks, or an unclosed ${, is a ScenarioError at its
+// line and column.
+std::string substitute(const std::string& text, const std::vector<std::pair<std::string, std::string>>& params,
+                       const std::string& file);
 // Names every message, signal, node and quantity through the DBC and the
 // robot. Throws ScenarioError. `db` and `robot` must outlive the suite.
 void resolve_suite(Suite& suite, const dbc::Database& db, const robot::RobotDescription& robot);
