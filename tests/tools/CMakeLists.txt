@@ -44,3 +44,10 @@ add_test(NAME hil_python_test COMMAND ${CMAKE_COMMAND} -E env VCANOID_BIN=${CMAK
   /usr/bin/python3 -m pytest -q -p no:cacheprovider ${VCANOID_SOURCE_DIR}/examples/python
   --junitxml=${CMAKE_CURRENT_BINARY_DIR}/hil_python_test.xml)
 set_tests_properties(hil_python_test PROPERTIES LABELS hil TIMEOUT 600)
+
+# Campaigns on a real single-node Slurm cluster (munged, slurmctld, slurmd as
+# root, configuration in a scratch folder): 4 shards, merged, equal to the
+# local run (docs/hil.md "On Slurm"). Skipped without root or slurm-wlm.
+add_test(NAME hil_slurm_test COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/hil_slurm_test.sh
+  ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${VCANOID_SOURCE_DIR})
+set_tests_properties(hil_slurm_test PROPERTIES LABELS hil TIMEOUT 600 SKIP_RETURN_CODE 77)

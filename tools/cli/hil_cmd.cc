@@ -59,15 +59,18 @@ int cmd_hil(int argc, char** argv) {
 
   CLI::App* campaign = app.add_subcommand(
       "campaign", "expand a matrix of scenarios x parameters x seeds into shards; run one (--shard I/N), all of them "
-                  "here, and merge");
+                  "here, or on Slurm (--slurm), and merge");
   std::string spec_path, shard_text;
-  bool list = false;
+  bool list = false, slurm = false;
+  std::vector<std::string> sbatch_args;
   std::string campaign_out = "hil-campaign";
   campaign->add_option("spec", spec_path, "campaign file (YAML; docs/hil.md)")->required();
   campaign->add_option("--shard", shard_text, "run only shard I of N (0-based: $SLURM_ARRAY_TASK_ID/N, "
                                               "$JOB_COMPLETION_INDEX/N)");
   campaign->add_option("--out", campaign_out, "folder for the shards' results and the cases")->capture_default_str();
   campaign->add_flag("--list", list, "print the runs of each shard and run nothing");
+  campaign->add_flag("--slurm", slurm, "submit one Slurm array task per shard (sbatch), wait, and merge");
+  campaign->add_option("--sbatch-arg", sbatch_args, "an argument for sbatch, e.g. --sbatch-arg=--partition=hil (repeatable)");
   campaign->add_option("--bus", bus, "embedded or vcan, as for run")->check(CLI::IsMember({"embedded", "vcan"}));
   campaign->add_flag("--keep-recordings", o.keep_recordings, "keep the recordings of cases that passed too");
   campaign->add_option("--bin-dir", o.bin_dir, "start the robot from this folder's vcanoid binaries");
@@ -111,6 +114,20 @@ int cmd_hil(int argc, char** argv) {
       }
       std::filesystem::create_directories(campaign_out);
       o.out_dir = campaign_out;
+      if (slurm) {
+        std::vector<std::string> pass;
+        if (o.vcan) pass.insert(pass.end(), {"--bus", "vcan"});
+        if (o.keep_recordings) pass.push_back("--keep-recordings");
+        if (!o.bin_dir.empty()) pass.insert(pass.end(), {"--bin-dir", o.bin_dir});
+        hil::SlurmOptions so;
+        so.sbatch_args = sbatch_args;
+        so.progress = [](const std::string& m) {
+          std::printf("vcanoid hil campaign: %s\n", m.c_str());
+          std::fflush(stdout);
+        };
+        const hil::Merged m = hil::run_on_slurm(spec, campaign_out, pass, so);
+        return write_merged(m, campaign_out + "/merged.json", campaign_out + "/merged.xml");
+      }
       std::vector<std::string> files;
       for (int i = 0; i < shards; ++i) {
         if (shard >= 0 && i != shard) continue;

@@ -1,5 +1,7 @@
 #include "tools/hil/campaign.h"
 
+#include <sys/wait.h>
+#include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -13,6 +15,7 @@
 #include <stdexcept>
 
 #include "tools/hil/report.h"
+#include "tools/launcher.h"
 
 namespace vcanoid::hil {
 
@@ -42,6 +45,13 @@ std::string read_file(const std::string& path) {
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+bool write_file(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << text;
+  out.close();
+  return static_cast<bool>(out);
 }
 
 }  // namespace
@@ -289,6 +299,102 @@ std::string Merged::summary() const {
     if (c.verdict != Verdict::kPass) out += "  " + std::string(to_string(c.verdict)) + ": " + c.suite + " / " + c.name + ": " + c.message + "\n";
   }
   return out;
+}
+
+// ------------------------------------------------------------ Slurm
+
+namespace {
+
+// Runs argv, returns its exit status and stdout.
+int capture(const std::vector<std::string>& argv, std::string& out) {
+  int fds[2];
+  if (::pipe(fds) != 0) throw std::runtime_error("pipe failed");
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error("fork failed");
+  if (pid == 0) {
+    ::dup2(fds[1], 1);
+    ::close(fds[0]);
+    ::close(fds[1]);
+    std::vector<char*> a;
+    for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
+    a.push_back(nullptr);
+    ::execvp(a[0], a.data());
+    std::fprintf(stderr, "cannot run %s (is slurm-wlm installed?)\n", a[0]);
+    ::_exit(127);
+  }
+  ::close(fds[1]);
+  char buf[4096];
+  ssize_t n;
+  while ((n = ::read(fds[0], buf, sizeof(buf))) > 0) out.append(buf, static_cast<size_t>(n));
+  ::close(fds[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::string shell_quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+}  // namespace
+
+Merged run_on_slurm(const CampaignSpec& spec, const std::string& out_dir, const std::vector<std::string>& run_args,
+                    const SlurmOptions& s) {
+  const std::string dir = fs::absolute(out_dir).lexically_normal().string();
+  fs::create_directories(dir);
+  const std::string vcanoid = s.vcanoid.empty() ? tools::binary_dir() + "/vcanoid" : s.vcanoid;
+  std::string cmd = shell_quote(vcanoid) + " hil campaign " + shell_quote(fs::absolute(spec.file).string()) +
+                    " --shard \"${SLURM_ARRAY_TASK_ID}/" + std::to_string(spec.shards) + "\" --out " + shell_quote(dir);
+  for (const auto& a : run_args) cmd += " " + shell_quote(a);
+  const std::string script = dir + "/campaign.sbatch";
+  std::string text = "#!/bin/sh\n";
+  text += "#SBATCH --job-name=vcanoid-hil\n";
+  text += "#SBATCH --array=0-" + std::to_string(spec.shards - 1) + "\n";
+  text += "#SBATCH --output=" + dir + "/slurm-%A_%a.out\n";
+  text += "# One array task per shard of campaign \"" + spec.name + "\" (vcanoid hil campaign --slurm).\n";
+  text += "exec " + cmd + "\n";
+  if (!write_file(script, text)) throw std::runtime_error("cannot write " + script);
+  for (int i = 0; i < spec.shards; ++i) {
+    fs::remove(shard_stem(dir, i, spec.shards) + ".json");
+  }
+  std::vector<std::string> sbatch = {"sbatch", "--parsable"};
+  sbatch.insert(sbatch.end(), s.sbatch_args.begin(), s.sbatch_args.end());
+  sbatch.push_back(script);
+  std::string out;
+  if (capture(sbatch, out) != 0) throw std::runtime_error("sbatch " + script + " failed: " + out);
+  const std::string job = out.substr(0, out.find_first_of(";\n"));
+  if (s.progress) s.progress("submitted job " + job + ": " + std::to_string(spec.shards) + " array tasks (" + script + ")");
+  int reported = -1;
+  for (;;) {
+    int done = 0;
+    for (int i = 0; i < spec.shards; ++i) done += fs::exists(shard_stem(dir, i, spec.shards) + ".json");
+    std::string q;
+    capture({"squeue", "-h", "-j", job, "-o", "%T"}, q);
+    const bool queued = q.find_first_not_of(" \n") != std::string::npos;
+    if (done != reported && s.progress) {
+      s.progress(std::to_string(done) + "/" + std::to_string(spec.shards) + " shards done");
+      reported = done;
+    }
+    if (!queued) break;
+    ::usleep(static_cast<useconds_t>(s.poll_ms) * 1000);
+  }
+  std::vector<std::string> files;
+  for (int i = 0; i < spec.shards; ++i) {
+    const std::string f = shard_stem(dir, i, spec.shards) + ".json";
+    if (fs::exists(f)) files.push_back(f);
+  }
+  if (files.empty()) {
+    throw std::runtime_error("job " + job + " ended without results; see " + dir + "/slurm-" + job + "_*.out");
+  }
+  Merged m = merge_shards(files);
+  m.shards = spec.shards;
+  m.missing.clear();
+  for (int i = 0; i < spec.shards; ++i) {
+    if (!fs::exists(shard_stem(dir, i, spec.shards) + ".json")) m.missing.push_back(i);
+  }
+  return m;
 }
 
 }  // namespace vcanoid::hil

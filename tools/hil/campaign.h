@@ -2,7 +2,8 @@
 // files x parameters x seeds, expanded in one fixed order into runs and
 // dealt round-robin into N shards, so that any machine given "shard i of
 // N" runs the same runs; `vcanoid hil merge` puts the shards' results back
-// together with pass rates per axis.
+// together with pass rates per axis. The Slurm backend submits one array
+// task per shard.
 //
 //   campaign: joint faults
 //   scenarios: [joint_fault.yaml]        # relative to this file
@@ -73,5 +74,18 @@ struct Merged {
 // std::runtime_error naming the file for a file that is not one, or for
 // shards of different campaigns.
 Merged merge_shards(const std::vector<std::string>& json_files);
+
+// The Slurm backend: writes out_dir/campaign.sbatch (an array job, one
+// task per shard, each running `vcanoid hil campaign SPEC --shard
+// $SLURM_ARRAY_TASK_ID/N`), submits it with sbatch, waits (progress: the
+// shards done), then merges. Returns the merge.
+struct SlurmOptions {
+  std::vector<std::string> sbatch_args;  // e.g. --partition=hil
+  std::string vcanoid;                   // the vcanoid the tasks run ("" = this one)
+  int poll_ms = 1000;
+  std::function<void(const std::string&)> progress;
+};
+Merged run_on_slurm(const CampaignSpec& spec, const std::string& out_dir, const std::vector<std::string>& run_args,
+                    const SlurmOptions& s);
 
 }  // namespace vcanoid::hil
