@@ -17,6 +17,14 @@
 //                                 restarts its image)
 //   sensor-fault SPEC             as vcanoid up --sensor-fault, from the
 //                                 next tick at the earliest
+//   restart PARTICIPANT           it is about to re-execute itself (a joint
+//                                 taking a new image): its new process is
+//                                 admitted at the tick after the old left
+//   hold PARTICIPANT              keep a clock participant that connects
+//                                 under this name waiting, and
+//   admit PARTICIPANT             wait for it and let it take part from
+//                                 this tick (a tool joining at a tick its
+//                                 driver chose: vcanoid hil's flash step)
 //   ping                          liveness
 //
 // Replies: "ok <virtual time s>" or "error: <what was wrong>". The sim polls

@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <memory>
 #include <optional>
+#include <set>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -288,7 +289,7 @@ std::string handle_control_request(Plant& plant, const std::string& line) {
     return out;
   }
   return "error: unknown request \"" + verb + "\" (known: push, grasp, release, snapshot, body, query, ping; "
-         "kill, power-cycle and sensor-fault in a running robot)";
+         "kill, power-cycle, sensor-fault, restart, hold and admit in a running robot)";
 }
 
 uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
@@ -369,6 +370,10 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
   // --power-cycle, and those the control socket asks for while the body runs.
   std::vector<PowerCycle> power_cycles = cfg.power_cycles;
   std::vector<int> cycle_state(power_cycles.size(), 0);  // 0 on, 1 off, 2 back
+  // The control socket's restart: names whose next process is awaited, and
+  // those that left and are admitted again at the next tick.
+  std::set<std::string> restarting;
+  std::vector<std::string> rejoin;
   const int64_t start_ns = paced ? wall_now_ns() : 0;
   const int64_t end_ns = cfg.duration_s < 0 ? INT64_MAX : static_cast<int64_t>(std::llround(cfg.duration_s * 1e9));
 
@@ -428,6 +433,16 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
         std::cerr << "vcanoid-sim: " << pc.name << " powered on again at t=" << static_cast<double>(t_ns) * 1e-9 << " s\n";
       }
     }
+    for (const auto& name : rejoin) {
+      server_owner->release(name);
+      try {
+        server_owner->wait_for({name}, static_cast<int>(cfg.join_timeout_s * 1000));
+        std::cerr << "vcanoid-sim: " << name << " restarted, back at t=" << seconds(t_ns) << " s\n";
+      } catch (const std::exception& e) {
+        std::cerr << "vcanoid-sim: " << name << " did not come back after its restart: " << e.what() << "\n";
+      }
+    }
+    rejoin.clear();
     for (size_t i = 0; i < cfg.pushes.size(); ++i) {
       const auto& p = cfg.pushes[i];
       if (!pushed[i] && t_ns >= static_cast<int64_t>(std::llround(p.at_s * 1e9))) {
@@ -457,6 +472,36 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
         power_cycles.push_back({name, static_cast<double>(t_ns + period_ns) * 1e-9, off_s});
         cycle_state.push_back(0);
         return next;
+      }
+      // A tool that joins while the body runs (vcanoid hil's flash step) at a
+      // tick chosen here: `hold` keeps its connection waiting, whenever it
+      // comes; `admit` waits for it (wall time) and lets it take part from
+      // this tick on, as a power-cycled joint rejoins.
+      // A participant about to restart itself (a joint that takes a new
+      // firmware image and re-executes): its new process is kept waiting
+      // and admitted at the tick after the old one left, whenever it
+      // reconnects, so the restart takes the same virtual time every run.
+      if (verb == "restart") {
+        if (!(in >> name) || (in >> extra)) return "error: usage: restart PARTICIPANT";
+        if (!server_owner || server_owner->find(name) < 0) return "error: restart " + name + ": no live participant of that name";
+        server_owner->hold(name);
+        restarting.insert(name);
+        return now;
+      }
+      if (verb == "hold" || verb == "admit") {
+        if (!(in >> name) || (in >> extra)) return "error: usage: " + verb + " PARTICIPANT";
+        if (!server_owner) return "error: " + verb + ": no clock";
+        if (verb == "hold") {
+          server_owner->hold(name);
+          return now;
+        }
+        try {
+          server_owner->release(name);
+          server_owner->wait_for({name}, static_cast<int>(cfg.join_timeout_s * 1000));
+        } catch (const std::exception& e) {
+          return std::string("error: admit ") + name + ": " + e.what();
+        }
+        return now;
       }
       if (verb == "sensor-fault") {
         std::string spec;
@@ -537,7 +582,11 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
       if ((k + 1) % cfg.state_log_every == 0) log.row(plant);
       sensor_log.update(plant);
       if (video) video->update(plant);
-      for (const auto& d : server.take_departures()) std::cerr << "vcanoid-sim: participant left: " << d << "\n";
+      for (const auto& d : server.take_departures()) {
+        std::cerr << "vcanoid-sim: participant left: " << d << "\n";
+        const std::string name = d.substr(0, d.find(": "));
+        if (restarting.erase(name) != 0) rejoin.push_back(name);
+      }
       if (!server.end_requested_by().empty()) {
         std::cerr << "vcanoid-sim: " << server.end_requested_by() << " ended the run with tick " << k << " (t="
                   << seconds(t_ns) << " s)\n";

@@ -64,7 +64,7 @@ class HilRun(unittest.TestCase):
                 results = json.loads(reports[0][1])
                 kinds = {s["step"].split(") ")[1].split(" ")[0] for c in results["cases"] for s in c["steps"]}
                 self.assertEqual(kinds, {"console", "send", "wait_for", "hold", "expect_absent", "check_period",
-                                         "expect_sim", "fault", "wait", "record"})
+                                         "expect_sim", "fault", "wait", "record", "flash"})
                 # A passing case keeps no recording, but what its record step wrote.
                 case_dir = os.path.join(self.dir, "out", "every-kind-passes",
                                         "console-wait-for-hold-expect-sim-and-record")
@@ -75,7 +75,7 @@ class HilRun(unittest.TestCase):
     def test_every_kind_fails_with_its_message_and_keeps_its_recording(self):
         r = hil("run", test_file("every_kind_fails.yaml"), "--junit", "f.xml", "--out", "out", cwd=self.dir)
         self.assertEqual(r.returncode, 1, r.stdout + r.stderr)
-        self.assertIn("13 cases: 0 passed, 10 failed, 2 errors, 1 inconclusive", r.stdout)
+        self.assertIn("14 cases: 0 passed, 11 failed, 2 errors, 1 inconclusive", r.stdout)
         expected = {
             "console refused": ("failure", "every_kind_fails.yaml:9) console \"joint left_knee pos 9\": the host rejected "
                                 "the line as bad input at t=0.018000 s, expected: accepted and done; it said: error: "
@@ -94,10 +94,11 @@ class HilRun(unittest.TestCase):
             "record stop without start": ("failure", "not recording"),
             "an always condition breaks": ("failure", "JOINT_STATE[*].STATE != 3 (SAFE): broken at t="),
             "the run ends before the step is decided": ("error", "before the step was decided"),
+            "flash an image for another node": ("failure", "FW_INFO[left_wrist].VERSION_MINOR was 0 at t="),
         }
         xml, cases = self.cases(os.path.join(self.dir, "f.xml"))
         self.assertEqual(xml.tests, len(expected))
-        self.assertEqual(xml.failures, 10)
+        self.assertEqual(xml.failures, 11)
         self.assertEqual(xml.errors, 3)
         self.assertEqual(set(cases), set(expected))
         for name, (kind, text) in expected.items():
@@ -112,6 +113,8 @@ class HilRun(unittest.TestCase):
             self.assertGreater(os.path.getsize(rec), 0, name)
             self.assertIn("[[ATTACHMENT|" + props["recording"] + "]]", case.system_out, name)
         self.assertEqual(cases["the run ends before the step is decided"].result[0].type, "inconclusive")
+        # The flasher was refused (code 9, wrong target) and said so in the case's log.
+        self.assertIn("flash left_wrist: vcanoid flash exited 1", cases["flash an image for another node"].system_out)
 
     def test_a_malformed_file_is_refused_with_its_position_and_nothing_runs(self):
         r = hil("run", test_file("malformed.yaml"), test_file("every_kind_passes.yaml"), "--junit", "m.xml",

@@ -53,7 +53,7 @@ TEST(HilScenario, MalformedFilesNameTheLineAndColumn) {
   EXPECT_EQ(error_of("suite: s\n"), "t.yaml:1:1: the file: missing \"cases\"");
   EXPECT_EQ(error_of(one_case("      - wiat: 1\n")),
             "t.yaml:5:9: step: no step kind (console, send, wait_for, hold, expect_absent, check_period, expect_sim, "
-            "fault, wait, record)");
+            "fault, wait, record, flash)");
   EXPECT_EQ(error_of(one_case("      - wait: -1\n")), "t.yaml:5:15: wait: expected seconds in (0, 3600], found -1");
   EXPECT_EQ(error_of(one_case("      - wait: soon\n")), "t.yaml:5:15: wait: expected a number, found \"soon\"");
   EXPECT_EQ(error_of(one_case("      - wait_for: JOINT_STATE[left_knee].POSITION\n        within: 1\n")),
@@ -374,6 +374,41 @@ TEST(HilEngine, RecordIsTheConsolesRecordInTheCaseFolder) {
   h.engine->on_console_done(1'000'000, 2);
   h.tick();
   EXPECT_EQ(h.step(1), Verdict::kFail);
+}
+
+TEST(HilEngine, FlashHoldsTheFlasherStartsItAndAdmitsIt) {
+  Harness h("      - flash: left_wrist\n        version: 1.2.0\n        build_id: 42\n");
+  Actions a = h.tick();
+  ASSERT_EQ(a.sim, std::vector<std::string>{"restart left_wrist"});
+  h.engine->on_sim_reply("ok 0.010000");
+  a = h.tick();
+  ASSERT_EQ(a.sim, std::vector<std::string>{"hold flash-left_wrist"});
+  h.engine->on_sim_reply("ok 0.010000");
+  a = h.tick();
+  ASSERT_EQ(a.flash.size(), 1u);
+  EXPECT_EQ(a.flash[0].joint, "left_wrist");
+  EXPECT_EQ(a.flash[0].flash.version, "1.2.0");
+  EXPECT_EQ(a.flash[0].flash.build_id, 42);
+  h.engine->on_flash_started("");
+  a = h.tick();
+  ASSERT_EQ(a.sim, std::vector<std::string>{"admit flash-left_wrist"});
+  h.engine->on_sim_reply("ok 0.020000");
+  h.tick();
+  EXPECT_EQ(h.step(0), Verdict::kPass);
+
+  Harness f("      - flash: left_wrist\n");
+  f.tick();
+  f.engine->on_sim_reply("ok 0.010000");
+  f.tick();
+  f.engine->on_sim_reply("ok 0.010000");
+  f.tick();
+  f.engine->on_flash_started("vcanoid flash pack exited 2");
+  f.tick();
+  EXPECT_EQ(f.step(0), Verdict::kError);
+  EXPECT_EQ(f.message(0), "vcanoid flash did not start: vcanoid flash pack exited 2");
+  EXPECT_EQ(error_of(one_case("      - flash: left_wirst\n")), "t.yaml:5:9: flash left_wirst: no joint of that name on the robot");
+  EXPECT_EQ(error_of(one_case("      - flash: left_wrist\n        version: 1.2\n")),
+            "t.yaml:6:18: flash: version: expected MAJOR.MINOR.PATCH, found \"1.2\"");
 }
 
 TEST(HilEngine, AlwaysConditionsFailTheCaseWhereTheyBreak) {

@@ -64,6 +64,7 @@ std::string CaseEngine::label_of(size_t i) const {
     case Step::Kind::kFault: what = s.fault.describe(); break;
     case Step::Kind::kWait: what = num(s.for_s) + " s"; break;
     case Step::Kind::kRecord: what = s.text; break;
+    case Step::Kind::kFlash: what = s.text + (s.flash.image.empty() ? " " + s.flash.version : " " + s.flash.image); break;
   }
   return "step " + std::to_string(i + 1) + " (" + where(suite_, s.pos) + ") " + to_string(s.kind) + " " + what;
 }
@@ -148,6 +149,11 @@ void CaseEngine::on_send_failed(const OutFrame& f, const std::string& why) {
   condition_results_.push_back(r);
   log_.push_back("[" + time_text(now_ns_) + "] " + r.label + ": error: " + m);
   decided_ = true;
+}
+
+void CaseEngine::on_flash_started(const std::string& error) {
+  flash_started_ = true;
+  flash_error_ = error;
 }
 
 void CaseEngine::on_bus_reply(const std::string& reply) {
@@ -410,6 +416,16 @@ void CaseEngine::start_step(int64_t now_ns, Actions& a) {
       }
       waiting_reply_ = true;
       break;
+    case Step::Kind::kFlash:
+      // The joint's restart into the new image and the flasher's joining
+      // happen at ticks the sim chooses (sim/control_socket.h restart, hold,
+      // admit): the restart is announced, the flasher held, started, then
+      // admitted.
+      a.sim.push_back("restart " + s.text);
+      sim_pending_.push_back(SimPurpose::kFault);
+      flash_phase_ = 0;
+      flash_started_ = false;
+      break;
     default: break;
   }
 }
@@ -536,6 +552,34 @@ void CaseEngine::run_step(int64_t now_ns, Actions& a) {
     case Step::Kind::kWait:
       if (now_ns >= r.start_ns + to_ns(s.for_s)) finish(Verdict::kPass, now_ns, "");
       return;
+    case Step::Kind::kFlash: {
+      // Each phase but the start waits for the sim's answer to the last
+      // request; a refusal is an error.
+      auto answered = [&](const char* what) {
+        if (!have_step_reply_) return false;
+        have_step_reply_ = false;
+        if (step_reply_.rfind("ok", 0) == 0) return true;
+        finish(Verdict::kError, now_ns, std::string(what) + ": " + step_reply_);
+        return false;
+      };
+      auto ask = [&](const std::string& request, int next) {
+        a.sim.push_back(request);
+        sim_pending_.push_back(SimPurpose::kFault);
+        flash_phase_ = next;
+      };
+      if (flash_phase_ == 0 && answered("the sim refused")) {
+        ask("hold flash-" + s.text, 1);
+      } else if (flash_phase_ == 1 && answered("the sim refused")) {
+        a.flash.push_back({s.text, s.flash});
+        flash_phase_ = 2;
+      } else if (flash_phase_ == 2 && flash_started_) {
+        if (!flash_error_.empty()) return finish(Verdict::kError, now_ns, "vcanoid flash did not start: " + flash_error_);
+        ask("admit flash-" + s.text, 3);
+      } else if (flash_phase_ == 3 && answered("the flasher did not join")) {
+        finish(Verdict::kPass, now_ns, "");
+      }
+      return;
+    }
   }
 }
 

@@ -50,11 +50,19 @@ struct OutFrame {
   size_t step = 0;    // the send step it comes from
 };
 
+// A firmware update to start: pack the image if it has none, then run
+// `vcanoid flash --joint JOINT IMAGE` beside the robot.
+struct FlashAction {
+  std::string joint;
+  Step::Flash flash;
+};
+
 struct Actions {
   std::vector<OutFrame> frames;
   std::vector<std::string> console;                // lines for the host, due next tick
   std::vector<std::string> sim;                    // sim control requests (one line each)
   std::vector<std::string> bus;                    // bus daemon control requests
+  std::vector<FlashAction> flash;                  // firmware updates to start
   bool end = false;                                // the case is decided: end the run
 };
 
@@ -79,6 +87,8 @@ class CaseEngine {
   // The channel refused a frame of Actions::frames (a full TX queue, a
   // frame the bus cannot carry): its send step is an error.
   void on_send_failed(const OutFrame& f, const std::string& why);
+  // The flasher of Actions::flash was started ("") or could not be (why).
+  void on_flash_started(const std::string& error);
   // The run ended at now_ns (the clock stopped): a step still running is
   // inconclusive, the rest were not run.
   void on_clock_end(int64_t now_ns);
@@ -154,6 +164,9 @@ class CaseEngine {
   bool waiting_reply_ = false;
   std::string step_reply_;           // sim or bus reply for the step
   bool have_step_reply_ = false;
+  int flash_phase_ = 0;              // flash: 0 restart announced, 1 held, 2 started, 3 admitted
+  std::string flash_error_;
+  bool flash_started_ = false;
 
   std::deque<SimPurpose> sim_pending_;
   bool condition_query_pending_ = false;

@@ -199,6 +199,35 @@ std::string robot_path_of(const Suite& s) {
   return p.is_absolute() ? s.robot : (fs::path(s.file).parent_path() / p).lexically_normal().string();
 }
 
+// A firmware update started by a flash step.
+struct Flasher {
+  std::string joint, log;
+  int pid = -1;
+};
+
+// Packs the step's image when it names none (vcanoid flash pack, in the
+// case's folder), then starts `vcanoid flash` on the joint; it connects to
+// the clock, where the sim holds it until the engine admits it.
+Flasher start_flash(const FlashAction& f, const std::string& bin, const std::string& robot_path,
+                    const robot::RobotDescription& robot, const std::string& case_dir, const std::string& run_dir) {
+  std::string image = f.flash.image;
+  if (image.empty()) {
+    image = case_dir + "/flash-" + f.joint + ".img";
+    const int node = f.flash.node > 0 ? f.flash.node : robot.find_joint(f.joint)->node;
+    const int st = wait_child(spawn_logged({bin + "/vcanoid", "flash", "pack", "--version", f.flash.version, "--build-id",
+                                            std::to_string(f.flash.build_id), "--node", std::to_string(node), "-o", image},
+                                           case_dir + "/flash-pack.log"),
+                              30'000);
+    if (st != 0) throw std::runtime_error("vcanoid flash pack exited " + std::to_string(st) + ":" + tail(case_dir + "/flash-pack.log", 4));
+  }
+  Flasher fl;
+  fl.joint = f.joint;
+  fl.log = case_dir + "/flash-" + f.joint + ".log";
+  fl.pid = spawn_logged({bin + "/vcanoid", "flash", "--joint", f.joint, image, "--robot", robot_path, "--run-dir", run_dir},
+                        fl.log);
+  return fl;
+}
+
 }  // namespace
 
 LoadedSuite load_and_resolve(const std::string& file, const RunOptions& o,
@@ -278,6 +307,7 @@ CaseResult run_case(const LoadedSuite& loaded, const Case& c, const RunOptions& 
   const pid_t up = spawn_logged(argv, up_log);
   std::string failure;  // this run's own trouble: an error verdict
   int64_t now = 0;
+  std::vector<Flasher> flashers;
   try {
     wait_for_path(run_dir + "/run/clock.sock", up, up_log, 60'000);
     clock::ClockClient clk = join_clock(run_dir + "/run/clock.sock", up, up_log);
@@ -375,6 +405,15 @@ CaseResult run_case(const LoadedSuite& loaded, const Case& c, const RunOptions& 
         }
         engine.on_bus_reply(reply);
       }
+      for (const auto& fl : a.flash) {
+        std::string error;
+        try {
+          flashers.push_back(start_flash(fl, bin, loaded.robot_path, robot, res.dir, run_dir + "/run"));
+        } catch (const std::exception& e) {
+          error = e.what();
+        }
+        engine.on_flash_started(error);
+      }
       if (a.end && !quit_sent) {
         to_host("quit");
         quit_sent = true;
@@ -388,6 +427,11 @@ CaseResult run_case(const LoadedSuite& loaded, const Case& c, const RunOptions& 
   ::kill(up, SIGTERM);  // it ends on its own when the clock has; this is for a run that never started
   res.up_status = wait_child(up, 60'000);
 
+  for (const auto& f : flashers) {
+    const int st = wait_child(f.pid, 30'000);
+    res.log.push_back("flash " + f.joint + ": vcanoid flash exited " + std::to_string(st) + "; its output:" +
+                      tail(f.log, 6));
+  }
   res.steps = engine.steps();
   for (const auto& r : engine.conditions()) res.steps.push_back(r);
   res.verdict = engine.verdict();

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -84,6 +85,7 @@ const char* to_string(Step::Kind k) {
     case Step::Kind::kFault: return "fault";
     case Step::Kind::kWait: return "wait";
     case Step::Kind::kRecord: return "record";
+    case Step::Kind::kFlash: return "flash";
   }
   return "?";
 }
@@ -315,10 +317,11 @@ class Parser {
         {"wait_for", Step::Kind::kWaitFor},         {"hold", Step::Kind::kHold},
         {"expect_absent", Step::Kind::kExpectAbsent}, {"check_period", Step::Kind::kCheckPeriod},
         {"expect_sim", Step::Kind::kExpectSim},     {"fault", Step::Kind::kFault},
-        {"wait", Step::Kind::kWait},                {"record", Step::Kind::kRecord}};
+        {"wait", Step::Kind::kWait},                {"record", Step::Kind::kRecord},
+        {"flash", Step::Kind::kFlash}};
     if (!n.IsMap()) {
       fail(n, "step: expected a map whose first key is its kind (console, send, wait_for, hold, expect_absent, "
-              "check_period, expect_sim, fault, wait, record)");
+              "check_period, expect_sim, fault, wait, record, flash)");
     }
     Step s;
     s.pos = pos(n);
@@ -333,7 +336,7 @@ class Parser {
     }
     if (found != 1) {
       fail(n, found == 0 ? "step: no step kind (console, send, wait_for, hold, expect_absent, check_period, "
-                           "expect_sim, fault, wait, record)"
+                           "expect_sim, fault, wait, record, flash)"
                          : "step: more than one step kind in one step");
     }
     const std::string what = to_string(s.kind);
@@ -424,6 +427,28 @@ class Parser {
         check_keys({"wait"});
         s.for_s = seconds(arg, what);
         break;
+      case Step::Kind::kFlash: {
+        check_keys({"flash", "image", "version", "build_id", "node"});
+        s.text = scalar(arg, what);
+        if (n["image"]) {
+          if (n["version"] || n["build_id"] || n["node"]) fail(n, "flash: image, or version/build_id/node to pack one");
+          s.flash.image = scalar(n["image"], "flash: image");
+          const std::filesystem::path p(s.flash.image);
+          if (!p.is_absolute()) s.flash.image = (std::filesystem::path(file_).parent_path() / p).string();
+        }
+        if (n["version"]) {
+          s.flash.version = scalar(n["version"], "flash: version");
+          int a = 0, b = 0, c = 0;
+          char tail = 0;
+          if (std::sscanf(s.flash.version.c_str(), "%d.%d.%d%c", &a, &b, &c, &tail) != 3 || a < 0 || b < 0 || c < 0 ||
+              a > 255 || b > 255 || c > 255) {
+            fail(n["version"], "flash: version: expected MAJOR.MINOR.PATCH, found \"" + s.flash.version + "\"");
+          }
+        }
+        if (n["build_id"]) s.flash.build_id = integer(n["build_id"], "flash: build_id", 0, 2147483647);
+        if (n["node"]) s.flash.node = integer(n["node"], "flash: node", 1, 63);
+        break;
+      }
       case Step::Kind::kRecord: {
         check_keys({"record", "file"});
         s.text = scalar(arg, what);
@@ -736,6 +761,9 @@ class Resolver {
         compare(s.cmp, nullptr);
         break;
       case Step::Kind::kFault: fault(s); break;
+      case Step::Kind::kFlash:
+        if (robot_.find_joint(s.text) == nullptr) fail(s.pos, "flash " + s.text + ": no joint of that name on the robot");
+        break;
       case Step::Kind::kConsole:
       case Step::Kind::kWait:
       case Step::Kind::kRecord: break;

@@ -140,6 +140,7 @@ struct Step {
     kFault,
     kWait,
     kRecord,
+    kFlash,
   };
   Kind kind = Kind::kConsole;
   Pos pos;
@@ -162,6 +163,14 @@ struct Step {
   int frames = 0;
   Fault fault;
   std::string file;  // record start: file name in the case's folder
+  // flash: a firmware update of joint `text` with vcanoid flash, from
+  // `image` (relative to the scenario file) or an image packed here.
+  struct Flash {
+    std::string image;
+    std::string version = "1.2.0";
+    int build_id = 1;
+    int node = 0;  // the node the packed image is for; 0 = the joint's own
+  } flash;
 };
 
 const char* to_string(Step::Kind k);

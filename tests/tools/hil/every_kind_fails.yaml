@@ -79,3 +79,12 @@ cases:
       - wait_for: JOINT_STATE[left_knee].POSITION
         ">": 1
         within: 5
+  - name: flash an image for another node
+    steps:
+      - console: wait operational 2
+      - flash: left_wrist
+        version: 1.2.0
+        node: 5
+      - wait_for: FW_INFO[left_wrist].VERSION_MINOR
+        "==": 2
+        within: 1

@@ -54,6 +54,11 @@ cases:
       - wait_for: HEARTBEAT[left_elbow].STATE
         "==": BOOT
         within: 0.2
+      - flash: left_wrist
+        version: 1.3.0
+      - wait_for: FW_INFO[left_wrist].VERSION_MINOR
+        "==": 3
+        within: 2
       - fault: {kill: host}
       - wait_for: JOINT_STATE[right_knee].STATE
         "==": SAFE
