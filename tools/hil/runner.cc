@@ -263,7 +263,7 @@ CaseResult run_case(const LoadedSuite& loaded, const Case& c, const RunOptions& 
   const std::string recording = res.dir + "/recording.log", up_log = res.dir + "/up.log";
 
   // Sockets want short paths: the run's own folder is in /tmp.
-  char tmpl[] = "/tmp/vcanoid-hil-XXXXXX";
+  char tmpl[] = "/tmp/vcanoid-hilrun-XXXXXX";
   if (::mkdtemp(tmpl) == nullptr) throw std::runtime_error(std::string("mkdtemp /tmp: ") + common::errno_text(errno));
   const std::string run_dir = tmpl, console_path = run_dir + "/console.sock";
   Fd listener(::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0));
