@@ -424,15 +424,16 @@ void CanMaster::stream_command(size_t index, JointView& j) {
   j.setpoint_velocity_rad_s = std::fabs(err) > vmax * dt ? step / dt : 0.0;
 
   const double torque_limit = std::min(jc.effort_limit_Nm, 255.0);
-  const double tau_ff = std::clamp(j.torque_ff_Nm, -torque_limit, torque_limit);
-  if (!safety_.admit(static_cast<int>(index), j.setpoint_rad, j.setpoint_velocity_rad_s, std::floor(torque_limit))) {
+  const double tau_ff = std::isfinite(j.torque_ff_Nm) ? std::clamp(j.torque_ff_Nm, -torque_limit, torque_limit) : 0.0;
+  if (!safety_.admit(static_cast<int>(index), j.setpoint_rad, j.setpoint_velocity_rad_s, std::floor(torque_limit),
+                     tau_ff)) {
     return;
   }
   p::JointCmd c;
   c.mode = static_cast<uint8_t>(p::JointCmdMode::kPosition);
   c.position_rad = j.setpoint_rad;
   c.velocity_rad_s = j.setpoint_velocity_rad_s;
-  c.torque_ff_Nm = std::isfinite(tau_ff) ? tau_ff : 0.0;
+  c.torque_ff_Nm = tau_ff;
   c.kp_Nm_rad = jc.kp_Nm_rad;
   c.kd_Nm_s_rad = jc.kd_Nm_s_rad;
   c.torque_limit_Nm = static_cast<uint8_t>(std::floor(torque_limit));

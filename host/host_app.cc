@@ -427,7 +427,6 @@ class Host {
     const wbc::BalanceOutput& out = balance_->update(in);
     master_->set_torque_ff(out.active ? out.torque_ff_Nm : std::vector<double>{});
     const double cost_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-    balance_cost_us_.push_back(cost_us);
     if (control_log_.is_open()) {
       char line[400];
       std::snprintf(line, sizeof(line),
@@ -949,7 +948,6 @@ class Host {
   std::unique_ptr<CanMaster> master_;
   std::unique_ptr<wbc::BalanceController> balance_;
   int64_t last_balance_ns_ = -1;
-  std::vector<double> balance_cost_us_;
   std::ofstream control_log_;
   std::unique_ptr<LineSource> source_;
   ReadlineSource* readline_ = nullptr;

@@ -108,7 +108,8 @@ std::string SafetySupervisor::check_pose(std::string_view pose) const {
   return "";
 }
 
-bool SafetySupervisor::admit(int joint_index, double position_rad, double velocity_rad_s, double torque_limit_Nm) {
+bool SafetySupervisor::admit(int joint_index, double position_rad, double velocity_rad_s, double torque_limit_Nm,
+                             double torque_ff_Nm) {
   if (estopped_ || joint_index < 0 || joint_index >= static_cast<int>(robot_.joints.size())) {
     ++refused_frames_;
     return false;
@@ -116,7 +117,7 @@ bool SafetySupervisor::admit(int joint_index, double position_rad, double veloci
   const robot::JointConfig& j = robot_.joints[static_cast<size_t>(joint_index)];
   const bool ok = std::isfinite(position_rad) && position_rad >= j.lower_rad && position_rad <= j.upper_rad &&
                   std::fabs(velocity_rad_s) <= j.velocity_limit_rad_s && torque_limit_Nm <= j.effort_limit_Nm &&
-                  torque_limit_Nm >= 0;
+                  torque_limit_Nm >= 0 && std::isfinite(torque_ff_Nm) && std::fabs(torque_ff_Nm) <= j.effort_limit_Nm;
   if (!ok) ++refused_frames_;
   return ok;
 }

@@ -34,7 +34,10 @@ class SafetySupervisor {
 
   // Last gate before a JOINT_CMD frame: the values the master is about to
   // send. Refuses (and counts) anything outside the URDF limits.
-  bool admit(int joint_index, double position_rad, double velocity_rad_s, double torque_limit_Nm);
+  // The feed-forward torque (the balance controller's) must lie within the
+  // effort limit too.
+  bool admit(int joint_index, double position_rad, double velocity_rad_s, double torque_limit_Nm,
+             double torque_ff_Nm = 0.0);
 
   // "" when joint `joint_index` may be given a new target now; otherwise
   // why not (the e-stop, the body stop, or its limb's hold).

@@ -549,17 +549,13 @@ void add_derived_poses(RobotDescription& r, const Kinematics& kin, const std::ve
   // Only the stand pose: derived squats (knee 1.1 rad) and sits (1.6 rad)
   // put the centre of mass over the feet in the model, yet every robot
   // tipped forward in them within 2 s (docs/control.md), so none is derived.
-  for (const auto& [name, knee] : {std::pair<const char*, double>{"stand", kStandKneeRad}}) {
-    if (r.poses.count(name) != 0) continue;
-    auto pose = derive_stand_pose(kin, r, feet, knee);
-    if (pose.empty() && std::string(name) != "stand") continue;
-    auto& out = r.poses[name];
-    for (const auto& j : r.joints) {
-      const double q0 = std::clamp(0.0, j.lower_rad, j.upper_rad);
-      if (q0 != 0.0) out[j.name] = q0;
-    }
-    for (const auto& [joint, angle] : pose) out[joint] = angle;
+  if (r.poses.count("stand") != 0) return;
+  auto& out = r.poses["stand"];
+  for (const auto& j : r.joints) {
+    const double q0 = std::clamp(0.0, j.lower_rad, j.upper_rad);
+    if (q0 != 0.0) out[j.name] = q0;
   }
+  for (const auto& [joint, angle] : derive_stand_pose(kin, r, feet)) out[joint] = angle;
 }
 
 std::map<std::string, double> derive_stand_pose(const Kinematics& kin, const RobotDescription& r,

@@ -109,10 +109,8 @@ const BalanceOutput& BalanceController::update(const BalanceInput& in) {
     Eigen::Quaterniond qn(R_WB_);
     R_WB_ = qn.normalized().toRotationMatrix();
   }
-  const Eigen::Vector3d rpy = R_WB_.eulerAngles(2, 1, 0);
   out_.roll_rad = std::atan2(R_WB_(2, 1), R_WB_(2, 2));
   out_.pitch_rad = -std::asin(std::clamp(R_WB_(2, 0), -1.0, 1.0));
-  (void)rpy;
 
   // 2. Kinematics in the world-aligned frame at the base.
   const double m = kin_->total_mass();
@@ -174,7 +172,6 @@ const BalanceOutput& BalanceController::update(const BalanceInput& in) {
   } else {
     com_vel_ = v.head<2>();
   }
-  com_rel_prev_ = r;
   have_com_ = true;
   const double h = std::max(0.2, c.z() - support.z());
   const double omega0 = std::sqrt(kGravity / h);

@@ -87,7 +87,6 @@ class BalanceController {
   bool have_orientation_ = false;
   int64_t since_ns_ = 0;  // the orientation estimate started
   int64_t last_ns_ = -1;
-  Eigen::Vector2d com_rel_prev_ = Eigen::Vector2d::Zero();
   Eigen::Vector2d com_vel_ = Eigen::Vector2d::Zero();
   bool have_com_ = false;
   BalanceOutput out_;

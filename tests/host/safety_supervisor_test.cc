@@ -53,7 +53,11 @@ TEST(SafetySupervisor, AdmitRefusesFramesOutsideLimitsAndEverythingDuringEstop) 
   EXPECT_FALSE(s.admit(0, 1.0, 6.0, 80));
   EXPECT_FALSE(s.admit(0, 1.0, 0.0, 81));
   EXPECT_FALSE(s.admit(7, 1.0, 0.0, 10));
-  EXPECT_EQ(s.refused_frames(), 4u);
+  // Feed-forward torque within the effort limit only.
+  EXPECT_TRUE(s.admit(0, 1.0, 0.0, 80, -80));
+  EXPECT_FALSE(s.admit(0, 1.0, 0.0, 80, 80.5));
+  EXPECT_FALSE(s.admit(0, 1.0, 0.0, 80, std::nan("")));
+  EXPECT_EQ(s.refused_frames(), 6u);
   s.trigger_estop("test");
   EXPECT_TRUE(s.estopped());
   EXPECT_FALSE(s.admit(0, 1.0, 0.0, 10));
