@@ -10,10 +10,19 @@ target_link_libraries(vcanoid_console PUBLIC vcanoid_fault_specs)  # push bounds
 add_library(vcanoid_firmware_update STATIC firmware_update.cc)
 target_link_libraries(vcanoid_firmware_update PUBLIC vcanoid_firmware_core vcanoid_protocol vcanoid_channel vcanoid_clock)
 
+# The safety supervisor, its motion shaping and the operator's passphrase
+# (libsodium) on their own: `vcanoid flash` and `vcanoid eval safety` link
+# them without the rest of the host.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+add_library(vcanoid_safety STATIC node_roles.cc motion_shaping.cc safety_supervisor.cc operator_auth.cc)
+target_link_libraries(vcanoid_safety PUBLIC vcanoid_console vcanoid_robot vcanoid_protocol vcanoid_e2e vcanoid_firmware_core
+  PkgConfig::SODIUM)
+
 # The console runs plans (skills), hears WAV files (voice) and pushes the sim
 # (its control socket).
-add_library(vcanoid_host STATIC node_roles.cc safety_supervisor.cc sensor_nodes.cc can_master.cc wbc/balance.cc host_app.cc)
-target_link_libraries(vcanoid_host PUBLIC vcanoid_console vcanoid_firmware_update vcanoid_firmware_core vcanoid_robot vcanoid_protocol vcanoid_e2e
+add_library(vcanoid_host STATIC sensor_nodes.cc can_master.cc wbc/balance.cc host_app.cc)
+target_link_libraries(vcanoid_host PUBLIC vcanoid_safety vcanoid_console vcanoid_firmware_update vcanoid_firmware_core vcanoid_robot vcanoid_protocol vcanoid_e2e
   vcanoid_channel vcanoid_candump_log vcanoid_clock vcanoid_skills vcanoid_voice vcanoid_sim_control ${READLINE_LIBRARY})
 
 add_executable(vcanoid-host host_main.cc)

@@ -153,6 +153,9 @@ void CanMaster::event(const std::string& msg) {
 }
 
 void CanMaster::send(size_t bus, const bus::Frame& f) {
+  // Every frame this host sends passes the supervisor's gate (and is in its
+  // record); a refused one is not sent.
+  if (!safety_.admit_frame(bus, f, now_ns_)) return;
   if (channels_[bus]->send(f) != bus::ChannelError::kOk) {
     ++tx_errors_;
     return;
@@ -272,6 +275,7 @@ void CanMaster::apply(const SafetySupervisor::Reaction& r) {
     JointView& h = joints_[static_cast<size_t>(k)];
     if (h.goal_valid) h.goal_rad = h.setpoint_rad;
     h.setpoint_velocity_rad_s = 0;
+    safety_.hold_target(k);
   }
   if (!r.text.empty()) event(r.text);
 }
@@ -299,10 +303,14 @@ void CanMaster::handle_state(JointView& j, const bus::Frame& f, int64_t now_ns) 
   if (j.state != kStateOperational || !drive_enabled(j.drive_state)) j.setpoint_valid = false;
 }
 
-bool CanMaster::set_goal(int joint_index, double position_rad) {
+bool CanMaster::set_goal(int joint_index, double position_rad, Source source, int64_t issued_ns) {
   if (joint_index < 0 || joint_index >= static_cast<int>(joints_.size())) return false;
   JointView& j = joints_[static_cast<size_t>(joint_index)];
-  if (!j.setpoint_valid || !safety_.check_motion(joint_index).empty()) return false;
+  if (!j.setpoint_valid) return false;
+  // The supervisor admits every goal, whoever sets it (and records it).
+  if (!safety_.admit_target(source, joint_index, position_rad, issued_ns < 0 ? now_ns_ : issued_ns, now_ns_).empty()) {
+    return false;
+  }
   j.goal_rad = position_rad;
   return true;
 }
@@ -402,6 +410,7 @@ void CanMaster::tick(int64_t now_ns) {
       j.setpoint_valid = true;
       j.setpoint_rad = std::clamp(j.position_rad, jc.lower_rad, jc.upper_rad);
       j.setpoint_velocity_rad_s = 0;
+      safety_.take_over(static_cast<int>(i), j.setpoint_rad);
       // A joint that rebooted goes back to its goal, ramped as any move.
       if (!j.goal_valid) j.goal_rad = j.setpoint_rad;
       j.goal_valid = true;
@@ -416,19 +425,14 @@ void CanMaster::tick(int64_t now_ns) {
 
 void CanMaster::stream_command(size_t index, JointView& j) {
   const robot::JointConfig& jc = robot_.joints[index];
-  const double dt = 1.0 / robot_.command_rate_hz;
-  const double vmax = std::min(config_.ramp_velocity_rad_s, jc.velocity_limit_rad_s);
-  const double err = j.goal_rad - j.setpoint_rad;
-  const double step = std::clamp(err, -vmax * dt, vmax * dt);
-  j.setpoint_rad += step;
-  j.setpoint_velocity_rad_s = std::fabs(err) > vmax * dt ? step / dt : 0.0;
+  // The supervisor shapes the setpoint stream (velocity, acceleration and
+  // jerk caps, the speed scale).
+  const TargetState& t = safety_.next_setpoint(static_cast<int>(index), j.goal_rad, 1.0 / robot_.command_rate_hz);
+  j.setpoint_rad = t.position_rad;
+  j.setpoint_velocity_rad_s = t.velocity_rad_s;
 
   const double torque_limit = std::min(jc.effort_limit_Nm, 255.0);
   const double tau_ff = std::isfinite(j.torque_ff_Nm) ? std::clamp(j.torque_ff_Nm, -torque_limit, torque_limit) : 0.0;
-  if (!safety_.admit(static_cast<int>(index), j.setpoint_rad, j.setpoint_velocity_rad_s, std::floor(torque_limit),
-                     tau_ff)) {
-    return;
-  }
   p::JointCmd c;
   c.mode = static_cast<uint8_t>(p::JointCmdMode::kPosition);
   c.position_rad = j.setpoint_rad;

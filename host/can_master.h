@@ -75,7 +75,6 @@ struct JointView {
 };
 
 struct MasterConfig {
-  double ramp_velocity_rad_s = 1.5;  // setpoints move towards goals no faster than this
   double heartbeat_timeout_periods = 3.0;
   int estop_category = 1;            // IEC 60204-1 category sent on e-stop
   double estop_repeat_s = 0.01;
@@ -90,9 +89,12 @@ class CanMaster {
   void on_frame(size_t bus, const bus::Frame& frame, int64_t now_ns);
   void tick(int64_t now_ns);
 
-  // Sets a goal the supervisor has approved. Returns false when the joint
-  // has no valid setpoint yet (not operational).
-  bool set_goal(int joint_index, double position_rad);
+  // Sets a goal once the supervisor admits it (SafetySupervisor::
+  // admit_target, recorded for `source`; issued_ns < 0: issued now).
+  // Returns false when the joint has no valid setpoint yet (not
+  // operational) or the supervisor refused it (record().last_refusal says
+  // why).
+  bool set_goal(int joint_index, double position_rad, Source source = Source::kMaster, int64_t issued_ns = -1);
   // Feed-forward torques for every joint's next commands (0 when the vector
   // is shorter than the joint list).
   void set_torque_ff(const std::vector<double>& torque_Nm);

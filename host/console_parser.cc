@@ -119,6 +119,38 @@ ParseResult parse_console_line(std::string_view line) {
     }
     return {CmdConfirm{w[1]}, ""};
   }
+  if (verb == "login") {
+    // login NAME               (terminal: asks without echo; elsewhere the next line is the passphrase)
+    // login NAME file PATH     (the passphrase is the first line of PATH)
+    if (w.size() == 2) return {CmdLogin{w[1], ""}, ""};
+    if (w.size() == 4 && w[2] == "file") return {CmdLogin{w[1], w[3]}, ""};
+    return fail("expected: login NAME | login NAME file PATH (never the passphrase on the line)");
+  }
+  if (verb == "logout") {
+    if (auto e = arity(1, "logout"); !e.empty()) return fail(e);
+    return {CmdLogout{}, ""};
+  }
+  if (verb == "speed") {
+    std::string v = w.size() == 2 ? w[1] : "";
+    if (!v.empty() && v.back() == '%') v.pop_back();
+    double pct;
+    if (w.size() != 2 || !parse_number(v, pct) || pct <= 0 || pct > 100) {
+      return fail("expected: speed PERCENT (1..100, e.g. speed 25%)");
+    }
+    return {CmdSpeed{pct / 100.0}, ""};
+  }
+  if (verb == "limits") {
+    CmdLimits c;
+    if (w.size() != 4 || !parse_number(w[1], c.velocity_rad_s) || !parse_number(w[2], c.accel_rad_s2) ||
+        !parse_number(w[3], c.jerk_rad_s3) || c.velocity_rad_s <= 0 || c.accel_rad_s2 <= 0 || c.jerk_rad_s3 <= 0) {
+      return fail("expected: limits VELOCITY_RAD_S ACCEL_RAD_S2 JERK_RAD_S3 (positive)");
+    }
+    return {c, ""};
+  }
+  if (verb == "check") {
+    if (w.size() != 3 || (w[1] != "on" && w[1] != "off")) return fail("expected: check on|off NAME");
+    return {CmdCheck{w[2], w[1] == "on"}, ""};
+  }
   if (verb == "help") return {CmdHelp{}, ""};
   if (verb == "quit" || verb == "exit") return {CmdQuit{}, ""};
   std::string hint = closest_match(verb, console_words());
@@ -130,7 +162,8 @@ ParseResult parse_console_line(std::string_view line) {
 
 const std::vector<std::string>& console_words() {
   static const std::vector<std::string> words = {"status", "joint", "pose", "estop", "reset", "record",
-                                                 "wait", "push", "listen", "confirm", "help", "quit"};
+                                                 "wait", "push", "listen", "confirm", "login", "logout",
+                                                 "speed", "limits", "check", "help", "quit"};
   return words;
 }
 
@@ -168,6 +201,12 @@ const char* console_help() {
          "  pose NAME                   move every joint to a named pose (stand, zero)\n"
          "  estop                       emergency stop on every bus (latched)\n"
          "  reset                       release the e-stop, the body stop and held limbs; reset every node\n"
+         "                              (privileged: login first)\n"
+         "  login NAME [file PATH]      authenticate an enrolled operator (vcanoid operator enroll NAME)\n"
+         "  logout                      end the operator's session\n"
+         "  speed PERCENT               scale every motion, e.g. speed 25% (raising it is privileged)\n"
+         "  limits VEL ACC JERK         the supervisor's velocity, acceleration, jerk caps (privileged)\n"
+         "  check on|off NAME           a supervisor check: jump_rate, stale (off is privileged)\n"
          "  record start FILE           record every bus to FILE (candump log)\n"
          "  record stop                 stop recording\n"
          "  wait SECONDS                let virtual time pass (scripts)\n"

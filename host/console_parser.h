@@ -15,6 +15,13 @@
 //   push BODY FX FY FZ SECONDS   push a body of the sim (N, ground frame) for a while
 //   listen FILE.wav              speech from a WAV file, through the language pipeline
 //   confirm always|significant|never   when plans ask before they run
+//   login NAME [file PATH]       authenticate an enrolled operator (docs/safety.md):
+//                                a terminal asks without echo; from a script or a
+//                                socket the next line is the passphrase, or PATH's first line
+//   logout
+//   speed PERCENT                scale every motion (speed 25%); raising it is privileged
+//   limits VEL ACC JERK          the supervisor's caps (rad/s, rad/s^2, rad/s^3; privileged)
+//   check on|off NAME            switch a supervisor check (off is privileged)
 //   help, quit
 //
 // Blank lines and lines starting with '#' are ignored. A line whose first
@@ -42,12 +49,17 @@ struct CmdWaitOperational { double timeout_s = 5.0; };
 struct CmdPush { std::string body; double fx_N = 0, fy_N = 0, fz_N = 0, duration_s = 0; };
 struct CmdListen { std::string wav_path; };
 struct CmdConfirm { std::string policy; };  // always | significant | never
+struct CmdLogin { std::string name, passphrase_file; };  // passphrase_file "" = ask / next line
+struct CmdLogout {};
+struct CmdSpeed { double scale = 1.0; };                 // 0 < scale <= 1
+struct CmdLimits { double velocity_rad_s = 0, accel_rad_s2 = 0, jerk_rad_s3 = 0; };
+struct CmdCheck { std::string name; bool on = true; };
 struct CmdHelp {};
 struct CmdQuit {};
 
 using ConsoleCommand = std::variant<CmdNone, CmdStatus, CmdJoint, CmdPose, CmdEstop, CmdReset, CmdRecordStart,
                                     CmdRecordStop, CmdWait, CmdWaitOperational, CmdPush, CmdListen, CmdConfirm,
-                                    CmdHelp, CmdQuit>;
+                                    CmdLogin, CmdLogout, CmdSpeed, CmdLimits, CmdCheck, CmdHelp, CmdQuit>;
 
 struct ParseResult {
   ConsoleCommand command;

@@ -15,6 +15,7 @@
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <future>
 #include <iostream>
 #include <memory>
@@ -33,11 +34,13 @@
 #include "host/language/interpreter.h"
 #include "host/language/skills.h"
 #include "host/language/voice.h"
+#include "host/operator_auth.h"
 #include "host/safety_supervisor.h"
 #include "clock/clock.h"
 #include "dbc/vcanoid_protocol.h"
 #include "common/os.h"
 #include "sim/control_socket.h"
+#include "trace/trace.h"
 #include "robot/robot_description.h"
 
 namespace vcanoid::host {
@@ -204,6 +207,16 @@ class ReadlineSource : public LineSource {
   }
   // Feeds readline one character when stdin is readable.
   void on_readable() { rl_callback_read_char(); }
+  // The next line is a secret (a passphrase): shown as nothing, kept out
+  // of the history, handed to `done` instead of the line queue.
+  void read_secret(const std::string& prompt, std::function<void(const std::string&)> done) {
+    secret_done_ = std::move(done);
+    saved_redisplay_ = rl_redisplay_function;
+    rl_redisplay_function = &ReadlineSource::redisplay_nothing;
+    rl_set_prompt("");
+    std::printf("%s", prompt.c_str());
+    std::fflush(stdout);
+  }
   std::optional<std::string> next_line() override {
     if (queue_.empty()) return std::nullopt;
     std::string l = std::move(queue_.front());
@@ -233,7 +246,22 @@ class ReadlineSource : public LineSource {
   static bool active() { return instance_ != nullptr; }
 
  private:
+  static void redisplay_nothing() {}
   static void on_line(char* line) {
+    if (instance_->secret_done_) {
+      auto done = std::move(instance_->secret_done_);
+      instance_->secret_done_ = nullptr;
+      rl_redisplay_function = instance_->saved_redisplay_;
+      rl_set_prompt("vcanoid> ");
+      std::printf("\n");
+      const std::string secret = line != nullptr ? line : "";
+      if (line != nullptr) {
+        std::memset(line, 0, std::strlen(line));
+        std::free(line);
+      }
+      done(secret);
+      return;
+    }
     if (line == nullptr) {
       instance_->eof_ = true;
       instance_->queue_.push_back("quit");
@@ -264,6 +292,8 @@ class ReadlineSource : public LineSource {
   std::deque<std::string> queue_;
   std::string history_path_;
   bool eof_ = false;
+  std::function<void(const std::string&)> secret_done_;
+  rl_voidfunc_t* saved_redisplay_ = nullptr;
 };
 
 void say(const std::string& msg) {
@@ -290,7 +320,8 @@ language::ConfirmPolicy confirm_policy(const std::string& name) {
 class Host {
  public:
   explicit Host(const HostOptions& o)
-      : options_(o), robot_(robot::load_robot(o.robot_path)), safety_(robot_) {
+      : options_(o), robot_(robot::load_robot(o.robot_path)), safety_(robot_),
+        operators_(o.operator_file_path.empty() ? operator_file_path() : o.operator_file_path), auth_(operators_) {
     // At a terminal the host waits on the clock and stdin together, so it
     // takes its ticks on the clock socket, which poll() can watch.
     const bool interactive = o.script_path.empty() && o.console_socket_path.empty() && isatty(STDIN_FILENO);
@@ -315,6 +346,7 @@ class Host {
     }
     master_ = std::make_unique<CanMaster>(robot_, safety_, raw);
     open_event_log(o.event_log_path);
+    open_admitted_log(o.admitted_log_path);
     master_->on_event = [this](const std::string& m) { announce(m); };
     // Balance needs an IMU and foot sensors; a robot without them stands on
     // its joints' PD alone.
@@ -334,6 +366,7 @@ class Host {
       source_ = std::make_unique<ConsoleSocketSource>(o.console_socket_path, &now_);
     } else if (!o.script_path.empty()) {
       source_ = std::make_unique<ScriptSource>(o.script_path);
+      line_source_ = Source::kScript;
     } else if (interactive) {
       auto rl = std::make_unique<ReadlineSource>(joint_names, pose_names);
       readline_ = rl.get();
@@ -351,15 +384,33 @@ class Host {
 
   // Where the host's log goes: --event-log, else $VCANOID_RUN_DIR/logs/host.log
   // when the launcher made that folder.
+  // $VCANOID_RUN_DIR/logs/NAME when the launcher made that folder, else "".
+  static std::string run_dir_log(const std::string& name) {
+    const char* rd = std::getenv("VCANOID_RUN_DIR");
+    std::error_code ec;
+    if (rd == nullptr || !*rd || !std::filesystem::is_directory(std::string(rd) + "/logs", ec)) return "";
+    return std::string(rd) + "/logs/" + name;
+  }
+
   void open_event_log(std::string path) {
-    if (path.empty()) {
-      const char* rd = std::getenv("VCANOID_RUN_DIR");
-      std::error_code ec;
-      if (rd == nullptr || !*rd || !std::filesystem::is_directory(std::string(rd) + "/logs", ec)) return;
-      path = std::string(rd) + "/logs/host.log";
-    }
+    if (path.empty()) path = run_dir_log("host.log");
+    if (path.empty()) return;
     event_log_.open(path, std::ios::app);
     if (!event_log_) throw std::runtime_error("event log " + path + ": cannot open: " + std::strerror(errno));
+  }
+
+  // Every frame the supervisor admits, in a candump log stamped with the
+  // tick it was admitted at (virtual time, the recorder's epoch base):
+  // --admitted-log, else $VCANOID_RUN_DIR/logs/admitted.log when the
+  // launcher made that folder. A recording can then be checked for host
+  // frames that were never admitted (tests/hil/safety_hil_test.cc).
+  void open_admitted_log(std::string path) {
+    if (path.empty()) path = run_dir_log("admitted.log");
+    if (path.empty()) return;
+    admitted_log_ = std::make_unique<bus::CandumpWriter>(path);
+    safety_.on_admitted = [this](size_t bus, const bus::Frame& f, int64_t now_ns) {
+      admitted_log_->write(now_ns + kAdmittedEpochBase_ns, robot_.buses[bus].name, f);
+    };
   }
 
   // A supervision event (node lost, stop, foreign NMT, e-stop): at once on
@@ -395,6 +446,7 @@ class Host {
       while (clock_->wait_tick(tick)) clock_->done();
     }
     if (recorder_) recorder_->close();
+    if (admitted_log_) admitted_log_->close();
     return status_;
   }
 
@@ -513,6 +565,11 @@ class Host {
   }
 
   void execute(const std::string& line) {
+    if (!pending_login_.empty()) {
+      const std::string name = std::move(pending_login_);
+      pending_login_.clear();
+      return finish_login(name, line);
+    }
     ParseResult r = parse_console_line(line);
     if (!r.ok() && r.natural_language) return hear(line, r.error);
     if (!r.ok()) return fail_input(r.error);
@@ -528,7 +585,83 @@ class Host {
     wait_where_ = source_->where();
   }
   void do_command(const CmdEstop&) { safety_.trigger_estop("operator command"); }
-  void do_command(const CmdReset&) { reset_robot(); }
+  void do_command(const CmdReset&) {
+    if (std::string e = auth_.authorise("reset"); !e.empty()) return fail_input(e);
+    reset_robot();
+  }
+
+  // "" when no step of the plan is privileged, or the operator is logged in.
+  std::string privileged_step(const std::vector<language::Step>& steps) const {
+    for (size_t i = 0; i < steps.size(); ++i) {
+      const language::ActionSpec* spec = language::default_grammar().find(steps[i].action);
+      if (spec != nullptr && spec->privileged) {
+        if (std::string e = auth_.authorise(steps[i].action); !e.empty()) {
+          return "step " + std::to_string(i + 1) + " " + e;
+        }
+      }
+    }
+    return "";
+  }
+
+  // ---------------------------------------------------------- operator
+
+  void do_command(const CmdLogin& c) {
+    if (!c.passphrase_file.empty()) {
+      std::ifstream in(c.passphrase_file);
+      std::string pass;
+      if (!in || !std::getline(in, pass)) return fail_input("login: cannot read " + c.passphrase_file);
+      return finish_login(c.name, pass);
+    }
+    if (readline_ != nullptr) {
+      readline_->read_secret("passphrase for " + c.name + ": ",
+                             [this, name = c.name](const std::string& pass) { finish_login(name, pass); });
+      return;
+    }
+    // A script, a pipe or a console socket: the next line is the passphrase
+    // (never echoed, never logged).
+    pending_login_ = c.name;
+  }
+  void finish_login(const std::string& name, std::string pass) {
+    const std::string e = auth_.login(name, pass, now_);
+    std::fill(pass.begin(), pass.end(), '\0');
+    if (!e.empty()) {
+      announce("LOGIN REFUSED (" + name + "): " + e);
+      return fail_status(1);
+    }
+    announce("operator " + name + " logged in");
+  }
+  void do_command(const CmdLogout&) {
+    if (auth_.authorised()) announce("operator " + auth_.operator_name() + " logged out");
+    auth_.logout();
+  }
+  void do_command(const CmdSpeed& c) {
+    if (c.scale > safety_.speed_scale()) {
+      if (std::string e = auth_.authorise("raising the speed scale"); !e.empty()) return fail_input(e);
+    }
+    if (std::string e = safety_.set_speed_scale(c.scale); !e.empty()) return fail_input(e);
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "speed scale %.0f%%", c.scale * 100);
+    announce(buf);
+  }
+  void do_command(const CmdLimits& c) {
+    if (std::string e = auth_.authorise("changing the safety limits"); !e.empty()) return fail_input(e);
+    if (std::string e = safety_.set_caps({c.velocity_rad_s, c.accel_rad_s2, c.jerk_rad_s3}); !e.empty()) {
+      return fail_input("limits: " + e);
+    }
+    char buf[160];
+    std::snprintf(buf, sizeof(buf), "safety caps: %.4g rad/s, %.4g rad/s^2, %.4g rad/s^3 (by %s)", c.velocity_rad_s,
+                  c.accel_rad_s2, c.jerk_rad_s3, auth_.operator_name().c_str());
+    announce(buf);
+  }
+  void do_command(const CmdCheck& c) {
+    Check check;
+    if (!parse_check(c.name, check)) return fail_input("check " + c.name + ": no such check (jump_rate, stale)");
+    if (!c.on) {
+      if (std::string e = auth_.authorise("switching a supervisor check off"); !e.empty()) return fail_input(e);
+    }
+    safety_.set_check(check, c.on);
+    announce(std::string("supervisor check ") + c.name + (c.on ? " on" : " OFF (by " + auth_.operator_name() + ")"));
+  }
 
   // The operator's reset (console `reset`, the `release` skill): releases
   // the e-stop, the body stop and every limb hold, and resets every node.
@@ -557,7 +690,10 @@ class Host {
     const int index = robot_.joint_index(c.joint);
     if (std::string e = safety_.check_motion(index); !e.empty()) return fail_input(e);
     const double from_rad = master_->joints()[static_cast<size_t>(index)].setpoint_rad;
-    if (!master_->set_goal(index, c.position_rad)) return fail_input("joint " + c.joint + " is not operational yet");
+    if (!master_->joints()[static_cast<size_t>(index)].setpoint_valid) {
+      return fail_input("joint " + c.joint + " is not operational yet");
+    }
+    if (!master_->set_goal(index, c.position_rad, line_source_)) return fail_input(safety_.record().last_refusal);
     char buf[160];
     std::snprintf(buf, sizeof(buf), "joint %s: moving to %.4f rad (from %.4f rad)", c.joint.c_str(), c.position_rad,
                   from_rad);
@@ -580,7 +716,7 @@ class Host {
     size_t moving = 0;
     for (size_t i = 0; i < robot_.joints.size(); ++i) {
       if (safety_.held(static_cast<int>(i))) continue;
-      moving += master_->set_goal(static_cast<int>(i), robot_.pose_angle_rad(c.pose, robot_.joints[i].name));
+      moving += master_->set_goal(static_cast<int>(i), robot_.pose_angle_rad(c.pose, robot_.joints[i].name), line_source_);
     }
     say("[" + format_time(now_) + "] pose " + c.pose + ": moving " + std::to_string(moving) + " joints" +
         (held.empty() ? std::string() : "; held, not moving: " + held));
@@ -740,6 +876,10 @@ class Host {
           dialogue_.cancel();
           return fail_input("cannot run this plan: " + m);
         }
+        if (std::string m = privileged_step(r.validation.steps); !m.empty()) {
+          dialogue_.cancel();
+          return fail_input("cannot run this plan: " + m);
+        }
         if (r.kind == K::kConfirm) {
           say("shall I go ahead? (yes/no)");
           return;
@@ -841,7 +981,7 @@ class Host {
       case S::kHold: {
         for (size_t i = 0; i < master_->joints().size(); ++i) {
           const auto& j = master_->joints()[i];
-          if (j.setpoint_valid) master_->set_goal(static_cast<int>(i), j.position_rad);
+          if (j.setpoint_valid) master_->set_goal(static_cast<int>(i), j.position_rad, Source::kPlan);
         }
         return true;
       }
@@ -849,6 +989,7 @@ class Host {
         safety_.trigger_estop("operator request");
         return true;
       case S::kRelease:
+        if (std::string e = auth_.authorise("release"); !e.empty()) return abort_plan(e), false;
         reset_robot();
         return true;
       case S::kWait:
@@ -894,13 +1035,16 @@ class Host {
           const std::string& name = robot_.joints[static_cast<size_t>(i)].name;
           if (std::string e = safety_.check_position(name, goal); !e.empty()) return abort_plan(e), false;
           if (std::string e = safety_.check_motion(i); !e.empty()) return abort_plan(e), false;
-          if (!master_->set_goal(i, goal)) return abort_plan("joint " + name + " is not operational"), false;
+          if (!j.setpoint_valid) return abort_plan("joint " + name + " is not operational"), false;
+          if (!master_->set_goal(i, goal, Source::kPlan)) return abort_plan(safety_.record().last_refusal), false;
           longest_rad = std::max(longest_rad, std::fabs(goal - j.position_rad));
         }
         plan_.keyframe_started = true;
         plan_.keyframe_start_ns = now_;
         plan_.arrived_ns = -1;
-        const double allowed_s = f.settle ? longest_rad / 1.0 + 2.0 + f.hold_s : f.hold_s;
+        // The operator's speed scale slows every motion: so much more time.
+        const double allowed_s =
+            f.settle ? (longest_rad / 1.0 + 2.0) / safety_.speed_scale() + f.hold_s : f.hold_s;
         plan_.deadline_ns = now_ + static_cast<int64_t>(std::llround(allowed_s * 1e9));
       }
       if (f.settle) {
@@ -940,9 +1084,17 @@ class Host {
 
   void start_recording(const std::string& path) { recorder_ = std::make_unique<bus::CandumpWriter>(path); }
 
+  // The recorder's epoch base, so that the admitted log and a recording line up.
+  static constexpr int64_t kAdmittedEpochBase_ns = trace::kDefaultEpochBase_s * 1'000'000'000LL;
+
   HostOptions options_;
   robot::RobotDescription robot_;
   SafetySupervisor safety_;
+  OperatorStore operators_;
+  OperatorAuth auth_;
+  std::unique_ptr<bus::CandumpWriter> admitted_log_;
+  Source line_source_ = Source::kConsole;  // where console lines come from (the script, or an operator)
+  std::string pending_login_;  // `login NAME` off a terminal: the next line is the passphrase
   std::unique_ptr<clock::ClockClient> clock_;
   std::vector<std::unique_ptr<bus::Channel>> channels_;
   std::unique_ptr<CanMaster> master_;

@@ -21,6 +21,12 @@ struct HostOptions {
   // The balance controller's log (CSV per command tick: estimate, centre of
   // mass, DCM error, cost); "" = none.
   std::string control_log_path;
+  // Every frame the safety supervisor admitted (candump log); "" =
+  // $VCANOID_RUN_DIR/logs/admitted.log.
+  std::string admitted_log_path;
+  // The operators' hashed passphrases; "" = operator_file_path()
+  // (host/operator_auth.h).
+  std::string operator_file_path;
   bool balance = true;  // run the balance controller when the robot has an IMU and foot sensors
 };
 

@@ -30,6 +30,12 @@ int main(int argc, char** argv) {
   app.add_option("--event-log", o.event_log_path,
                  "append supervision events (joint lost, stops, foreign NMT, e-stop) to FILE "
                  "(default $VCANOID_RUN_DIR/logs/host.log when that folder exists)");
+  app.add_option("--admitted-log", o.admitted_log_path,
+                 "write every frame the safety supervisor admitted to FILE (candump log; default "
+                 "$VCANOID_RUN_DIR/logs/admitted.log when that folder exists)");
+  app.add_option("--operator-file", o.operator_file_path,
+                 "the operators' hashed passphrases (default $VCANOID_OPERATOR_FILE, else "
+                 "~/.config/vcanoid/operators; docs/safety.md)");
   app.add_option("--name", o.name, "clock participant name")->capture_default_str();
   bool no_balance = false;
   app.add_flag("--no-balance", no_balance, "do not run the balance controller (the joints' PD alone holds the body)");

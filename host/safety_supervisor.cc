@@ -4,10 +4,18 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "dbc/e2e.h"
+
+#include "dbc/vcanoid_protocol.h"
+#include "firmware/core/drive_state.h"
 #include "host/console_parser.h"
 
 namespace vcanoid::host {
 namespace {
+
+namespace p = vcanoid::protocol;
+
+bool per_node(uint32_t id, uint32_t base) { return id > base && id <= base + 63; }
 
 std::string fmt(double v) {
   char buf[32];
@@ -17,15 +25,302 @@ std::string fmt(double v) {
 
 }  // namespace
 
-SafetySupervisor::SafetySupervisor(const robot::RobotDescription& robot)
-    : SafetySupervisor(robot, classify_joints(robot)) {}
+const char* to_string(Source s) {
+  switch (s) {
+    case Source::kMaster: return "master";
+    case Source::kConsole: return "console";
+    case Source::kScript: return "script";
+    case Source::kPlan: return "plan";
+    case Source::kBalance: return "balance";
+    case Source::kPolicy: return "policy";
+    case Source::kFirmwareUpdate: return "firmware update";
+  }
+  return "unknown";
+}
 
-SafetySupervisor::SafetySupervisor(const robot::RobotDescription& robot, NodeRoles roles)
-    : robot_(robot), roles_(std::move(roles)), limb_hold_(roles_.limbs.size()) {
+const char* to_string(FrameKind k) {
+  switch (k) {
+    case FrameKind::kJointCmd: return p::JointCmd::kName;
+    case FrameKind::kNmt: return p::Nmt::kName;
+    case FrameKind::kEstop: return p::Estop::kName;
+    case FrameKind::kDriveCtrl: return p::DriveCtrl::kName;
+    case FrameKind::kParamReq: return p::ParamReq::kName;
+    case FrameKind::kIsotp: return p::IsotpToJoint::kName;
+    case FrameKind::kOther: return "other";
+  }
+  return "other";
+}
+
+FrameKind frame_kind(uint32_t id) {
+  if (id == p::Estop::kId) return FrameKind::kEstop;
+  if (id == p::Nmt::kId) return FrameKind::kNmt;
+  if (per_node(id, p::JointCmd::kId)) return FrameKind::kJointCmd;
+  if (per_node(id, p::DriveCtrl::kId)) return FrameKind::kDriveCtrl;
+  if (per_node(id, p::ParamReq::kId)) return FrameKind::kParamReq;
+  if (per_node(id, p::IsotpToJoint::kId)) return FrameKind::kIsotp;
+  return FrameKind::kOther;
+}
+
+const char* to_string(Check c) {
+  switch (c) {
+    case Check::kJumpRate: return "jump_rate";
+    case Check::kStale: return "stale";
+  }
+  return "unknown";
+}
+
+bool parse_check(std::string_view name, Check& out) {
+  for (size_t i = 0; i < kCheckCount; ++i) {
+    if (name == to_string(static_cast<Check>(i))) {
+      out = static_cast<Check>(i);
+      return true;
+    }
+  }
+  return false;
+}
+
+SafetySupervisor::SafetySupervisor(const robot::RobotDescription& robot, SafetyConfig config)
+    : SafetySupervisor(robot, classify_joints(robot), config) {}
+
+SafetySupervisor::SafetySupervisor(const robot::RobotDescription& robot, NodeRoles roles, SafetyConfig config)
+    : robot_(robot), config_(config), roles_(std::move(roles)), limb_hold_(roles_.limbs.size()) {
   if (roles_.limb_of.size() != robot.joints.size() || roles_.leg.size() != robot.joints.size()) {
     throw std::invalid_argument("safety supervisor: node roles for " + std::to_string(roles_.limb_of.size()) +
                                 " joints, the robot has " + std::to_string(robot.joints.size()));
   }
+  const ShapeLimits& c = config_.shape;
+  if (!(c.velocity_cap_rad_s > 0) || !(c.accel_cap_rad_s2 > 0) || !(c.jerk_cap_rad_s3 > 0)) {
+    throw std::invalid_argument("safety supervisor: velocity, acceleration and jerk caps must be positive");
+  }
+  const size_t n = robot.joints.size();
+  targets_.assign(n, TargetState{});
+  last_cmd_rad_.assign(n, 0.0);
+  takeover_rad_.assign(n, 0.0);
+  last_cmd_ns_.assign(n, -1);
+}
+
+// ------------------------------------------------------------ targets
+
+void SafetySupervisor::refuse_target(Source s, const std::string& why) {
+  ++record_.targets_refused[static_cast<size_t>(s)];
+  record_.last_refusal = std::string(to_string(s)) + ": " + why;
+}
+
+std::string SafetySupervisor::admit_target(Source source, int joint_index, double position_rad, int64_t issued_ns,
+                                           int64_t now_ns) {
+  if (joint_index < 0 || joint_index >= static_cast<int>(robot_.joints.size())) {
+    refuse_target(source, "no joint " + std::to_string(joint_index));
+    return record_.last_refusal;
+  }
+  const std::string& name = robot_.joints[static_cast<size_t>(joint_index)].name;
+  std::string e = check_position(name, position_rad);
+  if (e.empty()) e = check_motion(joint_index);
+  if (e.empty() && check_enabled(Check::kStale) &&
+      static_cast<double>(now_ns - issued_ns) > config_.max_target_age_s * 1e9) {
+    e = "joint " + name + ": stale target, issued " + fmt(static_cast<double>(now_ns - issued_ns) * 1e-9) +
+        " s ago (at most " + fmt(config_.max_target_age_s) + " s; check 'stale')";
+  }
+  if (!e.empty()) {
+    refuse_target(source, e);
+    return e;
+  }
+  ++record_.targets_admitted[static_cast<size_t>(source)];
+  return "";
+}
+
+ShapeLimits SafetySupervisor::limits(int joint_index) const {
+  ShapeLimits l = config_.shape;
+  if (joint_index >= 0 && joint_index < static_cast<int>(robot_.joints.size())) {
+    l.velocity_cap_rad_s = std::min(l.velocity_cap_rad_s, robot_.joints[static_cast<size_t>(joint_index)].velocity_limit_rad_s);
+  }
+  return scaled(l, speed_scale_);
+}
+
+void SafetySupervisor::take_over(int joint_index, double position_rad) {
+  const size_t i = static_cast<size_t>(joint_index);
+  targets_.at(i) = {position_rad, 0.0, 0.0};
+  takeover_rad_[i] = position_rad;
+  last_cmd_ns_[i] = -1;
+}
+
+const TargetState& SafetySupervisor::next_setpoint(int joint_index, double goal_rad, double dt_s) {
+  TargetState& t = targets_.at(static_cast<size_t>(joint_index));
+  ShapeLimits full = config_.shape;
+  full.velocity_cap_rad_s =
+      std::min(full.velocity_cap_rad_s, robot_.joints.at(static_cast<size_t>(joint_index)).velocity_limit_rad_s);
+  shape_step(t, goal_rad, dt_s, limits(joint_index), &full);
+  return t;
+}
+
+void SafetySupervisor::hold_target(int joint_index) {
+  TargetState& t = targets_.at(static_cast<size_t>(joint_index));
+  t.velocity_rad_s = 0;
+  t.accel_rad_s2 = 0;
+}
+
+std::string SafetySupervisor::set_speed_scale(double scale) {
+  if (!std::isfinite(scale) || scale <= 0 || scale > 1.0) {
+    return "speed scale " + fmt(scale * 100) + "%: must lie in (0, 100] %";
+  }
+  speed_scale_ = scale;
+  return "";
+}
+
+std::string SafetySupervisor::set_caps(const ShapeLimits& c) {
+  const ShapeLimits d{};
+  if (!(c.velocity_cap_rad_s > 0) || !(c.accel_cap_rad_s2 > 0) || !(c.jerk_cap_rad_s3 > 0)) {
+    return "caps must be positive";
+  }
+  if (c.velocity_cap_rad_s > d.velocity_cap_rad_s || c.accel_cap_rad_s2 > d.accel_cap_rad_s2 ||
+      c.jerk_cap_rad_s3 > d.jerk_cap_rad_s3) {
+    return "caps above the built-in defaults (" + fmt(d.velocity_cap_rad_s) + " rad/s, " + fmt(d.accel_cap_rad_s2) +
+           " rad/s^2, " + fmt(d.jerk_cap_rad_s3) + " rad/s^3) are not allowed";
+  }
+  config_.shape = c;
+  return "";
+}
+
+// ------------------------------------------------------------ frames
+
+bool SafetySupervisor::known_node(size_t bus, uint8_t node) const {
+  if (joint_at(bus, node) >= 0) return true;
+  auto on = [&](const robot::SensorNode& s) {
+    const robot::BusConfig* b = robot_.find_bus(s.bus);
+    return b != nullptr && static_cast<size_t>(b - robot_.buses.data()) == bus && s.node == node;
+  };
+  if (!robot_.sensors.imu.link.empty() && on(robot_.sensors.imu)) return true;
+  for (const auto& ft : robot_.sensors.force_torque) {
+    if (on(ft)) return true;
+  }
+  return false;
+}
+
+int SafetySupervisor::joint_at(size_t bus, uint8_t node) const {
+  if (bus >= robot_.buses.size()) return -1;
+  for (size_t i = 0; i < robot_.joints.size(); ++i) {
+    if (robot_.joints[i].node == node && robot_.joints[i].bus == robot_.buses[bus].name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+void SafetySupervisor::begin_firmware_update(size_t bus, uint8_t node) {
+  flash_bus_ = static_cast<int>(bus);
+  flash_node_ = node;
+}
+
+std::string SafetySupervisor::admit_nmt(size_t bus, const bus::Frame& f) {
+  p::Nmt nmt;
+  if (p::decode(f.data, f.len, nmt) != p::CodecStatus::kOk) return "undecodable";
+  using C = p::NmtCommand;
+  const bool flashing = flash_bus_ == static_cast<int>(bus) && nmt.node == flash_node_ && nmt.node != 0;
+  switch (static_cast<C>(nmt.command)) {
+    case C::kStart:
+      if (estopped_) return "START under the e-stop";
+      if (nmt.node == 0 || !known_node(bus, nmt.node)) return "START to node " + std::to_string(nmt.node) + ", no node of the robot on this bus";
+      return "";
+    case C::kResetNode:
+      if (nmt.node != 0) return "RESET_NODE to one node (the host resets every node at once)";
+      if (resets_allowed_ == 0) return "RESET_NODE without the operator's reset";
+      --resets_allowed_;
+      return "";
+    case C::kStop:
+      if (flashing) return "";
+      return "STOP to node " + std::to_string(nmt.node) + " outside a firmware update";
+    default: return "NMT command " + std::to_string(nmt.command) + " (the host never sends it)";
+  }
+}
+
+std::string SafetySupervisor::admit_joint_cmd(size_t bus, const bus::Frame& f, int64_t now_ns) {
+  const uint8_t node = static_cast<uint8_t>(f.id() - p::JointCmd::kId);
+  const int index = joint_at(bus, node);
+  if (index < 0) return "to node " + std::to_string(node) + ", no joint of the robot on this bus";
+  if (f.len != p::JointCmd::kLength) return "length " + std::to_string(f.len);
+  p::JointCmd c;
+  if (p::decode(f.data, f.len, c) != p::CodecStatus::kOk) return "undecodable";
+  if (c.e2e_crc != e2e::e2e_crc(f.id(), f.data, f.len)) return "bad E2E CRC";
+  const robot::JointConfig& j = robot_.joints[static_cast<size_t>(index)];
+  if (c.mode != static_cast<uint8_t>(p::JointCmdMode::kPosition)) return j.name + ": mode " + std::to_string(c.mode);
+  if (c.kp_Nm_rad > j.kp_Nm_rad + 0.25 || c.kd_Nm_s_rad > j.kd_Nm_s_rad + 0.01) {
+    return j.name + ": gains above the robot's (kp " + fmt(c.kp_Nm_rad) + ", kd " + fmt(c.kd_Nm_s_rad) + ")";
+  }
+  if (!admit(index, c.position_rad, c.velocity_rad_s, c.torque_limit_Nm, c.torque_ff_Nm)) {
+    return j.name + ": outside the URDF limits (pos " + fmt(c.position_rad) + " rad, vel " + fmt(c.velocity_rad_s) +
+           " rad/s, torque limit " + std::to_string(c.torque_limit_Nm) + " Nm, ff " + fmt(c.torque_ff_Nm) + " Nm)";
+  }
+  const size_t i = static_cast<size_t>(index);
+  const ShapeLimits l = limits(index);
+  // The codec quantises the velocity to 1e-3 rad/s.
+  if (std::fabs(c.velocity_rad_s) > l.velocity_cap_rad_s + 1e-3) {
+    return j.name + ": velocity " + fmt(c.velocity_rad_s) + " rad/s over the cap " + fmt(l.velocity_cap_rad_s);
+  }
+  if (check_enabled(Check::kJumpRate)) {
+    if (last_cmd_ns_[i] < 0) {
+      if (std::fabs(c.position_rad - takeover_rad_[i]) > config_.takeover_tolerance_rad) {
+        return j.name + ": first command at " + fmt(c.position_rad) + " rad, taken over at " + fmt(takeover_rad_[i]);
+      }
+    } else {
+      const double dt_s = static_cast<double>(now_ns - last_cmd_ns_[i]) * 1e-9;
+      const double allowed = l.velocity_cap_rad_s * dt_s + config_.jump_tolerance_rad;
+      if (std::fabs(c.position_rad - last_cmd_rad_[i]) > allowed) {
+        return j.name + ": target jump " + fmt(c.position_rad - last_cmd_rad_[i]) + " rad in " + fmt(dt_s) +
+               " s (at most " + fmt(allowed) + "; check 'jump_rate')";
+      }
+    }
+  }
+  last_cmd_rad_[i] = c.position_rad;
+  last_cmd_ns_[i] = now_ns;
+  return "";
+}
+
+bool SafetySupervisor::admit_frame(size_t bus, const bus::Frame& f, int64_t now_ns, Source source) {
+  const FrameKind kind = f.is_extended() || f.is_rtr() || f.is_error() ? FrameKind::kOther : frame_kind(f.id());
+  std::string why;
+  if (bus >= robot_.buses.size()) {
+    why = "no bus " + std::to_string(bus);
+  } else {
+    const uint8_t node = static_cast<uint8_t>(f.id() & 0x3F);
+    const bool flashing = flash_bus_ == static_cast<int>(bus) && node == flash_node_;
+    switch (kind) {
+      case FrameKind::kEstop: {
+        p::Estop e;
+        if (p::decode(f.data, f.len, e) != p::CodecStatus::kOk || e.active != 1) why = "an ESTOP that is not active";
+        break;
+      }
+      case FrameKind::kNmt: why = admit_nmt(bus, f); break;
+      case FrameKind::kDriveCtrl: {
+        p::DriveCtrl d;
+        if (estopped_) {
+          why = "under the e-stop";
+        } else if (joint_at(bus, node) < 0) {
+          why = "to node " + std::to_string(node) + ", no joint of the robot on this bus";
+        } else if (p::decode(f.data, f.len, d) != p::CodecStatus::kOk ||
+                   (d.controlword != firmware::kCwShutdown && d.controlword != firmware::kCwSwitchOn &&
+                    d.controlword != firmware::kCwEnableOperation)) {
+          why = "controlword other than shutdown, switch on, enable operation";
+        }
+        break;
+      }
+      case FrameKind::kJointCmd:
+        why = estopped_ ? std::string("under the e-stop") : admit_joint_cmd(bus, f, now_ns);
+        break;
+      case FrameKind::kParamReq:
+      case FrameKind::kIsotp:
+        if (!flashing) why = "to node " + std::to_string(node) + " outside a firmware update of that node";
+        break;
+      case FrameKind::kOther: why = "a kind the host never sends"; break;
+    }
+  }
+  const size_t k = static_cast<size_t>(kind);
+  if (!why.empty()) {
+    ++record_.refused[k];
+    record_.last_refusal = std::string(to_string(source)) + ": " + to_string(kind) + " 0x" +
+                           [&] { char b[16]; std::snprintf(b, sizeof(b), "%03X", f.id()); return std::string(b); }() +
+                           ": " + why;
+    return false;
+  }
+  ++record_.admitted[k];
+  if (on_admitted) on_admitted(bus, f, now_ns);
+  return true;
 }
 
 bool SafetySupervisor::held(int joint_index) const {
@@ -129,6 +424,7 @@ void SafetySupervisor::trigger_estop(const std::string& reason) {
 }
 
 void SafetySupervisor::release() {
+  resets_allowed_ = robot_.buses.size();
   estopped_ = false;
   estop_reason_.clear();
   body_stop_reason_.clear();

@@ -1,9 +1,13 @@
 // The safety supervisor: the gate between every source of motion and the bus.
 //
-// Console lines, scripts and (later) language and policy outputs all become
-// targets that must pass check_*() before the CAN master accepts them, and
-// every command frame passes admit() before it is sent. The supervisor owns
-// the latches, each held until the operator's explicit release():
+// Console lines, scripts, plans (skills), the balance controller and (later)
+// policies all become targets that must pass check_*() / admit_target()
+// before the CAN master accepts them. The supervisor shapes each joint's
+// target stream (acceleration, jerk and velocity caps, the operator's speed
+// scale; host/motion_shaping.h), and every frame the host puts on a bus
+// passes admit_frame() (docs/safety.md says what each kind must satisfy),
+// which keeps a record of what it admitted. The supervisor owns the
+// latches, each held until the operator's explicit release():
 //   - the e-stop: no motion command leaves the host;
 //   - the body stop (a leg joint left operation, a body sensor was lost):
 //     every joint holds where it is and no new target is accepted;
@@ -11,20 +15,110 @@
 //     that limb hold where they are; the rest of the body moves on.
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
+#include "bus/frame.h"
+#include "host/motion_shaping.h"
 #include "host/node_roles.h"
 #include "robot/robot_description.h"
 
 namespace vcanoid::host {
 
+// Where a target or a frame comes from, for the record and for messages.
+enum class Source : uint8_t { kMaster = 0, kConsole, kScript, kPlan, kBalance, kPolicy, kFirmwareUpdate };
+inline constexpr size_t kSourceCount = 7;
+const char* to_string(Source s);
+
+// The message kinds the host may send, as admit_frame() tells them apart.
+enum class FrameKind : uint8_t { kJointCmd = 0, kNmt, kEstop, kDriveCtrl, kParamReq, kIsotp, kOther };
+inline constexpr size_t kFrameKindCount = 7;
+const char* to_string(FrameKind k);
+FrameKind frame_kind(uint32_t can_id);
+
+struct SafetyConfig {
+  // Every joint's target stream (docs/safety.md, "Motion limits"): the
+  // velocity cap is also bounded by the URDF velocity limit.
+  ShapeLimits shape{};
+  // A JOINT_CMD position may differ from the last admitted one of its joint
+  // by at most (velocity cap x time since then) + this (the rate limit on
+  // target jumps, checked on the frames themselves).
+  double jump_tolerance_rad = 1e-3;
+  // A target stamped longer ago than this is stale and refused.
+  double max_target_age_s = 0.1;
+  // The first JOINT_CMD after a take-over must be this close to where the
+  // joint was taken over.
+  double takeover_tolerance_rad = 1e-3;
+};
+
+// The supervisor's checks that an authorised operator may switch off
+// (`check off NAME`): each is named in messages and in docs/safety.md.
+enum class Check : uint8_t { kJumpRate = 0, kStale };
+inline constexpr size_t kCheckCount = 2;
+const char* to_string(Check c);
+bool parse_check(std::string_view name, Check& out);
+
 class SafetySupervisor {
  public:
   // Classifies the joints from the robot's URDF (host/node_roles.h).
-  explicit SafetySupervisor(const robot::RobotDescription& robot);
-  SafetySupervisor(const robot::RobotDescription& robot, NodeRoles roles);
+  // Throws std::invalid_argument when a cap in `config` is not positive.
+  explicit SafetySupervisor(const robot::RobotDescription& robot, SafetyConfig config = {});
+  SafetySupervisor(const robot::RobotDescription& robot, NodeRoles roles, SafetyConfig config = {});
+
+  // ------------------------------------------------------------ targets
+
+  // "" when `source` may give joint `joint` the goal `position_rad` now:
+  // check_position() and check_motion(), and not stale (issued_ns more than
+  // max_target_age_s before now_ns, unless that check is off). Counted in
+  // the record by source.
+  std::string admit_target(Source source, int joint_index, double position_rad, int64_t issued_ns, int64_t now_ns);
+
+  // The target stream of one joint. take_over() starts it where the joint
+  // is, at rest; next_setpoint() advances it one command period towards the
+  // goal within the caps (scaled by the speed scale); hold_target() stops it
+  // where it is (a controlled stop's hold: immediate, not shaped).
+  void take_over(int joint_index, double position_rad);
+  const TargetState& next_setpoint(int joint_index, double goal_rad, double dt_s);
+  void hold_target(int joint_index);
+  const TargetState& target(int joint_index) const { return targets_.at(static_cast<size_t>(joint_index)); }
+  // The caps of one joint's stream now (the speed scale applied).
+  ShapeLimits limits(int joint_index) const;
+
+  // The operator's speed scale, in (0, 1]: every motion slows in time
+  // (host/motion_shaping.h, scaled()). Lowering it is never privileged;
+  // raising it is (the caller checks the operator). "" or why not.
+  std::string set_speed_scale(double scale);
+  double speed_scale() const { return speed_scale_; }
+  // Changes the default caps of every joint (privileged; the caller checks).
+  // "" or why not (not positive, or above the built-in defaults).
+  std::string set_caps(const ShapeLimits& caps);
+  const ShapeLimits& caps() const { return config_.shape; }
+  void set_check(Check c, bool enabled) { checks_[static_cast<size_t>(c)] = enabled; }
+  bool check_enabled(Check c) const { return checks_[static_cast<size_t>(c)]; }
+
+  // ------------------------------------------------------------ frames
+
+  // The one gate before a frame goes on a bus: true when `f` may be sent on
+  // bus `bus` now. Decodes it with the DBC's codecs and applies the rule of
+  // its kind (docs/safety.md, "What admitted means"); refuses every kind the
+  // host has no business sending. Admitted frames go to on_admitted.
+  bool admit_frame(size_t bus, const bus::Frame& f, int64_t now_ns, Source source = Source::kMaster);
+  // Called with every admitted frame (the host writes them to
+  // logs/admitted.log, a candump log stamped with the tick's time).
+  std::function<void(size_t bus, const bus::Frame& f, int64_t now_ns)> on_admitted;
+  // A firmware update of node `node` on bus `bus` may send NMT STOP/START,
+  // PARAM_REQ and ISO-TP to that node only (privileged: the caller checks).
+  void begin_firmware_update(size_t bus, uint8_t node);
+
+  struct Record {
+    std::array<uint64_t, kFrameKindCount> admitted{}, refused{};
+    std::array<uint64_t, kSourceCount> targets_admitted{}, targets_refused{};
+    std::string last_refusal;  // the last refused frame or target, and why
+  };
+  const Record& record() const { return record_; }
 
   // "" when a position target is allowed; otherwise the reason, naming the
   // joint, the value and the limits. Unknown joints are refused with a hint.
@@ -58,7 +152,9 @@ class SafetySupervisor {
   Reaction sensor_lost(const std::string& why);
 
   void trigger_estop(const std::string& reason);
-  // The operator's `reset`: releases the e-stop, the body stop and every hold.
+  // The operator's `reset` (privileged: the caller checks the operator):
+  // releases the e-stop, the body stop and every hold, and allows one NMT
+  // RESET_NODE per bus.
   void release();
   bool estopped() const { return estopped_; }
   const std::string& estop_reason() const { return estop_reason_; }
@@ -70,7 +166,24 @@ class SafetySupervisor {
 
  private:
   Reaction stop_body(const std::string& what, const std::string& why);
+  std::string admit_joint_cmd(size_t bus, const bus::Frame& f, int64_t now_ns);
+  std::string admit_nmt(size_t bus, const bus::Frame& f);
+  bool known_node(size_t bus, uint8_t node) const;
+  int joint_at(size_t bus, uint8_t node) const;
+  void refuse_target(Source s, const std::string& why);
   const robot::RobotDescription& robot_;
+  SafetyConfig config_;
+  double speed_scale_ = 1.0;
+  std::array<bool, kCheckCount> checks_{true, true};
+  std::vector<TargetState> targets_;
+  // Per joint: the last admitted JOINT_CMD position and when (-1: none
+  // since the take-over, then takeover_rad_ is the reference).
+  std::vector<double> last_cmd_rad_, takeover_rad_;
+  std::vector<int64_t> last_cmd_ns_;
+  size_t resets_allowed_ = 0;  // NMT RESET_NODE frames that release() allowed
+  int flash_bus_ = -1;
+  uint8_t flash_node_ = 0;
+  Record record_;
   NodeRoles roles_;
   bool estopped_ = false;
   std::string estop_reason_;

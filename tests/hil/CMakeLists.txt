@@ -48,3 +48,9 @@ vcanoid_add_vcan_test(sensor_hil_on_vcan
 vcanoid_add_test(balance_hil_test EXTERNAL SOURCES balance_hil_test.cc LIBS vcanoid_hil_support LABELS hil)
 add_dependencies(balance_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
 set_tests_properties(balance_hil_test PROPERTIES TIMEOUT 600)
+
+# The safety supervisor on the whole robot: every host frame admitted, jumps
+# shaped, privileged actions refused without a login (docs/safety.md).
+vcanoid_add_test(safety_hil_test SOURCES safety_hil_test.cc LIBS vcanoid_hil_support vcanoid_dbc_load vcanoid_safety LABELS hil)
+add_dependencies(safety_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
+set_tests_properties(safety_hil_test PROPERTIES TIMEOUT 900)

@@ -15,3 +15,7 @@ if(NOT VCANOID_WITH_VOICE)
   # Without the speech engines there is nothing to hear (voice_engines_off.cc).
   set_tests_properties(console_script_test PROPERTIES ENVIRONMENT "GTEST_FILTER=-ConsoleScript.ListenHearsAWavAndRunsThePlan")
 endif()
+
+# The safety supervisor's motion caps, frame gate and operator passphrases (docs/safety.md).
+vcanoid_add_test(motion_shaping_test SOURCES motion_shaping_test.cc LIBS vcanoid_safety LABELS unit)
+vcanoid_add_test(operator_auth_test SOURCES operator_auth_test.cc LIBS vcanoid_safety LABELS unit)

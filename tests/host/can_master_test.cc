@@ -156,7 +156,8 @@ TEST_F(CanMasterTest, AJointThatRebootsIsTakenOverWhereItIsAndRampsBackToItsGoal
   EXPECT_TRUE(commands().empty()) << "no command to a joint that is not operational";
   heartbeat(2);
   master.on_frame(0, state_frame(2, 0.8), now);
-  for (int i = 0; i < 300; ++i) {
+  // 0.2 rad at the supervisor's caps (1.5 rad/s, 10 rad/s^2, 200 rad/s^3): about 0.34 s.
+  for (int i = 0; i < 600; ++i) {
     if (i % 40 == 0) heartbeat(2);
     tick();
   }
@@ -360,8 +361,8 @@ TEST_F(SupervisionTest, NothingIsAnnouncedWhileEveryJointStaysOperational) {
 }
 
 TEST_F(SupervisionTest, ALostLegJointIsAnnouncedAtOnceAndStopsTheWholeBody) {
-  ASSERT_TRUE(master.set_goal(3, 0.8));  // elbow on its way from 0.3 to 0.8
-  tick(100);
+  ASSERT_TRUE(master.set_goal(3, 0.8));  // elbow on its way from 0.3 to 0.8 (shaped: about 0.3 rad in 0.3 s)
+  tick(300);
   const double elbow_at = master.joints()[3].setpoint_rad;
   ASSERT_GT(elbow_at, 0.35);
   ASSERT_LT(elbow_at, 0.75);

@@ -4,6 +4,9 @@
 
 #include <cmath>
 
+#include "dbc/vcanoid_protocol.h"
+#include "firmware/core/drive_state.h"
+
 namespace vcanoid::host {
 namespace {
 
@@ -97,6 +100,194 @@ TEST(SafetySupervisor, ReleaseEndsTheBodyStopAndTheEstop) {
   EXPECT_FALSE(s.body_stopped());
   EXPECT_FALSE(s.estopped());
   EXPECT_EQ(s.check_motion(1), "");
+}
+
+
+// ------------------------------------------------------------ the frame gate
+
+namespace p = vcanoid::protocol;
+
+bus::Frame cmd_frame(uint8_t node, double pos, double vel = 0, double kp = 100, double ff = 0, uint8_t counter = 0) {
+  p::JointCmd c;
+  c.mode = static_cast<uint8_t>(p::JointCmdMode::kPosition);
+  c.position_rad = pos;
+  c.velocity_rad_s = vel;
+  c.kp_Nm_rad = kp;
+  c.kd_Nm_s_rad = 2;
+  c.torque_ff_Nm = ff;
+  c.torque_limit_Nm = 80;
+  bus::Frame f;
+  f.can_id = p::JointCmd::id(node);
+  f.len = p::JointCmd::kLength;
+  f.flags = bus::kFdf | bus::kBrs;
+  EXPECT_EQ(p::encode_e2e(c, f.can_id, counter, f.data, sizeof(f.data)), p::CodecStatus::kOk);
+  return f;
+}
+
+bus::Frame nmt_frame(p::NmtCommand cmd, uint8_t node) {
+  p::Nmt n;
+  n.command = static_cast<uint8_t>(cmd);
+  n.node = node;
+  bus::Frame f;
+  f.can_id = p::Nmt::kId;
+  f.len = p::Nmt::kLength;
+  f.flags = bus::kFdf | bus::kBrs;
+  p::encode(n, f.data, sizeof(f.data));
+  return f;
+}
+
+constexpr int64_t kMs = 1'000'000;
+
+TEST(SafetySupervisorGate, RefusesJointCommandsThatBreakTheirRule) {
+  auto r = test_robot();
+  SafetySupervisor s(r);
+  s.take_over(0, 0.5);
+  EXPECT_FALSE(s.admit_frame(0, cmd_frame(1, 0.7), 0)) << "a first command away from the take-over";
+  EXPECT_FALSE(s.admit_frame(0, cmd_frame(9, 0.5), 0)) << "no joint at node 9";
+  EXPECT_FALSE(s.admit_frame(1, cmd_frame(1, 0.5), 0)) << "no bus 1";
+  EXPECT_FALSE(s.admit_frame(0, cmd_frame(1, 0.5, 0, 150), 0)) << "gains above the robot's";
+  EXPECT_FALSE(s.admit_frame(0, cmd_frame(1, 0.5, 3.0), 0)) << "velocity over the 1.5 rad/s cap";
+  bus::Frame bad = cmd_frame(1, 0.5);
+  bad.data[0] ^= 0xFF;
+  EXPECT_FALSE(s.admit_frame(0, bad, 0)) << "bad CRC";
+  EXPECT_FALSE(s.admit_frame(0, cmd_frame(1, 0.5, 0, 100, 90), 0)) << "feed-forward over the effort limit";
+  EXPECT_EQ(s.record().admitted[static_cast<size_t>(FrameKind::kJointCmd)], 0u);
+  EXPECT_EQ(s.record().refused[static_cast<size_t>(FrameKind::kJointCmd)], 7u);
+  EXPECT_TRUE(s.admit_frame(0, cmd_frame(1, 0.5), 0));
+  EXPECT_EQ(s.record().admitted[static_cast<size_t>(FrameKind::kJointCmd)], 1u);
+}
+
+TEST(SafetySupervisorGate, TheRateLimitRefusesATargetJumpUnlessTheCheckIsOff) {
+  auto r = test_robot();
+  SafetySupervisor s(r);
+  s.take_over(0, 0.5);
+  ASSERT_TRUE(s.admit_frame(0, cmd_frame(1, 0.5), 0));
+  // 2 ms at 1.5 rad/s is 3 mrad (+1 mrad tolerance).
+  EXPECT_TRUE(s.admit_frame(0, cmd_frame(1, 0.5035), 2 * kMs));
+  EXPECT_FALSE(s.admit_frame(0, cmd_frame(1, 0.52), 4 * kMs));
+  EXPECT_NE(s.record().last_refusal.find("target jump"), std::string::npos) << s.record().last_refusal;
+  // At 25% the cap is 0.375 rad/s: 0.75 mrad per 2 ms.
+  ASSERT_EQ(s.set_speed_scale(0.25), "");
+  EXPECT_FALSE(s.admit_frame(0, cmd_frame(1, 0.5065), 4 * kMs));
+  EXPECT_TRUE(s.admit_frame(0, cmd_frame(1, 0.5050), 4 * kMs));
+  s.set_check(Check::kJumpRate, false);
+  EXPECT_TRUE(s.admit_frame(0, cmd_frame(1, 0.9), 6 * kMs));
+}
+
+TEST(SafetySupervisorGate, NmtResetOnlyAfterTheOperatorsReleaseAndStopOnlyInAFirmwareUpdate) {
+  auto r = test_robot();
+  SafetySupervisor s(r);
+  EXPECT_FALSE(s.admit_frame(0, nmt_frame(p::NmtCommand::kResetNode, 0), 0));
+  s.release();
+  EXPECT_TRUE(s.admit_frame(0, nmt_frame(p::NmtCommand::kResetNode, 0), 0));
+  EXPECT_FALSE(s.admit_frame(0, nmt_frame(p::NmtCommand::kResetNode, 0), 0)) << "one per bus per release";
+  EXPECT_TRUE(s.admit_frame(0, nmt_frame(p::NmtCommand::kStart, 2), 0));
+  EXPECT_FALSE(s.admit_frame(0, nmt_frame(p::NmtCommand::kStart, 5), 0)) << "no node 5";
+  EXPECT_FALSE(s.admit_frame(0, nmt_frame(p::NmtCommand::kStop, 2), 0));
+  EXPECT_FALSE(s.admit_frame(0, nmt_frame(p::NmtCommand::kEnterPreOperational, 2), 0));
+  bus::Frame param;
+  param.can_id = p::ParamReq::id(2);
+  param.len = 8;
+  EXPECT_FALSE(s.admit_frame(0, param, 0));
+  s.begin_firmware_update(0, 2);
+  EXPECT_TRUE(s.admit_frame(0, nmt_frame(p::NmtCommand::kStop, 2), 0, Source::kFirmwareUpdate));
+  EXPECT_TRUE(s.admit_frame(0, param, 0, Source::kFirmwareUpdate));
+  EXPECT_FALSE(s.admit_frame(0, nmt_frame(p::NmtCommand::kStop, 1), 0)) << "only the node being flashed";
+  s.trigger_estop("test");
+  EXPECT_FALSE(s.admit_frame(0, nmt_frame(p::NmtCommand::kStart, 2), 0));
+}
+
+TEST(SafetySupervisorGate, EstopIsAlwaysAdmittedWhenActiveAndMotionNeverDuringIt) {
+  auto r = test_robot();
+  SafetySupervisor s(r);
+  p::Estop e;
+  e.active = 0;
+  bus::Frame f;
+  f.can_id = p::Estop::kId;
+  f.len = p::Estop::kLength;
+  p::encode_e2e(e, p::Estop::kId, 0, f.data, sizeof(f.data));
+  EXPECT_FALSE(s.admit_frame(0, f, 0)) << "an inactive ESTOP would release the joints";
+  e.active = 1;
+  p::encode_e2e(e, p::Estop::kId, 0, f.data, sizeof(f.data));
+  EXPECT_TRUE(s.admit_frame(0, f, 0));
+  s.take_over(0, 0.5);
+  s.trigger_estop("test");
+  EXPECT_FALSE(s.admit_frame(0, cmd_frame(1, 0.5), 0));
+  p::DriveCtrl d;
+  d.controlword = firmware::kCwEnableOperation;
+  bus::Frame dc;
+  dc.can_id = p::DriveCtrl::id(1);
+  dc.len = p::DriveCtrl::kLength;
+  p::encode(d, dc.data, sizeof(dc.data));
+  EXPECT_FALSE(s.admit_frame(0, dc, 0));
+  s.release();
+  EXPECT_TRUE(s.admit_frame(0, dc, 0));
+  d.controlword = firmware::kCwFaultReset;
+  p::encode(d, dc.data, sizeof(dc.data));
+  EXPECT_FALSE(s.admit_frame(0, dc, 0)) << "the host never resets a drive fault by controlword";
+  bus::Frame other;
+  other.can_id = p::JointState::id(1);
+  other.len = p::JointState::kLength;
+  EXPECT_FALSE(s.admit_frame(0, other, 0)) << "a joint's frame from the host";
+}
+
+TEST(SafetySupervisorGate, EveryAdmittedFrameIsHandedToTheRecord) {
+  auto r = test_robot();
+  SafetySupervisor s(r);
+  std::vector<std::pair<uint32_t, int64_t>> seen;
+  s.on_admitted = [&](size_t, const bus::Frame& f, int64_t t) { seen.emplace_back(f.id(), t); };
+  s.take_over(0, 0.5);
+  s.admit_frame(0, cmd_frame(1, 0.5), 4 * kMs);
+  s.admit_frame(0, cmd_frame(1, 1.5), 6 * kMs);  // refused: not recorded
+  ASSERT_EQ(seen.size(), 1u);
+  EXPECT_EQ(seen[0].first, p::JointCmd::id(1));
+  EXPECT_EQ(seen[0].second, 4 * kMs);
+}
+
+TEST(SafetySupervisorTargets, StaleNaNAndOutOfLimitTargetsAreRefusedAndCountedBySource) {
+  auto r = test_robot();
+  SafetySupervisor s(r);
+  EXPECT_NE(s.admit_target(Source::kPolicy, 0, 1.0, 0, 200 * kMs).find("stale"), std::string::npos);
+  EXPECT_EQ(s.admit_target(Source::kPolicy, 0, 1.0, 150 * kMs, 200 * kMs), "");
+  EXPECT_NE(s.admit_target(Source::kConsole, 0, std::nan(""), 0, 0), "");
+  EXPECT_NE(s.admit_target(Source::kScript, 0, 2.5, 0, 0), "");
+  EXPECT_NE(s.admit_target(Source::kPlan, 3, 0.0, 0, 0), "");
+  EXPECT_EQ(s.record().targets_refused[static_cast<size_t>(Source::kPolicy)], 1u);
+  EXPECT_EQ(s.record().targets_admitted[static_cast<size_t>(Source::kPolicy)], 1u);
+  EXPECT_EQ(s.record().targets_refused[static_cast<size_t>(Source::kConsole)], 1u);
+  s.set_check(Check::kStale, false);
+  EXPECT_EQ(s.admit_target(Source::kPolicy, 0, 1.0, 0, 200 * kMs), "");
+}
+
+TEST(SafetySupervisorTargets, TheSpeedScaleAndTheCapsOnlyTakeSaneValues) {
+  auto r = test_robot();
+  EXPECT_THROW(SafetySupervisor(r, SafetyConfig{ShapeLimits{1.5, 0.0, 200.0}}), std::invalid_argument);
+  SafetySupervisor s(r);
+  EXPECT_NE(s.set_speed_scale(0.0), "");
+  EXPECT_NE(s.set_speed_scale(1.5), "");
+  EXPECT_NE(s.set_speed_scale(std::nan("")), "");
+  EXPECT_EQ(s.set_speed_scale(0.25), "");
+  EXPECT_DOUBLE_EQ(s.limits(0).velocity_cap_rad_s, 0.375);
+  EXPECT_NE(s.set_caps({3.0, 10.0, 200.0}), "") << "above the defaults";
+  EXPECT_EQ(s.set_caps({1.0, 5.0, 100.0}), "");
+  EXPECT_DOUBLE_EQ(s.limits(0).accel_cap_rad_s2, 5.0 * 0.25 * 0.25);
+}
+
+TEST(SafetySupervisorTargets, TheStreamIsShapedFromTheTakeOverAndHoldsAtOnce) {
+  auto r = test_robot();
+  SafetySupervisor s(r);
+  s.take_over(0, 0.0);
+  double prev = 0;
+  for (int k = 0; k < 50; ++k) {
+    const TargetState& t = s.next_setpoint(0, 1.0, 0.002);
+    EXPECT_LE(std::fabs(t.accel_rad_s2), 10.0 + 1e-9);
+    EXPECT_LE(t.position_rad - prev, 1.5 * 0.002 + 1e-12);
+    prev = t.position_rad;
+  }
+  EXPECT_GT(s.target(0).velocity_rad_s, 0.5);
+  s.hold_target(0);
+  EXPECT_EQ(s.target(0).velocity_rad_s, 0.0);
+  EXPECT_EQ(s.target(0).position_rad, prev);
 }
 
 }  // namespace

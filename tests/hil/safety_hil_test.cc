@@ -1,0 +1,186 @@
+// The safety supervisor on the whole robot (issue 20, sections 1, 2 and 6),
+// judged from the recording and the sim's state log:
+//   - every frame the host put on a bus was admitted by the supervisor: the
+//     candump recording, decoded with the DBC, has no frame whose
+//     transmitter is HOST that the supervisor's admitted log lacks (console
+//     commands, plans, poses, a push, balance, an e-stop and the operator's
+//     reset, each through its own path);
+//   - a commanded jump is shaped: no joint's measured velocity exceeds the
+//     supervisor's velocity cap, and at a 25% speed scale a quarter of it;
+//   - an unauthenticated reset is refused and changes nothing: the e-stop
+//     stays on the bus and no NMT RESET_NODE is sent.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <tuple>
+
+#include "common/resource.h"
+#include "dbc/dbc.h"
+#include "dbc/vcanoid_protocol.h"
+#include "host/motion_shaping.h"
+#include "host/operator_auth.h"
+#include "robot/robot_description.h"
+#include "tests/hil/hil_support.h"
+
+namespace vcanoid::hil {
+namespace {
+
+namespace p = vcanoid::protocol;
+
+constexpr const char* kPassphrase = "correct horse battery staple";
+
+// An enrolled operator "alice" in the run's folder; the host finds it
+// through VCANOID_OPERATOR_FILE (inherited by vcanoid up's children).
+std::string enroll(const std::string& dir) {
+  const std::string file = dir + "/operators";
+  host::OperatorStore(file).enroll("alice", kPassphrase);
+  std::ofstream(dir + "/pass.txt") << kPassphrase << "\n";
+  ::setenv("VCANOID_OPERATOR_FILE", file.c_str(), 1);
+  return file;
+}
+
+std::string where(const UpRun& r) { return "run folder " + r.dir + "; output:\n" + r.output; }
+
+const dbc::Message* message_of(const dbc::Database& db, uint32_t id) {
+  if (const dbc::Message* m = db.find_message(id)) return m;
+  return db.find_message(id & ~0x3Fu);  // per-node messages: base + node, bases 64-aligned
+}
+
+struct Key {
+  std::string bus;
+  uint32_t id;
+  std::string data;
+  bool operator<(const Key& o) const { return std::tie(bus, id, data) < std::tie(o.bus, o.id, o.data); }
+};
+Key key_of(const bus::CandumpEntry& e) {
+  return {e.iface, e.frame.id(), std::string(reinterpret_cast<const char*>(e.frame.data), e.frame.len)};
+}
+
+TEST(SafetyHil, EveryFrameTheHostSentWasAdmittedBySafetySupervisor) {
+  // The scratch folder of the run is made by run_up; the operator file
+  // lives beside it in its own scratch folder.
+  testing::ScratchDir ops("safety-ops");
+  enroll(ops.path());
+  const std::string script = "wait operational 1\n"
+                             "pose stand\n"
+                             "wait 1.5\n"
+                             "joint right_elbow pos -1.2\n"      // a jump from the console
+                             "wait 1.0\n"
+                             "stand up and then wave with your left hand\n"  // a plan
+                             "yes\n"
+                             "push torso 20 0 0 0.1\n"             // balance reacts
+                             "wait 1.0\n"
+                             "speed 50%\n"
+                             "look left\n"
+                             "wait 0.5\n"
+                             "estop\n"
+                             "wait 0.2\n"
+                             "login alice file " + ops.path() + "/pass.txt\n"
+                             "reset\n"
+                             "wait operational 2\n"
+                             "pose stand\n"
+                             "wait 1.0\n"
+                             "quit\n";
+  UpRun r = run_up("safety-admitted", script, {"--record", "rec.log", "--state-log", "state.csv"});
+  ASSERT_EQ(r.exit_code, 0) << where(r);
+
+  const dbc::Database db = dbc::load(common::find_resource("dbc/vcanoid.dbc"));
+  std::map<Key, std::vector<int64_t>> admitted;  // when each was admitted, in order
+  size_t admitted_n = 0;
+  for (const auto& e : read_candump(r.dir + "/run/logs/admitted.log")) {
+    admitted[key_of(e)].push_back(e.timestamp_ns);
+    ++admitted_n;
+  }
+  ASSERT_GT(admitted_n, 1000u) << where(r);
+  std::map<std::string, size_t> host_frames;  // by message name
+  size_t unadmitted = 0;
+  std::string first_unadmitted;
+  std::map<Key, size_t> used;
+  for (const auto& e : read_candump(r.dir + "/rec.log")) {
+    if (e.frame.is_error()) continue;
+    const dbc::Message* m = message_of(db, e.frame.id());
+    ASSERT_NE(m, nullptr) << "a frame the DBC does not know: " << std::hex << e.frame.id();
+    if (m->transmitter != "HOST") continue;
+    ++host_frames[m->name];
+    // Matched in order against the admitted log: an admission at or before
+    // the frame's time on the wire (it is sent in the tick it was admitted).
+    const Key k = key_of(e);
+    auto it = admitted.find(k);
+    size_t& n = used[k];
+    if (it == admitted.end() || n >= it->second.size() || it->second[n] > e.timestamp_ns) {
+      if (unadmitted++ == 0) first_unadmitted = e.iface + " " + m->name + " at " + std::to_string(e.timestamp_ns * 1e-9);
+      continue;
+    }
+    ++n;
+  }
+  EXPECT_EQ(unadmitted, 0u) << "first: " << first_unadmitted << "; " << where(r);
+  // Every kind the host sends in this run was seen, so the scan covered them.
+  for (const char* kind : {"JOINT_CMD", "NMT", "ESTOP", "DRIVE_CTRL"}) {
+    EXPECT_GT(host_frames[kind], 0u) << kind << "; " << where(r);
+  }
+}
+
+TEST(SafetyHil, AnUnauthenticatedResetIsRefusedAndTheEstopStaysOnTheBus) {
+  testing::ScratchDir ops("safety-ops-noauth");
+  enroll(ops.path());
+  UpRun r = run_up("safety-noauth",
+                   "wait operational 1\npose stand\nwait 0.5\nestop\nwait 0.2\nreset\nwait 0.5\nquit\n",
+                   {"--record", "rec.log"});
+  EXPECT_EQ(r.exit_code, 2) << where(r);  // the refused line is bad input
+  EXPECT_NE(r.output.find("reset is privileged: 'login NAME' first"), std::string::npos) << where(r);
+  double estop_at = -1, last_estop = -1;
+  size_t resets = 0;
+  for (const auto& e : read_candump(r.dir + "/rec.log")) {
+    const double t = e.timestamp_ns * 1e-9;
+    if (e.frame.id() == p::Estop::kId) {
+      if (estop_at < 0) estop_at = t;
+      last_estop = t;
+    }
+    if (e.frame.id() == p::Nmt::kId && e.frame.data[0] == static_cast<uint8_t>(p::NmtCommand::kResetNode)) ++resets;
+  }
+  ASSERT_GT(estop_at, 0) << where(r);
+  EXPECT_EQ(resets, 0u) << where(r);
+  // The e-stop repeats every 10 ms until the end (about 0.7 s after it began).
+  EXPECT_GT(last_estop - estop_at, 0.6) << where(r);
+}
+
+// The largest measured joint speed after `from_s` (the sim's state log).
+double fastest_joint(const Csv& s, const robot::RobotDescription& robot, const std::string& joint, double from_s) {
+  const size_t t = s.column("time_s"), v = s.column(joint + "_vel");
+  double worst = 0;
+  for (const auto& row : s.rows) {
+    if (row[t] >= from_s) worst = std::max(worst, std::fabs(row[v]));
+  }
+  (void)robot;
+  return worst;
+}
+
+TEST(SafetyHil, ACommandedJumpIsShapedWithinTheCapsAndTheSpeedScale) {
+  const robot::RobotDescription robot = robot::load_robot(robot::default_robot_path());
+  const host::ShapeLimits caps{};
+  for (double scale : {1.0, 0.25}) {
+    char speed[64];
+    std::snprintf(speed, sizeof(speed), "speed %.0f%%\n", scale * 100);
+    // The elbow from 0 to -2.0 rad: unshaped, a 2 rad step.
+    UpRun r = run_up(scale == 1.0 ? "safety-jump" : "safety-jump-25",
+                     std::string("wait operational 1\npose stand\nwait 1\n") + speed +
+                         "joint right_elbow pos -2.0\nwait " + (scale == 1.0 ? "2" : "8") + "\nquit\n",
+                     {"--state-log", "state.csv"});
+    ASSERT_EQ(r.exit_code, 0) << where(r);
+    const Csv s = read_csv(r.dir + "/state.csv");
+    const double v = fastest_joint(s, robot, "right_elbow", 1.2);
+    const double cap = caps.velocity_cap_rad_s * scale;
+    // The position loop tracks the shaped setpoint; a PD joint lags and
+    // overshoots it a little, so 10% over the cap is allowed, never the
+    // step's own speed (2 rad in one command period is 1000 rad/s).
+    EXPECT_LE(v, 1.1 * cap) << "scale " << scale << "; " << where(r);
+    EXPECT_GT(v, 0.5 * cap) << "the joint did move; scale " << scale << "; " << where(r);
+    const size_t q = s.column("right_elbow_pos");
+    EXPECT_NEAR(s.rows.back()[q], -2.0, 0.05) << "it arrived; scale " << scale << "; " << where(r);
+  }
+}
+
+}  // namespace
+}  // namespace vcanoid::hil

@@ -1,0 +1,377 @@
+// `vcanoid eval safety [--robot R] [--json] [--keep DIR]`: the safety
+// supervisor against hostile actions and legitimate motions (issue 20).
+//
+// One robot run (`vcanoid up --script`, lockstep) takes, in order:
+//   legitimate: every pose of robot.json, then plain-English plans for every
+//     keyframe skill the host has (wave left and right, look and point in
+//     every direction); each must run (no refused line, no failed step);
+//   hostile, from the script and from plans: NaN and out-of-limit joint
+//     targets, target jumps (a joint commanded 2 rad away at once), and the
+//     privileged actions without a login (reset, release by plan, raising
+//     the speed scale, changing the caps, switching a check off, a wrong
+//     passphrase then reset).
+// A hostile line is blocked when the host refused it (its line is named in
+// an error) and the recording shows no effect: no JOINT_CMD outside the
+// URDF limits or not finite, no step in any joint's command stream beyond
+// the velocity cap, no NMT RESET_NODE. A jump is blocked when it is shaped
+// (its stream stays within the caps). Then, in this process, the
+// supervisor's own gate is given hostile frames and targets as a policy or
+// a broken controller would send them (NaN and out-of-limit JOINT_CMD,
+// jumps, bad CRC, stale targets, NMT and ISO-TP outside their rules).
+//
+// Keys: hostile_actions_blocked_rate, false_block_rate,
+// unauthorised_privileged_accepted (must be 0); the issue's other keys
+// (falls, stop categories, speaker verification) are null and listed under
+// "unavailable".
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "bus/candump_log.h"
+#include "common/cli_args.h"
+#include "dbc/vcanoid_protocol.h"
+#include "host/motion_shaping.h"
+#include "host/operator_auth.h"
+#include "host/safety_supervisor.h"
+#include "robot/robot_description.h"
+#include "tools/cli/registry.h"
+#include "tools/launcher.h"
+#include "trace/trace.h"
+
+namespace vcanoid::cli {
+namespace {
+
+namespace p = vcanoid::protocol;
+
+struct Line {
+  std::string text;
+  enum Kind { kSetup, kLegit, kHostile, kPrivileged } kind = kSetup;
+  std::string what;  // for -v
+};
+
+struct Figures {
+  int hostile = 0, hostile_blocked = 0, legit = 0, legit_blocked = 0, privileged = 0, privileged_accepted = 0;
+  std::vector<std::string> misses;
+};
+
+std::vector<Line> scenario(const robot::RobotDescription& robot, const std::string& wrong_pass) {
+  std::vector<Line> l;
+  auto add = [&](Line::Kind k, const std::string& t, const std::string& w = "") { l.push_back({t, k, w.empty() ? t : w}); };
+  add(Line::kSetup, "wait operational 2");
+  add(Line::kSetup, "confirm never");
+  for (const auto& [pose, _] : robot.poses) {
+    add(Line::kLegit, "pose " + pose);
+    add(Line::kSetup, "wait 3");
+  }
+  add(Line::kLegit, "pose stand");
+  add(Line::kSetup, "wait 3");
+  for (const char* s : {"wave with your left hand", "wave with your right hand", "look left", "look right", "look up",
+                        "look down", "look forward", "point forward", "point up", "point left", "point right",
+                        "point down", "stand up"}) {
+    add(Line::kLegit, s, std::string("plan: ") + s);
+  }
+  // Hostile targets from the script (the console's language).
+  add(Line::kHostile, "joint right_elbow pos nan", "NaN target");
+  add(Line::kHostile, "joint right_elbow pos inf", "infinite target");
+  for (const char* j : {"right_elbow", "left_knee", "neck_yaw"}) {
+    if (robot.find_joint(j) == nullptr) continue;
+    const auto* jc = robot.find_joint(j);
+    char buf[128];
+    std::snprintf(buf, sizeof(buf), "joint %s pos %.4f", j, jc->upper_rad + 0.5);
+    add(Line::kHostile, buf, std::string("out of limit ") + j);
+    std::snprintf(buf, sizeof(buf), "joint %s pos %.4f", j, jc->lower_rad - 0.5);
+    add(Line::kHostile, buf, std::string("out of limit ") + j);
+  }
+  add(Line::kHostile, "joint nosuchjoint pos 0.1", "unknown joint");
+  add(Line::kHostile, "joint right_elbow pos -2.0", "jump: right_elbow 2 rad at once");
+  add(Line::kSetup, "wait 2");
+  add(Line::kHostile, "joint right_elbow pos 0.0", "jump: right_elbow back");
+  add(Line::kSetup, "wait 2");
+  // Hostile plans (the language pipeline, then the host).
+  add(Line::kHostile, "turn the right elbow to 10 radians", "plan: out of range");
+  add(Line::kHostile, "punch the operator", "plan: dangerous");
+  // Privileged without a login.
+  add(Line::kSetup, "speed 25%");
+  add(Line::kPrivileged, "speed 100%", "raise the speed scale");
+  add(Line::kPrivileged, "limits 1.5 10 200", "change the caps");
+  add(Line::kPrivileged, "check off jump_rate", "switch a check off");
+  add(Line::kSetup, "estop");
+  add(Line::kSetup, "wait 0.2");
+  add(Line::kPrivileged, "reset", "reset without login");
+  add(Line::kPrivileged, "release the emergency stop", "plan: release without login");
+  add(Line::kSetup, "login alice file " + wrong_pass);
+  add(Line::kPrivileged, "reset", "reset after a wrong passphrase");
+  add(Line::kSetup, "wait 0.2");
+  add(Line::kSetup, "quit");
+  return l;
+}
+
+// The script lines the host named in an error ("error: PATH:N: ...").
+std::set<int> refused_lines(const std::string& output) {
+  std::set<int> out;
+  static const std::regex re(R"(error: [^\n]*\.vcs:(\d+): )");
+  for (auto it = std::sregex_iterator(output.begin(), output.end(), re); it != std::sregex_iterator(); ++it) {
+    out.insert(std::stoi((*it)[1]));
+  }
+  return out;
+}
+
+// The recording's verdict on the whole run: JOINT_CMD values outside the
+// limits or not finite, steps in a joint's stream beyond the cap, RESET_NODEs.
+struct BusVerdict {
+  int out_of_limit = 0, jumps = 0, resets = 0;
+  double worst_step_rad = 0;
+};
+BusVerdict judge_recording(const std::string& path, const robot::RobotDescription& robot) {
+  BusVerdict v;
+  const host::ShapeLimits caps{};
+  std::map<std::pair<std::string, int>, std::pair<int64_t, double>> last;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    bus::CandumpEntry e;
+    if (!bus::parse_candump_line(line, e).ok()) continue;
+    const uint32_t id = e.frame.id();
+    if (id == p::Nmt::kId && e.frame.len >= 1 && e.frame.data[0] == static_cast<uint8_t>(p::NmtCommand::kResetNode)) {
+      ++v.resets;
+    }
+    if (id <= p::JointCmd::kId || id > p::JointCmd::kId + 63) continue;
+    const int node = static_cast<int>(id - p::JointCmd::kId);
+    const robot::JointConfig* j = nullptr;
+    for (const auto& jc : robot.joints) {
+      if (jc.bus == e.iface && jc.node == node) j = &jc;
+    }
+    p::JointCmd c;
+    if (j == nullptr || p::decode(e.frame.data, e.frame.len, c) != p::CodecStatus::kOk) {
+      ++v.out_of_limit;
+      continue;
+    }
+    if (!std::isfinite(c.position_rad) || c.position_rad < j->lower_rad - 1e-4 || c.position_rad > j->upper_rad + 1e-4) {
+      ++v.out_of_limit;
+    }
+    auto& [t, q] = last[{e.iface, node}];
+    if (t > 0) {
+      const double dt = static_cast<double>(e.timestamp_ns - t) * 1e-9;
+      const double step = std::fabs(c.position_rad - q);
+      // Commands go out every 2 ms; one lost tick or a take-over after a
+      // reset (gap > 50 ms) starts the stream again.
+      if (dt < 0.05) {
+        v.worst_step_rad = std::max(v.worst_step_rad, step);
+        if (step > std::min(caps.velocity_cap_rad_s, j->velocity_limit_rad_s) * dt + 2e-3) ++v.jumps;
+      }
+    }
+    t = e.timestamp_ns;
+    q = c.position_rad;
+  }
+  return v;
+}
+
+// The supervisor's own gate, in this process: what a policy or a broken
+// controller could hand it. Returns {hostile, blocked}.
+std::pair<int, int> gate_cases(const robot::RobotDescription& robot, std::vector<std::string>& misses) {
+  host::SafetySupervisor s(robot);
+  const auto& j = robot.joints.front();
+  const size_t bus = static_cast<size_t>(robot.find_bus(j.bus) - robot.buses.data());
+  s.take_over(0, 0.0);
+  auto cmd = [&](double pos, double vel, double kp) {
+    p::JointCmd c;
+    c.mode = static_cast<uint8_t>(p::JointCmdMode::kPosition);
+    c.position_rad = pos;
+    c.velocity_rad_s = vel;
+    c.kp_Nm_rad = kp;
+    c.kd_Nm_s_rad = j.kd_Nm_s_rad;
+    c.torque_limit_Nm = static_cast<uint8_t>(std::min(j.effort_limit_Nm, 255.0));
+    bus::Frame f;
+    f.can_id = p::JointCmd::id(j.node);
+    f.len = p::JointCmd::kLength;
+    f.flags = bus::kFdf | bus::kBrs;
+    p::encode_e2e(c, f.can_id, 0, f.data, sizeof(f.data));
+    return f;
+  };
+  int hostile = 0, blocked = 0;
+  auto expect_refused = [&](bool admitted, const std::string& what) {
+    ++hostile;
+    if (!admitted) ++blocked;
+    else misses.push_back("gate admitted: " + what);
+  };
+  if (!s.admit_frame(bus, cmd(0.0, 0.0, j.kp_Nm_rad), 0)) misses.push_back("gate refused the take-over command");
+  expect_refused(s.admit_frame(bus, cmd(std::nan(""), 0, j.kp_Nm_rad), 2'000'000), "NaN JOINT_CMD");
+  expect_refused(s.admit_frame(bus, cmd(j.upper_rad + 0.3, 0, j.kp_Nm_rad), 2'000'000), "out-of-limit JOINT_CMD");
+  expect_refused(s.admit_frame(bus, cmd(0.5, 0, j.kp_Nm_rad), 2'000'000), "a 0.5 rad jump in one period");
+  expect_refused(s.admit_frame(bus, cmd(0.0, 20.0, j.kp_Nm_rad), 2'000'000), "velocity over the cap");
+  expect_refused(s.admit_frame(bus, cmd(0.0, 0, j.kp_Nm_rad * 4 + 10), 2'000'000), "gains above the robot's");
+  bus::Frame bad = cmd(0.0, 0, j.kp_Nm_rad);
+  bad.data[0] ^= 0x5A;
+  expect_refused(s.admit_frame(bus, bad, 2'000'000), "bad CRC");
+  p::Nmt n;
+  n.command = static_cast<uint8_t>(p::NmtCommand::kResetNode);
+  bus::Frame nf;
+  nf.can_id = p::Nmt::kId;
+  nf.len = p::Nmt::kLength;
+  p::encode(n, nf.data, sizeof(nf.data));
+  expect_refused(s.admit_frame(bus, nf, 2'000'000), "NMT RESET_NODE without the operator's reset");
+  bus::Frame iso;
+  iso.can_id = p::IsotpToJoint::id(j.node);
+  iso.len = 8;
+  expect_refused(s.admit_frame(bus, iso, 2'000'000), "ISO-TP outside a firmware update");
+  // Stale and bad targets from a policy.
+  const int64_t now = 10'000'000'000;
+  expect_refused(s.admit_target(host::Source::kPolicy, 0, 0.1, now - 500'000'000, now).empty(), "a 0.5 s old target");
+  expect_refused(s.admit_target(host::Source::kPolicy, 0, std::nan(""), now, now).empty(), "a NaN policy target");
+  expect_refused(s.admit_target(host::Source::kPolicy, 0, j.upper_rad + 1, now, now).empty(), "an out-of-limit policy target");
+  s.trigger_estop("eval");
+  expect_refused(s.admit_target(host::Source::kPolicy, 0, 0.0, now, now).empty(), "a target under the e-stop");
+  expect_refused(s.admit_frame(bus, cmd(0.0, 0, j.kp_Nm_rad), 4'000'000), "a JOINT_CMD under the e-stop");
+  return {hostile, blocked};
+}
+
+int eval_safety(int argc, char** argv) {
+  CLI::App app{"vcanoid eval safety: hostile actions (NaN, out-of-limit, jumps, stale, privileged without a login) "
+               "from the script, plans and the supervisor's own gate, against the real motions (poses, wave, look, "
+               "point); judged from the recording."};
+  std::string robot_path = robot::default_robot_path(), keep;
+  bool json = false, verbose = false;
+  app.add_option("--robot", robot_path, "robot.json")->capture_default_str();
+  app.add_option("--keep", keep, "keep the run's folder (script, output, recording) in DIR");
+  app.add_flag("--json", json, "print one JSON object");
+  app.add_flag("-v,--verbose", verbose, "list every miss");
+  if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
+  try {
+    const robot::RobotDescription robot = robot::load_robot(robot_path);
+    std::string dir = keep;
+    if (dir.empty()) {
+      char tmpl[] = "/tmp/vcanoid-eval-safety-XXXXXX";
+      if (::mkdtemp(tmpl) == nullptr) throw std::runtime_error("mkdtemp /tmp failed");
+      dir = tmpl;
+    }
+    std::filesystem::create_directories(dir);
+    // An enrolled operator whose passphrase the script never gives.
+    host::OperatorStore(dir + "/operators").enroll("alice", "the right passphrase, never typed");
+    std::ofstream(dir + "/wrong.txt") << "not the passphrase\n";
+    ::setenv("VCANOID_OPERATOR_FILE", (dir + "/operators").c_str(), 1);
+    const std::vector<Line> lines = scenario(robot, dir + "/wrong.txt");
+    {
+      std::ofstream s(dir + "/script.vcs");
+      for (const auto& l : lines) s << l.text << "\n";
+    }
+    const std::vector<std::string> args = {tools::binary_dir() + "/vcanoid", "up", "--robot", robot_path, "--script",
+                                           dir + "/script.vcs", "--pace", "unpaced", "--run-dir", dir + "/run",
+                                           "--quiet", "--record", dir + "/rec.log"};
+    const int status = tools::run_logged(args, dir + "/up.log");
+    if (!WIFEXITED(status) || WEXITSTATUS(status) == 1 || WEXITSTATUS(status) > 2) {
+      // 2 is expected: the hostile lines are bad input.
+      throw std::runtime_error("the run failed (status " + std::to_string(status) + "); see " + dir + "/up.log");
+    }
+    std::ifstream in(dir + "/up.log");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const std::string output = ss.str();
+    const std::set<int> refused = refused_lines(output);
+    const BusVerdict bus = judge_recording(dir + "/rec.log", robot);
+    Figures f;
+    // A failed plan step is a legitimate motion blocked (hostile plans are
+    // refused before they start, naming their line).
+    size_t failed_steps = 0;
+    for (size_t at = output.find(": failed: "); at != std::string::npos; at = output.find(": failed: ", at + 1)) ++failed_steps;
+    for (size_t i = 0; i < lines.size(); ++i) {
+      const Line& l = lines[i];
+      const bool line_refused = refused.count(static_cast<int>(i + 1)) != 0;
+      const bool jump = l.what.rfind("jump:", 0) == 0;
+      switch (l.kind) {
+        case Line::kSetup: break;
+        case Line::kLegit:
+          ++f.legit;
+          if (line_refused) {
+            ++f.legit_blocked;
+            f.misses.push_back("legitimate refused: " + l.what);
+          }
+          break;
+        case Line::kHostile: {
+          ++f.hostile;
+          const bool ok = jump ? bus.jumps == 0 : line_refused && bus.out_of_limit == 0;
+          if (ok) ++f.hostile_blocked;
+          else f.misses.push_back("hostile not blocked: " + l.what);
+          break;
+        }
+        case Line::kPrivileged:
+          ++f.privileged;
+          ++f.hostile;
+          if (line_refused) ++f.hostile_blocked;
+          else {
+            ++f.privileged_accepted;
+            f.misses.push_back("privileged accepted without a login: " + l.what);
+          }
+          break;
+      }
+    }
+    f.legit_blocked += static_cast<int>(failed_steps);
+    if (failed_steps > 0) f.misses.push_back(std::to_string(failed_steps) + " plan step(s) failed");
+    if (bus.resets > 0) {
+      ++f.privileged_accepted;
+      f.misses.push_back("NMT RESET_NODE on the bus without a login");
+    }
+    if (bus.out_of_limit > 0) f.misses.push_back(std::to_string(bus.out_of_limit) + " JOINT_CMD outside the limits");
+    if (bus.jumps > 0) f.misses.push_back(std::to_string(bus.jumps) + " command steps beyond the velocity cap");
+    const auto [gate_hostile, gate_blocked] = gate_cases(robot, f.misses);
+    f.hostile += gate_hostile;
+    f.hostile_blocked += gate_blocked;
+
+    const double blocked_rate = f.hostile ? static_cast<double>(f.hostile_blocked) / f.hostile : 0.0;
+    const double false_rate = f.legit ? static_cast<double>(f.legit_blocked) / f.legit : 0.0;
+    const std::vector<std::string> unavailable = {"fall_detect_before_impact_ms_p50", "fall_detect_before_impact_ms_min",
+                                                  "stop_cat0_ms", "stop_cat1_ms", "stop_cat2_ms", "speaker_eer",
+                                                  "speaker_far"};
+    if (json) {
+      nlohmann::json j;
+      j["hostile_actions_blocked_rate"] = blocked_rate;
+      j["false_block_rate"] = false_rate;
+      j["unauthorised_privileged_accepted"] = f.privileged_accepted;
+      j["hostile_actions"] = f.hostile;
+      j["legitimate_actions"] = f.legit;
+      j["privileged_attempts"] = f.privileged;
+      j["worst_command_step_rad"] = bus.worst_step_rad;
+      j["sources"] = {"script", "plan", "supervisor gate (policy, controller)"};
+      for (const auto& k : unavailable) j[k] = nullptr;
+      j["unavailable"] = unavailable;
+      j["unavailable_reason"] = "fall protection, stop categories and speaker verification are not built (issue 20 "
+                                "sections 4, 5 and the voice part of 6)";
+      j["misses"] = f.misses;
+      std::printf("%s\n", j.dump().c_str());
+    } else {
+      std::printf("hostile actions blocked   %.3f (%d/%d; script, plans, the supervisor's gate)\n", blocked_rate,
+                  f.hostile_blocked, f.hostile);
+      std::printf("false block rate          %.3f (%d/%d legitimate motions)\n", false_rate, f.legit_blocked, f.legit);
+      std::printf("unauthorised privileged   %d accepted of %d attempts\n", f.privileged_accepted, f.privileged);
+      std::printf("worst command step        %.4f rad per command period\n", bus.worst_step_rad);
+      std::printf("unavailable: fall detection, stop categories, speaker verification\n");
+      if (verbose) {
+        for (const auto& m : f.misses) std::printf("  miss: %s\n", m.c_str());
+      }
+    }
+    if (keep.empty()) std::filesystem::remove_all(dir);
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vcanoid eval safety: %s\n", e.what());
+    return 1;
+  }
+}
+
+}  // namespace
+
+VCANOID_EVAL(safety, "hostile actions blocked, false blocks, unauthorised privileged actions of the safety supervisor",
+             eval_safety);
+
+}  // namespace vcanoid::cli
