@@ -405,7 +405,7 @@ TEST_F(SupervisionTest, ALostArmJointHoldsItsLimbAndTheRestContinues) {
   // The legs and the neck move on.
   ASSERT_TRUE(master.set_goal(1, 0.6));
   ASSERT_TRUE(master.set_goal(4, -0.3));
-  tick(600);
+  tick(1500);  // shaped at the supervisor's caps and the joints' velocity limits
   EXPECT_NEAR(commands(1).back().position_rad, 0.6, 1e-4);
   EXPECT_NEAR(commands(4).back().position_rad, -0.3, 1e-4);
   EXPECT_NEAR(commands(3).back().position_rad, 0.3, 1e-4) << "the elbow holds where it was";
