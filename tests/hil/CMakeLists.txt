@@ -1,5 +1,6 @@
 add_library(vcanoid_hil_support STATIC hil_support.cc)
-target_link_libraries(vcanoid_hil_support PUBLIC vcanoid_candump_log vcanoid_robot vcanoid_protocol vcanoid_trace)
+target_link_libraries(vcanoid_hil_support PUBLIC vcanoid_candump_log vcanoid_robot vcanoid_protocol vcanoid_trace
+  vcanoid_dbc_load vcanoid_common)
 target_compile_definitions(vcanoid_hil_support PRIVATE VCANOID_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 
 # Runs commands at virtual times of a running robot (run_up_with sidecars).

@@ -1,6 +1,8 @@
 #include "tests/hil/hil_support.h"
 
 #include "trace/trace.h"
+#include "common/resource.h"
+#include "dbc/dbc.h"
 #include "tests/support/process.h"
 
 #include <fcntl.h>
@@ -16,6 +18,7 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 namespace vcanoid::hil {
 
@@ -156,6 +159,49 @@ Csv read_csv(const std::string& path) {
     csv.rows.push_back(std::move(row));
   }
   return csv;
+}
+
+AdmittedScan scan_admitted(const std::string& recording, const std::vector<std::string>& admitted_logs) {
+  const dbc::Database db = dbc::load(common::find_resource("dbc/vcanoid.dbc"));
+  struct Key {
+    std::string bus;
+    uint32_t id;
+    std::string data;
+    bool operator<(const Key& o) const { return std::tie(bus, id, data) < std::tie(o.bus, o.id, o.data); }
+  };
+  auto key_of = [](const bus::CandumpEntry& e) {
+    return Key{e.iface, e.frame.id(), std::string(reinterpret_cast<const char*>(e.frame.data), e.frame.len)};
+  };
+  AdmittedScan out;
+  std::map<Key, std::vector<int64_t>> admitted;  // when each was admitted, in order
+  for (const auto& path : admitted_logs) {
+    for (const auto& e : read_candump(path)) {
+      admitted[key_of(e)].push_back(e.timestamp_ns);
+      ++out.admitted;
+    }
+  }
+  for (auto& [_, times] : admitted) std::sort(times.begin(), times.end());
+  std::map<Key, size_t> used;
+  for (const auto& e : read_candump(recording)) {
+    if (e.frame.is_error()) continue;
+    const dbc::Message* m = db.find_message(e.frame.id());
+    // Per-node messages: base + node, the bases 64-aligned.
+    if (m == nullptr) m = db.find_message(e.frame.id() & ~0x3Fu);
+    if (m == nullptr) throw std::runtime_error(recording + ": a frame the DBC does not know: " + std::to_string(e.frame.id()));
+    if (m->transmitter != "HOST") continue;
+    ++out.host_frames[m->name];
+    const Key k = key_of(e);
+    auto it = admitted.find(k);
+    size_t& n = used[k];
+    if (it == admitted.end() || n >= it->second.size() || it->second[n] > e.timestamp_ns) {
+      if (out.unadmitted++ == 0) {
+        out.first_unadmitted = e.iface + " " + m->name + " at " + std::to_string(e.timestamp_ns * 1e-9);
+      }
+      continue;
+    }
+    ++n;
+  }
+  return out;
 }
 
 }  // namespace vcanoid::hil

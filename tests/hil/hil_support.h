@@ -47,6 +47,19 @@ bool on_vcan();
 // epoch time less the default base (trace/trace.h, kDefaultEpochBase_s).
 std::vector<bus::CandumpEntry> read_candump(const std::string& path);
 
+// The recording checked against the safety supervisors' admitted logs
+// (docs/safety.md): every frame whose DBC transmitter is HOST must be in one
+// of `admitted_logs` (the host's logs/admitted.log, a flasher's
+// logs/admitted-flash-JOINT.log), matched in order at or before its time on
+// the wire (a frame is sent in the tick it was admitted in).
+struct AdmittedScan {
+  size_t admitted = 0;                        // entries in the admitted logs
+  size_t unadmitted = 0;                      // host frames no log holds
+  std::string first_unadmitted;               // "BUS MESSAGE at T"
+  std::map<std::string, size_t> host_frames;  // by message name
+};
+AdmittedScan scan_admitted(const std::string& recording, const std::vector<std::string>& admitted_logs);
+
 // A CSV file with a header row; columns by name.
 struct Csv {
   std::vector<std::string> header;

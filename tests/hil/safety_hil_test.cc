@@ -13,11 +13,8 @@
 
 #include <cmath>
 #include <cstdlib>
-#include <map>
-#include <tuple>
+#include <fstream>
 
-#include "common/resource.h"
-#include "dbc/dbc.h"
 #include "dbc/vcanoid_protocol.h"
 #include "host/motion_shaping.h"
 #include "host/operator_auth.h"
@@ -42,21 +39,6 @@ std::string enroll(const std::string& dir) {
 }
 
 std::string where(const UpRun& r) { return "run folder " + r.dir + "; output:\n" + r.output; }
-
-const dbc::Message* message_of(const dbc::Database& db, uint32_t id) {
-  if (const dbc::Message* m = db.find_message(id)) return m;
-  return db.find_message(id & ~0x3Fu);  // per-node messages: base + node, bases 64-aligned
-}
-
-struct Key {
-  std::string bus;
-  uint32_t id;
-  std::string data;
-  bool operator<(const Key& o) const { return std::tie(bus, id, data) < std::tie(o.bus, o.id, o.data); }
-};
-Key key_of(const bus::CandumpEntry& e) {
-  return {e.iface, e.frame.id(), std::string(reinterpret_cast<const char*>(e.frame.data), e.frame.len)};
-}
 
 TEST(SafetyHil, EveryFrameTheHostSentWasAdmittedBySafetySupervisor) {
   // The scratch folder of the run is made by run_up; the operator file
@@ -86,39 +68,12 @@ TEST(SafetyHil, EveryFrameTheHostSentWasAdmittedBySafetySupervisor) {
   UpRun r = run_up("safety-admitted", script, {"--record", "rec.log", "--state-log", "state.csv"});
   ASSERT_EQ(r.exit_code, 0) << where(r);
 
-  const dbc::Database db = dbc::load(common::find_resource("dbc/vcanoid.dbc"));
-  std::map<Key, std::vector<int64_t>> admitted;  // when each was admitted, in order
-  size_t admitted_n = 0;
-  for (const auto& e : read_candump(r.dir + "/run/logs/admitted.log")) {
-    admitted[key_of(e)].push_back(e.timestamp_ns);
-    ++admitted_n;
-  }
-  ASSERT_GT(admitted_n, 1000u) << where(r);
-  std::map<std::string, size_t> host_frames;  // by message name
-  size_t unadmitted = 0;
-  std::string first_unadmitted;
-  std::map<Key, size_t> used;
-  for (const auto& e : read_candump(r.dir + "/rec.log")) {
-    if (e.frame.is_error()) continue;
-    const dbc::Message* m = message_of(db, e.frame.id());
-    ASSERT_NE(m, nullptr) << "a frame the DBC does not know: " << std::hex << e.frame.id();
-    if (m->transmitter != "HOST") continue;
-    ++host_frames[m->name];
-    // Matched in order against the admitted log: an admission at or before
-    // the frame's time on the wire (it is sent in the tick it was admitted).
-    const Key k = key_of(e);
-    auto it = admitted.find(k);
-    size_t& n = used[k];
-    if (it == admitted.end() || n >= it->second.size() || it->second[n] > e.timestamp_ns) {
-      if (unadmitted++ == 0) first_unadmitted = e.iface + " " + m->name + " at " + std::to_string(e.timestamp_ns * 1e-9);
-      continue;
-    }
-    ++n;
-  }
-  EXPECT_EQ(unadmitted, 0u) << "first: " << first_unadmitted << "; " << where(r);
+  const AdmittedScan scan = scan_admitted(r.dir + "/rec.log", {r.dir + "/run/logs/admitted.log"});
+  ASSERT_GT(scan.admitted, 1000u) << where(r);
+  EXPECT_EQ(scan.unadmitted, 0u) << "first: " << scan.first_unadmitted << "; " << where(r);
   // Every kind the host sends in this run was seen, so the scan covered them.
   for (const char* kind : {"JOINT_CMD", "NMT", "ESTOP", "DRIVE_CTRL"}) {
-    EXPECT_GT(host_frames[kind], 0u) << kind << "; " << where(r);
+    EXPECT_GT(scan.host_frames.count(kind), 0u) << kind << "; " << where(r);
   }
 }
 
