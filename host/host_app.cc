@@ -638,14 +638,14 @@ class Host {
     if (c.scale > safety_.speed_scale()) {
       if (std::string e = auth_.authorise("raising the speed scale"); !e.empty()) return fail_input(e);
     }
-    if (std::string e = safety_.set_speed_scale(c.scale); !e.empty()) return fail_input(e);
+    if (std::string e = safety_.set_speed_scale(c.scale, now_); !e.empty()) return fail_input(e);
     char buf[64];
     std::snprintf(buf, sizeof(buf), "speed scale %.0f%%", c.scale * 100);
     announce(buf);
   }
   void do_command(const CmdLimits& c) {
     if (std::string e = auth_.authorise("changing the safety limits"); !e.empty()) return fail_input(e);
-    if (std::string e = safety_.set_caps({c.velocity_rad_s, c.accel_rad_s2, c.jerk_rad_s3}); !e.empty()) {
+    if (std::string e = safety_.set_caps({c.velocity_rad_s, c.accel_rad_s2, c.jerk_rad_s3}, now_); !e.empty()) {
       return fail_input("limits: " + e);
     }
     char buf[160];

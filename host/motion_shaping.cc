@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace vcanoid::host {
 namespace {
@@ -54,9 +55,13 @@ double stop_distance_rad(double v, const ShapeLimits& l) { return distance_to_st
 
 namespace {
 
+
 // One period at the caps `l`; false (and nothing changed) when no
-// acceleration within them lets the stream stop before the goal.
-bool step_within(TargetState& st, double goal_rad, double dt, const ShapeLimits& l, bool must_be_safe) {
+// acceleration within them lets the stream stop before the goal. Towards
+// the goal the acceleration is at most `accel_max` (a braking fallback's
+// harder caps are for braking only).
+bool step_within(TargetState& st, double goal_rad, double dt, const ShapeLimits& l, bool must_be_safe,
+                 double accel_max) {
   const double e = goal_rad - st.position_rad;
   // In the goal's direction: remaining distance, velocity, acceleration.
   const double s = e >= 0 ? 1.0 : -1.0;
@@ -67,15 +72,16 @@ bool step_within(TargetState& st, double goal_rad, double dt, const ShapeLimits&
   // caps were lowered).
   double lo = std::max(-A, a - J * dt), hi = std::min(A, a + J * dt);
   if (lo > hi) lo = hi = a > A ? a - J * dt : a + J * dt;
+  hi = std::max(lo, std::min(hi, accel_max));
   auto after = [&](double an, double& x1, double& v1) {
     const double j = (an - a) / dt;
     v1 = v + a * dt + 0.5 * j * dt * dt;
     x1 = v * dt + 0.5 * a * dt * dt + j * dt * dt * dt / 6.0;
   };
-  auto can_stop = [&](double an) {
+  auto can_stop = [&](double an, double slack_rad = 0.0) {
     double x1, v1;
     after(an, x1, v1);
-    return distance_to_stop(v1, an, l) <= rem - x1;
+    return distance_to_stop(v1, an, l) <= rem - x1 + slack_rad;
   };
   // Safe: afterwards the stream can still stop before the goal and stays
   // under the velocity cap while it brings its acceleration to zero.
@@ -86,7 +92,13 @@ bool step_within(TargetState& st, double goal_rad, double dt, const ShapeLimits&
     return peak <= V && can_stop(an);
   };
   // Within these caps only from a state they could have made.
-  if (must_be_safe && (std::fabs(a) > A + 1e-12 || !can_stop(lo))) return false;
+  // A stream that follows its braking curve misses it by a little from one
+  // period to the next (the curve's corners fall inside a period: about
+  // A dt^2 + J dt^3, 0.04 mrad at the defaults); that still counts as able
+  // to stop within the caps (the clamp below lands it on the goal), so
+  // that sampling never switches a stream to the braking fallback.
+  const double slack_rad = A * dt * dt + J * dt * dt * dt;
+  if (must_be_safe && (std::fabs(a) > A + 1e-12 || !can_stop(lo, slack_rad))) return false;
   // The largest safe acceleration (safety falls as acceleration grows); the
   // hardest braking the caps allow when none is safe.
   double an = lo;
@@ -114,21 +126,26 @@ bool step_within(TargetState& st, double goal_rad, double dt, const ShapeLimits&
 
 void shape_step(TargetState& st, double goal_rad, double dt, const ShapeLimits& l, const ShapeLimits* brake) {
   const double e = goal_rad - st.position_rad;
+  // A stop at the brake's caps ends with its acceleration changing at its
+  // jerk cap, so it lands within that one period's change.
+  const double land_jerk = std::max(l.jerk_cap_rad_s3, brake != nullptr ? brake->jerk_cap_rad_s3 : 0.0);
   if (std::fabs(e) <= kLand_rad && std::fabs(st.velocity_rad_s) <= kLand_rad_s &&
-      std::fabs(st.accel_rad_s2) <= l.jerk_cap_rad_s3 * dt) {
+      std::fabs(st.accel_rad_s2) <= land_jerk * dt) {
     st = {goal_rad, 0.0, 0.0};
     return;
   }
   // Caps lowered while moving fast near the goal: the stream cannot stop
   // there within them, so it brakes within `brake` (the unscaled caps)
-  // rather than pass the goal.
-  if (brake == nullptr || step_within(st, goal_rad, dt, l, true)) {
-    if (brake == nullptr) step_within(st, goal_rad, dt, l, false);
+  // rather than pass the goal; it never accelerates towards the goal
+  // beyond the lowered acceleration cap.
+  const double no_max = std::numeric_limits<double>::infinity();
+  if (brake == nullptr || step_within(st, goal_rad, dt, l, true, no_max)) {
+    if (brake == nullptr) step_within(st, goal_rad, dt, l, false, no_max);
     return;
   }
   ShapeLimits hard = *brake;
   hard.velocity_cap_rad_s = l.velocity_cap_rad_s;  // still slowing towards the scaled speed
-  step_within(st, goal_rad, dt, hard, false);
+  step_within(st, goal_rad, dt, hard, false, l.accel_cap_rad_s2);
 }
 
 }  // namespace vcanoid::host

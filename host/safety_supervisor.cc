@@ -158,15 +158,42 @@ void SafetySupervisor::hold_target(int joint_index) {
   t.accel_rad_s2 = 0;
 }
 
-std::string SafetySupervisor::set_speed_scale(double scale) {
+void SafetySupervisor::note_cap_change(double old_cap_rad_s, int64_t now_ns) {
+  // A second lowering before a stream is down from the first keeps the
+  // higher of the two envelopes.
+  double from = old_cap_rad_s;
+  if (lowered_ns_ >= 0) {
+    const ShapeLimits l = scaled(config_.shape, speed_scale_);
+    const double t_s = static_cast<double>(now_ns - lowered_ns_) * 1e-9 - l.accel_cap_rad_s2 / l.jerk_cap_rad_s3;
+    from = std::max(from, slowing_from_rad_s_ - l.accel_cap_rad_s2 * std::max(0.0, t_s));
+  }
+  lowered_ns_ = now_ns;
+  slowing_from_rad_s_ = from;
+}
+
+double SafetySupervisor::gate_velocity_cap(int joint_index, int64_t now_ns) const {
+  const ShapeLimits l = limits(joint_index);
+  if (lowered_ns_ < 0 || joint_index < 0 || joint_index >= static_cast<int>(robot_.joints.size())) {
+    return l.velocity_cap_rad_s;
+  }
+  // From the lowering the stream needs A/J to build its deceleration, then
+  // it slows at A at least: this bounds its velocity from above.
+  const double t_s = static_cast<double>(now_ns - lowered_ns_) * 1e-9 - l.accel_cap_rad_s2 / l.jerk_cap_rad_s3;
+  const double envelope = std::min(slowing_from_rad_s_ - l.accel_cap_rad_s2 * std::max(0.0, t_s),
+                                   robot_.joints[static_cast<size_t>(joint_index)].velocity_limit_rad_s);
+  return std::max(l.velocity_cap_rad_s, envelope);
+}
+
+std::string SafetySupervisor::set_speed_scale(double scale, int64_t now_ns) {
   if (!std::isfinite(scale) || scale <= 0 || scale > 1.0) {
     return "speed scale " + fmt(scale * 100) + "%: must lie in (0, 100] %";
   }
+  note_cap_change(config_.shape.velocity_cap_rad_s * speed_scale_, now_ns);
   speed_scale_ = scale;
   return "";
 }
 
-std::string SafetySupervisor::set_caps(const ShapeLimits& c) {
+std::string SafetySupervisor::set_caps(const ShapeLimits& c, int64_t now_ns) {
   const ShapeLimits d{};
   if (!(c.velocity_cap_rad_s > 0) || !(c.accel_cap_rad_s2 > 0) || !(c.jerk_cap_rad_s3 > 0)) {
     return "caps must be positive";
@@ -176,6 +203,7 @@ std::string SafetySupervisor::set_caps(const ShapeLimits& c) {
     return "caps above the built-in defaults (" + fmt(d.velocity_cap_rad_s) + " rad/s, " + fmt(d.accel_cap_rad_s2) +
            " rad/s^2, " + fmt(d.jerk_cap_rad_s3) + " rad/s^3) are not allowed";
   }
+  note_cap_change(config_.shape.velocity_cap_rad_s * speed_scale_, now_ns);
   config_.shape = c;
   return "";
 }
@@ -248,10 +276,10 @@ std::string SafetySupervisor::admit_joint_cmd(size_t bus, const bus::Frame& f, i
            " rad/s, torque limit " + std::to_string(c.torque_limit_Nm) + " Nm, ff " + fmt(c.torque_ff_Nm) + " Nm)";
   }
   const size_t i = static_cast<size_t>(index);
-  const ShapeLimits l = limits(index);
+  const double cap_rad_s = gate_velocity_cap(index, now_ns);
   // The codec quantises the velocity to 1e-3 rad/s.
-  if (std::fabs(c.velocity_rad_s) > l.velocity_cap_rad_s + 1e-3) {
-    return j.name + ": velocity " + fmt(c.velocity_rad_s) + " rad/s over the cap " + fmt(l.velocity_cap_rad_s);
+  if (std::fabs(c.velocity_rad_s) > cap_rad_s + 1e-3) {
+    return j.name + ": velocity " + fmt(c.velocity_rad_s) + " rad/s over the cap " + fmt(cap_rad_s);
   }
   if (check_enabled(Check::kJumpRate)) {
     if (last_cmd_ns_[i] < 0) {
@@ -259,8 +287,11 @@ std::string SafetySupervisor::admit_joint_cmd(size_t bus, const bus::Frame& f, i
         return j.name + ": first command at " + fmt(c.position_rad) + " rad, taken over at " + fmt(takeover_rad_[i]);
       }
     } else {
+      // Since the last command the stream moved at most at the cap then
+      // (the braking envelope only falls).
       const double dt_s = static_cast<double>(now_ns - last_cmd_ns_[i]) * 1e-9;
-      const double allowed = l.velocity_cap_rad_s * dt_s + config_.jump_tolerance_rad;
+      const double allowed =
+          std::max(cap_rad_s, gate_velocity_cap(index, last_cmd_ns_[i])) * dt_s + config_.jump_tolerance_rad;
       if (std::fabs(c.position_rad - last_cmd_rad_[i]) > allowed) {
         return j.name + ": target jump " + fmt(c.position_rad - last_cmd_rad_[i]) + " rad in " + fmt(dt_s) +
                " s (at most " + fmt(allowed) + "; check 'jump_rate')";

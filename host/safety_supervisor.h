@@ -90,11 +90,19 @@ class SafetySupervisor {
   // The operator's speed scale, in (0, 1]: every motion slows in time
   // (host/motion_shaping.h, scaled()). Lowering it is never privileged;
   // raising it is (the caller checks the operator). "" or why not.
-  std::string set_speed_scale(double scale);
+  // `now_ns`: when, so that the gate lets a stream that was moving faster
+  // slow down to the new caps (gate_velocity_cap()).
+  std::string set_speed_scale(double scale, int64_t now_ns);
   double speed_scale() const { return speed_scale_; }
   // Changes the default caps of every joint (privileged; the caller checks).
   // "" or why not (not positive, or above the built-in defaults).
-  std::string set_caps(const ShapeLimits& caps);
+  std::string set_caps(const ShapeLimits& caps, int64_t now_ns);
+  // The velocity a JOINT_CMD of joint `joint_index` may carry at `now_ns`
+  // (and its position may move at since the last one): the cap in force,
+  // or, after the caps or the scale were lowered while the joint may have
+  // moved faster, the envelope of a stream braking at the new acceleration
+  // cap from the old velocity cap, until that envelope reaches the new cap.
+  double gate_velocity_cap(int joint_index, int64_t now_ns) const;
   const ShapeLimits& caps() const { return config_.shape; }
   void set_check(Check c, bool enabled) { checks_[static_cast<size_t>(c)] = enabled; }
   bool check_enabled(Check c) const { return checks_[static_cast<size_t>(c)]; }
@@ -174,6 +182,11 @@ class SafetySupervisor {
   const robot::RobotDescription& robot_;
   SafetyConfig config_;
   double speed_scale_ = 1.0;
+  // The last lowering of the velocity cap (speed scale or caps): when, and
+  // the (unscaled-by-URDF) cap a stream could have moved at until then.
+  void note_cap_change(double old_cap_rad_s, int64_t now_ns);
+  int64_t lowered_ns_ = -1;
+  double slowing_from_rad_s_ = 0;
   std::array<bool, kCheckCount> checks_{true, true};
   std::vector<TargetState> targets_;
   // Per joint: the last admitted JOINT_CMD position and when (-1: none

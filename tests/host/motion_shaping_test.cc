@@ -111,18 +111,26 @@ TEST(MotionShaping, CapsLoweredTooCloseToTheGoalBrakeAtTheUnscaledCapsNeverPastT
   TargetState st;
   for (int k = 0; k < 200; ++k) shape_step(st, 2.0, kDt_s, fast);
   const ShapeLimits slow = scaled(fast, 0.25);  // stopping from 1.5 rad/s now needs 1.8 rad; 1.55 are left
-  double prev_a = st.accel_rad_s2, worst_jerk = 0, worst_a = 0, furthest = 0;
-  for (int k = 0; k < 20000 && !(st.position_rad == 2.0 && st.velocity_rad_s == 0); ++k) {
+  double prev_a = st.accel_rad_s2, worst_jerk = 0, worst_a = 0, worst_push = 0, furthest = 0;
+  int k = 0;
+  for (; k < 20000 && !(st.position_rad == 2.0 && st.velocity_rad_s == 0); ++k) {
     shape_step(st, 2.0, kDt_s, slow, &fast);
     worst_jerk = std::max(worst_jerk, std::fabs(st.accel_rad_s2 - prev_a) / kDt_s);
     worst_a = std::max(worst_a, std::fabs(st.accel_rad_s2));
+    worst_push = std::max(worst_push, st.accel_rad_s2);  // towards the goal
     furthest = std::max(furthest, st.position_rad);
     prev_a = st.accel_rad_s2;
   }
-  // Known limit: switching between the two sets of caps near the goal
-  // hunts within a few mrad of it instead of landing (docs/safety.md).
-  EXPECT_NEAR(st.position_rad, 2.0, 3e-3);
+  // It lands on the goal at rest (it once hunted within a few mrad of it,
+  // switching between the two sets of caps), within the time the slow caps
+  // need for the 1.55 rad (about 5 s).
+  EXPECT_EQ(st.position_rad, 2.0);
+  EXPECT_EQ(st.velocity_rad_s, 0.0);
+  EXPECT_LT(k * kDt_s, 6.0);
   EXPECT_LE(furthest, 2.0);
+  // The unscaled caps are for braking: towards the goal it accelerates
+  // within the scaled acceleration cap only.
+  EXPECT_LE(worst_push, slow.accel_cap_rad_s2 + 1e-9);
   EXPECT_LE(worst_a, fast.accel_cap_rad_s2 + 1e-9);
   EXPECT_LE(worst_jerk, fast.jerk_cap_rad_s3 * (1 + 1e-9));
 }

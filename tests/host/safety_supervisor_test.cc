@@ -166,12 +166,46 @@ TEST(SafetySupervisorGate, TheRateLimitRefusesATargetJumpUnlessTheCheckIsOff) {
   EXPECT_TRUE(s.admit_frame(0, cmd_frame(1, 0.5035), 2 * kMs));
   EXPECT_FALSE(s.admit_frame(0, cmd_frame(1, 0.52), 4 * kMs));
   EXPECT_NE(s.record().last_refusal.find("target jump"), std::string::npos) << s.record().last_refusal;
-  // At 25% the cap is 0.375 rad/s: 0.75 mrad per 2 ms.
-  ASSERT_EQ(s.set_speed_scale(0.25), "");
-  EXPECT_FALSE(s.admit_frame(0, cmd_frame(1, 0.5065), 4 * kMs));
-  EXPECT_TRUE(s.admit_frame(0, cmd_frame(1, 0.5050), 4 * kMs));
+  // At 25% the cap is 0.375 rad/s: 0.75 mrad per 2 ms, once a stream that
+  // moved at the old cap has had the time to slow down (0.2 s to build the
+  // deceleration, then 1.8 s from 1.5 to 0.375 rad/s at 0.625 rad/s^2).
+  ASSERT_EQ(s.set_speed_scale(0.25, 3 * kMs), "");
+  EXPECT_TRUE(s.admit_frame(0, cmd_frame(1, 0.5065, 1.45), 4 * kMs)) << "braking from the old cap";
+  EXPECT_TRUE(s.admit_frame(0, cmd_frame(1, 0.6, 0.3), 3000 * kMs));
+  EXPECT_FALSE(s.admit_frame(0, cmd_frame(1, 0.6019), 3002 * kMs)) << "1.9 mrad in 2 ms";
+  EXPECT_FALSE(s.admit_frame(0, cmd_frame(1, 0.6005, 0.5), 3002 * kMs)) << "0.5 rad/s over the new cap";
+  EXPECT_TRUE(s.admit_frame(0, cmd_frame(1, 0.6017, 0.37), 3002 * kMs));
   s.set_check(Check::kJumpRate, false);
-  EXPECT_TRUE(s.admit_frame(0, cmd_frame(1, 0.9), 6 * kMs));
+  EXPECT_TRUE(s.admit_frame(0, cmd_frame(1, 0.9), 3004 * kMs));
+}
+
+// The master's loop: the shaped stream, encoded as the master encodes it,
+// through the gate. Lowering the speed scale (or the caps) while a joint
+// moves fast must not make the gate refuse the stream's own braking
+// samples: a refused JOINT_CMD is never sent, and a joint without commands
+// for 20 ms goes to its safe state.
+TEST(SafetySupervisorGate, TheShapedStreamIsAdmittedWhileTheSpeedScaleOrCapsAreLoweredMidMotion) {
+  auto r = test_robot();
+  for (int lower_caps = 0; lower_caps < 2; ++lower_caps) {
+    SafetySupervisor s(r);
+    s.take_over(0, 0.0);
+    int refused = 0;
+    std::string first;
+    for (int k = 0; k < 4000; ++k) {
+      if (k == 400) {
+        ASSERT_GT(s.target(0).velocity_rad_s, 1.4) << "moving at the cap when the scale drops";
+        const int64_t now = k * 2 * kMs;
+        ASSERT_EQ(lower_caps ? s.set_caps({0.3, 2.0, 40.0}, now) : s.set_speed_scale(0.25, now), "");
+      }
+      const TargetState& t = s.next_setpoint(0, 1.9, 0.002);
+      if (!s.admit_frame(0, cmd_frame(1, t.position_rad, t.velocity_rad_s), k * 2 * kMs)) {
+        if (refused++ == 0) first = s.record().last_refusal;
+      }
+    }
+    EXPECT_EQ(refused, 0) << (lower_caps ? "caps" : "scale") << "; first: " << first;
+    EXPECT_EQ(s.target(0).position_rad, 1.9) << "landed on the goal";
+    EXPECT_EQ(s.target(0).velocity_rad_s, 0.0);
+  }
 }
 
 TEST(SafetySupervisorGate, NmtResetOnlyAfterTheOperatorsReleaseAndStopOnlyInAFirmwareUpdate) {
@@ -263,13 +297,13 @@ TEST(SafetySupervisorTargets, TheSpeedScaleAndTheCapsOnlyTakeSaneValues) {
   auto r = test_robot();
   EXPECT_THROW(SafetySupervisor(r, SafetyConfig{ShapeLimits{1.5, 0.0, 200.0}}), std::invalid_argument);
   SafetySupervisor s(r);
-  EXPECT_NE(s.set_speed_scale(0.0), "");
-  EXPECT_NE(s.set_speed_scale(1.5), "");
-  EXPECT_NE(s.set_speed_scale(std::nan("")), "");
-  EXPECT_EQ(s.set_speed_scale(0.25), "");
+  EXPECT_NE(s.set_speed_scale(0.0, 0), "");
+  EXPECT_NE(s.set_speed_scale(1.5, 0), "");
+  EXPECT_NE(s.set_speed_scale(std::nan(""), 0), "");
+  EXPECT_EQ(s.set_speed_scale(0.25, 0), "");
   EXPECT_DOUBLE_EQ(s.limits(0).velocity_cap_rad_s, 0.375);
-  EXPECT_NE(s.set_caps({3.0, 10.0, 200.0}), "") << "above the defaults";
-  EXPECT_EQ(s.set_caps({1.0, 5.0, 100.0}), "");
+  EXPECT_NE(s.set_caps({3.0, 10.0, 200.0}, 0), "") << "above the defaults";
+  EXPECT_EQ(s.set_caps({1.0, 5.0, 100.0}, 0), "");
   EXPECT_DOUBLE_EQ(s.limits(0).accel_cap_rad_s2, 5.0 * 0.25 * 0.25);
 }
 
