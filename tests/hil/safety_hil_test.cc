@@ -103,7 +103,7 @@ TEST(SafetyHil, AnUnauthenticatedResetIsRefusedAndTheEstopStaysOnTheBus) {
 
 // The largest measured joint speed after `from_s` (the sim's state log).
 double fastest_joint(const Csv& s, const robot::RobotDescription& robot, const std::string& joint, double from_s) {
-  const size_t t = s.column("time_s"), v = s.column(joint + "_vel");
+  const size_t t = s.column("time_s"), v = s.column("qd_" + joint);
   double worst = 0;
   for (const auto& row : s.rows) {
     if (row[t] >= from_s) worst = std::max(worst, std::fabs(row[v]));
@@ -122,7 +122,7 @@ TEST(SafetyHil, ACommandedJumpIsShapedWithinTheCapsAndTheSpeedScale) {
     UpRun r = run_up(scale == 1.0 ? "safety-jump" : "safety-jump-25",
                      std::string("wait operational 1\npose stand\nwait 1\n") + speed +
                          "joint right_elbow pos -2.0\nwait " + (scale == 1.0 ? "2" : "8") + "\nquit\n",
-                     {"--state-log", "state.csv"});
+                     {"--state-log", "state.csv", "--record", "rec.log"});
     ASSERT_EQ(r.exit_code, 0) << where(r);
     const Csv s = read_csv(r.dir + "/state.csv");
     const double v = fastest_joint(s, robot, "right_elbow", 1.2);
@@ -132,8 +132,22 @@ TEST(SafetyHil, ACommandedJumpIsShapedWithinTheCapsAndTheSpeedScale) {
     // step's own speed (2 rad in one command period is 1000 rad/s).
     EXPECT_LE(v, 1.1 * cap) << "scale " << scale << "; " << where(r);
     EXPECT_GT(v, 0.5 * cap) << "the joint did move; scale " << scale << "; " << where(r);
-    const size_t q = s.column("right_elbow_pos");
-    EXPECT_NEAR(s.rows.back()[q], -2.0, 0.05) << "it arrived; scale " << scale << "; " << where(r);
+    // Shaped, not dropped: the command stream ends on the goal (the codec's
+    // step is 1e-4 rad), and the joint follows it there. The joint's PD
+    // alone holds the forearm against gravity (no feed-forward for the arms
+    // on this branch): 2 Nm at kp 30 Nm/rad leaves it about 0.07 rad short,
+    // so it must end within 0.1 rad of the goal (of a 1.7 rad move).
+    double last_cmd = std::nan("");
+    for (const auto& e : read_candump(r.dir + "/rec.log")) {
+      p::JointCmd c;
+      if (e.iface == "arm_r" && e.frame.id() == p::JointCmd::id(robot.find_joint("right_elbow")->node) &&
+          p::decode(e.frame.data, e.frame.len, c) == p::CodecStatus::kOk) {
+        last_cmd = c.position_rad;
+      }
+    }
+    EXPECT_NEAR(last_cmd, -2.0, 2e-4) << "the stream arrived; scale " << scale << "; " << where(r);
+    const size_t q = s.column("q_right_elbow");
+    EXPECT_NEAR(s.rows.back()[q], -2.0, 0.1) << "the joint followed; scale " << scale << "; " << where(r);
   }
 }
 
