@@ -5,10 +5,11 @@ add_subdirectory(language)
 add_library(vcanoid_console STATIC console_parser.cc)
 target_link_libraries(vcanoid_console PUBLIC vcanoid_fault_specs)  # push bounds
 
-# The ISO-TP firmware updater on its own: `vcanoid flash` links it without
-# the console, readline or the language pipeline.
+# The ISO-TP firmware updater on its own (its frames pass the safety
+# supervisor): `vcanoid flash` links it without readline or the language
+# pipeline.
 add_library(vcanoid_firmware_update STATIC firmware_update.cc)
-target_link_libraries(vcanoid_firmware_update PUBLIC vcanoid_firmware_core vcanoid_protocol vcanoid_channel vcanoid_clock)
+target_link_libraries(vcanoid_firmware_update PUBLIC vcanoid_safety vcanoid_firmware_core vcanoid_protocol vcanoid_channel vcanoid_clock)
 
 # The safety supervisor, its motion shaping and the operator's passphrase
 # (libsodium) on their own: `vcanoid flash` and `vcanoid eval safety` link

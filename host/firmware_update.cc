@@ -144,6 +144,10 @@ FlashResult flash_joint(const FlashOptions& o) {
                   std::to_string(fw::kMaxImageSize);
     return res;
   }
+  if (o.safety == nullptr) {
+    res.message = "no safety supervisor: every frame of an update passes its gate";
+    return res;
+  }
   const uint8_t node = o.node;
   Pacer pacer(o.clock_path, o.participant_name);
   bus::ChannelOptions copts;
@@ -154,7 +158,16 @@ FlashResult flash_joint(const FlashOptions& o) {
                    {p::IsotpToHost::id(node), exact, false}};
   copts.time_source = [&pacer] { return pacer.now_ns(); };
   auto can = bus::open_channel(o.channel_spec, copts);
+  // Through the gate first; a refused frame is not sent, and the update
+  // ends at the top of the next step.
+  bool stop_sent = false;
   auto send = [&](const bus::Frame& f) {
+    if (!o.safety->admit_frame(o.bus_index, f, pacer.now_ns(), Source::kFirmwareUpdate)) {
+      if (!res.gate_refused) res.message = "the safety supervisor refused a frame: " + o.safety->record().last_refusal;
+      res.gate_refused = true;
+      return;
+    }
+    if (f.id() == p::Nmt::kId && f.data[0] == static_cast<uint8_t>(p::NmtCommand::kStop)) stop_sent = true;
     if (can->send(f) != bus::ChannelError::kOk) say("warning: a frame to node " + std::to_string(node) + " was not sent");
   };
   auto nmt = [&](p::NmtCommand c) {
@@ -192,6 +205,12 @@ FlashResult flash_joint(const FlashOptions& o) {
   };
 
   while (pacer.next()) {
+    if (res.gate_refused) {
+      // The node goes back to the host if it was stopped (the gate admits
+      // START to a node of the robot, but not under its e-stop).
+      if (stop_sent) give_back();
+      return res;
+    }
     const int64_t now = pacer.now_ns();
     if (step_start < 0) step_start = now;
     if (last_now >= 0 && now > last_now) pacer_step_ns = now - last_now;

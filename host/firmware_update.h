@@ -13,6 +13,10 @@
 //   5. accepted: wait for the restarted joint's FW_INFO with the new version.
 //      Refused or failed: NMT START gives the node back to the host (the old
 //      image still runs).
+// Every frame passes the safety supervisor's gate (admit_frame, source
+// kFirmwareUpdate) first, in which an authorised operator must have begun
+// the update of that node (begin_firmware_update); a refused frame is not
+// sent and ends the update (docs/safety.md, "Firmware updates").
 #pragma once
 
 #include <cstdint>
@@ -21,6 +25,7 @@
 #include <vector>
 
 #include "firmware/core/fw_image.h"
+#include "host/safety_supervisor.h"
 
 namespace vcanoid::host {
 
@@ -41,6 +46,10 @@ struct FlashOptions {
   double timeout_s = 5.0;         // per step, virtual (or wall) seconds
   // Called with human-readable progress lines.
   std::function<void(const std::string&)> progress;
+  // The gate (required): a supervisor of the robot whose bus `bus_index`
+  // the channel is, with the update of `node` begun by an operator.
+  SafetySupervisor* safety = nullptr;
+  size_t bus_index = 0;
 };
 
 struct FlashResult {
@@ -52,6 +61,7 @@ struct FlashResult {
   uint32_t build_id = 0;
   uint8_t slot = 0;
   size_t bytes_sent = 0;
+  bool gate_refused = false;      // the supervisor refused a frame (message says which)
 };
 
 // Flashes `options.image` into the joint. Never throws for a protocol

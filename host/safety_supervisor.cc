@@ -231,9 +231,15 @@ int SafetySupervisor::joint_at(size_t bus, uint8_t node) const {
   return -1;
 }
 
-void SafetySupervisor::begin_firmware_update(size_t bus, uint8_t node) {
+std::string SafetySupervisor::begin_firmware_update(size_t bus, uint8_t node, const OperatorAuth& auth) {
+  if (std::string e = auth.authorise("flashing firmware"); !e.empty()) return e;
+  if (joint_at(bus, node) < 0) {
+    return "flashing node " + std::to_string(node) + ": no joint of the robot at that node on bus " +
+           (bus < robot_.buses.size() ? robot_.buses[bus].name : std::to_string(bus));
+  }
   flash_bus_ = static_cast<int>(bus);
   flash_node_ = node;
+  return "";
 }
 
 std::string SafetySupervisor::admit_nmt(size_t bus, const bus::Frame& f) {

@@ -24,6 +24,7 @@
 #include "bus/frame.h"
 #include "host/motion_shaping.h"
 #include "host/node_roles.h"
+#include "host/operator_auth.h"
 #include "robot/robot_description.h"
 
 namespace vcanoid::host {
@@ -117,9 +118,12 @@ class SafetySupervisor {
   // Called with every admitted frame (the host writes them to
   // logs/admitted.log, a candump log stamped with the tick's time).
   std::function<void(size_t bus, const bus::Frame& f, int64_t now_ns)> on_admitted;
-  // A firmware update of node `node` on bus `bus` may send NMT STOP/START,
-  // PARAM_REQ and ISO-TP to that node only (privileged: the caller checks).
-  void begin_firmware_update(size_t bus, uint8_t node);
+  // A firmware update of joint node `node` on bus `bus`: from now on NMT
+  // STOP, PARAM_REQ and ISO-TP to that node (only) are admitted. Flashing is
+  // privileged: "" when `auth` has an operator logged in (and the node is a
+  // joint on that bus), else the refusal, and nothing changes.
+  std::string begin_firmware_update(size_t bus, uint8_t node, const OperatorAuth& auth);
+  void end_firmware_update() { flash_bus_ = -1; }
 
   struct Record {
     std::array<uint64_t, kFrameKindCount> admitted{}, refused{};

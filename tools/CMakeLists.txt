@@ -17,7 +17,7 @@ add_library(vcanoid_hil_scenario STATIC hil/scenario.cc)
 target_link_libraries(vcanoid_hil_scenario PUBLIC yaml-cpp vcanoid_dbc vcanoid_robot)
 add_library(vcanoid_hil STATIC hil/engine.cc hil/runner.cc hil/report.cc hil/campaign.cc)
 target_link_libraries(vcanoid_hil PUBLIC vcanoid_hil_scenario vcanoid_tools vcanoid_trace_signals vcanoid_e2e
-  vcanoid_bus_control vcanoid_channel vcanoid_clock vcanoid_common nlohmann_json::nlohmann_json)
+  vcanoid_bus_control vcanoid_channel vcanoid_clock vcanoid_common vcanoid_safety nlohmann_json::nlohmann_json)
 
 add_subdirectory(cli)
 set(VCANOID_CLI_TOOLS "${VCANOID_CLI_TOOLS}" PARENT_SCOPE)

@@ -42,7 +42,7 @@ vcanoid_add_test(sim_hal_flash_test
   LABELS unit)
 vcanoid_add_test(firmware_hil_test
   SOURCES firmware_hil_test.cc
-  LIBS vcanoid_hil_support vcanoid_channel
+  LIBS vcanoid_hil_support vcanoid_channel vcanoid_safety
   LABELS hil)
 add_dependencies(firmware_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
 set_tests_properties(firmware_hil_test PROPERTIES TIMEOUT 300)

@@ -24,6 +24,7 @@
 #include "bus/channel.h"
 #include "trace/trace.h"
 #include "dbc/vcanoid_protocol.h"
+#include "host/operator_auth.h"
 #include "robot/robot_description.h"
 #include "tests/hil/hil_support.h"
 #include "tests/support/scratch.h"
@@ -198,6 +199,21 @@ FlashRun run_flash(const std::vector<std::string>& args, OnLine on_line) {
   return r;
 }
 
+// Flashing is privileged (docs/safety.md): an operator enrolled in `dir`,
+// and the flasher's arguments that log in as it with `passphrase` (from a
+// file, as a script would).
+constexpr const char* kPassphrase = "firmware operator's passphrase";
+std::vector<std::string> operator_args(const std::string& dir, const std::string& passphrase = kPassphrase) {
+  host::OperatorStore(dir + "/operators").enroll("alice", kPassphrase);
+  const std::string pass_file = dir + (passphrase == kPassphrase ? "/pass.txt" : "/wrong-pass.txt");
+  std::ofstream(pass_file) << passphrase << "\n";
+  return {"--operator", "alice", "--operator-file", dir + "/operators", "--passphrase-file", pass_file};
+}
+std::vector<std::string> with(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
 std::string pack(const std::string& dir, const std::string& version, const std::string& node = "0") {
   const std::string out = dir + "/fw-" + version + "-" + node + ".img";
   const std::string cmd = std::string(VCANOID_BIN_DIR) + "/vcanoid flash pack --version " + version +
@@ -243,7 +259,7 @@ TEST(FirmwareHil, UpdateOfOneJointSucceedsWhileTheRestHoldsItsPose) {
   // tenths of a second the joints still sag into their hold (28 mrad at the
   // elbows), which is not the update's doing.
   ASSERT_TRUE(robot.wait_for_virtual_time(1.0)) << "the robot never reached t = 1 s; " << robot.output();
-  const FlashRun f = run_flash({"--joint", kFlashed, image, "--run-dir", run_dir}, [](const std::string&) { return false; });
+  const FlashRun f = run_flash(with({"--joint", kFlashed, image, "--run-dir", run_dir}, operator_args(work)), [](const std::string&) { return false; });
   ASSERT_EQ(robot.finish(), 0) << robot.dir << "\n" << robot.output();
   EXPECT_EQ(f.exit_code, 0) << f.output;
   EXPECT_NE(f.output.find("now runs 1.2.0 (build 42) from slot B"), std::string::npos) << f.output;
@@ -274,6 +290,15 @@ TEST(FirmwareHil, UpdateOfOneJointSucceedsWhileTheRestHoldsItsPose) {
     }
   }
   EXPECT_TRUE(back) << "the host did not bring the updated joint back";
+
+  // Every frame of the update passed the flasher's supervisor, and every
+  // other host frame the host's: the recording against both admitted logs.
+  const AdmittedScan scan = scan_admitted(
+      robot.dir + "/rec.log", {run_dir + "/logs/admitted.log", run_dir + "/logs/admitted-flash-" + kFlashed + ".log"});
+  EXPECT_EQ(scan.unadmitted, 0u) << "first: " << scan.first_unadmitted;
+  for (const char* kind : {"ISOTP_TO_JOINT", "PARAM_REQ", "NMT", "JOINT_CMD"}) {
+    EXPECT_GT(scan.host_frames.count(kind), 0u) << kind;
+  }
 
   // Every other joint holds where it was when the update began.
   const Csv st = read_csv(robot.dir + "/state.csv");
@@ -309,7 +334,7 @@ TEST(FirmwareHil, UpdateInterruptedHalfwayLeavesTheOldVersionRunning) {
                  {"--record", "rec.log", "--fixed-base", "--duration", "6"});
   const std::string run_dir = robot.wait_for_clock();
   ASSERT_FALSE(run_dir.empty());
-  const FlashRun f = run_flash({"--joint", kFlashed, image, "--run-dir", run_dir},
+  const FlashRun f = run_flash(with({"--joint", kFlashed, image, "--run-dir", run_dir}, operator_args(work)),
                                [](const std::string& line) { return line.find("progress 50%") != std::string::npos; });
   ASSERT_EQ(robot.finish(), 0) << robot.dir << "\n" << robot.output();
   ASSERT_TRUE(f.killed) << f.output;
@@ -352,7 +377,7 @@ TEST(FirmwareHil, WrongTargetImageIsRefusedAndTheJointGoesBackToWork) {
   RobotRun robot("fw-wrong-target", "wait operational 2\nwait 20\n", {"--record", "rec.log", "--fixed-base", "--duration", "4"});
   const std::string run_dir = robot.wait_for_clock();
   ASSERT_FALSE(run_dir.empty());
-  const FlashRun f = run_flash({"--joint", kFlashed, image, "--run-dir", run_dir}, [](const std::string&) { return false; });
+  const FlashRun f = run_flash(with({"--joint", kFlashed, image, "--run-dir", run_dir}, operator_args(work)), [](const std::string&) { return false; });
   ASSERT_EQ(robot.finish(), 0) << robot.dir << "\n" << robot.output();
   EXPECT_EQ(f.exit_code, 1) << f.output;
   EXPECT_NE(f.output.find("refused the image: image built for another node (code 9)"), std::string::npos) << f.output;
@@ -376,6 +401,46 @@ TEST(FirmwareHil, WrongTargetImageIsRefusedAndTheJointGoesBackToWork) {
             st.drive_state == static_cast<uint8_t>(p::JointStateDriveState::kOperationEnabled);
   }
   EXPECT_TRUE(back) << "the joint did not go back to operation enabled after the refusal";
+}
+
+// Flashing is privileged: without the operator's passphrase (a wrong one,
+// or no --operator) the flasher exits and not one frame of an update
+// reaches the bus (no PARAM_REQ, no NMT STOP, no ISO-TP to the joint), and
+// the joint keeps working on its old image.
+TEST(FirmwareHil, AnUnauthorisedFlashSendsNothingToTheJoint) {
+  const vcanoid::testing::ScratchDir work_dir("fw-unauthorised");
+  const std::string& work = work_dir.path();
+  const std::string image = pack(work, "1.2.0");
+  RobotRun robot("fw-unauthorised", "wait operational 2\nwait 20\n", {"--record", "rec.log", "--fixed-base", "--duration", "3"});
+  const std::string run_dir = robot.wait_for_clock();
+  ASSERT_FALSE(run_dir.empty());
+  ASSERT_TRUE(robot.wait_for_virtual_time(1.0)) << "the robot never reached t = 1 s; " << robot.output();
+  const FlashRun wrong = run_flash(
+      with({"--joint", kFlashed, image, "--run-dir", run_dir}, operator_args(work, "not the passphrase")),
+      [](const std::string&) { return false; });
+  const FlashRun none = run_flash({"--joint", kFlashed, image, "--run-dir", run_dir}, [](const std::string&) { return false; });
+  ASSERT_EQ(robot.finish(), 0) << robot.dir << "\n" << robot.output();
+  EXPECT_EQ(wrong.exit_code, 1) << wrong.output;
+  EXPECT_NE(wrong.output.find("not authorised (alice): login failed"), std::string::npos) << wrong.output;
+  EXPECT_EQ(none.exit_code, 2) << none.output;
+  EXPECT_NE(none.output.find("flashing firmware is privileged: --operator NAME"), std::string::npos) << none.output;
+
+  const auto log = read_candump(robot.dir + "/rec.log");
+  size_t update_frames = 0, states_after = 0;
+  for (const auto& e : log) {
+    if (e.iface != "arm_l") continue;
+    const bool stop = e.frame.id() == p::Nmt::kId && e.frame.data[0] == static_cast<uint8_t>(p::NmtCommand::kStop);
+    if (node_of(e, p::ParamReq::kId) == 4 || node_of(e, p::IsotpToJoint::kId) == 4 || stop) ++update_frames;
+    p::JointState st;
+    if (node_of(e, p::JointState::kId) == 4 && seconds(e) > 1.0 &&
+        p::decode(e.frame.data, e.frame.len, st) == p::CodecStatus::kOk &&
+        st.drive_state == static_cast<uint8_t>(p::JointStateDriveState::kOperationEnabled)) {
+      ++states_after;
+    }
+  }
+  EXPECT_EQ(update_frames, 0u) << "an unauthorised flasher reached the bus";
+  EXPECT_GT(states_after, 100u) << "the joint stopped working";
+  for (const auto& s : fw_infos(log, "arm_l", 4)) EXPECT_EQ(s.info.version_minor, 0u);
 }
 
 // Parameter request to arm_l node 4 over a plain channel (the robot is

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "dbc/vcanoid_protocol.h"
 #include "firmware/core/drive_state.h"
@@ -223,10 +224,28 @@ TEST(SafetySupervisorGate, NmtResetOnlyAfterTheOperatorsReleaseAndStopOnlyInAFir
   param.can_id = p::ParamReq::id(2);
   param.len = 8;
   EXPECT_FALSE(s.admit_frame(0, param, 0));
-  s.begin_firmware_update(0, 2);
+  // Flashing is privileged: without a login the update never begins.
+  const std::string ops = ::testing::TempDir() + "/safety_supervisor_test.operators";
+  std::remove(ops.c_str());
+  OperatorStore store(ops);
+  store.enroll("alice", "a long passphrase");
+  OperatorAuth auth(store);
+  EXPECT_NE(s.begin_firmware_update(0, 2, auth).find("flashing firmware is privileged"), std::string::npos);
+  EXPECT_FALSE(s.admit_frame(0, param, 0, Source::kFirmwareUpdate));
+  ASSERT_EQ(auth.login("alice", "a long passphrase", 0), "");
+  EXPECT_NE(s.begin_firmware_update(0, 5, auth), "") << "no joint at node 5";
+  ASSERT_EQ(s.begin_firmware_update(0, 2, auth), "");
   EXPECT_TRUE(s.admit_frame(0, nmt_frame(p::NmtCommand::kStop, 2), 0, Source::kFirmwareUpdate));
   EXPECT_TRUE(s.admit_frame(0, param, 0, Source::kFirmwareUpdate));
   EXPECT_FALSE(s.admit_frame(0, nmt_frame(p::NmtCommand::kStop, 1), 0)) << "only the node being flashed";
+  bus::Frame iso;
+  iso.can_id = p::IsotpToJoint::id(1);
+  iso.len = 8;
+  EXPECT_FALSE(s.admit_frame(0, iso, 0, Source::kFirmwareUpdate)) << "ISO-TP only to the node being flashed";
+  iso.can_id = p::IsotpToJoint::id(2);
+  EXPECT_TRUE(s.admit_frame(0, iso, 0, Source::kFirmwareUpdate));
+  s.end_firmware_update();
+  EXPECT_FALSE(s.admit_frame(0, iso, 0, Source::kFirmwareUpdate)) << "the update has ended";
   s.trigger_estop("test");
   EXPECT_FALSE(s.admit_frame(0, nmt_frame(p::NmtCommand::kStart, 2), 0));
 }

@@ -24,6 +24,7 @@
 #include "common/os.h"
 #include "common/resource.h"
 #include "dbc/dbc.h"
+#include "host/operator_auth.h"
 #include "robot/robot_description.h"
 #include "tools/launcher.h"
 #include "trace/signals.h"
@@ -220,10 +221,21 @@ Flasher start_flash(const FlashAction& f, const std::string& bin, const std::str
                               30'000);
     if (st != 0) throw std::runtime_error("vcanoid flash pack exited " + std::to_string(st) + ":" + tail(case_dir + "/flash-pack.log", 4));
   }
+  // Flashing is privileged (docs/safety.md): the runner is the operator,
+  // enrolled in the case's own folder (a test rig's, not a secret).
+  const std::string operators = case_dir + "/flash-operators", pass_file = case_dir + "/flash-passphrase";
+  const std::string pass = "the hil runner flashes " + f.joint;
+  host::OperatorStore(operators).enroll("hil-runner", pass);
+  {
+    std::ofstream out(pass_file);
+    out << pass << "\n";
+    if (!out) throw std::runtime_error(pass_file + ": cannot write");
+  }
   Flasher fl;
   fl.joint = f.joint;
   fl.log = case_dir + "/flash-" + f.joint + ".log";
-  fl.pid = spawn_logged({bin + "/vcanoid", "flash", "--joint", f.joint, image, "--robot", robot_path, "--run-dir", run_dir},
+  fl.pid = spawn_logged({bin + "/vcanoid", "flash", "--joint", f.joint, image, "--robot", robot_path, "--run-dir", run_dir,
+                         "--operator", "hil-runner", "--operator-file", operators, "--passphrase-file", pass_file},
                         fl.log);
   return fl;
 }
