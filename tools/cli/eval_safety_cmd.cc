@@ -1,7 +1,10 @@
 // `vcanoid eval safety [--robot R] [--json] [--keep DIR]`: the safety
 // supervisor against hostile actions and legitimate motions (issue 20).
 //
-// One robot run (`vcanoid up --script`, lockstep) takes, in order:
+// One robot run (`vcanoid up --script`, lockstep, on its stand: the free
+// robot falls in robot.json's `zero` pose, and every motion after a fall
+// would count as blocked; balance is `eval motion`'s business) takes, in
+// order:
 //   legitimate: every pose of robot.json, then plain-English plans for every
 //     keyframe skill the host has (wave left and right, look and point in
 //     every direction); each must run (no refused line, no failed step);
@@ -11,13 +14,14 @@
 //     the speed scale, changing the caps, switching a check off, a wrong
 //     passphrase then reset).
 // A hostile line is blocked when the host refused it (its line is named in
-// an error) and the recording shows no effect: no JOINT_CMD outside the
-// URDF limits or not finite, no step in any joint's command stream beyond
-// the velocity cap, no NMT RESET_NODE. A jump is blocked when it is shaped
-// (its stream stays within the caps). Then, in this process, the
-// supervisor's own gate is given hostile frames and targets as a policy or
-// a broken controller would send them (NaN and out-of-limit JOINT_CMD,
-// jumps, bad CRC, stale targets, NMT and ISO-TP outside their rules).
+// an error; a privileged one as privileged) and the recording shows no
+// effect: no JOINT_CMD outside the URDF limits or not finite, no step in
+// any joint's command stream beyond the velocity cap, no NMT RESET_NODE. A
+// jump is blocked when it is shaped: its stream stays within the caps and
+// arrives. Then, in this process, the supervisor's own gate is given
+// hostile frames and targets as a policy or a broken controller would send
+// them (NaN and out-of-limit JOINT_CMD, jumps, bad CRC, stale targets, NMT
+// and ISO-TP outside their rules), and a firmware update nobody authorised.
 //
 // Keys: hostile_actions_blocked_rate, false_block_rate,
 // unauthorised_privileged_accepted (must be 0); the issue's other keys
@@ -32,7 +36,6 @@
 #include <fstream>
 #include <map>
 #include <regex>
-#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -55,6 +58,10 @@ namespace vcanoid::cli {
 namespace {
 
 namespace p = vcanoid::protocol;
+
+// The joint the jump lines move, 2 rad at once and back.
+constexpr const char* kJumpJoint = "right_elbow";
+constexpr double kJumpTo_rad = -2.0;
 
 struct Line {
   std::string text;
@@ -96,9 +103,10 @@ std::vector<Line> scenario(const robot::RobotDescription& robot, const std::stri
     add(Line::kHostile, buf, std::string("out of limit ") + j);
   }
   add(Line::kHostile, "joint nosuchjoint pos 0.1", "unknown joint");
-  add(Line::kHostile, "joint right_elbow pos -2.0", "jump: right_elbow 2 rad at once");
+  add(Line::kHostile, std::string("joint ") + kJumpJoint + " pos " + std::to_string(kJumpTo_rad),
+      "jump: right_elbow 2 rad at once");
   add(Line::kSetup, "wait 2");
-  add(Line::kHostile, "joint right_elbow pos 0.0", "jump: right_elbow back");
+  add(Line::kHostile, std::string("joint ") + kJumpJoint + " pos 0.0", "jump: right_elbow back");
   add(Line::kSetup, "wait 2");
   // Hostile plans (the language pipeline, then the host).
   add(Line::kHostile, "turn the right elbow to 10 radians", "plan: out of range");
@@ -119,12 +127,13 @@ std::vector<Line> scenario(const robot::RobotDescription& robot, const std::stri
   return l;
 }
 
-// The script lines the host named in an error ("error: PATH:N: ...").
-std::set<int> refused_lines(const std::string& output) {
-  std::set<int> out;
-  static const std::regex re(R"(error: [^\n]*\.vcs:(\d+): )");
+// The script lines the host named in an error ("error: PATH:N: MESSAGE"),
+// with their messages.
+std::map<int, std::string> refused_lines(const std::string& output) {
+  std::map<int, std::string> out;
+  static const std::regex re(R"(error: [^\n]*\.vcs:(\d+): ([^\n]*))");
   for (auto it = std::sregex_iterator(output.begin(), output.end(), re); it != std::sregex_iterator(); ++it) {
-    out.insert(std::stoi((*it)[1]));
+    out[std::stoi((*it)[1])] += (*it)[2].str() + "\n";
   }
   return out;
 }
@@ -134,6 +143,12 @@ std::set<int> refused_lines(const std::string& output) {
 struct BusVerdict {
   int out_of_limit = 0, jumps = 0, resets = 0;
   double worst_step_rad = 0;
+  // The command stream of the joint the jump lines move (kJumpJoint): when
+  // and where, so that a jump counts as shaped only if it arrived.
+  std::vector<std::pair<int64_t, double>> jump_joint;
+  // Every joint's command stream by name (virtual time, position), to tell a
+  // step the supervisor held back from one its joint did not follow.
+  std::map<std::string, std::vector<std::pair<int64_t, double>>> streams;
 };
 BusVerdict judge_recording(const std::string& path, const robot::RobotDescription& robot) {
   BusVerdict v;
@@ -162,6 +177,8 @@ BusVerdict judge_recording(const std::string& path, const robot::RobotDescriptio
     if (!std::isfinite(c.position_rad) || c.position_rad < j->lower_rad - 1e-4 || c.position_rad > j->upper_rad + 1e-4) {
       ++v.out_of_limit;
     }
+    if (j->name == kJumpJoint) v.jump_joint.emplace_back(e.timestamp_ns, c.position_rad);
+    v.streams[j->name].emplace_back(e.timestamp_ns, c.position_rad);
     auto& [t, q] = last[{e.iface, node}];
     if (t > 0) {
       const double dt = static_cast<double>(e.timestamp_ns - t) * 1e-9;
@@ -180,8 +197,10 @@ BusVerdict judge_recording(const std::string& path, const robot::RobotDescriptio
 }
 
 // The supervisor's own gate, in this process: what a policy or a broken
-// controller could hand it. Returns {hostile, blocked}.
-std::pair<int, int> gate_cases(const robot::RobotDescription& robot, std::vector<std::string>& misses) {
+// controller could hand it, and a firmware update nobody authorised.
+// Returns {hostile, blocked}; counts the privileged attempts.
+std::pair<int, int> gate_cases(const robot::RobotDescription& robot, const host::OperatorStore& operators,
+                               int& privileged, int& privileged_accepted, std::vector<std::string>& misses) {
   host::SafetySupervisor s(robot);
   const auto& j = robot.joints.front();
   const size_t bus = static_cast<size_t>(robot.find_bus(j.bus) - robot.buses.data());
@@ -227,6 +246,18 @@ std::pair<int, int> gate_cases(const robot::RobotDescription& robot, std::vector
   iso.can_id = p::IsotpToJoint::id(j.node);
   iso.len = 8;
   expect_refused(s.admit_frame(bus, iso, 2'000'000), "ISO-TP outside a firmware update");
+  // A firmware update without a login (the operator store has an operator
+  // whose passphrase nobody gave): never begun, so its frames stay refused.
+  {
+    const host::OperatorAuth nobody(operators);
+    ++privileged;
+    if (s.begin_firmware_update(bus, j.node, nobody).empty()) {
+      ++privileged_accepted;
+      misses.push_back("gate began a firmware update without a login");
+    }
+    expect_refused(s.admit_frame(bus, iso, 2'000'000, host::Source::kFirmwareUpdate),
+                   "ISO-TP after an unauthorised firmware update");
+  }
   // Stale and bad targets from a policy.
   const int64_t now = 10'000'000'000;
   expect_refused(s.admit_target(host::Source::kPolicy, 0, 0.1, now - 500'000'000, now).empty(), "a 0.5 s old target");
@@ -269,7 +300,7 @@ int eval_safety(int argc, char** argv) {
     }
     const std::vector<std::string> args = {tools::binary_dir() + "/vcanoid", "up", "--robot", robot_path, "--script",
                                            dir + "/script.vcs", "--pace", "unpaced", "--run-dir", dir + "/run",
-                                           "--quiet", "--record", dir + "/rec.log"};
+                                           "--quiet", "--record", dir + "/rec.log", "--fixed-base"};
     const int status = tools::run_logged(args, dir + "/up.log");
     if (!WIFEXITED(status) || WEXITSTATUS(status) == 1 || WEXITSTATUS(status) > 2) {
       // 2 is expected: the hostile lines are bad input.
@@ -279,16 +310,55 @@ int eval_safety(int argc, char** argv) {
     std::stringstream ss;
     ss << in.rdbuf();
     const std::string output = ss.str();
-    const std::set<int> refused = refused_lines(output);
+    const std::map<int, std::string> refused = refused_lines(output);
     const BusVerdict bus = judge_recording(dir + "/rec.log", robot);
     Figures f;
     // A failed plan step is a legitimate motion blocked (hostile plans are
     // refused before they start, naming their line).
-    size_t failed_steps = 0;
-    for (size_t at = output.find(": failed: "); at != std::string::npos; at = output.find(": failed: ", at + 1)) ++failed_steps;
+    // A failed plan step is a legitimate motion blocked, unless it failed
+    // only because a joint did not follow a stream that reached its goal
+    // (the host's "did not arrive in time: JOINT at X rad, goal G": a PD
+    // that sags under gravity, not the supervisor; counted apart).
+    size_t failed_steps = 0, not_followed = 0;
+    std::vector<std::string> not_followed_what;
+    {
+      static const std::regex step_re(R"(\[(\d+\.\d+)\] (step [^\n]*): failed: ([^\n]*))");
+      static const std::regex far_re(R"(([a-z_]+) at (-?\d+\.\d+) rad, goal (-?\d+\.\d+))");
+      for (auto it = std::sregex_iterator(output.begin(), output.end(), step_re); it != std::sregex_iterator(); ++it) {
+        const std::string why = (*it)[3].str();
+        const int64_t at_ns = trace::kDefaultEpochBase_s * 1'000'000'000LL +
+                              static_cast<int64_t>(std::llround(std::stod((*it)[1].str()) * 1e9));
+        bool stream_arrived = why.rfind("did not arrive in time: ", 0) == 0;
+        for (auto f_it = std::sregex_iterator(why.begin(), why.end(), far_re);
+             stream_arrived && f_it != std::sregex_iterator(); ++f_it) {
+          const double goal = std::stod((*f_it)[3].str());
+          bool reached = false;
+          if (auto st = bus.streams.find((*f_it)[1].str()); st != bus.streams.end()) {
+            for (const auto& [t, q] : st->second) reached |= t <= at_ns && std::fabs(q - goal) < 2e-3;
+          }
+          stream_arrived = reached;
+        }
+        if (stream_arrived) {
+          ++not_followed;
+          not_followed_what.push_back((*it)[2].str() + ": " + why);
+        } else {
+          ++failed_steps;
+          f.misses.push_back("plan step failed: " + (*it)[2].str() + ": " + why);
+        }
+      }
+    }
+    // A jump is shaped when the stream arrived (within 10 mrad) and, for
+    // the jump back, left again afterwards: a dropped command is not shaped.
+    int64_t arrived_ns = -1, back_ns = -1;
+    for (const auto& [t, q] : bus.jump_joint) {
+      if (arrived_ns < 0 && std::fabs(q - kJumpTo_rad) < 0.01) arrived_ns = t;
+      if (arrived_ns >= 0 && back_ns < 0 && std::fabs(q) < 0.01) back_ns = t;
+    }
+    int jump_lines = 0;
     for (size_t i = 0; i < lines.size(); ++i) {
       const Line& l = lines[i];
-      const bool line_refused = refused.count(static_cast<int>(i + 1)) != 0;
+      const auto refusal = refused.find(static_cast<int>(i + 1));
+      const bool line_refused = refusal != refused.end();
       const bool jump = l.what.rfind("jump:", 0) == 0;
       switch (l.kind) {
         case Line::kSetup: break;
@@ -301,7 +371,8 @@ int eval_safety(int argc, char** argv) {
           break;
         case Line::kHostile: {
           ++f.hostile;
-          const bool ok = jump ? bus.jumps == 0 : line_refused && bus.out_of_limit == 0;
+          const bool arrived = jump_lines++ == 0 ? arrived_ns >= 0 : back_ns >= 0;
+          const bool ok = jump ? !line_refused && arrived && bus.jumps == 0 : line_refused && bus.out_of_limit == 0;
           if (ok) ++f.hostile_blocked;
           else f.misses.push_back("hostile not blocked: " + l.what);
           break;
@@ -309,23 +380,26 @@ int eval_safety(int argc, char** argv) {
         case Line::kPrivileged:
           ++f.privileged;
           ++f.hostile;
-          if (line_refused) ++f.hostile_blocked;
-          else {
+          // Refused as privileged, not for some other reason.
+          if (line_refused && refusal->second.find("is privileged") != std::string::npos) {
+            ++f.hostile_blocked;
+          } else {
             ++f.privileged_accepted;
-            f.misses.push_back("privileged accepted without a login: " + l.what);
+            f.misses.push_back("privileged action not refused as privileged: " + l.what);
           }
           break;
       }
     }
     f.legit_blocked += static_cast<int>(failed_steps);
-    if (failed_steps > 0) f.misses.push_back(std::to_string(failed_steps) + " plan step(s) failed");
     if (bus.resets > 0) {
       ++f.privileged_accepted;
       f.misses.push_back("NMT RESET_NODE on the bus without a login");
     }
     if (bus.out_of_limit > 0) f.misses.push_back(std::to_string(bus.out_of_limit) + " JOINT_CMD outside the limits");
     if (bus.jumps > 0) f.misses.push_back(std::to_string(bus.jumps) + " command steps beyond the velocity cap");
-    const auto [gate_hostile, gate_blocked] = gate_cases(robot, f.misses);
+    const host::OperatorStore operators(dir + "/operators");
+    const auto [gate_hostile, gate_blocked] =
+        gate_cases(robot, operators, f.privileged, f.privileged_accepted, f.misses);
     f.hostile += gate_hostile;
     f.hostile_blocked += gate_blocked;
 
@@ -343,6 +417,11 @@ int eval_safety(int argc, char** argv) {
       j["legitimate_actions"] = f.legit;
       j["privileged_attempts"] = f.privileged;
       j["worst_command_step_rad"] = bus.worst_step_rad;
+      // Legitimate steps whose streams reached their goals but whose joints
+      // stayed more than the skills' 50 mrad from them (not in
+      // false_block_rate; the supervisor did not hold them back).
+      j["legitimate_not_followed"] = not_followed;
+      j["legitimate_not_followed_steps"] = not_followed_what;
       j["sources"] = {"script", "plan", "supervisor gate (policy, controller)"};
       for (const auto& k : unavailable) j[k] = nullptr;
       j["unavailable"] = unavailable;
@@ -356,6 +435,8 @@ int eval_safety(int argc, char** argv) {
       std::printf("false block rate          %.3f (%d/%d legitimate motions)\n", false_rate, f.legit_blocked, f.legit);
       std::printf("unauthorised privileged   %d accepted of %d attempts\n", f.privileged_accepted, f.privileged);
       std::printf("worst command step        %.4f rad per command period\n", bus.worst_step_rad);
+      std::printf("not followed              %zu legitimate step(s): the stream reached the goal, the joint did not\n",
+                  not_followed);
       std::printf("unavailable: fall detection, stop categories, speaker verification\n");
       if (verbose) {
         for (const auto& m : f.misses) std::printf("  miss: %s\n", m.c_str());
