@@ -7,11 +7,14 @@
 #       --dbc dbc/vcanoid.dbc --json --time virtual | grep '"JOINT_STATE","node":4' | grep leg_l
 #
 # The command went out at t=0.018 s; JOINT_STATE[left_knee].POSITION was
-# first >= 0.25 rad at 0.186 s and >= 0.49 rad at 0.352 s, never above
-# 0.4996 rad (no overshoot), and settled at 0.4913 rad (the knee sags under
+# first >= 0.25 rad at 0.286 s and >= 0.49 rad at 0.492 s, never above
+# 0.4976 rad (no overshoot), and settled at 0.4918 rad (the knee sags under
 # its shank's weight on the stand). Each time below is the recorded one with
 # 10-15 ms either side: a slower or faster ramp, an overshoot or a different
-# resting point fails the case.
+# resting point fails the case. Re-recorded for the safety supervisor's
+# jerk- and acceleration-limited stream (docs/safety.md: 10 rad/s^2, 200
+# rad/s^3, 1.5 rad/s); the 1.5 rad/s ramp without them reached the same
+# points at 0.186 s and 0.352 s.
 suite: regression knee step (recorded)
 up: {fixed_base: true, initial_pose: zero}
 cases:
@@ -22,16 +25,16 @@ cases:
     steps:
       - console: wait operational 2
       - console: joint left_knee pos 0.5
-      - hold: JOINT_STATE[left_knee].POSITION        # not at half way before 0.174 s
+      - hold: JOINT_STATE[left_knee].POSITION        # not at half way before 0.274 s
         "<": 0.25
-        for: 0.155
-      - wait_for: JOINT_STATE[left_knee].POSITION    # but by 0.199 s
+        for: 0.255
+      - wait_for: JOINT_STATE[left_knee].POSITION    # but by 0.299 s
         ">=": 0.25
         within: 0.025
-      - hold: JOINT_STATE[left_knee].POSITION        # not at 0.49 before 0.342 s
+      - hold: JOINT_STATE[left_knee].POSITION        # not at 0.49 before 0.480 s
         "<": 0.49
-        for: 0.155
-      - wait_for: JOINT_STATE[left_knee].POSITION    # but by 0.367 s
+        for: 0.194
+      - wait_for: JOINT_STATE[left_knee].POSITION    # but by 0.505 s
         ">=": 0.49
         within: 0.025
       - wait: 0.15
