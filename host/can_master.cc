@@ -304,6 +304,15 @@ bool CanMaster::set_goal(int joint_index, double position_rad) {
   JointView& j = joints_[static_cast<size_t>(joint_index)];
   if (!j.setpoint_valid || !safety_.check_motion(joint_index).empty()) return false;
   j.goal_rad = position_rad;
+  j.tracking = false;
+  return true;
+}
+
+bool CanMaster::set_track(int joint_index, double position_rad, double velocity_rad_s) {
+  if (!set_goal(joint_index, position_rad)) return false;
+  JointView& j = joints_[static_cast<size_t>(joint_index)];
+  j.tracking = true;
+  j.track_velocity_rad_s = velocity_rad_s;
   return true;
 }
 
@@ -319,6 +328,7 @@ void CanMaster::reset_all(int64_t now_ns) {
   for (size_t b = 0; b < channels_.size(); ++b) send(b, make_frame(nmt, p::Nmt::kId));
   for (auto& j : joints_) {
     j.setpoint_valid = false;
+    j.tracking = false;
     j.goal_valid = false;  // after a reset nothing moves until commanded
     j.in_operation = false;  // the host asked them to leave
     j.last_nmt_ns = now_ns;
@@ -402,6 +412,7 @@ void CanMaster::tick(int64_t now_ns) {
       j.setpoint_valid = true;
       j.setpoint_rad = std::clamp(j.position_rad, jc.lower_rad, jc.upper_rad);
       j.setpoint_velocity_rad_s = 0;
+      j.tracking = false;  // a streamed target is stale now
       // A joint that rebooted goes back to its goal, ramped as any move.
       if (!j.goal_valid) j.goal_rad = j.setpoint_rad;
       j.goal_valid = true;
@@ -417,11 +428,15 @@ void CanMaster::tick(int64_t now_ns) {
 void CanMaster::stream_command(size_t index, JointView& j) {
   const robot::JointConfig& jc = robot_.joints[index];
   const double dt = 1.0 / robot_.command_rate_hz;
-  const double vmax = std::min(config_.ramp_velocity_rad_s, jc.velocity_limit_rad_s);
+  const double vmax = j.tracking ? jc.velocity_limit_rad_s : std::min(config_.ramp_velocity_rad_s, jc.velocity_limit_rad_s);
   const double err = j.goal_rad - j.setpoint_rad;
   const double step = std::clamp(err, -vmax * dt, vmax * dt);
   j.setpoint_rad += step;
-  j.setpoint_velocity_rad_s = std::fabs(err) > vmax * dt ? step / dt : 0.0;
+  if (j.tracking) {
+    j.setpoint_velocity_rad_s = std::clamp(j.track_velocity_rad_s, -vmax, vmax);
+  } else {
+    j.setpoint_velocity_rad_s = std::fabs(err) > vmax * dt ? step / dt : 0.0;
+  }
 
   const double torque_limit = std::min(jc.effort_limit_Nm, 255.0);
   const double tau_ff = std::isfinite(j.torque_ff_Nm) ? std::clamp(j.torque_ff_Nm, -torque_limit, torque_limit) : 0.0;

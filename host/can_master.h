@@ -66,6 +66,11 @@ struct JointView {
   // back to it. reset_all() (the operator's `reset`) drops every goal.
   bool goal_valid = false;
   double goal_rad = 0, setpoint_rad = 0, setpoint_velocity_rad_s = 0;
+  // Tracking (set_track): the setpoint follows the goal each command period
+  // (bounded by the joint's velocity limit, not the ramp) with this rate;
+  // set_goal() returns to ramping.
+  bool tracking = false;
+  double track_velocity_rad_s = 0;
   // Feed-forward torque sent with every JOINT_CMD (the balance controller's
   // leg torques, host/wbc); bounded by the effort limit in the supervisor.
   double torque_ff_Nm = 0;
@@ -93,6 +98,10 @@ class CanMaster {
   // Sets a goal the supervisor has approved. Returns false when the joint
   // has no valid setpoint yet (not operational).
   bool set_goal(int joint_index, double position_rad);
+  // A streamed target (the walking controller's, every command period):
+  // the setpoint goes to it directly, with its rate as the velocity. False
+  // as set_goal.
+  bool set_track(int joint_index, double position_rad, double velocity_rad_s);
   // Feed-forward torques for every joint's next commands (0 when the vector
   // is shorter than the joint list).
   void set_torque_ff(const std::vector<double>& torque_Nm);

@@ -28,6 +28,7 @@
 #include "bus/channel.h"
 #include "host/can_master.h"
 #include "host/wbc/balance.h"
+#include "host/wbc/walk.h"
 #include "host/console_parser.h"
 #include "host/language/dialogue.h"
 #include "host/language/interpreter.h"
@@ -324,7 +325,8 @@ class Host {
     if (!o.control_log_path.empty()) {
       control_log_.open(o.control_log_path);
       if (!control_log_) throw std::runtime_error("control log " + o.control_log_path + ": cannot open: " + std::strerror(errno));
-      control_log_ << "time_s,active,base_x_m,base_y_m,base_z_m,com_x_m,com_y_m,com_z_m,dcm_x_m,dcm_y_m,com_rel_x_m,com_rel_y_m,com_vel_x_m_s,com_vel_y_m_s,roll_rad,pitch_rad,cost_us\n";
+      control_log_ << "time_s,active,base_x_m,base_y_m,base_z_m,com_x_m,com_y_m,com_z_m,dcm_x_m,dcm_y_m,com_rel_x_m,com_rel_y_m,com_vel_x_m_s,com_vel_y_m_s,roll_rad,pitch_rad,cost_us,"
+                      "walking,com_ref_x_m,com_ref_y_m,dcm_ref_x_m,dcm_ref_y_m,dcm_meas_x_m,dcm_meas_y_m,ik_error_m,feet_ref_x_m,feet_ref_y_m,feet_meas_x_m,feet_meas_y_m\n";
     }
 
     std::vector<std::string> joint_names, pose_names;
@@ -425,18 +427,60 @@ class Host {
     }
     if (!all) in.imu_valid = false;  // nothing to balance with until every joint is taken over
     const wbc::BalanceOutput& out = balance_->update(in);
-    master_->set_torque_ff(out.active ? out.torque_ff_Nm : std::vector<double>{});
+    using S = language::Skill::Kind;
+    if (walker_ && (!plan_.active || plan_.skill.kind != S::kWalk || !safety_.check_motion(-1).empty())) stop_walk();
+    const wbc::WalkOutput* walk = nullptr;
+    if (walker_) {
+      walk = &walker_->update(static_cast<double>(now_ - walk_start_ns_) * 1e-9, out, in.q_rad);
+      std::vector<double> ff(robot_.joints.size(), 0.0);
+      for (size_t j = 0; j < robot_.joints.size() && walker_; ++j) {
+        if (!walk->driven[j]) continue;
+        const int i = static_cast<int>(j);
+        if (std::string e = safety_.check_position(robot_.joints[j].name, walk->q_rad[j]); !e.empty()) {
+          stop_walk();
+          abort_plan(e);
+        } else if (!master_->set_track(i, walk->q_rad[j], walk->qd_rad_s[j])) {
+          stop_walk();
+          abort_plan("joint " + robot_.joints[j].name + " is not operational");
+        }
+        ff[j] = walk->torque_ff_Nm[j];
+      }
+      master_->set_torque_ff(ff);
+      if (walker_ && walk->done) {
+        // Done: the legs hold the last targets; standing balance takes over.
+        for (size_t j = 0; j < robot_.joints.size(); ++j) {
+          if (walk->driven[j]) master_->set_goal(static_cast<int>(j), walk->q_rad[j]);
+        }
+        walker_.reset();
+      }
+    } else {
+      master_->set_torque_ff(out.active ? out.torque_ff_Nm : std::vector<double>{});
+    }
     const double cost_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     if (control_log_.is_open()) {
-      char line[400];
+      char line[600];
+      const wbc::WalkOutput none;
+      const wbc::WalkOutput& w = walk ? *walk : none;
       std::snprintf(line, sizeof(line),
-                    "%.6f,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.2f\n",
+                    "%.6f,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.2f,"
+                    "%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n",
                     static_cast<double>(now_) * 1e-9, out.active ? 1 : 0, out.base_position_m.x(),
                     out.base_position_m.y(), out.base_position_m.z(), out.com_m.x(), out.com_m.y(), out.com_m.z(),
                     out.dcm_error_m.x(), out.dcm_error_m.y(), out.com_rel_m.x(), out.com_rel_m.y(),
-                    out.com_vel_m_s.x(), out.com_vel_m_s.y(), out.roll_rad, out.pitch_rad, cost_us);
+                    out.com_vel_m_s.x(), out.com_vel_m_s.y(), out.roll_rad, out.pitch_rad, cost_us, walk ? 1 : 0,
+                    w.com_ref.x(), w.com_ref.y(), w.dcm_ref.x(), w.dcm_ref.y(), w.dcm_meas.x(), w.dcm_meas.y(),
+                    w.ik_error_m, w.feet_ref.x(), w.feet_ref.y(), w.feet_meas.x(), w.feet_meas.y());
       control_log_ << line;
     }
+  }
+
+  // Ends a walk where it is: the legs hold their current setpoints.
+  void stop_walk() {
+    for (size_t j = 0; j < master_->joints().size(); ++j) {
+      const auto& v = master_->joints()[j];
+      if (v.tracking && v.setpoint_valid) master_->set_goal(static_cast<int>(j), v.setpoint_rad);
+    }
+    walker_.reset();
   }
 
   // Interactive mode: feed readline while waiting for the next tick.
@@ -740,6 +784,15 @@ class Host {
           dialogue_.cancel();
           return fail_input("cannot run this plan: " + m);
         }
+        if (!options_.experimental_walk) {
+          for (size_t i = 0; i < r.validation.steps.size(); ++i) {
+            if (language::skill_for(r.validation.steps[i], robot_).kind != language::Skill::Kind::kWalk) continue;
+            dialogue_.cancel();
+            return fail_input("cannot run this plan: step " + std::to_string(i + 1) + " " + r.validation.steps[i].action +
+                              ": the walking controller is unfinished (the robot falls within a few steps); "
+                              "vcanoid up --experimental-walk runs it anyway");
+          }
+        }
         if (r.kind == K::kConfirm) {
           say("shall I go ahead? (yes/no)");
           return;
@@ -860,6 +913,27 @@ class Host {
       case S::kSay:
         say("robot says: \"" + k.message + "\"");
         return true;
+      case S::kWalk: {
+        if (!balance_ || !balance_->has_orientation() || !balance_->output().active) {
+          return abort_plan("walking needs the balance controller running (the IMU and foot sensors streaming, the robot standing)"), false;
+        }
+        if (std::string e = safety_.check_motion(-1); !e.empty()) return abort_plan(e), false;
+        if (std::string missing = not_operational(); !missing.empty()) return abort_plan("not every joint is operational: " + missing), false;
+        std::vector<double> q;
+        for (const auto& j : master_->joints()) q.push_back(j.setpoint_valid ? j.setpoint_rad : j.position_rad);
+        try {
+          walker_ = std::make_unique<wbc::Walker>(robot_, *balance_,
+                                                  wbc::WalkCommand{k.walk_forward_m, k.walk_left_m, k.walk_turn_rad}, q,
+                                                  wbc::walk_params_for(wbc::leg_length_m(*balance_)));
+        } catch (const std::exception& e) {
+          return abort_plan(e.what()), false;
+        }
+        walk_start_ns_ = now_;
+        char buf[96];
+        std::snprintf(buf, sizeof(buf), "%zu steps, %.1f s", walker_->steps(), walker_->duration_s());
+        say("[" + format_time(now_) + "] " + step_label() + ": " + buf);
+        return true;
+      }
       case S::kUnavailable: break;
     }
     return true;
@@ -869,6 +943,7 @@ class Host {
     using S = language::Skill::Kind;
     switch (plan_.skill.kind) {
       case S::kMotion: return motion_finished();
+      case S::kWalk: return walker_ == nullptr;
       case S::kWait: return now_ >= plan_.deadline_ns;
       case S::kWaitOperational:
         if (master_->all_operational()) return true;
@@ -947,6 +1022,8 @@ class Host {
   std::vector<std::unique_ptr<bus::Channel>> channels_;
   std::unique_ptr<CanMaster> master_;
   std::unique_ptr<wbc::BalanceController> balance_;
+  std::unique_ptr<wbc::Walker> walker_;  // while a walk step runs
+  int64_t walk_start_ns_ = 0;
   int64_t last_balance_ns_ = -1;
   std::ofstream control_log_;
   std::unique_ptr<LineSource> source_;

@@ -22,6 +22,9 @@ struct HostOptions {
   // mass, DCM error, cost); "" = none.
   std::string control_log_path;
   bool balance = true;  // run the balance controller when the robot has an IMU and foot sensors
+  // Walking (walk, turn) is refused unless this is set: the controller is not
+  // yet stable (docs/control.md, "Walking"; issue 16).
+  bool experimental_walk = false;
 };
 
 // The body line of `status` from the sim's answer to its control request

@@ -32,11 +32,14 @@ int main(int argc, char** argv) {
                  "(default $VCANOID_RUN_DIR/logs/host.log when that folder exists)");
   app.add_option("--name", o.name, "clock participant name")->capture_default_str();
   bool no_balance = false;
+  bool experimental_walk = false;
   app.add_flag("--no-balance", no_balance, "do not run the balance controller (the joints' PD alone holds the body)");
+  app.add_flag("--experimental-walk", experimental_walk, "allow the walk and turn skills (the walking controller is unfinished: the robot falls within a few steps)");
   app.add_option("--control-log", o.control_log_path,
                  "CSV of the balance controller per command tick: estimate, centre of mass, DCM error, cost");
   if (auto exit_code = vcanoid::common::parse_args(app, argc, argv)) return *exit_code;
   o.balance = !no_balance;
+  o.experimental_walk = experimental_walk;
   if (std::string e = vcanoid::bus::parse_bus_assignments(buses, o.bus_specs); !e.empty()) {
     std::fprintf(stderr, "vcanoid-host: %s\n", e.c_str());
     return 2;

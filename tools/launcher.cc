@@ -349,6 +349,7 @@ class Launcher {
     if (!o_.script_path.empty()) host.argv.insert(host.argv.end(), {"--script", o_.script_path});
     if (!o_.control_log_path.empty()) host.argv.insert(host.argv.end(), {"--control-log", o_.control_log_path});
     if (o_.no_balance) host.argv.push_back("--no-balance");
+    if (o_.experimental_walk) host.argv.push_back("--experimental-walk");
     if (!o_.console_socket_path.empty()) {
       host.argv.insert(host.argv.end(), {"--console-socket", o_.console_socket_path});
     }

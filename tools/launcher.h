@@ -29,6 +29,7 @@ struct UpOptions {
   uint32_t state_log_every = 1;                  // its row every Nth tick
   std::string control_log_path;                  // the host's balance controller log (CSV)
   bool no_balance = false;                       // vcanoid-host --no-balance
+  bool experimental_walk = false;                // vcanoid-host --experimental-walk
   std::vector<std::string> kills;                // NAME@T: SIGKILL a participant at virtual time T
   // NAME@T[+OFF]: cut a joint's power at virtual time T and restore it at
   // T+OFF (default 0.1 s): its process is SIGKILLed, restarted at once, and

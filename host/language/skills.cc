@@ -112,6 +112,43 @@ Skill point(const Step& s, const robot::RobotDescription& robot) {
   return motion(s, robot, "point " + dir, {{Targets{it->second}, settle()}});
 }
 
+double number(const Step& s, const std::string& name, double fallback) {
+  auto it = s.parameters.find(name);
+  return it != s.parameters.end() && std::holds_alternative<double>(it->second) ? std::get<double>(it->second) : fallback;
+}
+
+// Walking needs the body's sensors (the IMU and a force sensor under each
+// foot) for the host's estimator; the controller itself checks the legs.
+Skill walk(const Step& s, const robot::RobotDescription& robot) {
+  if (robot.sensors.imu.link.empty() || robot.sensors.force_torque.size() < 2) {
+    return unavailable(s, "walking needs an IMU and a force/torque sensor under each foot");
+  }
+  Skill k;
+  k.kind = Skill::Kind::kWalk;
+  const std::string dir = param(s, "direction");
+  if (s.action == "turn") {
+    const double a = number(s, "angle_deg", 90.0) * M_PI / 180.0;
+    k.walk_turn_rad = dir == "right" ? -a : a;
+    k.name = "turn " + std::string(dir == "right" ? "right" : "left");
+    return k;
+  }
+  if (!param(s, "destination").empty()) {
+    return unavailable(s, "walking to a place needs its position (no perception or map yet); say a distance and direction");
+  }
+  const double d = number(s, "distance_m", 1.0);
+  if (dir == "backward") {
+    k.walk_forward_m = -d;
+  } else if (dir == "left") {
+    k.walk_left_m = d;
+  } else if (dir == "right") {
+    k.walk_left_m = -d;
+  } else {
+    k.walk_forward_m = d;
+  }
+  k.name = "walk " + (dir.empty() ? std::string("forward") : dir);
+  return k;
+}
+
 }  // namespace
 
 Skill skill_for(const Step& s, const robot::RobotDescription& robot) {
@@ -143,7 +180,7 @@ Skill skill_for(const Step& s, const robot::RobotDescription& robot) {
     k.kind = Skill::Kind::kSay;
     k.message = param(s, "message");
   } else if (a == "walk" || a == "turn") {
-    return unavailable(s, "there is no walking controller (the robot can stand, pose its joints and wave)");
+    return walk(s, robot);
   } else if (a == "reach" || a == "pick" || a == "place") {
     return unavailable(s, "there is no grasping skill and no perception to find objects");
   } else {

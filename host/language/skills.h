@@ -13,6 +13,8 @@
 //   release             clear the e-stop and reset every node (privileged)
 //   wait                duration_s, or event operational
 //   say                 the message, printed (and spoken where there is a voice)
+//   walk distance dir   forward/backward/left/right by distance_m (walking controller)
+//   turn angle dir      on the spot, left/right by angle_deg (walking controller)
 //
 // The motions are data: absolute joint angles per keyframe, checked against
 // the robot's limits here and again by the SafetySupervisor when they run.
@@ -35,13 +37,16 @@ struct Keyframe {
 };
 
 struct Skill {
-  enum class Kind { kUnavailable, kMotion, kHold, kEstop, kRelease, kWait, kWaitOperational, kSay };
+  enum class Kind { kUnavailable, kMotion, kHold, kEstop, kRelease, kWait, kWaitOperational, kSay, kWalk };
   Kind kind = Kind::kUnavailable;
   std::string unavailable;  // kUnavailable: why ("walk: not available on this robot yet: ...")
   std::string name;         // "pose stand", "wave left", "hold", ...
   std::vector<Keyframe> keyframes;
   double wait_s = 0;        // kWait
   std::string message;      // kSay
+  // kWalk: the displacement, in the pelvis frame at the start (the host's
+  // walking controller, host/wbc/walk.h, plans and runs it).
+  double walk_forward_m = 0, walk_left_m = 0, walk_turn_rad = 0;
 };
 
 // The skill for one validated step (defaults filled in). Never throws.

@@ -8,9 +8,13 @@ namespace vcanoid::host::wbc {
 namespace {
 
 constexpr double kGravity = 9.81;
-// Accelerometer pull on roll and pitch per update (500 Hz: a 0.2 s time
-// constant), only while the specific force is within 20% of g.
-constexpr double kTiltGain = 0.01;
+// Accelerometer pull on roll and pitch per update (500 Hz: a 2 s time
+// constant), only while the specific force is within 20% of g. The
+// accelerometer also measures the body's own acceleration: a walk's sideways
+// sway (0.7 m/s^2) read as 0.06 rad of roll with a 0.2 s constant, and the
+// walk fell over it; with 2 s the gyro carries the tilt through each step
+// and its bias (0.001 rad/s on the reference robot) costs 2 mrad.
+constexpr double kTiltGain = 0.001;
 // A foot comes into contact above this share of the weight, and leaves it
 // below the second (hysteresis: a foot that is being unloaded does not
 // flicker in and out).
@@ -73,6 +77,7 @@ BalanceController::BalanceController(const robot::RobotDescription& robot) : rob
     feet_.push_back(std::move(f));
   }
   out_.torque_ff_Nm.assign(robot.joints.size(), 0.0);
+  out_.contact.assign(feet_.size(), false);
 }
 
 const BalanceOutput& BalanceController::update(const BalanceInput& in) {
@@ -126,6 +131,7 @@ const BalanceOutput& BalanceController::update(const BalanceInput& in) {
     f.contact = fz > (was ? kContactOffShare : kContactOnShare) * m * kGravity;
     // 3. A foot that touches down is anchored where the estimate puts it.
     if (f.contact && !was) f.anchor = out_.base_position_m + sole[i];
+    out_.contact[i] = f.contact;
     if (f.contact) {
       load += 1;
       support += sole[i];

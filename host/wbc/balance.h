@@ -52,6 +52,7 @@ struct BalanceOutput {
   Eigen::Vector2d com_rel_m = Eigen::Vector2d::Zero();    // c about the support point
   Eigen::Vector2d com_vel_m_s = Eigen::Vector2d::Zero();
   double roll_rad = 0, pitch_rad = 0;
+  std::vector<bool> contact;  // per foot (robot.sensors.force_torque order)
 };
 
 class BalanceController {
@@ -70,7 +71,6 @@ class BalanceController {
   double velocity_gain = 2.0;
   double max_torque_share = 0.5;  // feed-forward bounded to this share of each joint's effort
 
- private:
   struct Foot {
     int link = -1;
     std::vector<int> joints;  // robot joint indices on its leg
@@ -78,6 +78,16 @@ class BalanceController {
     bool contact = false;
     Eigen::Vector3d anchor = Eigen::Vector3d::Zero();  // world sole point at touch-down
   };
+  // What the walking controller (walk.h) plans with: the kinematic tree,
+  // robot joint -> kinematics link (-1: not in the tree), the feet, the
+  // base orientation estimate (world-aligned; yaw integrated from the gyro).
+  const robot::Kinematics& kinematics() const { return *kin_; }
+  const std::vector<int>& joint_links() const { return joint_link_; }
+  const std::vector<Foot>& feet() const { return feet_; }
+  const Eigen::Matrix3d& orientation() const { return R_WB_; }
+  bool has_orientation() const { return have_orientation_; }
+
+ private:
   const robot::RobotDescription& robot_;
   std::unique_ptr<robot::Kinematics> kin_;
   std::vector<int> joint_link_;  // robot joint -> kinematics link

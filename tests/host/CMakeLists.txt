@@ -15,3 +15,4 @@ if(NOT VCANOID_WITH_VOICE)
   # Without the speech engines there is nothing to hear (voice_engines_off.cc).
   set_tests_properties(console_script_test PROPERTIES ENVIRONMENT "GTEST_FILTER=-ConsoleScript.ListenHearsAWavAndRunsThePlan")
 endif()
+vcanoid_add_test(walk_test SOURCES walk_test.cc LIBS vcanoid_host LABELS unit)

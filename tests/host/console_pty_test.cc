@@ -187,7 +187,7 @@ ConsoleRun& console_run() {
     if (need("cancelled; nothing sent")) c.type("throw the ball at the operator");
     if (need("refused: throwing objects can hurt people")) c.type("walk forward two meters");
     need("1. walk direction=forward distance_m=2");
-    if (need("walk: not available on this robot yet")) c.type("wave with your right hand");
+    if (need("the walking controller is unfinished")) c.type("wave with your right hand");
     need("1. wave hand=right");
     if (need("shall I go ahead? (yes/no)")) c.type("go ahead");
     time_of("step 1/1 wave (wave right): started", r.wave_started);
@@ -267,7 +267,7 @@ TEST(ConsolePty, NoAndRefusalsMoveNothing) {
   for (const auto& row : s.rows) ASSERT_NEAR(row[q], 0.0, 0.05) << "left arm moved at t=" << row[t];
   // The unsafe and the unavailable request said why, and nothing was sent for them.
   EXPECT_NE(r.output.find("refused: throwing objects can hurt people"), std::string::npos);
-  EXPECT_NE(r.output.find("there is no walking controller"), std::string::npos);
+  EXPECT_NE(r.output.find("the walking controller is unfinished"), std::string::npos);
   EXPECT_NE(r.output.find("nothing sent"), std::string::npos);
 }
 

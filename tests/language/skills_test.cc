@@ -28,7 +28,7 @@ double goal_of(const Keyframe& f, const std::string& joint) {
 }
 
 TEST(Skills, ActionsWithoutASkillAreRefusedWithAReason) {
-  for (const char* a : {"walk", "turn", "reach", "pick", "place"}) {
+  for (const char* a : {"reach", "pick", "place"}) {
     Skill k = skill_for(step(a), robot_desc());
     EXPECT_EQ(k.kind, K::kUnavailable) << a;
     EXPECT_NE(k.unavailable.find(std::string(a) + ": not available on this robot yet"), std::string::npos)
@@ -42,9 +42,26 @@ TEST(Skills, ActionsWithoutASkillAreRefusedWithAReason) {
   Skill look = skill_for(step("look_at", {{"object", std::string("cup")}}), robot_desc());
   EXPECT_EQ(look.kind, K::kUnavailable);
   EXPECT_NE(look.unavailable.find("cannot locate objects"), std::string::npos);
-  EXPECT_EQ(missing_skill({step("stand"), step("walk", {{"distance_m", 2.0}})}, robot_desc()).rfind("step 2 walk: ", 0),
+  EXPECT_EQ(missing_skill({step("stand"), step("pick", {{"object", std::string("cup")}})}, robot_desc()).rfind("step 2 pick: ", 0),
             0u);
   EXPECT_EQ(missing_skill({step("stand"), step("wave")}, robot_desc()), "");
+}
+
+TEST(Skills, WalkAndTurnAreDisplacementsForTheWalkingController) {
+  Skill fwd = skill_for(step("walk", {{"distance_m", 2.0}, {"direction", std::string("forward")}}), robot_desc());
+  EXPECT_EQ(fwd.kind, K::kWalk);
+  EXPECT_DOUBLE_EQ(fwd.walk_forward_m, 2.0);
+  Skill back = skill_for(step("walk", {{"distance_m", 0.5}, {"direction", std::string("backward")}}), robot_desc());
+  EXPECT_DOUBLE_EQ(back.walk_forward_m, -0.5);
+  Skill right = skill_for(step("walk", {{"distance_m", 0.3}, {"direction", std::string("right")}}), robot_desc());
+  EXPECT_DOUBLE_EQ(right.walk_left_m, -0.3);
+  EXPECT_DOUBLE_EQ(right.walk_forward_m, 0.0);
+  Skill turn = skill_for(step("turn", {{"angle_deg", 90.0}, {"direction", std::string("right")}}), robot_desc());
+  EXPECT_EQ(turn.kind, K::kWalk);
+  EXPECT_NEAR(turn.walk_turn_rad, -M_PI / 2, 1e-12);
+  // Walking to a named place needs its position, which nothing gives yet.
+  Skill to = skill_for(step("walk", {{"destination", std::string("kitchen")}}), robot_desc());
+  EXPECT_EQ(to.kind, K::kUnavailable);
 }
 
 TEST(Skills, StandIsTheRobotsStandPoseForEveryJoint) {

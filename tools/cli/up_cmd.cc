@@ -37,6 +37,7 @@ int cmd_up(int argc, char** argv) {
   app.add_option("--state-log-every", o.state_log_every, "a state log row every Nth tick (default 1)")
       ->check(CLI::PositiveNumber);
   app.add_flag("--no-balance", o.no_balance, "the host runs no balance controller: the joints' PD alone holds the body");
+  app.add_flag("--experimental-walk", o.experimental_walk, "allow the walk and turn skills: the walking controller is unfinished and the robot falls within a few steps (docs/control.md)");
   app.add_option("--control-log", o.control_log_path,
                  "the host's balance controller log (CSV: its base estimate, centre of mass, DCM error, cost)");
   app.add_option("--kill", o.kills, "NAME@T: SIGKILL process NAME (host, a joint) at virtual time T (repeatable)");
