@@ -10,10 +10,18 @@ target_link_libraries(vcanoid_console PUBLIC vcanoid_fault_specs)  # push bounds
 add_library(vcanoid_firmware_update STATIC firmware_update.cc)
 target_link_libraries(vcanoid_firmware_update PUBLIC vcanoid_firmware_core vcanoid_protocol vcanoid_channel vcanoid_clock)
 
+# Limbs and legs from the URDF (node supervision), and the arms' IK and the
+# gravity compensation built on them: `vcanoid eval motion` links these
+# without the console.
+add_library(vcanoid_node_roles STATIC node_roles.cc)
+target_link_libraries(vcanoid_node_roles PUBLIC vcanoid_robot)
+add_library(vcanoid_wbc_arm STATIC wbc/arm_ik.cc wbc/gravity.cc)
+target_link_libraries(vcanoid_wbc_arm PUBLIC vcanoid_node_roles vcanoid_robot)
+
 # The console runs plans (skills), hears WAV files (voice) and pushes the sim
 # (its control socket).
-add_library(vcanoid_host STATIC node_roles.cc safety_supervisor.cc sensor_nodes.cc can_master.cc wbc/balance.cc host_app.cc)
-target_link_libraries(vcanoid_host PUBLIC vcanoid_console vcanoid_firmware_update vcanoid_firmware_core vcanoid_robot vcanoid_protocol vcanoid_e2e
+add_library(vcanoid_host STATIC safety_supervisor.cc sensor_nodes.cc can_master.cc wbc/balance.cc host_app.cc)
+target_link_libraries(vcanoid_host PUBLIC vcanoid_wbc_arm vcanoid_node_roles vcanoid_console vcanoid_firmware_update vcanoid_firmware_core vcanoid_robot vcanoid_protocol vcanoid_e2e
   vcanoid_channel vcanoid_candump_log vcanoid_clock vcanoid_skills vcanoid_voice vcanoid_sim_control ${READLINE_LIBRARY})
 
 add_executable(vcanoid-host host_main.cc)
