@@ -109,6 +109,25 @@ ParseResult parse_console_line(std::string_view line) {
     }
     return {c, ""};
   }
+  if (verb == "reach") {
+    // Numbers make it a console command; words ("reach the red cup") a request.
+    const size_t at = w.size() > 1 && w[1] == "to" ? 2 : 1;
+    double v[3];
+    if (w.size() <= at || !parse_number(w[at], v[0])) {
+      ParseResult r = fail("reach: expected: reach [to] X Y Z [left|right] (metres, base frame)");
+      r.natural_language = true;
+      return r;
+    }
+    const size_t n = w.size() - at;
+    if (n < 3 || n > 4 || !parse_number(w[at + 1], v[1]) || !parse_number(w[at + 2], v[2]) ||
+        (n == 4 && w[at + 3] != "left" && w[at + 3] != "right")) {
+      return fail("expected: reach [to] X Y Z [left|right] (metres, base frame)");
+    }
+    for (double x : v) {
+      if (std::fabs(x) > 10.0) return fail("reach: coordinates are metres in the base frame, within 10 m");
+    }
+    return {CmdReach{v[0], v[1], v[2], n == 4 ? w[at + 3] : ""}, ""};
+  }
   if (verb == "listen") {
     if (auto e = arity(2, "listen FILE.wav"); !e.empty()) return fail(e);
     return {CmdListen{w[1]}, ""};
@@ -130,7 +149,7 @@ ParseResult parse_console_line(std::string_view line) {
 
 const std::vector<std::string>& console_words() {
   static const std::vector<std::string> words = {"status", "joint", "pose", "estop", "reset", "record",
-                                                 "wait", "push", "listen", "confirm", "help", "quit"};
+                                                 "wait", "push", "reach", "listen", "confirm", "help", "quit"};
   return words;
 }
 
@@ -173,6 +192,8 @@ const char* console_help() {
          "  wait SECONDS                let virtual time pass (scripts)\n"
          "  wait operational [SECONDS]  wait until every joint is operational\n"
          "  push BODY FX FY FZ SECONDS  push a body of the sim (N, ground frame), e.g. push torso 0 80 0 0.2\n"
+         "  reach [to] X Y Z [left|right]  move a hand to a point (m, base frame: x forward, z up) by the\n"
+         "                              arm IK; refused when no arm reaches it\n"
          "  listen FILE.wav             speech from a WAV file, understood like a typed request\n"
          "  confirm always|significant|never  which plans ask before they run (default significant)\n"
          "  anything else               a request in plain English: 'stand up', 'wave with your left hand',\n"

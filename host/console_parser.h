@@ -13,6 +13,11 @@
 //   wait operational [SECONDS]   scripts: wait until every joint is operational
 //                                (default timeout 5 s; failing it fails the script)
 //   push BODY FX FY FZ SECONDS   push a body of the sim (N, ground frame) for a while
+//   reach [to] X Y Z [left|right]  move a hand to a point (m, base frame: the root
+//                                link's, x forward, z up) by the arm IK; the
+//                                arm nearer the point unless one is named.
+//                                "reach the red cup" (no numbers) is for the
+//                                language pipeline
 //   listen FILE.wav              speech from a WAV file, through the language pipeline
 //   confirm always|significant|never   when plans ask before they run
 //   help, quit
@@ -41,13 +46,14 @@ struct CmdWait { double seconds = 0; };
 struct CmdWaitOperational { double timeout_s = 5.0; };
 struct CmdPush { std::string body; double fx_N = 0, fy_N = 0, fz_N = 0, duration_s = 0; };
 struct CmdListen { std::string wav_path; };
+struct CmdReach { double x_m = 0, y_m = 0, z_m = 0; std::string hand; };  // hand "" = the nearer arm
 struct CmdConfirm { std::string policy; };  // always | significant | never
 struct CmdHelp {};
 struct CmdQuit {};
 
 using ConsoleCommand = std::variant<CmdNone, CmdStatus, CmdJoint, CmdPose, CmdEstop, CmdReset, CmdRecordStart,
                                     CmdRecordStop, CmdWait, CmdWaitOperational, CmdPush, CmdListen, CmdConfirm,
-                                    CmdHelp, CmdQuit>;
+                                    CmdHelp, CmdQuit, CmdReach>;
 
 struct ParseResult {
   ConsoleCommand command;

@@ -27,7 +27,9 @@
 #include "bus/candump_log.h"
 #include "bus/channel.h"
 #include "host/can_master.h"
+#include "host/wbc/arm_ik.h"
 #include "host/wbc/balance.h"
+#include "host/wbc/gravity.h"
 #include "host/console_parser.h"
 #include "host/language/dialogue.h"
 #include "host/language/interpreter.h"
@@ -321,6 +323,12 @@ class Host {
     if (o.balance && !robot_.sensors.imu.link.empty() && !robot_.sensors.force_torque.empty()) {
       balance_ = std::make_unique<wbc::BalanceController>(robot_);
     }
+    // The arms' IK (reach, point) and the non-leg joints' gravity
+    // feed-forward need the URDF.
+    if (!robot_.urdf_path.empty()) {
+      arm_ik_ = std::make_unique<wbc::ArmIk>(robot_);
+      gravity_ = std::make_unique<wbc::GravityCompensation>(robot_);
+    }
     if (!o.control_log_path.empty()) {
       control_log_.open(o.control_log_path);
       if (!control_log_) throw std::runtime_error("control log " + o.control_log_path + ": cannot open: " + std::strerror(errno));
@@ -402,7 +410,7 @@ class Host {
   // The balance controller, once per command period, from what the master
   // decoded: its leg torques go out with the next commands.
   void run_balance() {
-    if (!balance_) return;
+    if (!balance_) return run_gravity({}, Eigen::Vector3d::UnitZ());
     const int64_t period_ns = static_cast<int64_t>(std::llround(1e9 / robot_.command_rate_hz));
     if (last_balance_ns_ >= 0 && now_ - last_balance_ns_ < period_ns) return;
     last_balance_ns_ = now_;
@@ -425,7 +433,9 @@ class Host {
     }
     if (!all) in.imu_valid = false;  // nothing to balance with until every joint is taken over
     const wbc::BalanceOutput& out = balance_->update(in);
-    master_->set_torque_ff(out.active ? out.torque_ff_Nm : std::vector<double>{});
+    run_gravity(out.active ? out.torque_ff_Nm : std::vector<double>{},
+                out.active ? wbc::GravityCompensation::up_from_tilt(out.roll_rad, out.pitch_rad)
+                           : Eigen::Vector3d::UnitZ());
     const double cost_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     if (control_log_.is_open()) {
       char line[400];
@@ -437,6 +447,37 @@ class Host {
                     out.com_vel_m_s.x(), out.com_vel_m_s.y(), out.roll_rad, out.pitch_rad, cost_us);
       control_log_ << line;
     }
+  }
+
+  // The feed-forward torques of one command period: the balance's (legs)
+  // plus gravity's (every other joint), one vector to the master. Gravity
+  // ramps in over 0.5 s once every joint is operational, as balance does,
+  // and holds the vertical the balance estimates (upright without it).
+  void run_gravity(std::vector<double> torque_ff_Nm, const Eigen::Vector3d& up_B) {
+    if (gravity_ && master_->all_operational()) {
+      if (gravity_since_ns_ < 0) gravity_since_ns_ = now_;
+      const double share = std::min(1.0, static_cast<double>(now_ - gravity_since_ns_) * 1e-9 / 0.5);
+      std::vector<double> q, tau;
+      for (const auto& j : master_->joints()) q.push_back(j.position_rad);
+      gravity_->add(q, up_B, tau);
+      torque_ff_Nm.resize(tau.size(), 0.0);
+      for (size_t i = 0; i < tau.size(); ++i) torque_ff_Nm[i] += share * tau[i];
+    } else {
+      gravity_since_ns_ = -1;
+    }
+    master_->set_torque_ff(torque_ff_Nm);
+  }
+
+  // What the reach and point skills see: the measured joints, the scene.
+  language::SkillContext skill_context() const {
+    language::SkillContext c;
+    c.arms = arm_ik_.get();
+    c.world = &world_;
+    c.objects_B = objects_B_;
+    if (master_->all_operational()) {
+      for (const auto& j : master_->joints()) c.q_rad.push_back(j.position_rad);
+    }
+    return c;
   }
 
   // Interactive mode: feed readline while waiting for the next tick.
@@ -528,6 +569,19 @@ class Host {
     wait_where_ = source_->where();
   }
   void do_command(const CmdEstop&) { safety_.trigger_estop("operator command"); }
+  // `reach X Y Z`: the reach skill on a point, refused here when no arm
+  // reaches it (the skill names the target and the residual).
+  void do_command(const CmdReach& c) {
+    language::Step s;
+    s.action = "reach";
+    s.parameters = {{"x_m", c.x_m}, {"y_m", c.y_m}, {"z_m", c.z_m}};
+    if (!c.hand.empty()) s.parameters["hand"] = c.hand;
+    const language::SkillContext context = skill_context();
+    if (context.q_rad.empty()) return fail_input("reach: not every joint is operational: " + not_operational());
+    const language::Skill k = language::skill_for(s, robot_, &context);
+    if (k.kind == language::Skill::Kind::kUnavailable) return fail_input(k.unavailable);
+    start_plan({s});
+  }
   void do_command(const CmdReset&) { reset_robot(); }
 
   // The operator's reset (console `reset`, the `release` skill): releases
@@ -736,7 +790,8 @@ class Host {
       case K::kExecute: {
         const bool confirmed = r.kind == K::kExecute && r.text.rfind("executing", 0) == 0;
         if (!confirmed) show_plan(r);
-        if (std::string m = language::missing_skill(r.validation.steps, robot_); !m.empty()) {
+        const language::SkillContext context = skill_context();
+        if (std::string m = language::missing_skill(r.validation.steps, robot_, &context); !m.empty()) {
           dialogue_.cancel();
           return fail_input("cannot run this plan: " + m);
         }
@@ -822,7 +877,8 @@ class Host {
   }
 
   bool begin_step() {
-    plan_.skill = language::skill_for(plan_.steps[plan_.step], robot_);
+    const language::SkillContext context = skill_context();
+    plan_.skill = language::skill_for(plan_.steps[plan_.step], robot_, &context);
     plan_.step_started = true;
     plan_.keyframe = 0;
     plan_.keyframe_started = false;
@@ -948,6 +1004,10 @@ class Host {
   std::unique_ptr<CanMaster> master_;
   std::unique_ptr<wbc::BalanceController> balance_;
   int64_t last_balance_ns_ = -1;
+  std::unique_ptr<wbc::ArmIk> arm_ik_;
+  std::unique_ptr<wbc::GravityCompensation> gravity_;
+  int64_t gravity_since_ns_ = -1;
+  std::map<std::string, std::array<double, 3>> objects_B_;  // located scene objects, base frame
   std::ofstream control_log_;
   std::unique_ptr<LineSource> source_;
   ReadlineSource* readline_ = nullptr;

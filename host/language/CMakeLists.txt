@@ -30,4 +30,4 @@ target_link_libraries(vcanoid_voice PUBLIC vcanoid_language PRIVATE vcanoid_comm
 
 # What the host can do for each step (poses, joint trajectories, hold, e-stop).
 add_library(vcanoid_skills STATIC skills.cc)
-target_link_libraries(vcanoid_skills PUBLIC vcanoid_language vcanoid_robot)
+target_link_libraries(vcanoid_skills PUBLIC vcanoid_language vcanoid_robot vcanoid_wbc_arm)

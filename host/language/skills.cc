@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
+
+#include "host/language/world_state.h"
+#include "host/wbc/arm_ik.h"
 
 namespace vcanoid::language {
 namespace {
@@ -96,9 +100,123 @@ Skill look(const Step& s, const robot::RobotDescription& robot) {
                 {{Targets{{{"neck_yaw", it->second.first}, {"head_pitch", it->second.second}}}, settle()}});
 }
 
-Skill point(const Step& s, const robot::RobotDescription& robot) {
+double number(const Step& s, const std::string& name, double fallback) {
+  auto it = s.parameters.find(name);
+  return it != s.parameters.end() && std::holds_alternative<double>(it->second) ? std::get<double>(it->second)
+                                                                                 : fallback;
+}
+
+std::string format_point(const Eigen::Vector3d& p) {
+  char buf[96];
+  std::snprintf(buf, sizeof(buf), "(%.3f, %.3f, %.3f) m", p.x(), p.y(), p.z());
+  return buf;
+}
+
+// The object a step names, located in the base frame: "" and its
+// description, or the reason it has no position.
+std::string locate(const Step& s, const SkillContext& c, Eigen::Vector3d& p_B, std::string& what) {
+  const std::string kind = param(s, "object"), colour = param(s, "colour"), size = param(s, "size");
+  what = "the " + (size.empty() ? "" : size + " ") + (colour.empty() ? "" : colour + " ") + kind;
+  if (c.world == nullptr) return what + ": no scene to find it in";
+  const auto found = c.world->match(kind, colour, size);
+  if (found.empty()) return what + ": not in the scene";
+  const std::string& id = found.front()->id;
+  auto it = c.objects_B.find(id);
+  if (it == c.objects_B.end()) {
+    return what + " (" + id + "): its position is not known (no perception yet; the scene gives none in this run)";
+  }
+  p_B = Eigen::Vector3d(it->second[0], it->second[1], it->second[2]);
+  what += " (" + id + ") at " + format_point(p_B);
+  return "";
+}
+
+// The arms to try for a target, the named one or the nearer side first.
+std::vector<const host::wbc::Arm*> arms_for(const host::wbc::ArmIk& ik, const std::string& hand,
+                                            const Eigen::Vector3d& p_B) {
+  std::vector<const host::wbc::Arm*> out;
+  if (!hand.empty()) {
+    if (const auto* a = ik.find_arm(hand)) out.push_back(a);
+    return out;
+  }
+  for (const auto& a : ik.arms()) out.push_back(&a);
+  std::stable_sort(out.begin(), out.end(), [&](const host::wbc::Arm* a, const host::wbc::Arm* b) {
+    return (a->side == "left") == (p_B.y() >= 0) && (b->side == "left") != (p_B.y() >= 0);
+  });
+  return out;
+}
+
+std::vector<double> start_angles(const robot::RobotDescription& robot, const SkillContext& c) {
+  if (c.q_rad.size() == robot.joints.size()) return c.q_rad;
+  std::vector<double> q;
+  for (const auto& j : robot.joints) q.push_back(robot.poses.count("stand") ? robot.pose_angle_rad("stand", j.name) : 0.0);
+  return q;
+}
+
+// The arm motion to put a hand point at p_B, or the refusal naming the
+// target and how near the best arm came.
+Skill arm_to(const Step& s, const robot::RobotDescription& robot, const SkillContext& c, const Eigen::Vector3d& p_B,
+             const std::string& what, const std::string& name) {
+  const std::string hand = param(s, "hand");
+  const auto arms = arms_for(*c.arms, hand, p_B);
+  if (arms.empty()) return unavailable(s, hand.empty() ? "the robot has no arm" : "the robot has no " + hand + " arm");
+  const std::vector<double> q0 = start_angles(robot, c);
+  host::wbc::IkOptions o;
+  o.tolerance_m = 0.1 * kReachTolerance_m;
+  host::wbc::IkResult best;
+  const host::wbc::Arm* best_arm = nullptr;
+  for (const auto* arm : arms) {
+    host::wbc::IkTarget t;
+    t.p_B = p_B;
+    host::wbc::IkResult r = c.arms->solve(*arm, t, q0, o);
+    if (best_arm == nullptr || r.residual_m < best.residual_m) best = std::move(r), best_arm = arm;
+    if (best.residual_m <= kReachTolerance_m) break;
+  }
+  if (best.residual_m > kReachTolerance_m) {
+    Skill k;
+    char buf[160];
+    std::snprintf(buf, sizeof(buf), "the nearest the %s hand gets is %.3f m away (residual; tolerance %.3f m)",
+                  best_arm->side.c_str(), best.residual_m, kReachTolerance_m);
+    k.unavailable = s.action + ": " + what + " (base frame) is out of reach: " + buf;
+    return k;
+  }
+  Skill k;
+  k.kind = Skill::Kind::kMotion;
+  k.name = name + " " + best_arm->side;
+  Keyframe f = settle(0.5);
+  for (int j : best_arm->joints) f.goals_rad.emplace_back(j, best.q_rad[static_cast<size_t>(j)]);
+  k.keyframes.push_back(std::move(f));
+  return k;
+}
+
+Skill reach(const Step& s, const robot::RobotDescription& robot, const SkillContext* c) {
+  if (c == nullptr || c->arms == nullptr) return unavailable(s, "no arm IK (the robot has no URDF)");
+  Eigen::Vector3d p_B;
+  std::string what;
+  if (s.parameters.count("x_m")) {
+    p_B = Eigen::Vector3d(number(s, "x_m", 0), number(s, "y_m", 0), number(s, "z_m", 0));
+    what = "the point " + format_point(p_B);
+  } else if (std::string why = locate(s, *c, p_B, what); !why.empty()) {
+    return unavailable(s, why);
+  }
+  return arm_to(s, robot, *c, p_B, what, "reach");
+}
+
+Skill point(const Step& s, const robot::RobotDescription& robot, const SkillContext* c) {
   if (!param(s, "object").empty()) {
-    return unavailable(s, "the robot cannot locate objects (no perception); say a direction instead");
+    if (c == nullptr || c->arms == nullptr) return unavailable(s, "no arm IK (the robot has no URDF)");
+    Eigen::Vector3d p_B;
+    std::string what;
+    if (std::string why = locate(s, *c, p_B, what); !why.empty()) return unavailable(s, why);
+    // The hand on the line from the shoulder to the object, the arm nearly
+    // straight: pointing.
+    const auto arms = arms_for(*c->arms, param(s, "hand"), p_B);
+    if (arms.empty()) return unavailable(s, "the robot has no arm");
+    const auto X = c->arms->kinematics().forward(c->arms->kinematics().zero());
+    const Eigen::Vector3d shoulder = X[static_cast<size_t>(arms.front()->links.front())].translation();
+    const Eigen::Vector3d aim = shoulder + 0.9 * arms.front()->reach_m * (p_B - shoulder).normalized();
+    Step one = s;
+    one.parameters["hand"] = arms.front()->side;
+    return arm_to(one, robot, *c, aim, "the direction of " + what, "point");
   }
   static const std::map<std::string, std::vector<std::pair<std::string, double>>> arm = {
       {"forward", {{"right_shoulder_pitch", -1.5}, {"right_shoulder_roll", 0.0}, {"right_elbow", 0.0}}},
@@ -114,12 +232,13 @@ Skill point(const Step& s, const robot::RobotDescription& robot) {
 
 }  // namespace
 
-Skill skill_for(const Step& s, const robot::RobotDescription& robot) {
+Skill skill_for(const Step& s, const robot::RobotDescription& robot, const SkillContext* context) {
   const std::string& a = s.action;
   if (a == "stand" || a == "sit" || a == "squat") return pose(s, robot, a);
   if (a == "wave") return wave(s, robot);
   if (a == "look_at") return look(s, robot);
-  if (a == "point_at") return point(s, robot);
+  if (a == "point_at") return point(s, robot, context);
+  if (a == "reach") return reach(s, robot, context);
   Skill k;
   k.name = a;
   if (a == "stop") {
@@ -144,7 +263,7 @@ Skill skill_for(const Step& s, const robot::RobotDescription& robot) {
     k.message = param(s, "message");
   } else if (a == "walk" || a == "turn") {
     return unavailable(s, "there is no walking controller (the robot can stand, pose its joints and wave)");
-  } else if (a == "reach" || a == "pick" || a == "place") {
+  } else if (a == "pick" || a == "place") {
     return unavailable(s, "there is no grasping skill and no perception to find objects");
   } else {
     return unavailable(s, "no skill for this action");
@@ -152,9 +271,10 @@ Skill skill_for(const Step& s, const robot::RobotDescription& robot) {
   return k;
 }
 
-std::string missing_skill(const std::vector<Step>& steps, const robot::RobotDescription& robot) {
+std::string missing_skill(const std::vector<Step>& steps, const robot::RobotDescription& robot,
+                          const SkillContext* context) {
   for (size_t i = 0; i < steps.size(); ++i) {
-    Skill k = skill_for(steps[i], robot);
+    Skill k = skill_for(steps[i], robot, context);
     if (k.kind == Skill::Kind::kUnavailable) return "step " + std::to_string(i + 1) + " " + k.unavailable;
   }
   return "";

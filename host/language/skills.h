@@ -8,6 +8,11 @@
 //   wave hand           raise that arm sideways, swing the forearm three times, lower it
 //   look_at direction   neck and head towards left/right/up/down/forward
 //   point_at direction  the right arm (left arm for "left") straight that way
+//   point_at object     the nearer arm stretched towards the object (arm IK), when its position is known
+//   reach point|object  the hand to the point (x_m y_m z_m, base frame; the console's `reach X Y Z`)
+//                       or to the object's centre, by the arm IK (host/wbc/arm_ik.h) from the
+//                       measured joint angles; refused, naming the target and the residual, when
+//                       no arm reaches it within kReachTolerance_m
 //   stop                hold: every joint's goal becomes where it is now
 //   estop               the e-stop (latched)
 //   release             clear the e-stop and reset every node (privileged)
@@ -18,6 +23,8 @@
 // the robot's limits here and again by the SafetySupervisor when they run.
 #pragma once
 
+#include <array>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -25,7 +32,13 @@
 #include "host/language/plan.h"
 #include "robot/robot_description.h"
 
+namespace vcanoid::host::wbc {
+class ArmIk;
+}
+
 namespace vcanoid::language {
+
+struct WorldState;
 
 struct Keyframe {
   std::vector<std::pair<int, double>> goals_rad;  // joint index -> goal
@@ -44,12 +57,28 @@ struct Skill {
   std::string message;      // kSay
 };
 
+// What the reach and point skills need of the robot as it is now. Without
+// it (or without arms) they are unavailable.
+struct SkillContext {
+  const host::wbc::ArmIk* arms = nullptr;
+  std::vector<double> q_rad;  // measured joint angles, robot order (empty: the stand pose)
+  const WorldState* world = nullptr;  // to name an object by its id
+  // Scene objects' centres in the base frame by id ("red_cup"): what
+  // perception would give; for now from the scene.
+  std::map<std::string, std::array<double, 3>> objects_B;
+};
+
+// The reach skill's tolerance: the IK must bring the hand point this close
+// to the target, or the reach is refused.
+constexpr double kReachTolerance_m = 1e-3;
+
 // The skill for one validated step (defaults filled in). Never throws.
-Skill skill_for(const Step& step, const robot::RobotDescription& robot);
+Skill skill_for(const Step& step, const robot::RobotDescription& robot, const SkillContext* context = nullptr);
 
 // "" when every step has a skill; else the first step's reason, numbered
 // ("step 1 walk: not available on this robot yet: ...").
-std::string missing_skill(const std::vector<Step>& steps, const robot::RobotDescription& robot);
+std::string missing_skill(const std::vector<Step>& steps, const robot::RobotDescription& robot,
+                          const SkillContext* context = nullptr);
 
 // Joints whose measured position is this close to the goal have arrived.
 constexpr double kArrivedTolerance_rad = 0.05;

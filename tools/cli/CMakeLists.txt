@@ -45,7 +45,7 @@ set(vcanoid_cli_libs_bench_trace vcanoid_channel vcanoid_bus_daemon vcanoid_trac
 set(vcanoid_cli_libs_bus vcanoid_bus_bridge vcanoid_bus_control vcanoid_socketcand_server vcanoid_embedded_protocol)
 set(vcanoid_cli_libs_dbc vcanoid_dbc_load vcanoid_dbc vcanoid_robot)
 set(vcanoid_cli_libs_eval_language vcanoid_language)
-set(vcanoid_cli_libs_eval_motion vcanoid_tools vcanoid_robot)
+set(vcanoid_cli_libs_eval_motion vcanoid_tools vcanoid_robot vcanoid_wbc_arm)
 set(vcanoid_cli_libs_eval_voice vcanoid_voice)
 set(vcanoid_cli_libs_flash vcanoid_firmware_update vcanoid_robot)
 set(vcanoid_cli_libs_hil vcanoid_hil)

@@ -13,9 +13,20 @@
 //                              largest 3D error while standing
 //   controller_cost_us_p99     the balance update's cost per command tick,
 //                              against tick_budget_us (the command period)
-// Walking, turning and reaching have no controller yet: their keys are null
-// and listed under "unavailable". Over several seeds (the sensor noise),
-// each figure is the worst seed's.
+//   reach_error_m              the hand point against its target, after
+//                              settling, mean over 10 targets (and
+//                              reach_error_max_m the largest): targets are
+//                              the forward kinematics of in-limit arm
+//                              configurations drawn from the seed, kept when
+//                              the hand is in front of and away from the
+//                              body and the floor (reach_targets below); each
+//                              reached with the console's `reach X Y Z SIDE`
+//                              while standing with balance on; the hand from
+//                              the sim's joint angles (its state log), in the
+//                              base frame
+// Walking and turning have no controller yet: their keys are null and
+// listed under "unavailable". Over several seeds (the sensor noise, and the
+// reach targets), each figure is the worst seed's.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -26,6 +37,7 @@
 #include <fstream>
 #include <map>
 #include <optional>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -36,6 +48,7 @@
 #include <urdf_model/model.h>
 
 #include "common/cli_args.h"
+#include "host/wbc/arm_ik.h"
 #include "robot/robot_description.h"
 #include "tools/cli/registry.h"
 #include "tools/launcher.h"
@@ -79,11 +92,12 @@ Table read_csv(const std::string& path) {
 struct Run {
   std::string dir;
   Table state, control;
+  std::string log;  // what vcanoid up printed (the console's lines)
 };
 
 // `vcanoid up --script` in a fresh folder; its output in up.log there.
 Run run_robot(const std::string& robot, int64_t seed, const std::string& script, const std::vector<std::string>& extra,
-              const std::string& keep) {
+              const std::string& keep, bool may_fail = false) {
   std::string dir;
   if (keep.empty()) {
     char tmpl[] = "/tmp/vcanoid-eval-motion-XXXXXX";
@@ -101,10 +115,18 @@ Run run_robot(const std::string& robot, int64_t seed, const std::string& script,
                                    dir + "/control.csv", "--seed", std::to_string(seed)};
   args.insert(args.end(), extra.begin(), extra.end());
   const int status = tools::run_logged(args, dir + "/up.log");
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+  // A script line that failed (a reach refused) exits 1 or 2; anything else is a broken run.
+  const bool line_failed = WIFEXITED(status) && (WEXITSTATUS(status) == 1 || WEXITSTATUS(status) == 2);
+  if (!WIFEXITED(status) || (WEXITSTATUS(status) != 0 && !(may_fail && line_failed))) {
     throw std::runtime_error("the run failed (status " + std::to_string(status) + "); see " + dir + "/up.log");
   }
-  Run r{dir, read_csv(dir + "/state.csv"), read_csv(dir + "/control.csv")};
+  Run r{dir, read_csv(dir + "/state.csv"), read_csv(dir + "/control.csv"), ""};
+  {
+    std::ifstream in(dir + "/up.log");
+    std::ostringstream text;
+    text << in.rdbuf();
+    r.log = text.str();
+  }
   if (keep.empty()) std::filesystem::remove_all(dir);
   return r;
 }
@@ -145,6 +167,122 @@ double estimator_error(const Run& r) {
   return worst;
 }
 
+struct ReachTarget {
+  const host::wbc::Arm* arm = nullptr;
+  Eigen::Vector3d p_B = Eigen::Vector3d::Zero();
+};
+
+constexpr int kReachTargets = 10;
+constexpr double kReachHold_s = 1.0;  // after the skill is done (settled and held 0.5 s), measured here
+
+// Reach targets: the hand point of random in-limit configurations of one
+// arm (the arms in turn, every other joint in the stand pose), drawn from
+// `seed`, kept when the hand is
+//   - in front of the body: at least 30% of the arm's reach ahead of its
+//     first joint (the shoulder);
+//   - on its own side: not across the body's middle plane (y = 0);
+//   - away from the floor: above half the standing height of the base.
+// Throws when 10000 draws give fewer than kReachTargets.
+std::vector<ReachTarget> reach_targets(const robot::RobotDescription& robot, const host::wbc::ArmIk& ik,
+                                       uint64_t seed) {
+  std::vector<double> stand;
+  for (const auto& j : robot.joints) stand.push_back(robot.pose_angle_rad("stand", j.name));
+  const auto& kin = ik.kinematics();
+  std::vector<double> ql = kin.zero();
+  for (size_t j = 0; j < stand.size(); ++j) {
+    if (ik.joint_links()[j] >= 0) ql[static_cast<size_t>(ik.joint_links()[j])] = stand[j];
+  }
+  const auto X = kin.forward(ql);
+  double lowest = 0;  // the feet: the lowest link origin below the base
+  for (const auto& x : X) lowest = std::min(lowest, x.translation().z());
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<ReachTarget> out;
+  for (int draw = 0; draw < 10000 && static_cast<int>(out.size()) < kReachTargets; ++draw) {
+    const host::wbc::Arm& arm = ik.arms()[out.size() % ik.arms().size()];
+    std::vector<double> q = stand;
+    for (int j : arm.joints) {
+      const auto& jc = robot.joints[static_cast<size_t>(j)];
+      q[static_cast<size_t>(j)] = jc.lower_rad + (jc.upper_rad - jc.lower_rad) * u(rng);
+    }
+    const Eigen::Vector3d p = ik.hand_point(arm, q);
+    const Eigen::Vector3d shoulder = X[static_cast<size_t>(arm.links.front())].translation();
+    const bool front = p.x() >= shoulder.x() + 0.3 * arm.reach_m;
+    const bool own_side = arm.side == "left" ? p.y() >= 0 : p.y() <= 0;
+    const bool above = p.z() >= 0.5 * lowest;
+    if (front && own_side && above) out.push_back({&arm, p});
+  }
+  if (static_cast<int>(out.size()) < kReachTargets) {
+    throw std::runtime_error("reach: 10000 arm configurations gave only " + std::to_string(out.size()) +
+                             " targets in front of the body");
+  }
+  return out;
+}
+
+// The times at which the console said "plan done", in order.
+std::vector<double> plan_done_times(const std::string& log) {
+  std::vector<double> t;
+  std::istringstream in(log);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.size() > 2 && line[0] == '[' && line.find("] plan done") != std::string::npos) {
+      t.push_back(std::strtod(line.c_str() + 1, nullptr));
+    }
+  }
+  return t;
+}
+
+struct ReachFigures {
+  double mean_m = std::nan(""), max_m = std::nan("");
+  int refused = 0;
+};
+
+// One run: stand, then each target with `reach X Y Z SIDE` and kReachHold_s
+// of holding; the hand from the sim's joint angles at the end of each hold.
+ReachFigures run_reach(const std::string& robot_path, const robot::RobotDescription& robot,
+                       const host::wbc::ArmIk& ik, int64_t seed, const std::string& keep) {
+  const std::vector<ReachTarget> targets = reach_targets(robot, ik, static_cast<uint64_t>(seed));
+  std::ostringstream script;
+  script << "wait operational 1\npose stand\nwait " << kSettle_s << "\n";
+  char line[160];
+  for (const auto& t : targets) {
+    std::snprintf(line, sizeof(line), "reach %.6f %.6f %.6f %s\nwait %g\n", t.p_B.x(), t.p_B.y(), t.p_B.z(),
+                  t.arm->side.c_str(), kReachHold_s);
+    script << line;
+  }
+  const Run r = run_robot(robot_path, seed, script.str(), {}, keep, true);
+  const std::vector<double> done = plan_done_times(r.log);
+  const Table& s = r.state;
+  const size_t tc = s.column("time_s");
+  std::vector<size_t> qc;
+  for (const auto& j : robot.joints) qc.push_back(s.column("q_" + j.name));
+  ReachFigures f;
+  f.refused = kReachTargets - static_cast<int>(done.size());
+  // A refused target prints no "plan done": the remaining times are matched
+  // in order only when none was refused.
+  if (f.refused != 0) return f;
+  double sum = 0, worst = 0;
+  for (size_t k = 0; k < targets.size(); ++k) {
+    const double at = done[k] + kReachHold_s - 0.005;
+    const std::vector<double>* row = nullptr;
+    for (const auto& rw : s.rows) {
+      if (rw[tc] <= at) row = &rw;
+    }
+    if (row == nullptr) throw std::runtime_error("reach: no state log row before " + std::to_string(at) + " s");
+    std::vector<double> q;
+    for (size_t c : qc) q.push_back((*row)[c]);
+    const double e = (ik.hand_point(*targets[k].arm, q) - targets[k].p_B).norm();
+    std::fprintf(stderr, "eval motion: seed %lld: reach %zu (%s, %.3f %.3f %.3f m): error %.4f m\n",
+                 static_cast<long long>(seed), k + 1, targets[k].arm->side.c_str(), targets[k].p_B.x(),
+                 targets[k].p_B.y(), targets[k].p_B.z(), e);
+    sum += e;
+    worst = std::max(worst, e);
+  }
+  f.mean_m = sum / static_cast<double>(targets.size());
+  f.max_m = worst;
+  return f;
+}
+
 double p99(std::vector<double> v) {
   if (v.empty()) return std::nan("");
   std::sort(v.begin(), v.end());
@@ -165,6 +303,9 @@ int eval_motion(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--max-push", max_push_Ns, "largest push impulse tried, N s (0.1 s pushes)")
       ->check(CLI::Range(kPushStep_Ns, 200.0))
+      ->capture_default_str();
+  std::string scenarios = "stand,push,reach";
+  app.add_option("--scenarios", scenarios, "which to run, comma-separated: stand, push, reach (the others' keys are null)")
       ->capture_default_str();
   app.add_option("--keep", keep, "keep every run's folder (logs, state and control logs) under DIR");
   app.add_flag("--json", json, "print one JSON object");
@@ -195,11 +336,42 @@ int eval_motion(int argc, char** argv) {
     std::fprintf(stderr, "vcanoid eval motion: %s has no stand pose\n", robot_path.c_str());
     return 2;
   }
+  auto wanted = [&](const std::string& name) { return ("," + scenarios + ",").find("," + name + ",") != std::string::npos; };
+  for (std::string rest = scenarios + ","; !rest.empty();) {
+    const std::string one = rest.substr(0, rest.find(','));
+    rest = rest.substr(rest.find(',') + 1);
+    if (one != "stand" && one != "push" && one != "reach") {
+      std::fprintf(stderr, "vcanoid eval motion: --scenarios: unknown scenario '%s' (stand, push, reach)\n", one.c_str());
+      return 2;
+    }
+  }
+  std::unique_ptr<host::wbc::ArmIk> ik;
+  if (wanted("reach")) {
+    try {
+      ik = std::make_unique<host::wbc::ArmIk>(robot);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "vcanoid eval motion: %s\n", e.what());
+      return 2;
+    }
+    if (ik->arms().empty()) ik.reset();  // no arm: reach_error_m is null
+  }
+  double reach_mean = std::nan(""), reach_max = std::nan("");
+  int reach_refused = 0;
   const double tick_budget_us = 1e6 / robot.command_rate_hz;
   int stand_60s = 1;
   double push_fwd = INFINITY, push_side = INFINITY, est_err = 0, cost = 0;
   try {
     for (int64_t seed = seed_a; seed <= seed_b; ++seed) {
+      if (ik) {
+        std::fprintf(stderr, "eval motion: seed %lld: reach %d targets...\n", static_cast<long long>(seed), kReachTargets);
+        const ReachFigures f = run_reach(robot_path, robot, *ik, seed, keep);
+        reach_refused += f.refused;
+        if (!std::isnan(f.mean_m)) {
+          reach_mean = std::isnan(reach_mean) ? f.mean_m : std::max(reach_mean, f.mean_m);
+          reach_max = std::isnan(reach_max) ? f.max_m : std::max(reach_max, f.max_m);
+        }
+      }
+      if (!wanted("stand") && !wanted("push")) continue;
       std::fprintf(stderr, "eval motion: seed %lld: stand %.0f s...\n", static_cast<long long>(seed), stand_s);
       std::ostringstream script;
       script << "wait operational 1\npose stand\nwait " << stand_s + kSettle_s << "\n";
@@ -216,7 +388,7 @@ int eval_motion(int argc, char** argv) {
         if (row[ca] > 0.5) costs.push_back(row[cc]);
       }
       cost = std::max(cost, p99(costs));
-      for (int dir = 0; dir < 2; ++dir) {
+      for (int dir = 0; dir < 2 && wanted("push"); ++dir) {
         double survived = 0;
         for (double impulse = kPushStep_Ns; impulse <= max_push_Ns + 1e-9; impulse += kPushStep_Ns) {
           const double f = impulse / kPushDuration_s;
@@ -241,8 +413,9 @@ int eval_motion(int argc, char** argv) {
     std::fprintf(stderr, "vcanoid eval motion: %s\n", e.what());
     return 1;
   }
-  const std::vector<std::string> unavailable = {"walk_5m_success", "walk_speed_m_s", "walk_lateral_drift_m",
-                                                "turn_90_error_deg", "reach_error_m"};
+  std::vector<std::string> unavailable = {"walk_5m_success", "walk_speed_m_s", "walk_lateral_drift_m",
+                                          "turn_90_error_deg"};
+  if (!ik) unavailable.push_back("reach_error_m");
   if (json) {
     nlohmann::json j;
     j["robot"] = robot.name;
@@ -257,9 +430,21 @@ int eval_motion(int argc, char** argv) {
     j["controller_cost_us_p99"] = cost;
     j["tick_budget_us"] = tick_budget_us;
     j["controller_cost_share_p99"] = cost / tick_budget_us;
+    auto number_or_null = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+    if (!wanted("stand")) j["stand_60s"] = nullptr, j["estimator_position_error_m"] = nullptr;
+    if (!wanted("stand") && !wanted("push")) j["controller_cost_us_p99"] = nullptr, j["controller_cost_share_p99"] = nullptr;
+    if (!wanted("push")) {
+      for (const char* k : {"push_max_Ns", "push_max_forward_Ns", "push_max_sideways_Ns"}) j[k] = nullptr;
+    }
+    j["reach_error_m"] = number_or_null(reach_mean);
+    j["reach_error_max_m"] = number_or_null(reach_max);
+    j["reach_targets"] = ik ? kReachTargets : 0;
+    j["reach_refused"] = reach_refused;
+    j["scenarios"] = scenarios;
     for (const auto& k : unavailable) j[k] = nullptr;
     j["unavailable"] = unavailable;
-    j["unavailable_reason"] = "no walking, turning or arm controller yet (issue 16)";
+    j["unavailable_reason"] = ik ? "no walking or turning controller yet (issue 16)"
+                                 : "no walking or turning controller yet (issue 16); the robot has no arm for reach";
     std::printf("%s\n", j.dump().c_str());
   } else {
     std::printf("robot %s, seeds %s\n", robot.name.c_str(), seeds.c_str());
@@ -269,7 +454,11 @@ int eval_motion(int argc, char** argv) {
     std::printf("  estimator position error    %.4f m (worst)\n", est_err);
     std::printf("  controller cost p99         %.1f us of a %.0f us tick (%.1f%%)\n", cost, tick_budget_us,
                 100 * cost / tick_budget_us);
-    std::printf("  not measured (no controller yet): walk, turn, reach\n");
+    if (ik) {
+      std::printf("  reach error                 %.4f m mean, %.4f m max (%d targets per seed, %d refused)\n",
+                  reach_mean, reach_max, kReachTargets, reach_refused);
+    }
+    std::printf("  not measured (no controller yet): walk, turn%s\n", ik ? "" : ", reach (no arm)");
   }
   return 0;
 }
