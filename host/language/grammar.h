@@ -12,9 +12,9 @@
 //            0.05..2 (0.3, capped 0.5), destination location
 //   turn     angle_deg 1..360 (90), direction left|right       none
 //   look_at  object, colour, direction                          head towards a direction
-//   point_at object, colour, direction                          arm towards a direction
+//   point_at object, colour, direction                          arm towards a direction or object
 //   wave     hand left|right (right)                           arm trajectory
-//   reach    object, colour, size                              none
+//   reach    object, colour, size                              arm IK (console: reach X Y Z)
 //   pick     object, colour, size                              none
 //   place    location                                          none
 //   say      message                                           console/TTS

@@ -16,3 +16,7 @@ if(NOT VCANOID_WITH_VOICE)
   # Without the speech engines there is nothing to hear (voice_engines_off.cc).
   set_tests_properties(console_script_test PROPERTIES ENVIRONMENT "GTEST_FILTER=-ConsoleScript.ListenHearsAWavAndRunsThePlan")
 endif()
+# The reach skill on the whole robot: refusals, and the hand at the point (state log).
+vcanoid_add_test(reach_console_test SOURCES reach_console_test.cc LIBS vcanoid_hil_support vcanoid_wbc_arm LABELS hil)
+add_dependencies(reach_console_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
+set_tests_properties(reach_console_test PROPERTIES TIMEOUT 600)
