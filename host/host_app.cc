@@ -27,8 +27,10 @@
 #include "bus/candump_log.h"
 #include "bus/channel.h"
 #include "host/can_master.h"
+#include "host/wbc/arm_ik.h"
 #include "host/wbc/balance.h"
 #include "host/wbc/walk.h"
+#include "host/wbc/gravity.h"
 #include "host/console_parser.h"
 #include "host/language/dialogue.h"
 #include "host/language/interpreter.h"
@@ -322,6 +324,12 @@ class Host {
     if (o.balance && !robot_.sensors.imu.link.empty() && !robot_.sensors.force_torque.empty()) {
       balance_ = std::make_unique<wbc::BalanceController>(robot_);
     }
+    // The arms' IK (reach, point) and the non-leg joints' gravity
+    // feed-forward need the URDF.
+    if (!robot_.urdf_path.empty()) {
+      arm_ik_ = std::make_unique<wbc::ArmIk>(robot_);
+      gravity_ = std::make_unique<wbc::GravityCompensation>(robot_);
+    }
     if (!o.control_log_path.empty()) {
       control_log_.open(o.control_log_path);
       if (!control_log_) throw std::runtime_error("control log " + o.control_log_path + ": cannot open: " + std::strerror(errno));
@@ -404,7 +412,7 @@ class Host {
   // The balance controller, once per command period, from what the master
   // decoded: its leg torques go out with the next commands.
   void run_balance() {
-    if (!balance_) return;
+    if (!balance_) return run_gravity({}, Eigen::Vector3d::UnitZ());
     const int64_t period_ns = static_cast<int64_t>(std::llround(1e9 / robot_.command_rate_hz));
     if (last_balance_ns_ >= 0 && now_ - last_balance_ns_ < period_ns) return;
     last_balance_ns_ = now_;
@@ -445,7 +453,7 @@ class Host {
         }
         ff[j] = walk->torque_ff_Nm[j];
       }
-      master_->set_torque_ff(ff);
+      run_gravity(ff, wbc::GravityCompensation::up_from_tilt(out.roll_rad, out.pitch_rad));
       if (walker_ && walk->done) {
         // Done: the legs hold the last targets; standing balance takes over.
         for (size_t j = 0; j < robot_.joints.size(); ++j) {
@@ -454,7 +462,9 @@ class Host {
         walker_.reset();
       }
     } else {
-      master_->set_torque_ff(out.active ? out.torque_ff_Nm : std::vector<double>{});
+      run_gravity(out.active ? out.torque_ff_Nm : std::vector<double>{},
+                  out.active ? wbc::GravityCompensation::up_from_tilt(out.roll_rad, out.pitch_rad)
+                             : Eigen::Vector3d::UnitZ());
     }
     const double cost_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     if (control_log_.is_open()) {
@@ -481,6 +491,37 @@ class Host {
       if (v.tracking && v.setpoint_valid) master_->set_goal(static_cast<int>(j), v.setpoint_rad);
     }
     walker_.reset();
+  }
+
+  // The feed-forward torques of one command period: the balance's (legs)
+  // plus gravity's (every other joint), one vector to the master. Gravity
+  // ramps in over 0.5 s once every joint is operational, as balance does,
+  // and holds the vertical the balance estimates (upright without it).
+  void run_gravity(std::vector<double> torque_ff_Nm, const Eigen::Vector3d& up_B) {
+    if (gravity_ && master_->all_operational()) {
+      if (gravity_since_ns_ < 0) gravity_since_ns_ = now_;
+      const double share = std::min(1.0, static_cast<double>(now_ - gravity_since_ns_) * 1e-9 / 0.5);
+      std::vector<double> q, tau;
+      for (const auto& j : master_->joints()) q.push_back(j.position_rad);
+      gravity_->add(q, up_B, tau);
+      torque_ff_Nm.resize(tau.size(), 0.0);
+      for (size_t i = 0; i < tau.size(); ++i) torque_ff_Nm[i] += share * tau[i];
+    } else {
+      gravity_since_ns_ = -1;
+    }
+    master_->set_torque_ff(torque_ff_Nm);
+  }
+
+  // What the reach and point skills see: the measured joints, the scene.
+  language::SkillContext skill_context() const {
+    language::SkillContext c;
+    c.arms = arm_ik_.get();
+    c.world = &world_;
+    c.objects_B = objects_B_;
+    if (master_->all_operational()) {
+      for (const auto& j : master_->joints()) c.q_rad.push_back(j.position_rad);
+    }
+    return c;
   }
 
   // Interactive mode: feed readline while waiting for the next tick.
@@ -572,6 +613,19 @@ class Host {
     wait_where_ = source_->where();
   }
   void do_command(const CmdEstop&) { safety_.trigger_estop("operator command"); }
+  // `reach X Y Z`: the reach skill on a point, refused here when no arm
+  // reaches it (the skill names the target and the residual).
+  void do_command(const CmdReach& c) {
+    language::Step s;
+    s.action = "reach";
+    s.parameters = {{"x_m", c.x_m}, {"y_m", c.y_m}, {"z_m", c.z_m}};
+    if (!c.hand.empty()) s.parameters["hand"] = c.hand;
+    const language::SkillContext context = skill_context();
+    if (context.q_rad.empty()) return fail_input("reach: not every joint is operational: " + not_operational());
+    const language::Skill k = language::skill_for(s, robot_, &context);
+    if (k.kind == language::Skill::Kind::kUnavailable) return fail_input(k.unavailable);
+    start_plan({s});
+  }
   void do_command(const CmdReset&) { reset_robot(); }
 
   // The operator's reset (console `reset`, the `release` skill): releases
@@ -780,7 +834,8 @@ class Host {
       case K::kExecute: {
         const bool confirmed = r.kind == K::kExecute && r.text.rfind("executing", 0) == 0;
         if (!confirmed) show_plan(r);
-        if (std::string m = language::missing_skill(r.validation.steps, robot_); !m.empty()) {
+        const language::SkillContext context = skill_context();
+        if (std::string m = language::missing_skill(r.validation.steps, robot_, &context); !m.empty()) {
           dialogue_.cancel();
           return fail_input("cannot run this plan: " + m);
         }
@@ -875,7 +930,8 @@ class Host {
   }
 
   bool begin_step() {
-    plan_.skill = language::skill_for(plan_.steps[plan_.step], robot_);
+    const language::SkillContext context = skill_context();
+    plan_.skill = language::skill_for(plan_.steps[plan_.step], robot_, &context);
     plan_.step_started = true;
     plan_.keyframe = 0;
     plan_.keyframe_started = false;
@@ -1025,6 +1081,10 @@ class Host {
   std::unique_ptr<wbc::Walker> walker_;  // while a walk step runs
   int64_t walk_start_ns_ = 0;
   int64_t last_balance_ns_ = -1;
+  std::unique_ptr<wbc::ArmIk> arm_ik_;
+  std::unique_ptr<wbc::GravityCompensation> gravity_;
+  int64_t gravity_since_ns_ = -1;
+  std::map<std::string, std::array<double, 3>> objects_B_;  // located scene objects, base frame
   std::ofstream control_log_;
   std::unique_ptr<LineSource> source_;
   ReadlineSource* readline_ = nullptr;

@@ -1,3 +1,4 @@
+vcanoid_add_test(arm_ik_test EXTERNAL SOURCES arm_ik_test.cc LIBS vcanoid_wbc_arm LABELS unit)
 vcanoid_add_test(console_parser_test SOURCES console_parser_test.cc LIBS vcanoid_console LABELS unit)
 vcanoid_add_test(safety_supervisor_test SOURCES safety_supervisor_test.cc LIBS vcanoid_host LABELS unit)
 vcanoid_add_test(can_master_test SOURCES can_master_test.cc LIBS vcanoid_host LABELS unit)
@@ -16,3 +17,7 @@ if(NOT VCANOID_WITH_VOICE)
   set_tests_properties(console_script_test PROPERTIES ENVIRONMENT "GTEST_FILTER=-ConsoleScript.ListenHearsAWavAndRunsThePlan")
 endif()
 vcanoid_add_test(walk_test SOURCES walk_test.cc LIBS vcanoid_host LABELS unit)
+# The reach skill on the whole robot: refusals, and the hand at the point (state log).
+vcanoid_add_test(reach_console_test SOURCES reach_console_test.cc LIBS vcanoid_hil_support vcanoid_wbc_arm LABELS hil)
+add_dependencies(reach_console_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
+set_tests_properties(reach_console_test PROPERTIES TIMEOUT 600)
