@@ -58,14 +58,19 @@ class CsvOut {
 
 class StateLog {
  public:
-  StateLog(const std::string& path, const Plant& plant) : out_("state log", path) {
+  // feet: the links whose ground position is logged (the foot sensors'),
+  // after the base's roll, pitch and yaw (rad, ZYX).
+  StateLog(const std::string& path, const Plant& plant, std::vector<std::string> feet)
+      : out_("state log", path), feet_(std::move(feet)) {
     if (!out_.open()) return;
     std::string header = "time_s,base_x_m,base_y_m,base_z_m";
     for (size_t i = 0; i < plant.joint_count(); ++i) {
       const std::string& n = plant.joint_name(i);
       header += ",q_" + n + ",qd_" + n + ",tau_" + n;
     }
-    header += ",contact_fx_N,contact_fy_N,contact_fz_N\n";
+    header += ",contact_fx_N,contact_fy_N,contact_fz_N,base_roll_rad,base_pitch_rad,base_yaw_rad";
+    for (const auto& f : feet_) header += "," + f + "_x_m," + f + "_y_m," + f + "_z_m";
+    header += "\n";
     out_.write(header.c_str());
   }
   void row(const Plant& p) {
@@ -81,14 +86,27 @@ class StateLog {
       line += buf;
     }
     const auto c = p.contact_forces().total_N;
-    std::snprintf(buf, sizeof(buf), ",%.9g,%.9g,%.9g\n", c[0], c[1], c[2]);
+    std::snprintf(buf, sizeof(buf), ",%.9g,%.9g,%.9g", c[0], c[1], c[2]);
     line += buf;
+    const auto q = p.base_orientation_wxyz();  // ZYX Euler angles of (w, x, y, z)
+    const double roll = std::atan2(2 * (q[0] * q[1] + q[2] * q[3]), 1 - 2 * (q[1] * q[1] + q[2] * q[2]));
+    const double pitch = std::asin(std::clamp(2 * (q[0] * q[2] - q[3] * q[1]), -1.0, 1.0));
+    const double yaw = std::atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] * q[2] + q[3] * q[3]));
+    std::snprintf(buf, sizeof(buf), ",%.9g,%.9g,%.9g", roll, pitch, yaw);
+    line += buf;
+    for (const auto& f : feet_) {
+      const auto x = p.link_position_m(f);
+      std::snprintf(buf, sizeof(buf), ",%.9g,%.9g,%.9g", x[0], x[1], x[2]);
+      line += buf;
+    }
+    line += "\n";
     out_.write(line.c_str());
   }
   void flush() { out_.flush(); }
 
  private:
   CsvOut out_;
+  std::vector<std::string> feet_;
 };
 
 // The body sensors: sampled from the plant after every step, faults
@@ -358,7 +376,9 @@ uint64_t run_sim(const SimConfig& cfg, const std::atomic<bool>* stop) {
   std::vector<bool> pushed(cfg.pushes.size(), false);
   std::unique_ptr<ControlSocket> control;
   if (!cfg.control_socket_path.empty()) control = std::make_unique<ControlSocket>(cfg.control_socket_path);
-  StateLog log(cfg.state_log_path, plant);
+  std::vector<std::string> feet;
+  for (const auto& ft : robot.sensors.force_torque) feet.push_back(ft.link);
+  StateLog log(cfg.state_log_path, plant, feet);
   SensorFeed sensor_log(cfg.sensor_log_path, robot.sensors, cfg.sensor_faults, plant);
   std::vector<int> sensor_slot(sensor_log.names().size(), -1);
   std::unique_ptr<VideoRecorder> video;

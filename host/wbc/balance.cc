@@ -78,6 +78,7 @@ BalanceController::BalanceController(const robot::RobotDescription& robot) : rob
   }
   out_.torque_ff_Nm.assign(robot.joints.size(), 0.0);
   out_.contact.assign(feet_.size(), false);
+  out_.load_share.assign(feet_.size(), 0.0);
 }
 
 const BalanceOutput& BalanceController::update(const BalanceInput& in) {
@@ -120,8 +121,14 @@ const BalanceOutput& BalanceController::update(const BalanceInput& in) {
   // 2. Kinematics in the world-aligned frame at the base.
   const double m = kin_->total_mass();
   const Eigen::Vector3d c = R_WB_ * kin_->com(X);
-  double load = 0;
+  double load = 0, total_fz = 0;
   Eigen::Vector3d support = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < feet_.size(); ++i) {
+    const bool ok = i < in.foot_force_z_N.size() && i < in.foot_valid.size() && in.foot_valid[i];
+    out_.load_share[i] = ok ? std::max(0.0, in.foot_force_z_N[i]) : 0.0;
+    total_fz += out_.load_share[i];
+  }
+  for (double& s : out_.load_share) s = total_fz > 0 ? s / total_fz : 0.0;
   std::vector<Eigen::Vector3d> sole(feet_.size());
   for (size_t i = 0; i < feet_.size(); ++i) {
     Foot& f = feet_[i];

@@ -53,6 +53,7 @@ struct BalanceOutput {
   Eigen::Vector2d com_vel_m_s = Eigen::Vector2d::Zero();
   double roll_rad = 0, pitch_rad = 0;
   std::vector<bool> contact;  // per foot (robot.sensors.force_torque order)
+  std::vector<double> load_share;  // per foot: its measured normal force over all the feet's (0 when none)
 };
 
 class BalanceController {

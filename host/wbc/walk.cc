@@ -120,9 +120,36 @@ Walker::Walker(const robot::RobotDescription& robot, const BalanceController& ba
     swing = 1 - swing;
   }
 
-  // 2. Centre of pressure waypoints.
+  c0_ = c0.head<2>();
+  rebuild(0);
+
+  // The hip joints: those within a third of the leg's length of its first joint.
+  leg_length_ = leg_length_m(balance);
+  for (size_t i : legs_) {
+    std::vector<int> hip;
+    const Eigen::Vector3d top = X[static_cast<size_t>(jl[static_cast<size_t>(feet[i].joints.front())])].translation();
+    for (int j : feet[i].joints) {
+      if ((X[static_cast<size_t>(jl[static_cast<size_t>(j)])].translation() - top).norm() < leg_length_ / 3) hip.push_back(j);
+    }
+    hips_.push_back(hip);
+  }
+  R_meas_last_ = R_tilt;
+
+  out_.driven.assign(robot.joints.size(), false);
+  for (size_t i : legs_) {
+    for (int j : feet[i].joints) out_.driven[static_cast<size_t>(j)] = true;
+  }
+  out_.q_rad.assign(robot.joints.size(), 0.0);
+  out_.qd_rad_s.assign(robot.joints.size(), 0.0);
+  out_.torque_ff_Nm.assign(robot.joints.size(), 0.0);
+}
+
+// 2. The centre of pressure reference from the steps; 3. the DCM backwards
+// from rest at the end, the centre of mass forwards from where its
+// reference is at tick k_from (so a re-anchored plan does not jump it).
+void Walker::rebuild(size_t k_from) {
   std::vector<std::pair<double, Eigen::Vector2d>> way;
-  way.push_back({0.0, c0.head<2>()});
+  way.push_back({0.0, c0_});
   std::vector<Pose2> pose = foot_ground0_;
   for (const Step& s : steps_) {
     const size_t stance = 1 - s.foot;
@@ -150,34 +177,42 @@ Walker::Walker(const robot::RobotDescription& robot, const BalanceController& ba
       cop_[k] = lerp(way[w].second, way[w + 1].second, span > 0 ? (t - way[w].first) / span : 1.0);
     }
   }
-  // 3. The DCM backwards, the centre of mass forwards.
   const double e = std::exp(-omega_ * dt_);
   dcm_.resize(N);
   dcm_[N - 1] = cop_[N - 1];
   for (size_t k = N - 1; k-- > 0;) dcm_[k] = cop_[k] + e * (dcm_[k + 1] - cop_[k]);
+  if (com_.empty()) com_.assign(1, c0_);
+  k_from = std::min(k_from, com_.size() - 1);
   com_.resize(N);
-  com_[0] = c0.head<2>();
-  for (size_t k = 0; k + 1 < N; ++k) com_[k + 1] = dcm_[k] + e * (com_[k] - dcm_[k]);
+  for (size_t k = k_from; k + 1 < N; ++k) com_[k + 1] = dcm_[k] + e * (com_[k] - dcm_[k]);
+}
 
-  // The hip joints: those within a third of the leg's length of its first joint.
-  leg_length_ = leg_length_m(balance);
-  for (size_t i : legs_) {
-    std::vector<int> hip;
-    const Eigen::Vector3d top = X[static_cast<size_t>(jl[static_cast<size_t>(feet[i].joints.front())])].translation();
-    for (int j : feet[i].joints) {
-      if ((X[static_cast<size_t>(jl[static_cast<size_t>(j)])].translation() - top).norm() < leg_length_ / 3) hip.push_back(j);
-    }
-    hips_.push_back(hip);
+// The step's foot came down `landed` (second foot minus first... as the
+// swing foot minus the stance foot, in W) from the stance foot: it and every
+// later footstep move by where it landed against where it was sent, and the
+// references are made again from this tick (the centre of mass reference
+// stays continuous).
+void Walker::touch_down(size_t i, const Eigen::Vector2d& landed) {
+  Step& s = steps_[i];
+  double lift = 0;
+  const Pose2 st = foot_pose_at(1 - s.foot, s.t0 + p_.single_support_s, &lift);
+  const Eigen::Vector2d sent = Eigen::Vector2d(s.to.x, s.to.y) + s.adjust - Eigen::Vector2d(st.x, st.y);
+  Eigen::Vector2d d = landed - sent;
+  if (d.norm() > p_.max_step_adjust_m) d *= p_.max_step_adjust_m / d.norm();  // a measurement that far off is not trusted
+  const Eigen::Vector2d shift = s.adjust + d;
+  s.adjust.setZero();
+  s.to.x += shift.x();
+  s.to.y += shift.y();
+  std::vector<Pose2> at(2);
+  at[s.foot] = s.to;
+  at[1 - s.foot] = st;
+  for (size_t k = i + 1; k < steps_.size(); ++k) {
+    steps_[k].from = at[steps_[k].foot];
+    steps_[k].to.x += shift.x();
+    steps_[k].to.y += shift.y();
+    at[steps_[k].foot] = steps_[k].to;
   }
-  R_meas_last_ = R_tilt;
-
-  out_.driven.assign(robot.joints.size(), false);
-  for (size_t i : legs_) {
-    for (int j : feet[i].joints) out_.driven[static_cast<size_t>(j)] = true;
-  }
-  out_.q_rad.assign(robot.joints.size(), 0.0);
-  out_.qd_rad_s.assign(robot.joints.size(), 0.0);
-  out_.torque_ff_Nm.assign(robot.joints.size(), 0.0);
+  rebuild(static_cast<size_t>(std::max(0.0, std::round((s.t0 + p_.single_support_s) / dt_))));
 }
 
 Eigen::Isometry3d Walker::foot_target(size_t foot, const Pose2& p, double lift) const {
@@ -202,7 +237,8 @@ Walker::Pose2 Walker::foot_pose_at(size_t foot, double t, double* lift) const {
       continue;
     }
     const double b = min_jerk((u - kSwingHoldShare) / (1 - 2 * kSwingHoldShare));
-    p = {s.from.x + b * (s.to.x - s.from.x), s.from.y + b * (s.to.y - s.from.y), s.from.yaw + b * (s.to.yaw - s.from.yaw)};
+    const double tx = s.to.x + s.adjust.x(), ty = s.to.y + s.adjust.y();
+    p = {s.from.x + b * (tx - s.from.x), s.from.y + b * (ty - s.from.y), s.from.yaw + b * (s.to.yaw - s.from.yaw)};
     *lift = p_.lift_m * 0.5 * (1 - std::cos(2 * M_PI * u));
     break;
   }
@@ -287,6 +323,45 @@ const WalkOutput& Walker::update(double t, const BalanceOutput& meas, const std:
   out_.dcm_ref = xi_ref;
   out_.cop_ref = p_ref;
 
+  // Where the feet really are to each other (leg kinematics at the measured
+  // angles, in W's orientation): second minus first.
+  Eigen::Vector2d rel_meas;
+  {
+    std::vector<double> qm = kin_.zero();
+    for (size_t j = 0; j < jl.size() && j < q_meas.size(); ++j) {
+      if (jl[j] > 0) qm[static_cast<size_t>(jl[j])] = q_meas[j];
+    }
+    const auto Xm = kin_.forward(qm);
+    rel_meas = (X_WP_.linear() * (Xm[static_cast<size_t>(feet[legs_[1]].link)].translation() -
+                                  Xm[static_cast<size_t>(feet[legs_[0]].link)].translation()))
+                   .head<2>();
+  }
+  // A foot that has just come down re-anchors the rest of the plan where it
+  // landed; a foot in the air steps towards where the DCM is going.
+  for (size_t i = 0; i < steps_.size(); ++i) {
+    Step& s = steps_[i];
+    if (s.landed || t < s.t0) continue;
+    const double u = (t - s.t0) / p_.single_support_s;
+    if (u >= 1) {
+      s.landed = true;
+      touch_down(i, s.foot == 1 ? rel_meas : Eigen::Vector2d(-rel_meas));
+      continue;
+    }
+    if (u < p_.step_freeze) {
+      Eigen::Vector2d a = p_.step_gain * dcm_err_;
+      if (a.norm() > p_.max_step_adjust_m) a *= p_.max_step_adjust_m / a.norm();
+      // Never closer sideways to the stance foot than the minimum width.
+      double lift = 0;
+      const Pose2 st = foot_pose_at(1 - s.foot, t, &lift);
+      const Eigen::Matrix2d R_st = Eigen::Rotation2Dd(st.yaw).toRotationMatrix();
+      Eigen::Vector2d rel = R_st.transpose() * (Eigen::Vector2d(s.to.x, s.to.y) + a - Eigen::Vector2d(st.x, st.y));
+      const double side = foot_ground0_[s.foot].y > foot_ground0_[1 - s.foot].y ? 1.0 : -1.0;
+      if (side * rel.y() < p_.min_feet_width_m) rel.y() = side * p_.min_feet_width_m;
+      s.adjust = R_st * rel + Eigen::Vector2d(st.x, st.y) - Eigen::Vector2d(s.to.x, s.to.y);
+    }
+    break;
+  }
+
   // 4. The feet.
   std::vector<Eigen::Isometry3d> T(legs_.size());
   std::vector<Pose2> ground(legs_.size());
@@ -306,7 +381,9 @@ const WalkOutput& Walker::update(double t, const BalanceOutput& meas, const std:
   for (size_t j = 0; j < out_.driven.size(); ++j) {
     if (out_.driven[j]) q_before[j] = q_[static_cast<size_t>(jl[j])];
   }
-  solve_ik(T, Eigen::Vector3d(c_ref.x(), c_ref.y(), com_z_), yaw);
+  const Eigen::Vector2d c_cmd = c_ref + com_corr_;
+  solve_ik(T, Eigen::Vector3d(c_cmd.x(), c_cmd.y(), com_z_), yaw);
+  out_.pelvis_ref = X_WP_.translation();
   const double step = last_t_ < 0 ? 0.0 : t - last_t_;
   for (size_t j = 0; j < out_.driven.size(); ++j) {
     if (!out_.driven[j]) continue;
@@ -330,23 +407,21 @@ const WalkOutput& Walker::update(double t, const BalanceOutput& meas, const std:
     const double s = ab.squaredNorm() > 1e-9 ? std::clamp((p_ref - sole[0].head<2>()).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.5;
     share = {1 - s, s};
   }
+  if (p_.measured_share && meas.active) {
+    double sum = 0;
+    for (size_t i = 0; i < legs_.size(); ++i) sum += legs_[i] < meas.load_share.size() ? meas.load_share[legs_[i]] : 0.0;
+    if (sum > 0.5) {
+      for (size_t i = 0; i < legs_.size(); ++i) share[i] = meas.load_share[legs_[i]] / sum;
+    }
+  }
   for (size_t i = 0; i < legs_.size(); ++i) f[i] = share[i] * F;
   const auto X = kin_.forward(q_, X_WP_);
   static_torques(X, f, sole);
 
   {
-    std::vector<double> qm = kin_.zero();
-    for (size_t j = 0; j < jl.size() && j < q_meas.size(); ++j) {
-      if (jl[j] > 0) qm[static_cast<size_t>(jl[j])] = q_meas[j];
-    }
-    const auto Xm = kin_.forward(qm);
-    const Eigen::Matrix3d R = X_WP_.linear();
-    const Eigen::Vector3d dm = R * (Xm[static_cast<size_t>(feet[legs_[1]].link)].translation() -
-                                    Xm[static_cast<size_t>(feet[legs_[0]].link)].translation());
-    const Eigen::Vector3d dr = T[1].translation() - T[0].translation();
     const Eigen::Matrix2d R_yaw = Eigen::Rotation2Dd(-yaw).toRotationMatrix();
-    out_.feet_meas = R_yaw * dm.head<2>();
-    out_.feet_ref = R_yaw * dr.head<2>();
+    out_.feet_meas = R_yaw * rel_meas;
+    out_.feet_ref = R_yaw * (T[1].translation() - T[0].translation()).head<2>();
   }
 
   // 7. DCM feedback, relative to the feet the sensors say carry the body.
@@ -366,6 +441,14 @@ const WalkOutput& Walker::update(double t, const BalanceOutput& meas, const std:
     const Eigen::Vector2d xi_meas = R_WE * (meas.com_rel_m + meas.com_vel_m_s / omega_);
     out_.dcm_meas = support + xi_meas;
     const Eigen::Vector2d err = xi_meas - (c_ref - support + v_ref / omega_);
+    dcm_err_ = err;
+    // The centre of mass where the legs' compliance put it, against its
+    // reference: the IK's target moves the other way.
+    const Eigen::Vector2d c_err = R_WE * meas.com_rel_m - (c_ref - support);
+    Eigen::Vector2d corr = -p_.com_gain * c_err;
+    if (corr.norm() > p_.max_com_corr_m) corr *= p_.max_com_corr_m / corr.norm();
+    const double a = step > 0 ? step / (step + 0.02) : 1.0;
+    com_corr_ = (1 - a) * com_corr_ + a * corr;
     Eigen::Vector2d dp = p_.dcm_gain * err;
     dp.x() = std::clamp(dp.x(), -p_.max_cop_x_m, p_.max_cop_x_m);
     dp.y() = std::clamp(dp.y(), -p_.max_cop_y_m, p_.max_cop_y_m);

@@ -65,12 +65,22 @@ struct WalkParams {
   // The single support centre of pressure lies this share of the way from
   // the stance sole's centre towards the middle between the feet (less
   // sideways sway; the sole still carries it).
-  double cop_inset = 0.0;
-  double dcm_gain = 1.5;       // p = p_ref + dcm_gain (xi - xi_ref)
+  double cop_inset = 0.3;
+  // The ground's force is shared between the feet as their sensors measure
+  // it (else as the reference centre of pressure lies).
+  bool measured_share = true;
+  double dcm_gain = 0.5;       // p = p_ref + dcm_gain (xi - xi_ref)
   double max_cop_x_m = 0.05, max_cop_y_m = 0.025;  // the feedback's centre of pressure offset
   // Trunk feedback through the stance hips: stiffness as a share of
   // m g (leg length) per radian, damping as a share of that per rad/s.
   double trunk_stiffness = 1.0, trunk_damping = 0.1;
+  // Step adjustment: the swing foot's target moves by step_gain times the
+  // DCM error (until step_freeze of its swing), at most max_step_adjust_m.
+  double step_gain = 0.5, step_freeze = 0.7, max_step_adjust_m = 0.1;
+  double min_feet_width_m = 0.1;
+  // Centre of mass feedback through the IK: its target moves by -com_gain
+  // times the measured error (20 ms low-pass), at most max_com_corr_m.
+  double com_gain = 0.0, max_com_corr_m = 0.05;  // the feet never come closer sideways than this
 };
 
 // The step limits scaled to the robot: advance and lift with the leg length
@@ -87,6 +97,7 @@ struct WalkOutput {
   Eigen::Vector2d com_ref = Eigen::Vector2d::Zero(), dcm_ref = Eigen::Vector2d::Zero();
   Eigen::Vector2d cop_ref = Eigen::Vector2d::Zero(), dcm_meas = Eigen::Vector2d::Zero();
   double yaw_ref = 0;     // pelvis heading reference, from the start
+  Eigen::Vector3d pelvis_ref = Eigen::Vector3d::Zero();  // the IK's pelvis position (W)
   double ik_error_m = 0;  // worst foot position residual of the last IK
   // Second foot minus first, in the pelvis heading frame: planned, and
   // measured by leg kinematics (where the feet really are to each other).
@@ -115,7 +126,11 @@ class Walker {
     size_t foot = 0;      // which foot swings
     Pose2 from, to;       // its frame's ground pose
     double t0 = 0;        // single support starts
+    Eigen::Vector2d adjust = Eigen::Vector2d::Zero();  // step adjustment of `to` (DCM feedback), while it swings
+    bool landed = false;
   };
+  void rebuild(size_t k_from);
+  void touch_down(size_t step, const Eigen::Vector2d& landed_rel_W);
   Eigen::Isometry3d foot_target(size_t foot, const Pose2& p, double lift) const;
   Eigen::Vector2d sole_xy(size_t foot, const Pose2& p) const;
   Pose2 foot_pose_at(size_t foot, double t, double* lift) const;
@@ -135,6 +150,9 @@ class Walker {
   std::vector<Pose2> foot_ground0_;       // each foot's ground pose at the start
   std::vector<Eigen::Vector3d> sole_F_;   // each foot's sole point in its own frame
   std::vector<Step> steps_;
+  Eigen::Vector2d c0_ = Eigen::Vector2d::Zero();
+  Eigen::Vector2d dcm_err_ = Eigen::Vector2d::Zero();
+  Eigen::Vector2d com_corr_ = Eigen::Vector2d::Zero();  // the IK's centre of mass target offset (feedback)  // measured minus reference, last tick (W)
   double omega_ = 3, dt_ = 0.002, duration_s_ = 0, com_z_ = 0;
   Eigen::Matrix3d R_P0_ = Eigen::Matrix3d::Identity();  // pelvis orientation in W at the start
   double yaw0_ = 0;                                     // the estimator's yaw at the start

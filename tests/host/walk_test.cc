@@ -20,7 +20,20 @@ struct Fixture {
   }
 };
 
-// Runs the walk to its end without a measurement (the plan and the IK only).
+// A robot that tracks every target exactly: its measured angles are the
+// walker's last targets (the plan and the IK without the sim).
+struct Tracking {
+  std::vector<double> q;
+  const WalkOutput& step(Walker& w, double t) {
+    const WalkOutput& o = w.update(t, BalanceOutput{}, q);
+    for (size_t j = 0; j < q.size(); ++j) {
+      if (o.driven[j]) q[j] = o.q_rad[j];
+    }
+    return o;
+  }
+};
+
+// Runs the walk to its end.
 struct WalkRun {
   double worst_ik_m = 0;
   bool in_limits = true;
@@ -28,10 +41,10 @@ struct WalkRun {
 };
 WalkRun run_walk(const Fixture& f, Walker& w) {
   WalkRun r;
-  const BalanceOutput none;
+  Tracking robot{f.q};
   const int ticks = static_cast<int>(std::ceil(w.duration_s() / 0.002));
   for (int k = 0; k <= ticks; ++k) {
-    const WalkOutput& o = w.update(k * 0.002, none, f.q);
+    const WalkOutput& o = robot.step(w, k * 0.002);
     r.worst_ik_m = std::max(r.worst_ik_m, o.ik_error_m);
     for (size_t j = 0; j < f.robot.joints.size(); ++j) {
       const auto& jc = f.robot.joints[j];
@@ -45,16 +58,15 @@ WalkRun run_walk(const Fixture& f, Walker& w) {
 TEST(Walk, ForwardPlanEndsOneMetreAheadWithTheFeetWhereTheyStarted) {
   Fixture f;
   Walker w(f.robot, f.balance, WalkCommand{1.0, 0, 0}, f.q, walk_params_for(leg_length_m(f.balance)));
-  const BalanceOutput none;
-  const Eigen::Vector2d c0 = w.update(0, none, f.q).com_ref;
-  const Eigen::Vector2d feet0 = w.update(0, none, f.q).feet_ref;
+  const Eigen::Vector2d c0 = w.update(0, BalanceOutput{}, f.q).com_ref;
+  const Eigen::Vector2d feet0 = w.update(0, BalanceOutput{}, f.q).feet_ref;
   // 0.15 m of pelvis advance per step at most: 7 increments, 8 steps.
   EXPECT_EQ(w.steps(), 8u);
   const WalkRun r = run_walk(f, w);
   EXPECT_NEAR(r.last.com_ref.x() - c0.x(), 1.0, 0.02);
   EXPECT_NEAR(r.last.com_ref.y() - c0.y(), 0.0, 0.01);
   EXPECT_NEAR((r.last.feet_ref - feet0).norm(), 0.0, 1e-6);
-  EXPECT_LT(r.worst_ik_m, 1e-3) << "the legs reach every foot target";
+  EXPECT_LT(r.worst_ik_m, 3e-3) << "the legs reach every foot target (6 warm-started iterations a tick)";
   EXPECT_TRUE(r.in_limits);
   EXPECT_TRUE(r.last.done);
 }
@@ -62,12 +74,11 @@ TEST(Walk, ForwardPlanEndsOneMetreAheadWithTheFeetWhereTheyStarted) {
 TEST(Walk, TurnPlanEndsTurnedWithTheCentreOfMassInPlace) {
   Fixture f;
   Walker w(f.robot, f.balance, WalkCommand{0, 0, M_PI / 2}, f.q, walk_params_for(leg_length_m(f.balance)));
-  const BalanceOutput none;
-  const Eigen::Vector2d c0 = w.update(0, none, f.q).com_ref;
+  const Eigen::Vector2d c0 = w.update(0, BalanceOutput{}, f.q).com_ref;
   const WalkRun r = run_walk(f, w);
   EXPECT_NEAR(r.last.yaw_ref, M_PI / 2, 1e-6);
   EXPECT_LT((r.last.com_ref - c0).norm(), 0.03);
-  EXPECT_LT(r.worst_ik_m, 1e-3);
+  EXPECT_LT(r.worst_ik_m, 3e-3);
   EXPECT_TRUE(r.in_limits);
 }
 
@@ -76,9 +87,9 @@ TEST(Walk, TheCentreOfMassFollowsThePendulumOfItsCentreOfPressure) {
   // pendulum's, so its acceleration by finite differences matches.
   Fixture f;
   Walker w(f.robot, f.balance, WalkCommand{0.6, 0, 0}, f.q, walk_params_for(leg_length_m(f.balance)));
-  const BalanceOutput none;
+  Tracking robot{f.q};
   std::vector<WalkOutput> o;
-  for (double t = 0; t < w.duration_s(); t += 0.002) o.push_back(w.update(t, none, f.q));
+  for (double t = 0; t < w.duration_s(); t += 0.002) o.push_back(robot.step(w, t));
   double omega2 = 0;  // fitted
   double num = 0, den = 0;
   for (size_t k = 1; k + 1 < o.size(); ++k) {
@@ -104,9 +115,9 @@ TEST(Walk, FeedForwardCarriesTheWeightOnTheStanceKnee) {
   Fixture f;
   const auto p = walk_params_for(leg_length_m(f.balance));
   Walker w(f.robot, f.balance, WalkCommand{0.3, 0, 0}, f.q, p);
-  const BalanceOutput none;
+  Tracking robot{f.q};
   WalkOutput o;
-  for (double t = 0; t <= p.start_s + p.single_support_s / 2; t += 0.002) o = w.update(t, none, f.q);
+  for (double t = 0; t <= p.start_s + p.single_support_s / 2; t += 0.002) o = robot.step(w, t);
   const int left = f.robot.joint_index("left_knee"), right = f.robot.joint_index("right_knee");
   // The left foot steps first: the right leg stands.
   EXPECT_GT(std::fabs(o.torque_ff_Nm[static_cast<size_t>(right)]), 5 * std::fabs(o.torque_ff_Nm[static_cast<size_t>(left)]));

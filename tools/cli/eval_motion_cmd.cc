@@ -24,9 +24,20 @@
 //                              while standing with balance on; the hand from
 //                              the sim's joint angles (its state log), in the
 //                              base frame
-// Walking and turning have no controller yet: their keys are null and
-// listed under "unavailable". Over several seeds (the sensor noise, and the
-// reach targets), each figure is the worst seed's.
+//   walk_5m_success, walk_distance_m, walk_speed_m_s, walk_lateral_drift_m
+//                              `walk forward 5 meters` after standing, run
+//                              with the unfinished walking controller
+//                              (--experimental-walk): success when the walk
+//                              finished with the pelvis 4.8 m or more ahead
+//                              and never under 80% of its height; distance,
+//                              speed and drift of the pelvis (sim) in the
+//                              heading it started with, up to the walk's end
+//   turn_90_error_deg, turn_reached_deg
+//                              `turn left 90 degrees` the same way: the
+//                              pelvis's turn (sim yaw); the error is null
+//                              when it fell or did not finish
+// Over several seeds (the sensor noise, and the reach targets), each figure
+// is the worst seed's.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -167,6 +178,57 @@ double estimator_error(const Run& r) {
   return worst;
 }
 
+// A walk or turn step as the state log saw it: from the console's "started"
+// line to its "done" line (or the log's end), the pelvis's displacement in
+// the heading it started with, its turn, and whether it stayed above 80% of
+// its height at the start.
+struct Locomotion {
+  bool ran = false, stayed_up = false, done = false;
+  double forward_m = 0, lateral_m = 0, yaw_deg = 0, seconds = 0;
+};
+
+double console_time(const std::string& log, const std::string& what) {
+  const size_t at = log.find(what);
+  if (at == std::string::npos) return std::nan("");
+  const size_t open = log.rfind('[', at);
+  return open == std::string::npos ? std::nan("") : std::strtod(log.c_str() + open + 1, nullptr);
+}
+
+Locomotion locomotion(const Run& r, const std::string& label) {
+  Locomotion m;
+  const double t0 = console_time(r.log, label + ": started");
+  if (std::isnan(t0)) return m;
+  double t1 = console_time(r.log, label + ": done");
+  m.done = !std::isnan(t1);
+  const Table& s = r.state;
+  const size_t t = s.column("time_s"), x = s.column("base_x_m"), y = s.column("base_y_m"), z = s.column("base_z_m"),
+               yaw = s.column("base_yaw_rad");
+  const std::vector<double>* first = nullptr;
+  const std::vector<double>* last = nullptr;
+  m.stayed_up = true;
+  double turned = 0, prev_yaw = 0;
+  for (const auto& row : s.rows) {
+    if (row[t] < t0 || (m.done && row[t] > t1)) continue;
+    if (!first) first = &row, prev_yaw = row[yaw];
+    if (row[z] < 0.8 * (*first)[z]) {
+      m.stayed_up = false;  // the figures are the pelvis's when it went down
+      break;
+    }
+    turned += std::remainder(row[yaw] - prev_yaw, 2 * M_PI);  // unwrapped
+    prev_yaw = row[yaw];
+    last = &row;
+  }
+  if (!first) return m;
+  m.ran = true;
+  const double c = std::cos((*first)[yaw]), sn = std::sin((*first)[yaw]);
+  const double dx = (*last)[x] - (*first)[x], dy = (*last)[y] - (*first)[y];
+  m.forward_m = c * dx + sn * dy;
+  m.lateral_m = -sn * dx + c * dy;
+  m.yaw_deg = turned * 180 / M_PI;
+  m.seconds = (*last)[t] - (*first)[t];
+  return m;
+}
+
 struct ReachTarget {
   const host::wbc::Arm* arm = nullptr;
   Eigen::Vector3d p_B = Eigen::Vector3d::Zero();
@@ -304,8 +366,10 @@ int eval_motion(int argc, char** argv) {
   app.add_option("--max-push", max_push_Ns, "largest push impulse tried, N s (0.1 s pushes)")
       ->check(CLI::Range(kPushStep_Ns, 200.0))
       ->capture_default_str();
-  std::string scenarios = "stand,push,reach";
-  app.add_option("--scenarios", scenarios, "which to run, comma-separated: stand, push, reach (the others' keys are null)")
+  std::string scenarios = "stand,push,reach,walk,turn";
+  app.add_option("--scenarios", scenarios,
+                 "which to run, comma-separated: stand, push, reach, walk (5 m forward), turn (90 degrees left); "
+                 "the others' keys are null")
       ->capture_default_str();
   app.add_option("--keep", keep, "keep every run's folder (logs, state and control logs) under DIR");
   app.add_flag("--json", json, "print one JSON object");
@@ -340,8 +404,9 @@ int eval_motion(int argc, char** argv) {
   for (std::string rest = scenarios + ","; !rest.empty();) {
     const std::string one = rest.substr(0, rest.find(','));
     rest = rest.substr(rest.find(',') + 1);
-    if (one != "stand" && one != "push" && one != "reach") {
-      std::fprintf(stderr, "vcanoid eval motion: --scenarios: unknown scenario '%s' (stand, push, reach)\n", one.c_str());
+    if (one != "stand" && one != "push" && one != "reach" && one != "walk" && one != "turn") {
+      std::fprintf(stderr, "vcanoid eval motion: --scenarios: unknown scenario '%s' (stand, push, reach, walk, turn)\n",
+                   one.c_str());
       return 2;
     }
   }
@@ -358,7 +423,8 @@ int eval_motion(int argc, char** argv) {
   double reach_mean = std::nan(""), reach_max = std::nan("");
   int reach_refused = 0;
   const double tick_budget_us = 1e6 / robot.command_rate_hz;
-  int stand_60s = 1;
+  int stand_60s = 1, walk_success = 1;
+  double walk_distance = INFINITY, walk_speed = INFINITY, walk_drift = 0, turn_error = 0, turn_reached = INFINITY;
   double push_fwd = INFINITY, push_side = INFINITY, est_err = 0, cost = 0;
   try {
     for (int64_t seed = seed_a; seed <= seed_b; ++seed) {
@@ -369,6 +435,32 @@ int eval_motion(int argc, char** argv) {
         if (!std::isnan(f.mean_m)) {
           reach_mean = std::isnan(reach_mean) ? f.mean_m : std::max(reach_mean, f.mean_m);
           reach_max = std::isnan(reach_max) ? f.max_m : std::max(reach_max, f.max_m);
+        }
+      }
+      for (const char* kind : {"walk", "turn"}) {
+        if (!wanted(kind)) continue;
+        const bool walk = std::string(kind) == "walk";
+        std::fprintf(stderr, "eval motion: seed %lld: %s...\n", static_cast<long long>(seed),
+                     walk ? "walk 5 m forward" : "turn 90 degrees left");
+        std::ostringstream s;
+        s << "wait operational 1\npose stand\nwait 2\n" << (walk ? "walk forward 5 meters" : "turn left 90 degrees")
+          << "\nyes\nwait 2\n";
+        const Run r = run_robot(robot_path, seed, s.str(), {"--experimental-walk"}, keep, true);
+        const Locomotion m = locomotion(r, walk ? "step 1/1 walk (walk forward)" : "step 1/1 turn (turn left)");
+        const bool ok = m.ran && m.done && m.stayed_up;
+        std::fprintf(stderr,
+                     "eval motion: seed %lld: %s: %s; pelvis %.2f m forward, %.2f m sideways, turned %.1f deg in "
+                     "%.1f s\n",
+                     static_cast<long long>(seed), kind, ok ? "done, stayed up" : (m.stayed_up ? "not done" : "FELL"),
+                     m.forward_m, m.lateral_m, m.yaw_deg, m.seconds);
+        if (walk) {
+          walk_success = std::min(walk_success, ok && m.forward_m >= 4.8 ? 1 : 0);
+          walk_distance = std::min(walk_distance, m.forward_m);
+          walk_speed = std::min(walk_speed, m.seconds > 0 ? m.forward_m / m.seconds : 0.0);
+          walk_drift = std::max(walk_drift, std::fabs(m.lateral_m));
+        } else {
+          turn_error = std::max(turn_error, ok ? std::fabs(m.yaw_deg - 90) : INFINITY);
+          turn_reached = std::min(turn_reached, m.yaw_deg);
         }
       }
       if (!wanted("stand") && !wanted("push")) continue;
@@ -413,9 +505,8 @@ int eval_motion(int argc, char** argv) {
     std::fprintf(stderr, "vcanoid eval motion: %s\n", e.what());
     return 1;
   }
-  std::vector<std::string> unavailable = {"walk_5m_success", "walk_speed_m_s", "walk_lateral_drift_m",
-                                          "turn_90_error_deg"};
-  if (!ik) unavailable.push_back("reach_error_m");
+  std::vector<std::string> unavailable;
+  if (wanted("reach") && !ik) unavailable.push_back("reach_error_m");
   if (json) {
     nlohmann::json j;
     j["robot"] = robot.name;
@@ -440,11 +531,22 @@ int eval_motion(int argc, char** argv) {
     j["reach_error_max_m"] = number_or_null(reach_max);
     j["reach_targets"] = ik ? kReachTargets : 0;
     j["reach_refused"] = reach_refused;
+    // Walking and turning run the unfinished controller (--experimental-walk):
+    // measured, whatever they show. A turn that fell has no error (null).
+    if (wanted("walk")) {
+      j["walk_5m_success"] = walk_success;
+      j["walk_distance_m"] = walk_distance;
+      j["walk_speed_m_s"] = walk_speed;
+      j["walk_lateral_drift_m"] = walk_drift;
+    } else {
+      for (const char* k : {"walk_5m_success", "walk_distance_m", "walk_speed_m_s", "walk_lateral_drift_m"}) j[k] = nullptr;
+    }
+    j["turn_90_error_deg"] = wanted("turn") ? number_or_null(turn_error) : nlohmann::json(nullptr);
+    j["turn_reached_deg"] = wanted("turn") ? number_or_null(turn_reached) : nlohmann::json(nullptr);
     j["scenarios"] = scenarios;
     for (const auto& k : unavailable) j[k] = nullptr;
     j["unavailable"] = unavailable;
-    j["unavailable_reason"] = ik ? "no walking or turning controller yet (issue 16)"
-                                 : "no walking or turning controller yet (issue 16); the robot has no arm for reach";
+    if (wanted("reach") && !ik) j["unavailable_reason"] = "the robot has no arm for reach";
     std::printf("%s\n", j.dump().c_str());
   } else {
     std::printf("robot %s, seeds %s\n", robot.name.c_str(), seeds.c_str());
@@ -458,7 +560,12 @@ int eval_motion(int argc, char** argv) {
       std::printf("  reach error                 %.4f m mean, %.4f m max (%d targets per seed, %d refused)\n",
                   reach_mean, reach_max, kReachTargets, reach_refused);
     }
-    std::printf("  not measured (no controller yet): walk, turn%s\n", ik ? "" : ", reach (no arm)");
+    if (wanted("walk")) {
+      std::printf("  walk 5 m                    %s: %.2f m forward at %.2f m/s, %.2f m sideways\n",
+                  walk_success ? "done" : "FAILED", walk_distance, walk_speed, walk_drift);
+    }
+    if (wanted("turn")) std::printf("  turn 90 degrees             reached %.1f deg, error %.1f deg\n", turn_reached, turn_error);
+    if (wanted("reach") && !ik) std::printf("  not measured: reach (no arm)\n");
   }
   return 0;
 }
