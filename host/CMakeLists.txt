@@ -14,7 +14,7 @@ target_link_libraries(vcanoid_firmware_update PUBLIC vcanoid_firmware_core vcano
 # (its control socket).
 add_library(vcanoid_host STATIC node_roles.cc safety_supervisor.cc sensor_nodes.cc can_master.cc wbc/balance.cc host_app.cc)
 target_link_libraries(vcanoid_host PUBLIC vcanoid_console vcanoid_firmware_update vcanoid_firmware_core vcanoid_robot vcanoid_protocol vcanoid_e2e
-  vcanoid_channel vcanoid_candump_log vcanoid_clock vcanoid_skills vcanoid_voice vcanoid_sim_control ${READLINE_LIBRARY})
+  vcanoid_channel vcanoid_candump_log vcanoid_bus_recording vcanoid_clock vcanoid_skills vcanoid_voice vcanoid_sim_control ${READLINE_LIBRARY})
 
 add_executable(vcanoid-host host_main.cc)
 target_link_libraries(vcanoid-host PRIVATE vcanoid_host CLI11::CLI11)

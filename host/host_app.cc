@@ -24,7 +24,6 @@
 #include <stdexcept>
 #include <vector>
 
-#include "bus/candump_log.h"
 #include "bus/channel.h"
 #include "host/can_master.h"
 #include "host/wbc/balance.h"
@@ -38,6 +37,7 @@
 #include "dbc/vcanoid_protocol.h"
 #include "common/os.h"
 #include "sim/control_socket.h"
+#include "trace/bus_recording.h"
 #include "robot/robot_description.h"
 
 namespace vcanoid::host {
@@ -291,6 +291,7 @@ class Host {
  public:
   explicit Host(const HostOptions& o)
       : options_(o), robot_(robot::load_robot(o.robot_path)), safety_(robot_) {
+    trace::check_epoch_base(o.epoch_base_s);  // a bad --epoch fails at start, not at the first `record start`
     // At a terminal the host waits on the clock and stdin together, so it
     // takes its ticks on the clock socket, which poll() can watch.
     const bool interactive = o.script_path.empty() && o.console_socket_path.empty() && isatty(STDIN_FILENO);
@@ -455,10 +456,13 @@ class Host {
     bus::Frame f;
     for (size_t b = 0; b < channels_.size(); ++b) {
       while (channels_[b]->receive(f, 0) == bus::ChannelError::kOk) {
-        if (recorder_) recorder_->write(f.timestamp_ns, robot_.buses[b].name, f);
+        if (recorder_) recorder_->add(b, f);
         master_->on_frame(b, f, now_);
       }
     }
+    // The frames of one tick all ended on the wire in the tick before: in
+    // one time order across buses, as `vcanoid up --record` writes them.
+    if (recorder_) recorder_->write_all();
   }
 
   // Runs console lines until one has to wait (wait, wait operational) or
@@ -938,7 +942,16 @@ class Host {
     return list;
   }
 
-  void start_recording(const std::string& path) { recorder_ = std::make_unique<bus::CandumpWriter>(path); }
+  // The recorder's format (trace/bus_recording.h): epoch time (the default
+  // base or --epoch), one time order across buses; a candump log unless the
+  // extension names another trace format.
+  void start_recording(const std::string& path) {
+    std::vector<std::string> buses;
+    for (const auto& b : robot_.buses) buses.push_back(b.name);
+    recorder_ = std::make_unique<trace::BusRecording>(
+        trace::open_writer(path, trace::format_from_path(path).value_or(trace::Format::kCandump)), buses,
+        options_.epoch_base_s);
+  }
 
   HostOptions options_;
   robot::RobotDescription robot_;
@@ -951,7 +964,7 @@ class Host {
   std::ofstream control_log_;
   std::unique_ptr<LineSource> source_;
   ReadlineSource* readline_ = nullptr;
-  std::unique_ptr<bus::CandumpWriter> recorder_;
+  std::unique_ptr<trace::BusRecording> recorder_;
   std::ofstream event_log_;
   int64_t now_ = 0;
   int64_t wait_until_ns_ = -1;

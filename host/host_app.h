@@ -2,8 +2,11 @@
 // console and the recorder, driven by the lockstep clock.
 #pragma once
 
+#include <cstdint>
 #include <map>
 #include <string>
+
+#include "trace/trace.h"
 
 namespace vcanoid::host {
 
@@ -14,6 +17,9 @@ struct HostOptions {
   std::string script_path;                         // "" reads stdin (a terminal gets readline)
   std::string console_socket_path;                 // lines from a driver listening here (host_app.cc ConsoleSocketSource)
   std::string record_path;                         // record from the first tick when set
+  // Recordings (--record, the console's `record start`) carry virtual time
+  // plus this base, as `vcanoid trace record --clock` does (trace/bus_recording.h).
+  int64_t epoch_base_s = trace::kDefaultEpochBase_s;
   std::string name = "host";                       // clock participant name
   std::string sim_control_path;                    // `push`: "" = $VCANOID_RUN_DIR/sim.sock
   std::string confirm = "significant";             // language plans: always | significant | never

@@ -26,7 +26,12 @@ int main(int argc, char** argv) {
   app.add_option("--script", o.script_path, "run console commands from FILE, then exit");
   app.add_option("--console-socket", o.console_socket_path,
                  "take console lines from a program listening on this Unix socket (vcanoid hil run; docs/hil.md)");
-  app.add_option("--record", o.record_path, "record every bus from the first tick (candump log)");
+  app.add_option("--record", o.record_path,
+                 "record every bus from the first tick (candump log, or the format its extension names)");
+  app.add_option("--epoch", o.epoch_base_s,
+                 "recordings (--record, the console's record start) carry virtual time + this base "
+                 "(seconds since 1970; default 2026-01-01T00:00:00Z)")
+      ->capture_default_str();
   app.add_option("--event-log", o.event_log_path,
                  "append supervision events (joint lost, stops, foreign NMT, e-stop) to FILE "
                  "(default $VCANOID_RUN_DIR/logs/host.log when that folder exists)");

@@ -347,6 +347,8 @@ class Launcher {
       host.argv.insert(host.argv.end(), {"--bus", robot_.buses[b].name + "=" + spec_for(b)});
     }
     if (!o_.script_path.empty()) host.argv.insert(host.argv.end(), {"--script", o_.script_path});
+    // The console's `record start` records like the recorder: on the same base.
+    if (!o_.record_epoch_s.empty()) host.argv.insert(host.argv.end(), {"--epoch", o_.record_epoch_s});
     if (!o_.control_log_path.empty()) host.argv.insert(host.argv.end(), {"--control-log", o_.control_log_path});
     if (o_.no_balance) host.argv.push_back("--no-balance");
     if (!o_.console_socket_path.empty()) {

@@ -11,8 +11,6 @@
 #include <csignal>
 #include <cstdio>
 #include <deque>
-#include <functional>
-#include <limits>
 #include <memory>
 #include <mutex>
 #include <stdexcept>
@@ -20,8 +18,9 @@
 #include <vector>
 
 #include "bus/channel.h"
-#include "trace/trace.h"
 #include "clock/clock.h"
+#include "trace/bus_recording.h"
+#include "trace/trace.h"
 
 namespace vcanoid::tools {
 namespace {
@@ -81,51 +80,6 @@ class FrameQueue {
   uint64_t next_seq_ = 0;
 };
 
-// Puts the frames of several buses, each in time order on its own, into one
-// order for the whole file, as candump's multi-interface logs are and as
-// canplayer expects: by time, then by bus (its index), then in the order the
-// bus delivered them (a stable sort).
-class TimeOrderMerge {
- public:
-  explicit TimeOrderMerge(size_t buses) : latest_ns_(buses, kNone) {}
-  static constexpr int64_t kNone = std::numeric_limits<int64_t>::min();
-
-  void add(size_t bus, const bus::Frame& f) {
-    pending_.push_back({bus, f});
-    latest_ns_[bus] = std::max(latest_ns_[bus], f.timestamp_ns);
-  }
-  // The bus will deliver nothing stamped before `ns` (it was found idle
-  // after frames of that time had arrived).
-  void caught_up(size_t bus, int64_t ns) { latest_ns_[bus] = std::max(latest_ns_[bus], ns); }
-  // No bus can still deliver a frame before this: each bus is in order, so
-  // its next frame is no earlier than its latest. kNone until every bus has
-  // delivered a frame or been caught up.
-  int64_t watermark_ns() const {
-    int64_t w = std::numeric_limits<int64_t>::max();
-    for (int64_t t : latest_ns_) w = std::min(w, t);
-    return w;
-  }
-  // Hands `emit` every held frame stamped before `before_ns`, in order.
-  template <class Emit>
-  void release(int64_t before_ns, Emit&& emit) {
-    std::stable_sort(pending_.begin(), pending_.end(), [](const FrameQueue::Item& a, const FrameQueue::Item& b) {
-      return a.frame.timestamp_ns != b.frame.timestamp_ns ? a.frame.timestamp_ns < b.frame.timestamp_ns : a.bus < b.bus;
-    });
-    size_t n = 0;
-    while (n < pending_.size() && pending_[n].frame.timestamp_ns < before_ns) emit(pending_[n++]);
-    pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(n));
-  }
-  void release_all(const std::function<void(const FrameQueue::Item&)>& emit) {
-    release(std::numeric_limits<int64_t>::max(), emit);
-    for (const auto& it : pending_) emit(it);  // stamped INT64_MAX
-    pending_.clear();
-  }
-
- private:
-  std::vector<FrameQueue::Item> pending_;
-  std::vector<int64_t> latest_ns_;
-};
-
 class Progress {
  public:
   explicit Progress(bool on) : on_(on), start_(Clock::now()), last_(start_) {}
@@ -153,10 +107,7 @@ class Progress {
 
 int run_record(const RecordOptions& o) {
   if (o.buses.empty()) throw std::runtime_error("trace record: no bus given (--bus NAME=SPEC)");
-  if (o.epoch_base_s < 0 || o.epoch_base_s > tr::kMaxEpochBase_s) {
-    throw std::runtime_error("trace record: --epoch " + std::to_string(o.epoch_base_s) + ": expected 0.." +
-                             std::to_string(tr::kMaxEpochBase_s) + " seconds since 1970");
-  }
+  tr::check_epoch_base(o.epoch_base_s);  // before anything is opened, in either mode
   std::unique_ptr<clock::ClockClient> clk;
   if (!o.clock_path.empty()) clk = std::make_unique<clock::ClockClient>(o.clock_path, clock::Role::kObserver, o.name);
   std::vector<std::unique_ptr<bus::Channel>> channels;
@@ -175,26 +126,17 @@ int run_record(const RecordOptions& o) {
   tr::WriterOptions wo;
   wo.flush_every_records = 1U << 30;  // flushed by time (flush_ms) below
   wo.buffer_bytes = 1U << 20;
-  auto writer = tr::open_writer(o.out_path, std::nullopt, wo);
+  // Lockstep recordings carry epoch time; free-running keeps the backend's.
+  tr::BusRecording rec(tr::open_writer(o.out_path, std::nullopt, wo), names, clk ? o.epoch_base_s : 0);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   Progress progress(o.progress && ::isatty(2));
-  uint64_t frames = 0, dropped = 0;
+  uint64_t dropped = 0;
   auto last_flush = Clock::now();
-  const int64_t base_ns = clk ? o.epoch_base_s * 1'000'000'000 : 0;
-  auto write_frame = [&](size_t i, const bus::Frame& f) {
-    tr::Record r;
-    r.timestamp_ns = f.timestamp_ns + base_ns;
-    r.iface = names[i];
-    r.frame = f;
-    r.frame.timestamp_ns = r.timestamp_ns;
-    writer->write(r);
-    ++frames;
-  };
   auto maybe_flush = [&] {
     const auto now = Clock::now();
     if (now - last_flush >= std::chrono::milliseconds(o.flush_ms)) {
-      writer->flush();
+      rec.flush();
       last_flush = now;
     }
   };
@@ -204,20 +146,19 @@ int run_record(const RecordOptions& o) {
     // The frames read in a tick are those the bus delivered in the tick
     // before, which ended on the wire in that tick's interval (docs/bus.md),
     // so ordering each tick's frames orders the whole file.
-    TimeOrderMerge merge(channels.size());
     auto drain = [&] {
       bus::Frame f;
       for (size_t i = 0; i < channels.size(); ++i) {
-        while (channels[i]->receive(f, 0) == bus::ChannelError::kOk) merge.add(i, f);
+        while (channels[i]->receive(f, 0) == bus::ChannelError::kOk) rec.add(i, f);
       }
-      merge.release_all([&](const FrameQueue::Item& it) { write_frame(it.bus, it.frame); });
+      rec.write_all();
     };
     clock::Tick tick;
     while (!g_stop && clk->wait_tick(tick)) {
       drain();
       clk->done();
       maybe_flush();
-      progress.update(frames, dropped);
+      progress.update(rec.frames(), dropped);
     }
     drain();
   } else {
@@ -255,31 +196,25 @@ int run_record(const RecordOptions& o) {
     });
     std::vector<FrameQueue::Item> items;
     std::vector<uint64_t> drops, caught_up_seq;
-    int64_t last_ts = 0;  // of the latest frame written, for the drop markers that follow it
-    TimeOrderMerge merge(channels.size());
-    int64_t newest_ns = TimeOrderMerge::kNone;  // of every frame taken so far
-    uint64_t first_seq = 0;                     // of the next frame to take
-    auto emit = [&](const FrameQueue::Item& it) {
-      write_frame(it.bus, it.frame);
-      last_ts = std::max(last_ts, it.frame.timestamp_ns);
-    };
+    int64_t newest_ns = tr::BusRecording::kNone;  // of every frame taken so far
+    uint64_t first_seq = 0;                       // of the next frame to take
     for (;;) {
       const bool ending = stop.load() || g_stop;
       queue.take(items, drops, caught_up_seq, 20);
-      // Frames are held until no bus can precede them (the merge's
+      // Frames are held until no bus can precede them (the recording's
       // watermark). A bus found idle after some frames arrived will deliver
       // only frames stamped after them, so a silent bus holds nobody back.
       // (A frame stamped before it reached its socket by longer than that
       // takes can still be out of order: free-running has no better clock.)
       auto catch_up = [&](uint64_t seq) {
         for (size_t b = 0; b < caught_up_seq.size(); ++b) {
-          if (caught_up_seq[b] == seq) merge.caught_up(b, newest_ns);
+          if (caught_up_seq[b] == seq) rec.caught_up(b, newest_ns);
         }
       };
       for (const auto& it : items) {
         if (it.seq == first_seq) catch_up(it.seq);  // idle before this take's first frame
         newest_ns = std::max(newest_ns, it.frame.timestamp_ns);
-        merge.add(it.bus, it.frame);
+        rec.add(it.bus, it.frame);
         catch_up(it.seq + 1);
       }
       if (items.empty()) catch_up(first_seq);
@@ -289,30 +224,25 @@ int run_record(const RecordOptions& o) {
       // so every frame dropped since the last take() came after every frame
       // taken now: the gap, and its marker, follow them.
       if (any_drops || ending) {
-        merge.release_all(emit);
+        rec.write_all();
       } else {
-        merge.release(merge.watermark_ns(), emit);
+        rec.write_before(rec.watermark_ns());
       }
       for (size_t i = 0; i < drops.size(); ++i) {
-        if (drops[i] == 0) continue;
-        tr::Record d;
-        d.timestamp_ns = last_ts;
-        d.iface = names[i];
-        d.dropped = drops[i];
-        writer->write(d);
+        rec.write_drop(i, drops[i]);
         dropped += drops[i];
       }
       maybe_flush();
-      progress.update(frames, dropped);
+      progress.update(rec.frames(), dropped);
       if (ending && items.empty()) break;
     }
     stop.store(true);
     rx.join();
     if (!rx_error.empty()) std::fprintf(stderr, "vcanoid trace record: %s\n", rx_error.c_str());
   }
-  writer->close();
-  progress.update(frames, dropped, true);
-  for (const auto& l : writer->losses()) {
+  rec.close();
+  progress.update(rec.frames(), dropped, true);
+  for (const auto& l : rec.writer().losses()) {
     std::fprintf(stderr, "vcanoid trace record: warning: %s cannot keep %s\n", o.out_path.c_str(), l.c_str());
   }
   return 0;

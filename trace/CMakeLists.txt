@@ -2,6 +2,10 @@
 find_package(ZLIB REQUIRED)
 add_library(vcanoid_trace STATIC trace.cc asc.cc blf.cc pcap.cc)
 target_link_libraries(vcanoid_trace PUBLIC vcanoid_candump_log vcanoid_frame PRIVATE vcanoid_common ZLIB::ZLIB)
+# Recording several buses into one file, in epoch time and one time order
+# (trace/bus_recording.h): the recorder's and the host console's.
+add_library(vcanoid_bus_recording STATIC bus_recording.cc)
+target_link_libraries(vcanoid_bus_recording PUBLIC vcanoid_trace)
 # Replay onto live buses (trace/replay.h): lockstep, paced, SocketCAN.
 add_library(vcanoid_trace_replay STATIC replay.cc)
 target_link_libraries(vcanoid_trace_replay PUBLIC vcanoid_trace vcanoid_channel PRIVATE vcanoid_clock vcanoid_common)

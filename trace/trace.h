@@ -121,8 +121,8 @@ Format require_format(const std::string& path);
 // in the file says the base (python-can's candump reader takes every
 // non-empty line for a frame): commands that show virtual time take the same
 // `--epoch`. A timestamp before the base is taken as virtual time already (a
-// recording from before recordings carried epoch time, or the host console's
-// `record start`).
+// recording from before recordings carried epoch time). trace/bus_recording.h
+// writes every recording of a robot on this base.
 constexpr int64_t kDefaultEpochBase_s = 1'767'225'600;  // 2026-01-01T00:00:00Z
 // Largest --epoch accepted: 2100-01-01T00:00:00Z, far inside int64 nanoseconds.
 constexpr int64_t kMaxEpochBase_s = 4'102'444'800;

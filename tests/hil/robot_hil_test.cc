@@ -18,6 +18,7 @@
 #include "dbc/vcanoid_protocol.h"
 #include "robot/robot_description.h"
 #include "tests/hil/hil_support.h"
+#include "trace/trace.h"
 
 namespace vcanoid::hil {
 namespace {
@@ -330,6 +331,44 @@ TEST(RobotHil, TwoRunsOfTheSameScriptGiveByteIdenticalLogs) {
   std::string la = read_file(a.dir + "/trace.log"), lb = read_file(b.dir + "/trace.log");
   EXPECT_GT(std::count(la.begin(), la.end(), '\n'), 10000);
   EXPECT_TRUE(la == lb) << "traces differ: " << a.dir << "/trace.log vs " << b.dir << "/trace.log";
+  EXPECT_EQ(la.substr(0, 12), "(1767225600.") << "the console records on the default epoch base";
+}
+
+// The console's `record start` writes what `vcanoid up --record` writes
+// (trace/bus_recording.h, docs/traces.md): epoch time on the run's --epoch
+// base, and one time order across the robot's four buses (by time, then bus
+// name, then wire order). Both read the same frames in each tick, so the
+// console's file is a stretch of the launcher's, line for line. Before, the
+// console wrote virtual time from 0 and each bus's frames of a tick in turn,
+// in robot.json's bus order (leg_l before arm_l).
+TEST(RobotHil, ConsoleRecordingHasTheLaunchersEpochTimeAndOrder) {
+  if (on_vcan()) GTEST_SKIP() << "the tie order is a property of the embedded bus";
+  const int64_t base_s = 1'700'000'000;
+  UpRun r = run_up("console-record", "wait operational 1\nrecord start console.log\nwait 0.5\nrecord stop\nquit\n",
+                   {"--record", "rec.log", "--epoch", std::to_string(base_s)});
+  ASSERT_EQ(r.exit_code, 0) << where(r);
+  const auto recs = trace::read_all(r.dir + "/console.log").records;
+  ASSERT_GT(recs.size(), 5000u) << where(r);
+  // Epoch time: the frames of virtual 0..2 s are on the base.
+  EXPECT_GE(recs.front().timestamp_ns, base_s * 1'000'000'000) << "not on the --epoch base";
+  EXPECT_LT(recs.back().timestamp_ns, (base_s + 2) * 1'000'000'000) << "not on the --epoch base";
+  size_t backward = 0, ties_across_buses = 0, ties_out_of_order = 0;
+  std::set<std::string> ifaces;
+  for (size_t i = 0; i < recs.size(); ++i) {
+    ifaces.insert(recs[i].iface);
+    if (i == 0) continue;
+    backward += recs[i].timestamp_ns < recs[i - 1].timestamp_ns;
+    if (recs[i].timestamp_ns != recs[i - 1].timestamp_ns || recs[i].iface == recs[i - 1].iface) continue;
+    ++ties_across_buses;
+    ties_out_of_order += recs[i].iface < recs[i - 1].iface;
+  }
+  EXPECT_EQ(ifaces.size(), robot_desc().buses.size());
+  EXPECT_EQ(backward, 0u) << "in " << recs.size() << " frames";
+  EXPECT_GT(ties_across_buses, 0u) << "no frames of two buses at one time: the tie order is untested";
+  EXPECT_EQ(ties_out_of_order, 0u) << "frames of one time not in bus-name order";
+  const std::string console = read_file(r.dir + "/console.log"), launcher = read_file(r.dir + "/rec.log");
+  EXPECT_NE(launcher.find(console), std::string::npos)
+      << "the console's recording is not a stretch of the launcher's: " << r.dir;
 }
 
 // Fault injection: a joint loses power for 50 ms (vcanoid up --power-cycle).

@@ -33,5 +33,6 @@ vcanoid_add_test(trace_plot_test SOURCES trace_plot_test.cc
 target_include_directories(trace_plot_test PRIVATE ${OpenCV_INCLUDE_DIRS})
 add_dependencies(trace_plot_test vcanoid)
 # The recorder on several buses: one time order, epoch time, lockstep bytes.
+vcanoid_add_test(bus_recording_test SOURCES bus_recording_test.cc LIBS vcanoid_bus_recording LABELS unit)
 vcanoid_add_test(recorder_test SOURCES recorder_test.cc
   LIBS vcanoid_tools vcanoid_trace vcanoid_channel vcanoid_bus_daemon vcanoid_clock LABELS integration)

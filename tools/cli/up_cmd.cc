@@ -31,7 +31,8 @@ int cmd_up(int argc, char** argv) {
   app.add_option("--record", o.record_path,
                  "record every bus into FILE (candump log in one time order; lockstep: virtual time + the --epoch base)");
   app.add_option("--epoch", o.record_epoch_s,
-                 "with --record: recorded time = virtual time + SECONDS since 1970 (default 2026-01-01T00:00:00Z)")
+                 "with --record and the console's record start: recorded time = virtual time + SECONDS since 1970 "
+                 "(default 2026-01-01T00:00:00Z)")
       ->check(CLI::Range(int64_t{0}, trace::kMaxEpochBase_s));
   app.add_option("--state-log", o.state_log_path, "the sim's state log (CSV)");
   app.add_option("--state-log-every", o.state_log_every, "a state log row every Nth tick (default 1)")
