@@ -10,10 +10,16 @@ target_link_libraries(vcanoid_console PUBLIC vcanoid_fault_specs)  # push bounds
 add_library(vcanoid_firmware_update STATIC firmware_update.cc)
 target_link_libraries(vcanoid_firmware_update PUBLIC vcanoid_firmware_core vcanoid_protocol vcanoid_channel vcanoid_clock)
 
+# Whole-body control (docs/control.md): the balance estimator and
+# controller, the support polygon. The feet's collision geometry comes
+# from the simulator's URDF reader (vcanoid_urdf, Simbody-free).
+add_library(vcanoid_wbc STATIC wbc/balance.cc wbc/support_polygon.cc)
+target_link_libraries(vcanoid_wbc PUBLIC vcanoid_robot PRIVATE vcanoid_urdf)
+
 # The console runs plans (skills), hears WAV files (voice) and pushes the sim
 # (its control socket).
-add_library(vcanoid_host STATIC node_roles.cc safety_supervisor.cc sensor_nodes.cc can_master.cc wbc/balance.cc host_app.cc)
-target_link_libraries(vcanoid_host PUBLIC vcanoid_console vcanoid_firmware_update vcanoid_firmware_core vcanoid_robot vcanoid_protocol vcanoid_e2e
+add_library(vcanoid_host STATIC node_roles.cc safety_supervisor.cc sensor_nodes.cc can_master.cc host_app.cc)
+target_link_libraries(vcanoid_host PUBLIC vcanoid_wbc vcanoid_console vcanoid_firmware_update vcanoid_firmware_core vcanoid_robot vcanoid_protocol vcanoid_e2e
   vcanoid_channel vcanoid_candump_log vcanoid_bus_recording vcanoid_clock vcanoid_skills vcanoid_voice vcanoid_sim_control ${READLINE_LIBRARY})
 
 add_executable(vcanoid-host host_main.cc)

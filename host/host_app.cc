@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <limits>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -617,17 +618,27 @@ class Host {
       out += buf;
     }
     if (sim_control_path_.empty()) {
-      return say(out + "body: unknown (no IMU or foot sensors on CAN yet, and no sim control socket: "
-                       "VCANOID_RUN_DIR is not set)");
+      return say(out + "body: unknown (no sim control socket: VCANOID_RUN_DIR is not set); " + com_margin());
     }
     if (body_reply_.valid()) return say(out + "body: (the previous status is still waiting for the sim)");
     status_text_ = std::move(out);
+    status_margin_ = com_margin();  // as it is now, not when the sim answers
     body_reply_ = ask_sim("body");
   }
 
   void check_body() {
     if (!body_reply_.valid() || body_reply_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
-    say(status_text_ + body_status_line(body_reply_.get(), first_pelvis_z_m_));
+    say(status_text_ + body_status_line(body_reply_.get(), first_pelvis_z_m_, status_margin_));
+  }
+
+  // The balance estimator's CoM margin, from CAN (docs/control.md).
+  std::string com_margin() const {
+    if (!balance_) {
+      return com_margin_text(std::numeric_limits<double>::quiet_NaN(), options_.balance ? "no balance estimator: the robot has no IMU or no foot sensor"
+                                                   : "no balance estimator: --no-balance");
+    }
+    return com_margin_text(balance_->output().com_margin_m,
+                           "no estimate: it needs every joint operational, the IMU streaming and a foot in contact");
   }
 
   void do_command(const CmdConfirm& c) {
@@ -984,16 +995,22 @@ class Host {
   std::future<std::string> push_reply_;
   std::future<std::string> body_reply_;  // `status` waits for the sim's body line
   std::string status_text_;
+  std::string status_margin_;
   double first_pelvis_z_m_ = -1;
   std::string push_where_;
 };
 
 }  // namespace
 
-std::string body_status_line(const std::string& reply, double& first_pelvis_z_m) {
-  if (reply.rfind("ok", 0) != 0) {
-    return "body: unknown (no IMU or foot sensors on CAN yet; the sim gave no ground truth: " + reply + ")";
-  }
+std::string com_margin_text(double com_margin_m, const std::string& why_unknown) {
+  if (!std::isfinite(com_margin_m)) return "CoM margin unknown (" + why_unknown + ")";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "CoM margin %.3f m (from CAN)", com_margin_m);
+  return buf;
+}
+
+std::string body_status_line(const std::string& reply, double& first_pelvis_z_m, const std::string& com_margin) {
+  if (reply.rfind("ok", 0) != 0) return "body: unknown (the sim gave no ground truth: " + reply + "); " + com_margin;
   std::map<std::string, double> v;
   std::istringstream in(reply.substr(2));
   std::string word;
@@ -1001,23 +1018,18 @@ std::string body_status_line(const std::string& reply, double& first_pelvis_z_m)
     const size_t eq = word.find('=');
     if (eq != std::string::npos) v[word.substr(0, eq)] = std::strtod(word.c_str() + eq + 1, nullptr);
   }
-  if (!v.count("pelvis_z_m") || !v.count("tilt_rad")) return "body: unknown (the sim's answer: " + reply + ")";
+  if (!v.count("pelvis_z_m") || !v.count("tilt_rad")) {
+    return "body: unknown (the sim's answer: " + reply + "); " + com_margin;
+  }
   const double z = v["pelvis_z_m"], tilt_deg = v["tilt_rad"] * 180.0 / M_PI;
   if (first_pelvis_z_m < 0) first_pelvis_z_m = z;
   // Fallen: the trunk tilted past 30 degrees, or the pelvis below half the
   // height it had at the first answer.
   const bool fallen = tilt_deg > 30.0 || z < 0.5 * first_pelvis_z_m;
   char buf[200];
-  std::snprintf(buf, sizeof(buf), "body (sim ground truth, not from CAN): pelvis %.3f m, tilt %.1f deg, %s", z,
+  std::snprintf(buf, sizeof(buf), "body (sim ground truth, not from CAN): pelvis %.3f m, tilt %.1f deg, %s; ", z,
                 tilt_deg, fallen ? "FALLEN" : "upright");
-  std::string line = buf;
-  if (v.count("com_margin_m") && std::isfinite(v["com_margin_m"])) {
-    std::snprintf(buf, sizeof(buf), ", CoM margin %.3f m", v["com_margin_m"]);
-    line += buf;
-  } else {
-    line += ", CoM margin unknown";
-  }
-  return line;
+  return buf + com_margin;
 }
 
 int run_host(const HostOptions& options) {

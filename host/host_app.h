@@ -30,12 +30,16 @@ struct HostOptions {
   bool balance = true;  // run the balance controller when the robot has an IMU and foot sensors
 };
 
-// The body line of `status` from the sim's answer to its control request
-// "body" ("ok T pelvis_z_m=Z tilt_rad=A [com_margin_m=M]"): labelled sim
-// ground truth, upright or FALLEN (tilt over 30 degrees, or the pelvis below
-// half its height at the first answer, kept in first_pelvis_z_m: < 0 until
-// then); "body: unknown (...)" with the reply when the sim gave none.
-std::string body_status_line(const std::string& sim_reply, double& first_pelvis_z_m);
+// The body line of `status`. First the sim's answer to its control request
+// "body" ("ok T pelvis_z_m=Z tilt_rad=A"), labelled sim ground truth:
+// upright or FALLEN (tilt over 30 degrees, or the pelvis below half its
+// height at the first answer, kept in first_pelvis_z_m: < 0 until then);
+// "body: unknown (...)" with the reply when the sim gave none. Then, after
+// "; ", `com_margin` (com_margin_text): what the host knows from CAN.
+std::string body_status_line(const std::string& sim_reply, double& first_pelvis_z_m, const std::string& com_margin);
+// "CoM margin 0.052 m (from CAN)" for the balance estimator's margin
+// (wbc::BalanceOutput::com_margin_m), "CoM margin unknown (WHY)" for NaN.
+std::string com_margin_text(double com_margin_m, const std::string& why_unknown);
 
 // Runs the host until the script ends, `quit`, or the clock stops. Returns
 // the exit status: 0 every line succeeded; 1 a check failed at run time (for

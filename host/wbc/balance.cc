@@ -4,6 +4,9 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "host/wbc/support_polygon.h"
+#include "sim/urdf_model.h"
+
 namespace vcanoid::host::wbc {
 namespace {
 
@@ -27,6 +30,10 @@ constexpr double kVelocityTau_s = 0.01;
 // distance.
 constexpr double kCopPitch_m = 0.06;
 constexpr double kCopRollShare = 0.6;
+// A foot's sole: its collision points within this height of its lowest one
+// (a flat foot tilted 0.05 rad over 0.2 m still has all four corners; a foot
+// on its toes, only the toe's).
+constexpr double kSoleTolerance_m = 0.01;
 
 Eigen::Matrix3d exp_so3(const Eigen::Vector3d& w) {
   const double a = w.norm();
@@ -50,16 +57,36 @@ BalanceController::BalanceController(const robot::RobotDescription& robot) : rob
   for (const auto& j : robot.joints) joint_link_.push_back(kin_->find_joint(j.name));
   imu_link_ = kin_->find_link(robot.sensors.imu.link);
   if (imu_link_ < 0) throw std::runtime_error("balance: IMU link \"" + robot.sensors.imu.link + "\" is not in the URDF");
+  // The feet's collision geometry as the simulator reads it: box corners,
+  // sphere centres with their radius, cylinder rims, mesh hull vertices
+  // (docs/sim.md, "Collision meshes and ground contact").
+  const sim::UrdfModel geometry = sim::load_urdf_model(robot.urdf_path);
+  const auto X0 = kin_->forward(kin_->zero());
   for (const auto& ft : robot.sensors.force_torque) {
     Foot f;
     f.link = kin_->find_link(ft.link);
     if (f.link < 0) throw std::runtime_error("balance: foot link \"" + ft.link + "\" is not in the URDF");
+    // The foot link and the links welded below it (a sole or toe link).
+    for (const sim::UrdfLink& gl : geometry.links) {
+      const int l = kin_->find_link(gl.name);
+      if (l < 0 || !kin_->in_subtree(l, f.link) || !sim::has_ground_contact(gl)) continue;
+      bool welded = true;
+      for (int k = l; k != f.link; k = kin_->links()[static_cast<size_t>(k)].parent) {
+        welded = welded && kin_->links()[static_cast<size_t>(k)].type == robot::KinLink::Type::kFixed;
+      }
+      if (!welded) continue;
+      const Eigen::Isometry3d X_FL = X0[static_cast<size_t>(f.link)].inverse() * X0[static_cast<size_t>(l)];
+      for (const sim::ContactPoint& cp : gl.contacts) {
+        f.geometry.push_back({X_FL * Eigen::Vector3d(cp.p_L[0], cp.p_L[1], cp.p_L[2]), cp.radius_m});
+      }
+    }
+    // No collision geometry: the foot's centre of mass stands in, a point.
+    if (f.geometry.empty()) f.geometry.push_back({kin_->links()[static_cast<size_t>(f.link)].com, 0.0});
     for (size_t j = 0; j < joint_link_.size(); ++j) {
       if (joint_link_[j] > 0 && kin_->in_subtree(f.link, joint_link_[j])) f.joints.push_back(static_cast<int>(j));
     }
     // The ankle: from the foot up, the joints with a horizontal axis until
     // one is parallel to an axis already taken (the knee).
-    const auto X0 = kin_->forward(kin_->zero());
     std::vector<Eigen::Vector3d> axes;
     for (auto it = f.joints.rbegin(); it != f.joints.rend(); ++it) {
       const Eigen::Vector3d a = kin_->joint_axis_world(X0, joint_link_[static_cast<size_t>(*it)]);
@@ -75,9 +102,29 @@ BalanceController::BalanceController(const robot::RobotDescription& robot) : rob
   out_.torque_ff_Nm.assign(robot.joints.size(), 0.0);
 }
 
+void BalanceController::update_margin(const std::vector<Eigen::Isometry3d>& X, const Eigen::Vector3d& c) {
+  std::vector<Eigen::Vector2d> sole;
+  for (const Foot& f : feet_) {
+    if (!f.contact) continue;
+    std::vector<Eigen::Vector3d> p;
+    double lowest = std::numeric_limits<double>::infinity();
+    for (const SolePoint& g : f.geometry) {
+      p.push_back(R_WB_ * (X[static_cast<size_t>(f.link)] * g.p_F) - g.radius_m * Eigen::Vector3d::UnitZ());
+      lowest = std::min(lowest, p.back().z());
+    }
+    for (const auto& w : p) {
+      if (w.z() <= lowest + kSoleTolerance_m) sole.push_back(w.head<2>());
+    }
+  }
+  out_.support_polygon_m = convex_hull(std::move(sole));
+  out_.com_margin_m = signed_distance_to_edge(out_.support_polygon_m, c.head<2>());
+}
+
 const BalanceOutput& BalanceController::update(const BalanceInput& in) {
   std::fill(out_.torque_ff_Nm.begin(), out_.torque_ff_Nm.end(), 0.0);
   out_.active = false;
+  out_.com_margin_m = std::numeric_limits<double>::quiet_NaN();
+  out_.support_polygon_m.clear();
   const double dt = last_ns_ < 0 ? 0.0 : static_cast<double>(in.now_ns - last_ns_) * 1e-9;
   last_ns_ = in.now_ns;
   std::vector<double> q = kin_->zero();
@@ -135,6 +182,7 @@ const BalanceOutput& BalanceController::update(const BalanceInput& in) {
     have_com_ = false;
     return out_;
   }
+  update_margin(X, c);
   support /= load;  // the middle of the stance feet (not the measured centre of pressure, which this moves)
   Eigen::Vector3d base = Eigen::Vector3d::Zero();
   int anchored = 0;

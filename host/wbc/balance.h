@@ -20,11 +20,17 @@
 //   5. Joint torques for it by the transpose of each stance leg's Jacobian
 //      (the moment on the ankle joints only), sent as JOINT_CMD feed-forward
 //      on the leg joints; the firmware's PD keeps holding the posture.
+//
+// Besides, the centre of mass's margin: the signed distance from its ground
+// projection to the edge of the support polygon, the convex hull of the
+// stance feet's sole points (the lowest of each foot's collision contact
+// points, as the simulator takes them from the URDF).
 #pragma once
 
 #include <Eigen/Dense>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -52,12 +58,20 @@ struct BalanceOutput {
   Eigen::Vector2d com_rel_m = Eigen::Vector2d::Zero();    // c about the support point
   Eigen::Vector2d com_vel_m_s = Eigen::Vector2d::Zero();
   double roll_rad = 0, pitch_rad = 0;
+  // Signed distance (m) from the centre of mass's ground projection to the
+  // edge of the support polygon: > 0 inside, < 0 outside. NaN without an
+  // estimate (the IMU not streaming, no foot in contact). For refusing
+  // motion that would tip the body (issue 20) and `status`.
+  double com_margin_m = std::numeric_limits<double>::quiet_NaN();
+  // The support polygon (counter-clockwise, world-aligned axes, about the
+  // base): the hull of the stance feet's sole points. Empty without contact.
+  std::vector<Eigen::Vector2d> support_polygon_m;
 };
 
 class BalanceController {
  public:
   // Throws std::runtime_error when the robot has no IMU or no foot sensor,
-  // or its URDF cannot be read.
+  // or its URDF (or a collision mesh of it) cannot be read.
   explicit BalanceController(const robot::RobotDescription& robot);
   const BalanceOutput& update(const BalanceInput& in);
   const BalanceOutput& output() const { return out_; }
@@ -71,8 +85,15 @@ class BalanceController {
   double max_torque_share = 0.5;  // feed-forward bounded to this share of each joint's effort
 
  private:
+  // A point of a foot's collision geometry, in the foot link's frame, with
+  // the radius of the sphere around it (sim/urdf_model.h ContactPoint).
+  struct SolePoint {
+    Eigen::Vector3d p_F = Eigen::Vector3d::Zero();
+    double radius_m = 0;
+  };
   struct Foot {
     int link = -1;
+    std::vector<SolePoint> geometry;  // its contact points and those of links welded to it
     std::vector<int> joints;  // robot joint indices on its leg
     std::vector<int> ankle;   // of those, the ankle's (below the knee)
     bool contact = false;
@@ -90,6 +111,8 @@ class BalanceController {
   Eigen::Vector2d com_vel_ = Eigen::Vector2d::Zero();
   bool have_com_ = false;
   BalanceOutput out_;
+  // The support polygon and the margin, from the stance feet (R_WB_ known).
+  void update_margin(const std::vector<Eigen::Isometry3d>& X, const Eigen::Vector3d& c);
 };
 
 }  // namespace vcanoid::host::wbc
