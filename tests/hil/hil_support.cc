@@ -34,15 +34,17 @@ std::string read_file(const std::string& path) {
 namespace {
 
 // A folder of links to the robot's binaries whose vcanoid-host starts the
-// sidecars, then execs the real host.
-std::string sidecar_bin(const std::string& dir, const std::vector<std::string>& sidecars) {
+// sidecars, then execs the real host, and in which each binary named in
+// `wrappers` is a script: its lines, then exec of the real binary.
+std::string sidecar_bin(const std::string& dir, const std::vector<std::string>& sidecars,
+                        const std::map<std::string, std::string>& wrappers) {
   const std::string bin = dir + "/bin", real = VCANOID_BIN_DIR;
   if (::mkdir(bin.c_str(), 0755) != 0) throw std::runtime_error("mkdir " + bin + ": " + std::strerror(errno));
   // Every vcanoid* executable but the host: the vcanoid front execs its
   // vcanoid-<command> tools from its own folder.
   for (const auto& e : std::filesystem::directory_iterator(real)) {
     const std::string exe = e.path().filename().string();
-    if (exe.rfind("vcanoid", 0) != 0 || exe == "vcanoid-host" || !e.is_regular_file()) continue;
+    if (exe.rfind("vcanoid", 0) != 0 || exe == "vcanoid-host" || wrappers.count(exe) || !e.is_regular_file()) continue;
     const std::string from = e.path().string(), to = bin + "/" + exe;
     if (::link(from.c_str(), to.c_str()) != 0 && ::symlink(from.c_str(), to.c_str()) != 0) {
       throw std::runtime_error("link " + from + " -> " + to + ": " + std::strerror(errno));
@@ -66,19 +68,25 @@ done
   sh += "bin=" + real + "\n";
   for (const auto& s : sidecars) sh += "( " + s + " ) >> " + dir + "/sidecar.txt 2>&1 &\n";
   sh += "exec " + real + "/vcanoid-host \"$@\"\n";
-  const std::string host = bin + "/vcanoid-host";
-  std::ofstream(host) << sh;
-  if (::chmod(host.c_str(), 0755) != 0) throw std::runtime_error("chmod " + host + ": " + std::strerror(errno));
+  auto write_script = [](const std::string& path, const std::string& text) {
+    std::ofstream(path) << text;
+    if (::chmod(path.c_str(), 0755) != 0) throw std::runtime_error("chmod " + path + ": " + std::strerror(errno));
+  };
+  write_script(bin + "/vcanoid-host", sh);
+  for (const auto& [exe, lines] : wrappers) {
+    write_script(bin + "/" + exe, "#!/bin/sh\n" + lines + "\nexec " + real + "/" + exe + " \"$@\"\n");
+  }
   return bin;
 }
 
 UpRun run(const std::string& name, const std::string& script, const std::vector<std::string>& extra, bool own_run_dir,
-          const std::vector<std::string>& sidecars) {
+          const std::vector<std::string>& sidecars, const std::map<std::string, std::string>& wrappers = {}) {
   UpRun r;
   r.scratch = std::make_shared<const testing::ScratchDir>("hil-" + name);
   r.dir = r.scratch->path();
   std::ofstream(r.dir + "/script.vcs") << script;
-  const std::string bin = sidecars.empty() ? std::string(VCANOID_BIN_DIR) : sidecar_bin(r.dir, sidecars);
+  const std::string bin =
+      sidecars.empty() && wrappers.empty() ? std::string(VCANOID_BIN_DIR) : sidecar_bin(r.dir, sidecars, wrappers);
 
   std::vector<std::string> args = {bin + "/vcanoid", "up", "--script", "script.vcs"};
   if (own_run_dir) args.insert(args.end(), {"--run-dir", r.dir + "/run"});
@@ -104,6 +112,11 @@ UpRun run_up_in_tmp(const std::string& name, const std::string& script, const st
 UpRun run_up_with(const std::string& name, const std::string& script, const std::vector<std::string>& extra,
                   const std::vector<std::string>& sidecars) {
   return run(name, script, extra, true, sidecars);
+}
+
+UpRun run_up_wrapped(const std::string& name, const std::string& script, const std::vector<std::string>& extra,
+                     const std::map<std::string, std::string>& wrappers) {
+  return run(name, script, extra, true, {}, wrappers);
 }
 
 std::string run_dir_of(const UpRun& r) {

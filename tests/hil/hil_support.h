@@ -41,6 +41,13 @@ std::string run_dir_of(const UpRun& r);
 UpRun run_up_with(const std::string& name, const std::string& script, const std::vector<std::string>& extra,
                   const std::vector<std::string>& sidecars);
 
+// run_up from the same kind of folder of links, in which each binary named
+// in `wrappers` (e.g. "vcanoid-joint") is a shell script: its lines, then
+// `exec REAL "$@"`. The lines may rewrite "$@" (`set --`) to run a process
+// as it was configured before a change.
+UpRun run_up_wrapped(const std::string& name, const std::string& script, const std::vector<std::string>& extra,
+                     const std::map<std::string, std::string>& wrappers);
+
 bool on_vcan();
 
 // A candump log, its timestamps as virtual time: a lockstep recording's
