@@ -154,8 +154,17 @@ TEST(RobotHil, KneeReachesItsTargetWithinOneSecond) {
 TEST(RobotHil, StandsUprightForFiveSecondsAfterPoseStand) {
   if (on_vcan()) GTEST_SKIP() << "physics test: covered on the embedded bus";
   auto robot = robot_desc();
-  UpRun r = run_up("stand", "wait operational 1\npose stand\nwait 5.2\nquit\n", {"--state-log", "state.csv"});
+  UpRun r = run_up("stand", "wait operational 1\npose stand\nwait 5.2\nstatus\nquit\n", {"--state-log", "state.csv"});
   ASSERT_EQ(r.exit_code, 0) << where(r);
+  // Standing, the host knows its CoM margin from CAN (docs/control.md): the
+  // CoM is over the middle of the soles, inside by some centimetres, less
+  // than half a sole's length (0.22 m).
+  const size_t at = r.output.find("CoM margin ");
+  ASSERT_NE(at, std::string::npos) << where(r);
+  const double margin_m = std::strtod(r.output.c_str() + at + 11, nullptr);
+  EXPECT_NE(r.output.find(" m (from CAN)", at), std::string::npos) << where(r);
+  EXPECT_GT(margin_m, 0.02) << where(r);
+  EXPECT_LT(margin_m, 0.11) << where(r);
   Csv s = read_csv(r.dir + "/state.csv");
   ASSERT_FALSE(s.rows.empty());
   const size_t t = s.column("time_s"), z = s.column("base_z_m");
