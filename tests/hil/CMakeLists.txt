@@ -31,6 +31,14 @@ set_tests_properties(safe_stability_hil_test PROPERTIES TIMEOUT 900)
 vcanoid_add_test(robot_hil_supervision_test SOURCES robot_hil_supervision_test.cc LIBS vcanoid_hil_support LABELS hil)
 add_dependencies(robot_hil_supervision_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host hil-at)
 set_tests_properties(robot_hil_supervision_test PROPERTIES TIMEOUT 900)
+# The user's reproduction on vcan in user-mode Linux: can-utils cansend of
+# an NMT STOP to the left knee, from outside vcanoid.
+vcanoid_add_vcan_test(robot_hil_supervision_on_vcan
+  COMMAND robot_hil_supervision_test --gtest_filter=RobotHilSupervision.ForeignNmtStopOfTheLeftKneeIsReportedAndStopsTheBody
+  ENV VCANOID_HIL_BACKEND=vcan
+  IFACES vcan0,vcan1,vcan2,vcan3
+  MEM 2G
+  TIMEOUT 900)
 
 # The body sensors on CAN: frames, decoding, and the host's reaction to a
 # silent or stuck IMU (docs/host.md, "Sensor supervision").

@@ -14,6 +14,7 @@
 #include <functional>
 #include <map>
 #include <sstream>
+#include <stdexcept>
 
 #include "dbc/vcanoid_protocol.h"
 #include "robot/robot_description.h"
@@ -147,16 +148,41 @@ TEST(RobotHilSupervision, LegBusDropIsAnnouncedAndStopsTheWholeBody) {
   expect_no_unannounced_fall(r, t_stop);
 }
 
+// On vcan (user-mode Linux), the user's own reproduction: can-utils
+// `cansend` of an NMT STOP (a classic frame, as typed at a shell) onto the
+// bus's vcan interface at 1.5 s, from outside vcanoid.
+std::string cansend_nmt_at_1_5s(const robot::RobotDescription& robot, const std::string& bus, int command, int node) {
+  const auto* b = robot.find_bus(bus);
+  if (b == nullptr) throw std::runtime_error("no bus " + bus);
+  // vcanoid up --vcan puts the robot's k-th bus on vcanK (tools/launcher.cc).
+  const std::string iface = "vcan" + std::to_string(b - robot.buses.data());
+  char frame[32];
+  std::snprintf(frame, sizeof(frame), "%03X#%02X%02X", p::Nmt::kId, command, node);
+  return "$bin/hil-at --clock \"$clock\" --name injector 1.5 \"cansend " + iface + " " + frame + "\"";
+}
+
 // An NMT STOP to the left knee from another bus client (a one-frame
-// `vcanoid trace replay`): the host reports the foreign NMT, announces the
-// knee (STOPPED), and stops the whole body, since the knee is a leg joint.
+// `vcanoid trace replay` on the embedded bus, `cansend` on vcan): the host
+// reports the foreign NMT, announces the knee (STOPPED), and stops the whole
+// body, since the knee is a leg joint; the pelvis does not fall before the
+// announcement. The user's report: one `cansend` stopped the knee, the
+// pelvis dropped from 0.81 m to 0.10 m and the console stayed silent.
 TEST(RobotHilSupervision, ForeignNmtStopOfTheLeftKneeIsReportedAndStopsTheBody) {
   auto robot = robot::load_robot(robot::default_robot_path());
   UpRun r = run_up_with("nmt-knee", "wait operational 1\npose stand\nwait 2\nquit\n",
                         {"--record", "rec.log", "--state-log", "state.csv"},
-                        {nmt_at_1_5s("leg_l", 2, 4)});
+                        {on_vcan() ? cansend_nmt_at_1_5s(robot, "leg_l", 2, 4) : nmt_at_1_5s("leg_l", 2, 4)});
   ASSERT_EQ(r.exit_code, 0) << where(r);
   const auto log = host_log(r);
+  if (on_vcan()) {
+    // The frame on the bus is cansend's, not one the host sent.
+    size_t nmt_stops = 0;
+    for (const auto& e : read_candump(r.dir + "/rec.log")) {
+      nmt_stops += e.iface == "leg_l" && e.frame.id() == p::Nmt::kId && !e.frame.is_fd() && e.frame.len == 2 && e.frame.data[0] == 2 &&
+                   e.frame.data[1] == 4;
+    }
+    EXPECT_EQ(nmt_stops, 1u) << "the recording should hold exactly the one classic NMT STOP that cansend sent; " << where(r);
+  }
   const double t_foreign = first(log, "FOREIGN NMT on leg_l: STOP to node 4 (left_knee), not sent by this host");
   EXPECT_NEAR(t_foreign, 1.5, 0.003) << where(r);
   EXPECT_NE(r.output.find("pose stand: moving 23 joints"), std::string::npos) << "pose not acknowledged; " << where(r);
