@@ -18,11 +18,17 @@ target_link_libraries(vcanoid_node_roles PUBLIC vcanoid_robot)
 add_library(vcanoid_wbc_arm STATIC wbc/arm_ik.cc wbc/gravity.cc)
 target_link_libraries(vcanoid_wbc_arm PUBLIC vcanoid_node_roles vcanoid_robot)
 
+# Whole-body control (docs/control.md): the balance estimator and
+# controller, the support polygon, walking. The feet's collision geometry
+# comes from the simulator's URDF reader (vcanoid_urdf, Simbody-free).
+add_library(vcanoid_wbc STATIC wbc/balance.cc wbc/support_polygon.cc wbc/walk.cc)
+target_link_libraries(vcanoid_wbc PUBLIC vcanoid_robot PRIVATE vcanoid_urdf)
+
 # The console runs plans (skills), hears WAV files (voice) and pushes the sim
 # (its control socket).
-add_library(vcanoid_host STATIC safety_supervisor.cc sensor_nodes.cc can_master.cc wbc/balance.cc wbc/walk.cc host_app.cc)
-target_link_libraries(vcanoid_host PUBLIC vcanoid_wbc_arm vcanoid_node_roles vcanoid_console vcanoid_firmware_update vcanoid_firmware_core vcanoid_robot vcanoid_protocol vcanoid_e2e
-  vcanoid_channel vcanoid_candump_log vcanoid_clock vcanoid_skills vcanoid_voice vcanoid_sim_control ${READLINE_LIBRARY})
+add_library(vcanoid_host STATIC safety_supervisor.cc sensor_nodes.cc can_master.cc host_app.cc)
+target_link_libraries(vcanoid_host PUBLIC vcanoid_wbc vcanoid_wbc_arm vcanoid_node_roles vcanoid_console vcanoid_firmware_update vcanoid_firmware_core vcanoid_robot vcanoid_protocol vcanoid_e2e
+  vcanoid_channel vcanoid_candump_log vcanoid_bus_recording vcanoid_clock vcanoid_skills vcanoid_voice vcanoid_sim_control ${READLINE_LIBRARY})
 
 add_executable(vcanoid-host host_main.cc)
 target_link_libraries(vcanoid-host PRIVATE vcanoid_host CLI11::CLI11)

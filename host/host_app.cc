@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <limits>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -24,7 +25,6 @@
 #include <stdexcept>
 #include <vector>
 
-#include "bus/candump_log.h"
 #include "bus/channel.h"
 #include "host/can_master.h"
 #include "host/wbc/arm_ik.h"
@@ -41,6 +41,7 @@
 #include "dbc/vcanoid_protocol.h"
 #include "common/os.h"
 #include "sim/control_socket.h"
+#include "trace/bus_recording.h"
 #include "robot/robot_description.h"
 
 namespace vcanoid::host {
@@ -294,6 +295,7 @@ class Host {
  public:
   explicit Host(const HostOptions& o)
       : options_(o), robot_(robot::load_robot(o.robot_path)), safety_(robot_) {
+    trace::check_epoch_base(o.epoch_base_s);  // a bad --epoch fails at start, not at the first `record start`
     // At a terminal the host waits on the clock and stdin together, so it
     // takes its ticks on the clock socket, which poll() can watch.
     const bool interactive = o.script_path.empty() && o.console_socket_path.empty() && isatty(STDIN_FILENO);
@@ -498,16 +500,19 @@ class Host {
   // ramps in over 0.5 s once every joint is operational, as balance does,
   // and holds the vertical the balance estimates (upright without it).
   void run_gravity(std::vector<double> torque_ff_Nm, const Eigen::Vector3d& up_B) {
-    if (gravity_ && master_->all_operational()) {
-      if (gravity_since_ns_ < 0) gravity_since_ns_ = now_;
+    // It starts once every joint has been taken over, and then keeps
+    // running when one leaves (a firmware update, a lost joint): turning it
+    // off let the other arm joints sag 0.026 rad while a wrist was flashed.
+    // A joint that is not operational gets no JOINT_CMD, so no torque; its
+    // last measured angle stands in for it in the model.
+    if (gravity_since_ns_ < 0 && master_->all_operational()) gravity_since_ns_ = now_;
+    if (gravity_ && gravity_since_ns_ >= 0) {
       const double share = std::min(1.0, static_cast<double>(now_ - gravity_since_ns_) * 1e-9 / 0.5);
       std::vector<double> q, tau;
       for (const auto& j : master_->joints()) q.push_back(j.position_rad);
       gravity_->add(q, up_B, tau);
       torque_ff_Nm.resize(tau.size(), 0.0);
       for (size_t i = 0; i < tau.size(); ++i) torque_ff_Nm[i] += share * tau[i];
-    } else {
-      gravity_since_ns_ = -1;
     }
     master_->set_torque_ff(torque_ff_Nm);
   }
@@ -540,10 +545,13 @@ class Host {
     bus::Frame f;
     for (size_t b = 0; b < channels_.size(); ++b) {
       while (channels_[b]->receive(f, 0) == bus::ChannelError::kOk) {
-        if (recorder_) recorder_->write(f.timestamp_ns, robot_.buses[b].name, f);
+        if (recorder_) recorder_->add(b, f);
         master_->on_frame(b, f, now_);
       }
     }
+    // The frames of one tick all ended on the wire in the tick before: in
+    // one time order across buses, as `vcanoid up --record` writes them.
+    if (recorder_) recorder_->write_all();
   }
 
   // Runs console lines until one has to wait (wait, wait operational) or
@@ -711,17 +719,27 @@ class Host {
       out += buf;
     }
     if (sim_control_path_.empty()) {
-      return say(out + "body: unknown (no IMU or foot sensors on CAN yet, and no sim control socket: "
-                       "VCANOID_RUN_DIR is not set)");
+      return say(out + "body: unknown (no sim control socket: VCANOID_RUN_DIR is not set); " + com_margin());
     }
     if (body_reply_.valid()) return say(out + "body: (the previous status is still waiting for the sim)");
     status_text_ = std::move(out);
+    status_margin_ = com_margin();  // as it is now, not when the sim answers
     body_reply_ = ask_sim("body");
   }
 
   void check_body() {
     if (!body_reply_.valid() || body_reply_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
-    say(status_text_ + body_status_line(body_reply_.get(), first_pelvis_z_m_));
+    say(status_text_ + body_status_line(body_reply_.get(), first_pelvis_z_m_, status_margin_));
+  }
+
+  // The balance estimator's CoM margin, from CAN (docs/control.md).
+  std::string com_margin() const {
+    if (!balance_) {
+      return com_margin_text(std::numeric_limits<double>::quiet_NaN(), options_.balance ? "no balance estimator: the robot has no IMU or no foot sensor"
+                                                   : "no balance estimator: --no-balance");
+    }
+    return com_margin_text(balance_->output().com_margin_m,
+                           "no estimate: it needs every joint operational, the IMU streaming and a foot in contact");
   }
 
   void do_command(const CmdConfirm& c) {
@@ -1069,7 +1087,16 @@ class Host {
     return list;
   }
 
-  void start_recording(const std::string& path) { recorder_ = std::make_unique<bus::CandumpWriter>(path); }
+  // The recorder's format (trace/bus_recording.h): epoch time (the default
+  // base or --epoch), one time order across buses; a candump log unless the
+  // extension names another trace format.
+  void start_recording(const std::string& path) {
+    std::vector<std::string> buses;
+    for (const auto& b : robot_.buses) buses.push_back(b.name);
+    recorder_ = std::make_unique<trace::BusRecording>(
+        trace::open_writer(path, trace::format_from_path(path).value_or(trace::Format::kCandump)), buses,
+        options_.epoch_base_s);
+  }
 
   HostOptions options_;
   robot::RobotDescription robot_;
@@ -1088,7 +1115,7 @@ class Host {
   std::ofstream control_log_;
   std::unique_ptr<LineSource> source_;
   ReadlineSource* readline_ = nullptr;
-  std::unique_ptr<bus::CandumpWriter> recorder_;
+  std::unique_ptr<trace::BusRecording> recorder_;
   std::ofstream event_log_;
   int64_t now_ = 0;
   int64_t wait_until_ns_ = -1;
@@ -1108,16 +1135,22 @@ class Host {
   std::future<std::string> push_reply_;
   std::future<std::string> body_reply_;  // `status` waits for the sim's body line
   std::string status_text_;
+  std::string status_margin_;
   double first_pelvis_z_m_ = -1;
   std::string push_where_;
 };
 
 }  // namespace
 
-std::string body_status_line(const std::string& reply, double& first_pelvis_z_m) {
-  if (reply.rfind("ok", 0) != 0) {
-    return "body: unknown (no IMU or foot sensors on CAN yet; the sim gave no ground truth: " + reply + ")";
-  }
+std::string com_margin_text(double com_margin_m, const std::string& why_unknown) {
+  if (!std::isfinite(com_margin_m)) return "CoM margin unknown (" + why_unknown + ")";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "CoM margin %.3f m (from CAN)", com_margin_m);
+  return buf;
+}
+
+std::string body_status_line(const std::string& reply, double& first_pelvis_z_m, const std::string& com_margin) {
+  if (reply.rfind("ok", 0) != 0) return "body: unknown (the sim gave no ground truth: " + reply + "); " + com_margin;
   std::map<std::string, double> v;
   std::istringstream in(reply.substr(2));
   std::string word;
@@ -1125,23 +1158,18 @@ std::string body_status_line(const std::string& reply, double& first_pelvis_z_m)
     const size_t eq = word.find('=');
     if (eq != std::string::npos) v[word.substr(0, eq)] = std::strtod(word.c_str() + eq + 1, nullptr);
   }
-  if (!v.count("pelvis_z_m") || !v.count("tilt_rad")) return "body: unknown (the sim's answer: " + reply + ")";
+  if (!v.count("pelvis_z_m") || !v.count("tilt_rad")) {
+    return "body: unknown (the sim's answer: " + reply + "); " + com_margin;
+  }
   const double z = v["pelvis_z_m"], tilt_deg = v["tilt_rad"] * 180.0 / M_PI;
   if (first_pelvis_z_m < 0) first_pelvis_z_m = z;
   // Fallen: the trunk tilted past 30 degrees, or the pelvis below half the
   // height it had at the first answer.
   const bool fallen = tilt_deg > 30.0 || z < 0.5 * first_pelvis_z_m;
   char buf[200];
-  std::snprintf(buf, sizeof(buf), "body (sim ground truth, not from CAN): pelvis %.3f m, tilt %.1f deg, %s", z,
+  std::snprintf(buf, sizeof(buf), "body (sim ground truth, not from CAN): pelvis %.3f m, tilt %.1f deg, %s; ", z,
                 tilt_deg, fallen ? "FALLEN" : "upright");
-  std::string line = buf;
-  if (v.count("com_margin_m") && std::isfinite(v["com_margin_m"])) {
-    std::snprintf(buf, sizeof(buf), ", CoM margin %.3f m", v["com_margin_m"]);
-    line += buf;
-  } else {
-    line += ", CoM margin unknown";
-  }
-  return line;
+  return buf + com_margin;
 }
 
 int run_host(const HostOptions& options) {

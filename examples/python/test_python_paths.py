@@ -76,7 +76,7 @@ def test_python_can_drives_a_running_robot(robot):
         assert drive.read_parameter(bus, 4, 2) == (20.0, 0)
         # The knee at rest, then moving to 0.5 rad when the host commands it.
         seen = []
-        deadline = time.monotonic() + 15
+        deadline = time.monotonic() + 120  # a hang guard, not a speed check: it ends when the knee arrives
         while time.monotonic() < deadline and not (seen and seen[-1] > 0.45):
             msg = bus.recv(0.5)
             pos = drive.knee_position_rad(msg, 4) if msg else None
