@@ -108,8 +108,12 @@ class JointFirmware {
     hal_.set_motor_current_A(control_step(config_, in, cmd_, measurement(), control_));
 
     // Periodic frames, staggered by node id so the nodes of one bus do not
-    // all transmit in the same tick.
-    if ((tick_count_ + config_.node_id) % state_ticks_ == 0) send_state();
+    // all transmit in the same tick; JOINT_STATE also at once when the node
+    // state changes (change of state, as a CANopen event-driven PDO): a
+    // joint that goes SAFE says so in the tick it does, not up to a state
+    // period later (the host-loss requirement: safe on the bus within the
+    // 20 ms watchdog).
+    if (state_ != last_sent_state_ || (tick_count_ + config_.node_id) % state_ticks_ == 0) send_state();
     if ((tick_count_ + config_.node_id) % heartbeat_ticks_ == 0) send_heartbeat();
     ++tick_count_;
   }
@@ -372,6 +376,7 @@ class JointFirmware {
   }
 
   void send_state() {
+    last_sent_state_ = state_;
     protocol::JointState s;
     s.state = static_cast<uint8_t>(state_);
     s.drive_state = static_cast<uint8_t>(drive_);
@@ -436,6 +441,7 @@ class JointFirmware {
   int64_t last_command_ns_ = 0;
   int64_t fault_time_ns_ = 0;
   uint64_t tick_count_ = 0;
+  NodeState last_sent_state_ = NodeState::kBoot;  // STATE of the last JOINT_STATE sent
   uint32_t state_ticks_ = 2;
   uint32_t heartbeat_ticks_ = 50;
   uint8_t tx_counter_ = 0;
