@@ -333,7 +333,7 @@ void CanMaster::reset_all(int64_t now_ns) {
     j.in_operation = false;  // the host asked them to leave
     j.last_nmt_ns = now_ns;
   }
-  sensors_.reset();
+  sensors_.reset(now_ns);
   estop_announced_ = false;
 }
 

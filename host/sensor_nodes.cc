@@ -12,6 +12,7 @@ namespace vcanoid::host {
 namespace p = protocol;
 
 namespace {
+constexpr uint8_t kBoot = static_cast<uint8_t>(p::HeartbeatState::kBoot);
 constexpr uint8_t kPreOperational = static_cast<uint8_t>(p::HeartbeatState::kPreOperational);
 constexpr uint8_t kStopped = static_cast<uint8_t>(p::HeartbeatState::kStopped);
 
@@ -88,8 +89,16 @@ bool SensorNodes::on_frame(size_t bus, const bus::Frame& f, int64_t now_ns) {
     if (s.bus != bus) continue;
     if (id == p::Heartbeat::id(s.node)) {
       p::Heartbeat hb;
-      if (p::decode(f.data, f.len, hb) == p::CodecStatus::kOk) s.state = hb.state;
+      if (p::decode(f.data, f.len, hb) == p::CodecStatus::kOk) {
+        s.state = hb.state;
+        if (hb.state == kBoot || hb.state == kPreOperational) s.reset_ns = -1;  // it rebooted
+      }
       return true;
+    }
+    if (s.reset_ns >= 0 && now_ns - s.reset_ns < kRebootWait_ns) {
+      // Its data from before the reboot: neither supervised nor used.
+      if (id == p::ImuData::id(s.node) || id == p::FtData::id(s.node)) return true;
+      continue;
     }
     const bool imu = s.kind == SensorView::Kind::kImu;
     if (id != (imu ? p::ImuData::id(s.node) : p::FtData::id(s.node))) continue;
@@ -142,10 +151,11 @@ void SensorNodes::tick(int64_t now_ns, const std::function<void(size_t, const bu
   }
 }
 
-void SensorNodes::reset() {
+void SensorNodes::reset(int64_t now_ns) {
   for (auto& s : sensors_) {
     s.lost = false;
     s.streaming = false;
+    s.reset_ns = now_ns;
     s.rx.reset();
   }
 }

@@ -38,6 +38,10 @@ struct SensorView {
   int state = -1;          // from its heartbeat or data, -1 unseen
   bool streaming = false;  // a good data frame has arrived since the start or reset
   bool lost = false;       // latched until reset()
+  // Reset sent at this host time (-1: none pending): data frames are from
+  // before the node rebooted until its boot-up or pre-operational heartbeat
+  // (or SensorNodes::kRebootWait_ns), and do not restart supervision.
+  int64_t reset_ns = -1;
   int64_t last_nmt_ns = -1'000'000'000;
   int64_t sample_ns = 0;   // host time of the newest good frame
   // IMU: gyro x y z (rad/s), accelerometer x y z (m/s^2); F/T: force x y z
@@ -60,9 +64,13 @@ class SensorNodes {
   bool on_frame(size_t bus, const bus::Frame& f, int64_t now_ns);
   // Supervision and NMT START. `send(bus, frame)` sends on the robot's bus.
   void tick(int64_t now_ns, const std::function<void(size_t, const bus::Frame&)>& send);
-  // Forgets losses (the operator's reset): a sensor is supervised again once
-  // it streams.
-  void reset();
+  // Forgets losses (the operator's reset, which also resets every node at
+  // `now_ns`): a sensor is supervised again once it streams after its
+  // reboot, so that its last frames from before the reset and the silence
+  // of its reboot are not taken for a loss.
+  void reset(int64_t now_ns);
+  // How long a reset node may keep sending from before its reboot.
+  static constexpr int64_t kRebootWait_ns = 100'000'000;
 
   const std::vector<SensorView>& sensors() const { return sensors_; }
   // nullptr when the robot has no sensor of that name.
