@@ -625,15 +625,34 @@ TEST_F(SensorSupervisionTest, ANoiselessSensorIsNotCalledStuck) {
   EXPECT_FALSE(safety.body_stopped()) << all_events();
 }
 
-TEST_F(SensorSupervisionTest, ResetSupervisesTheSensorAgainOnceItStreams) {
+TEST_F(SensorSupervisionTest, ResetSupervisesTheSensorAgainOnceItStreamsAfterItsReboot) {
   stream(50, [](int k) { return 400.0 + (k % 7); });
   tick(20);
   ASSERT_TRUE(safety.body_stopped());
   safety.release();
   master.reset_all(now);
   events.clear();
-  tick(50);  // silent, but not streaming since the reset: no new loss
+  // Its last frames from before the reboot, then the reboot's silence: not
+  // a loss (it was, 11 ms after every operator reset).
+  stream(3, [](int k) { return 400.0 + (k % 7); });
+  tick(50);
   EXPECT_TRUE(events.empty()) << all_events();
+  EXPECT_FALSE(master.sensors().find("foot_ft")->streaming);
+  p::Heartbeat hb;
+  hb.state = 0;  // BOOT: it rebooted
+  master.on_frame(0, make_frame(hb, p::Heartbeat::id(9)), now);
+  stream(20, [](int k) { return 400.0 + (k % 7); });
+  EXPECT_TRUE(master.sensors().find("foot_ft")->streaming);
+  tick(20);
+  EXPECT_NE(all_events().find("SENSOR LOST: foot_ft"), std::string::npos) << all_events();
+}
+
+TEST_F(SensorSupervisionTest, ASensorThatNeverRebootsAfterAResetIsSupervisedAgainAfter100ms) {
+  stream(20, [](int k) { return 400.0 + (k % 7); });
+  safety.release();
+  master.reset_all(now);
+  tick(100);  // SensorNodes::kRebootWait_ns
+  events.clear();
   stream(20, [](int k) { return 400.0 + (k % 7); });
   tick(20);
   EXPECT_NE(all_events().find("SENSOR LOST: foot_ft"), std::string::npos) << all_events();
