@@ -155,7 +155,7 @@ std::pair<double, double> last_q_tau(const std::string& path) {
   std::vector<double> v;
   std::stringstream ss(last);
   for (std::string cell; std::getline(ss, cell, ',');) v.push_back(std::stod(cell));
-  if (v.size() != 10) return {NAN, NAN};
+  if (v.size() != 13) return {NAN, NAN};  // time, base xyz, q qd tau, contact xyz, base roll pitch yaw
   return {v[4], v[6]};
 }
 
@@ -202,7 +202,9 @@ TEST_F(SimRunnerTest, LockstepRunDrivesThePlantAndLogsEveryTick) {
   std::ifstream log(cfg_.state_log_path);
   std::string header, line;
   std::getline(log, header);
-  EXPECT_EQ(header, "time_s,base_x_m,base_y_m,base_z_m,q_swing,qd_swing,tau_swing,contact_fx_N,contact_fy_N,contact_fz_N");
+  EXPECT_EQ(header,
+            "time_s,base_x_m,base_y_m,base_z_m,q_swing,qd_swing,tau_swing,contact_fx_N,contact_fy_N,contact_fz_N,"
+            "base_roll_rad,base_pitch_rad,base_yaw_rad");
   size_t rows = 0;
   std::string last;
   while (std::getline(log, line)) {
