@@ -115,6 +115,7 @@ Walker::Walker(const robot::RobotDescription& robot, const BalanceController& ba
     s.from = at[swing];
     s.to = compose(frame, foot_ground0_[swing]);
     s.t0 = p_.start_s + (k - 1) * period;
+    s.nominal_yaw = s.to.yaw;
     at[swing] = s.to;
     steps_.push_back(s);
     swing = 1 - swing;
@@ -206,10 +207,33 @@ void Walker::touch_down(size_t i, const Eigen::Vector2d& landed) {
   std::vector<Pose2> at(2);
   at[s.foot] = s.to;
   at[1 - s.foot] = st;
+  // Heading: the IMU's yaw (the gyro integrated since the walk started)
+  // against the plan's. The feet slip in yaw a little at every step (a
+  // 90-degree turn ended at 125): the footsteps still to come turn, about
+  // the centre of mass reference, by the difference.
+  double turn = 0;  // how much more the rest of the plan turns
+  if (balance_.has_orientation()) {
+    // The heading the plan had before any correction, at this touch-down:
+    // the feet's mean nominal turn.
+    double nominal = 0;
+    for (size_t f = 0; f < 2; ++f) {
+      double yaw = foot_ground0_[f].yaw;
+      for (size_t k = 0; k <= i; ++k) {
+        if (steps_[k].foot == f) yaw = steps_[k].nominal_yaw;
+      }
+      nominal += 0.5 * (yaw - foot_ground0_[f].yaw);
+    }
+    const double slip = std::clamp(std::remainder(yaw_of(balance_.orientation()) - yaw0_ - nominal, 2 * M_PI),
+                                   -M_PI / 2, M_PI / 2);
+    turn = std::clamp(-(slip - yaw_corrected_), -p_.max_turn_rad, p_.max_turn_rad);
+    yaw_corrected_ -= turn;
+  }
+  const Eigen::Vector2d c = out_.com_ref;
+  const Eigen::Matrix2d R = Eigen::Rotation2Dd(turn).toRotationMatrix();
   for (size_t k = i + 1; k < steps_.size(); ++k) {
     steps_[k].from = at[steps_[k].foot];
-    steps_[k].to.x += shift.x();
-    steps_[k].to.y += shift.y();
+    const Eigen::Vector2d p = c + R * (Eigen::Vector2d(steps_[k].to.x + shift.x(), steps_[k].to.y + shift.y()) - c);
+    steps_[k].to = {p.x(), p.y(), steps_[k].to.yaw + turn};
     at[steps_[k].foot] = steps_[k].to;
   }
   rebuild(static_cast<size_t>(std::max(0.0, std::round((s.t0 + p_.single_support_s) / dt_))));
@@ -224,6 +248,21 @@ Eigen::Isometry3d Walker::foot_target(size_t foot, const Pose2& p, double lift) 
 
 Eigen::Vector2d Walker::sole_xy(size_t foot, const Pose2& p) const {
   return (foot_target(foot, p, 0.0) * sole_F_[foot]).head<2>();
+}
+
+// A foot's share of the pelvis heading: its yaw, except that a swinging
+// foot's turn reaches the pelvis only in the double support after it lands
+// (minimum jerk), when both feet hold the ground: turned while one foot
+// stands, the trunk's inertia twisted that foot on the ground and a
+// 90-degree turn ended at 125.
+double Walker::heading_of(size_t foot, double t) const {
+  double yaw = foot_ground0_[foot].yaw;
+  for (const Step& s : steps_) {
+    if (s.foot != foot || t < s.t0) continue;
+    const double u = (t - s.t0 - p_.single_support_s) / p_.double_support_s;
+    yaw = s.from.yaw + min_jerk(u) * (s.to.yaw - s.from.yaw);
+  }
+  return yaw;
 }
 
 Walker::Pose2 Walker::foot_pose_at(size_t foot, double t, double* lift) const {
@@ -372,7 +411,7 @@ const WalkOutput& Walker::update(double t, const BalanceOutput& meas, const std:
     ground[i] = foot_pose_at(i, t, &lift);
     for (const Step& s : steps_) swinging[i] = swinging[i] || (s.foot == i && t >= s.t0 && t < s.t0 + p_.single_support_s);
     T[i] = foot_target(i, ground[i], lift);
-    yaw += 0.5 * (ground[i].yaw - foot_ground0_[i].yaw);
+    yaw += 0.5 * (heading_of(i, t) - foot_ground0_[i].yaw);
   }
   out_.yaw_ref = yaw;
 

@@ -128,12 +128,14 @@ class Walker {
     double t0 = 0;        // single support starts
     Eigen::Vector2d adjust = Eigen::Vector2d::Zero();  // step adjustment of `to` (DCM feedback), while it swings
     bool landed = false;
+    double nominal_yaw = 0;  // `to.yaw` as first planned, before heading corrections
   };
   void rebuild(size_t k_from);
   void touch_down(size_t step, const Eigen::Vector2d& landed_rel_W);
   Eigen::Isometry3d foot_target(size_t foot, const Pose2& p, double lift) const;
   Eigen::Vector2d sole_xy(size_t foot, const Pose2& p) const;
   Pose2 foot_pose_at(size_t foot, double t, double* lift) const;
+  double heading_of(size_t foot, double t) const;
   void solve_ik(const std::vector<Eigen::Isometry3d>& feet_W, const Eigen::Vector3d& com_W, double yaw);
   void static_torques(const std::vector<Eigen::Isometry3d>& X, const std::vector<Eigen::Vector3d>& f,
                       const std::vector<Eigen::Vector3d>& at);
@@ -152,7 +154,8 @@ class Walker {
   std::vector<Step> steps_;
   Eigen::Vector2d c0_ = Eigen::Vector2d::Zero();
   Eigen::Vector2d dcm_err_ = Eigen::Vector2d::Zero();
-  Eigen::Vector2d com_corr_ = Eigen::Vector2d::Zero();  // the IK's centre of mass target offset (feedback)  // measured minus reference, last tick (W)
+  Eigen::Vector2d com_corr_ = Eigen::Vector2d::Zero();
+  double yaw_corrected_ = 0;  // heading slip the footsteps have been turned against so far  // the IK's centre of mass target offset (feedback)  // measured minus reference, last tick (W)
   double omega_ = 3, dt_ = 0.002, duration_s_ = 0, com_z_ = 0;
   Eigen::Matrix3d R_P0_ = Eigen::Matrix3d::Identity();  // pelvis orientation in W at the start
   double yaw0_ = 0;                                     // the estimator's yaw at the start
