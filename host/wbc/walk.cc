@@ -420,8 +420,7 @@ const WalkOutput& Walker::update(double t, const BalanceOutput& meas, const std:
   for (size_t j = 0; j < out_.driven.size(); ++j) {
     if (out_.driven[j]) q_before[j] = q_[static_cast<size_t>(jl[j])];
   }
-  const Eigen::Vector2d c_cmd = c_ref + com_corr_;
-  solve_ik(T, Eigen::Vector3d(c_cmd.x(), c_cmd.y(), com_z_), yaw);
+  solve_ik(T, Eigen::Vector3d(c_ref.x(), c_ref.y(), com_z_), yaw);
   out_.pelvis_ref = X_WP_.translation();
   const double step = last_t_ < 0 ? 0.0 : t - last_t_;
   for (size_t j = 0; j < out_.driven.size(); ++j) {
@@ -481,13 +480,6 @@ const WalkOutput& Walker::update(double t, const BalanceOutput& meas, const std:
     out_.dcm_meas = support + xi_meas;
     const Eigen::Vector2d err = xi_meas - (c_ref - support + v_ref / omega_);
     dcm_err_ = err;
-    // The centre of mass where the legs' compliance put it, against its
-    // reference: the IK's target moves the other way.
-    const Eigen::Vector2d c_err = R_WE * meas.com_rel_m - (c_ref - support);
-    Eigen::Vector2d corr = -p_.com_gain * c_err;
-    if (corr.norm() > p_.max_com_corr_m) corr *= p_.max_com_corr_m / corr.norm();
-    const double a = step > 0 ? step / (step + 0.02) : 1.0;
-    com_corr_ = (1 - a) * com_corr_ + a * corr;
     Eigen::Vector2d dp = p_.dcm_gain * err;
     dp.x() = std::clamp(dp.x(), -p_.max_cop_x_m, p_.max_cop_x_m);
     dp.y() = std::clamp(dp.y(), -p_.max_cop_y_m, p_.max_cop_y_m);

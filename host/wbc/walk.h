@@ -77,10 +77,7 @@ struct WalkParams {
   // Step adjustment: the swing foot's target moves by step_gain times the
   // DCM error (until step_freeze of its swing), at most max_step_adjust_m.
   double step_gain = 0.5, step_freeze = 0.7, max_step_adjust_m = 0.1;
-  double min_feet_width_m = 0.1;
-  // Centre of mass feedback through the IK: its target moves by -com_gain
-  // times the measured error (20 ms low-pass), at most max_com_corr_m.
-  double com_gain = 0.0, max_com_corr_m = 0.05;  // the feet never come closer sideways than this
+  double min_feet_width_m = 0.1;  // the feet never come closer sideways than this
 };
 
 // The step limits scaled to the robot: advance and lift with the leg length
@@ -154,7 +151,6 @@ class Walker {
   std::vector<Step> steps_;
   Eigen::Vector2d c0_ = Eigen::Vector2d::Zero();
   Eigen::Vector2d dcm_err_ = Eigen::Vector2d::Zero();
-  Eigen::Vector2d com_corr_ = Eigen::Vector2d::Zero();
   double yaw_corrected_ = 0;  // heading slip the footsteps have been turned against so far  // the IK's centre of mass target offset (feedback)  // measured minus reference, last tick (W)
   double omega_ = 3, dt_ = 0.002, duration_s_ = 0, com_z_ = 0;
   Eigen::Matrix3d R_P0_ = Eigen::Matrix3d::Identity();  // pelvis orientation in W at the start
