@@ -56,8 +56,19 @@ TEST_P(RecorderKill, FileReadsBackUpToTheLastFlushAndLossesAreCounted) {
     d.run();
   });
   ASSERT_GT(daemon, 0);
-  for (int i = 0; i < 200 && ::access(sock.c_str(), F_OK) != 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  ASSERT_EQ(::access(sock.c_str(), F_OK), 0) << "bus daemon did not start";
+  // The socket file exists from bind(), a moment before the daemon listens:
+  // wait until it answers (a recorder started in between was refused under
+  // load in CI).
+  bool up = false;
+  for (int i = 0; i < 200 && !up; ++i) {
+    try {
+      bus::bus_control(sock, "stats");
+      up = true;
+    } catch (const std::exception&) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+  ASSERT_TRUE(up) << "bus daemon did not start";
   const pid_t recorder = spawn([&] {
     tools::RecordOptions o;
     o.buses["leg_l"] = "embedded:kill@" + sock;
