@@ -312,6 +312,15 @@ bool CanMaster::set_goal(int joint_index, double position_rad, Source source, in
     return false;
   }
   j.goal_rad = position_rad;
+  j.tracking = false;
+  return true;
+}
+
+bool CanMaster::set_track(int joint_index, double position_rad, double velocity_rad_s, Source source) {
+  if (!set_goal(joint_index, position_rad, source)) return false;
+  JointView& j = joints_[static_cast<size_t>(joint_index)];
+  j.tracking = true;
+  j.track_velocity_rad_s = velocity_rad_s;
   return true;
 }
 
@@ -327,6 +336,7 @@ void CanMaster::reset_all(int64_t now_ns) {
   for (size_t b = 0; b < channels_.size(); ++b) send(b, make_frame(nmt, p::Nmt::kId));
   for (auto& j : joints_) {
     j.setpoint_valid = false;
+    j.tracking = false;
     j.goal_valid = false;  // after a reset nothing moves until commanded
     j.in_operation = false;  // the host asked them to leave
     j.last_nmt_ns = now_ns;
@@ -411,6 +421,7 @@ void CanMaster::tick(int64_t now_ns) {
       j.setpoint_rad = std::clamp(j.position_rad, jc.lower_rad, jc.upper_rad);
       j.setpoint_velocity_rad_s = 0;
       safety_.take_over(static_cast<int>(i), j.setpoint_rad);
+      j.tracking = false;  // a streamed target is stale now
       // A joint that rebooted goes back to its goal, ramped as any move.
       if (!j.goal_valid) j.goal_rad = j.setpoint_rad;
       j.goal_valid = true;
@@ -425,9 +436,12 @@ void CanMaster::tick(int64_t now_ns) {
 
 void CanMaster::stream_command(size_t index, JointView& j) {
   const robot::JointConfig& jc = robot_.joints[index];
-  // The supervisor shapes the setpoint stream (velocity, acceleration and
-  // jerk caps, the speed scale).
-  const TargetState& t = safety_.next_setpoint(static_cast<int>(index), j.goal_rad, 1.0 / robot_.command_rate_hz);
+  // The supervisor shapes the setpoint stream: a goal within the velocity,
+  // acceleration and jerk caps, a streamed target within the URDF velocity
+  // limit; both scaled by the operator's speed scale.
+  const double dt = 1.0 / robot_.command_rate_hz;
+  const TargetState& t = j.tracking ? safety_.next_track(static_cast<int>(index), j.goal_rad, j.track_velocity_rad_s, dt)
+                                    : safety_.next_setpoint(static_cast<int>(index), j.goal_rad, dt);
   j.setpoint_rad = t.position_rad;
   j.setpoint_velocity_rad_s = t.velocity_rad_s;
 

@@ -17,6 +17,7 @@
 #include <fstream>
 #include <functional>
 #include <future>
+#include <limits>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -25,10 +26,12 @@
 #include <stdexcept>
 #include <vector>
 
-#include "bus/candump_log.h"
 #include "bus/channel.h"
 #include "host/can_master.h"
+#include "host/wbc/arm_ik.h"
 #include "host/wbc/balance.h"
+#include "host/wbc/walk.h"
+#include "host/wbc/gravity.h"
 #include "host/console_parser.h"
 #include "host/language/dialogue.h"
 #include "host/language/interpreter.h"
@@ -40,6 +43,8 @@
 #include "dbc/vcanoid_protocol.h"
 #include "common/os.h"
 #include "sim/control_socket.h"
+#include "bus/candump_log.h"
+#include "trace/bus_recording.h"
 #include "trace/trace.h"
 #include "robot/robot_description.h"
 
@@ -322,6 +327,7 @@ class Host {
   explicit Host(const HostOptions& o)
       : options_(o), robot_(robot::load_robot(o.robot_path)), safety_(robot_),
         operators_(o.operator_file_path.empty() ? operator_file_path() : o.operator_file_path), auth_(operators_) {
+    trace::check_epoch_base(o.epoch_base_s);  // a bad --epoch fails at start, not at the first `record start`
     // At a terminal the host waits on the clock and stdin together, so it
     // takes its ticks on the clock socket, which poll() can watch.
     const bool interactive = o.script_path.empty() && o.console_socket_path.empty() && isatty(STDIN_FILENO);
@@ -353,10 +359,17 @@ class Host {
     if (o.balance && !robot_.sensors.imu.link.empty() && !robot_.sensors.force_torque.empty()) {
       balance_ = std::make_unique<wbc::BalanceController>(robot_);
     }
+    // The arms' IK (reach, point) and the non-leg joints' gravity
+    // feed-forward need the URDF.
+    if (!robot_.urdf_path.empty()) {
+      arm_ik_ = std::make_unique<wbc::ArmIk>(robot_);
+      gravity_ = std::make_unique<wbc::GravityCompensation>(robot_);
+    }
     if (!o.control_log_path.empty()) {
       control_log_.open(o.control_log_path);
       if (!control_log_) throw std::runtime_error("control log " + o.control_log_path + ": cannot open: " + std::strerror(errno));
-      control_log_ << "time_s,active,base_x_m,base_y_m,base_z_m,com_x_m,com_y_m,com_z_m,dcm_x_m,dcm_y_m,com_rel_x_m,com_rel_y_m,com_vel_x_m_s,com_vel_y_m_s,roll_rad,pitch_rad,cost_us\n";
+      control_log_ << "time_s,active,base_x_m,base_y_m,base_z_m,com_x_m,com_y_m,com_z_m,dcm_x_m,dcm_y_m,com_rel_x_m,com_rel_y_m,com_vel_x_m_s,com_vel_y_m_s,roll_rad,pitch_rad,cost_us,"
+                      "walking,com_ref_x_m,com_ref_y_m,dcm_ref_x_m,dcm_ref_y_m,dcm_meas_x_m,dcm_meas_y_m,ik_error_m,feet_ref_x_m,feet_ref_y_m,feet_meas_x_m,feet_meas_y_m\n";
     }
 
     std::vector<std::string> joint_names, pose_names;
@@ -375,6 +388,15 @@ class Host {
       source_ = std::make_unique<StreamSource>();
     }
     if (!o.record_path.empty()) start_recording(o.record_path);
+    if (!o.login_name.empty()) {
+      std::ifstream in(o.login_passphrase_file);
+      std::string pass;
+      if (!in || !std::getline(in, pass)) throw std::runtime_error("--passphrase-file " + o.login_passphrase_file + ": cannot read");
+      const std::string e = auth_.login(o.login_name, pass, now_);
+      std::fill(pass.begin(), pass.end(), '\0');
+      if (!e.empty()) throw std::runtime_error("--login " + o.login_name + ": " + e);
+      announce("operator " + o.login_name + " logged in");
+    }
     dialogue_.set_confirm(confirm_policy(o.confirm));
     sim_control_path_ = o.sim_control_path;
     if (const char* rd = std::getenv("VCANOID_RUN_DIR"); sim_control_path_.empty() && rd && *rd) {
@@ -454,7 +476,7 @@ class Host {
   // The balance controller, once per command period, from what the master
   // decoded: its leg torques go out with the next commands.
   void run_balance() {
-    if (!balance_) return;
+    if (!balance_) return run_gravity({}, Eigen::Vector3d::UnitZ());
     const int64_t period_ns = static_cast<int64_t>(std::llround(1e9 / robot_.command_rate_hz));
     if (last_balance_ns_ >= 0 && now_ - last_balance_ns_ < period_ns) return;
     last_balance_ns_ = now_;
@@ -477,18 +499,96 @@ class Host {
     }
     if (!all) in.imu_valid = false;  // nothing to balance with until every joint is taken over
     const wbc::BalanceOutput& out = balance_->update(in);
-    master_->set_torque_ff(out.active ? out.torque_ff_Nm : std::vector<double>{});
+    using S = language::Skill::Kind;
+    if (walker_ && (!plan_.active || plan_.skill.kind != S::kWalk || !safety_.check_motion(-1).empty())) stop_walk();
+    const wbc::WalkOutput* walk = nullptr;
+    if (walker_) {
+      walk = &walker_->update(static_cast<double>(now_ - walk_start_ns_) * 1e-9, out, in.q_rad);
+      std::vector<double> ff(robot_.joints.size(), 0.0);
+      for (size_t j = 0; j < robot_.joints.size() && walker_; ++j) {
+        if (!walk->driven[j]) continue;
+        const int i = static_cast<int>(j);
+        if (std::string e = safety_.check_position(robot_.joints[j].name, walk->q_rad[j]); !e.empty()) {
+          stop_walk();
+          abort_plan(e);
+        } else if (!master_->set_track(i, walk->q_rad[j], walk->qd_rad_s[j])) {
+          stop_walk();
+          abort_plan("joint " + robot_.joints[j].name + " is not operational");
+        }
+        ff[j] = walk->torque_ff_Nm[j];
+      }
+      run_gravity(ff, wbc::GravityCompensation::up_from_tilt(out.roll_rad, out.pitch_rad));
+      if (walker_ && walk->done) {
+        // Done: the legs hold the last targets; standing balance takes over.
+        for (size_t j = 0; j < robot_.joints.size(); ++j) {
+          if (walk->driven[j]) master_->set_goal(static_cast<int>(j), walk->q_rad[j]);
+        }
+        walker_.reset();
+      }
+    } else {
+      run_gravity(out.active ? out.torque_ff_Nm : std::vector<double>{},
+                  out.active ? wbc::GravityCompensation::up_from_tilt(out.roll_rad, out.pitch_rad)
+                             : Eigen::Vector3d::UnitZ());
+    }
     const double cost_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     if (control_log_.is_open()) {
-      char line[400];
+      char line[600];
+      const wbc::WalkOutput none;
+      const wbc::WalkOutput& w = walk ? *walk : none;
       std::snprintf(line, sizeof(line),
-                    "%.6f,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.2f\n",
+                    "%.6f,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.2f,"
+                    "%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n",
                     static_cast<double>(now_) * 1e-9, out.active ? 1 : 0, out.base_position_m.x(),
                     out.base_position_m.y(), out.base_position_m.z(), out.com_m.x(), out.com_m.y(), out.com_m.z(),
                     out.dcm_error_m.x(), out.dcm_error_m.y(), out.com_rel_m.x(), out.com_rel_m.y(),
-                    out.com_vel_m_s.x(), out.com_vel_m_s.y(), out.roll_rad, out.pitch_rad, cost_us);
+                    out.com_vel_m_s.x(), out.com_vel_m_s.y(), out.roll_rad, out.pitch_rad, cost_us, walk ? 1 : 0,
+                    w.com_ref.x(), w.com_ref.y(), w.dcm_ref.x(), w.dcm_ref.y(), w.dcm_meas.x(), w.dcm_meas.y(),
+                    w.ik_error_m, w.feet_ref.x(), w.feet_ref.y(), w.feet_meas.x(), w.feet_meas.y());
       control_log_ << line;
     }
+  }
+
+  // Ends a walk where it is: the legs hold their current setpoints.
+  void stop_walk() {
+    for (size_t j = 0; j < master_->joints().size(); ++j) {
+      const auto& v = master_->joints()[j];
+      if (v.tracking && v.setpoint_valid) master_->set_goal(static_cast<int>(j), v.setpoint_rad);
+    }
+    walker_.reset();
+  }
+
+  // The feed-forward torques of one command period: the balance's (legs)
+  // plus gravity's (every other joint), one vector to the master. Gravity
+  // ramps in over 0.5 s once every joint is operational, as balance does,
+  // and holds the vertical the balance estimates (upright without it).
+  void run_gravity(std::vector<double> torque_ff_Nm, const Eigen::Vector3d& up_B) {
+    // It starts once every joint has been taken over, and then keeps
+    // running when one leaves (a firmware update, a lost joint): turning it
+    // off let the other arm joints sag 0.026 rad while a wrist was flashed.
+    // A joint that is not operational gets no JOINT_CMD, so no torque; its
+    // last measured angle stands in for it in the model.
+    if (gravity_since_ns_ < 0 && master_->all_operational()) gravity_since_ns_ = now_;
+    if (gravity_ && gravity_since_ns_ >= 0) {
+      const double share = std::min(1.0, static_cast<double>(now_ - gravity_since_ns_) * 1e-9 / 0.5);
+      std::vector<double> q, tau;
+      for (const auto& j : master_->joints()) q.push_back(j.position_rad);
+      gravity_->add(q, up_B, tau);
+      torque_ff_Nm.resize(tau.size(), 0.0);
+      for (size_t i = 0; i < tau.size(); ++i) torque_ff_Nm[i] += share * tau[i];
+    }
+    master_->set_torque_ff(torque_ff_Nm);
+  }
+
+  // What the reach and point skills see: the measured joints, the scene.
+  language::SkillContext skill_context() const {
+    language::SkillContext c;
+    c.arms = arm_ik_.get();
+    c.world = &world_;
+    c.objects_B = objects_B_;
+    if (master_->all_operational()) {
+      for (const auto& j : master_->joints()) c.q_rad.push_back(j.position_rad);
+    }
+    return c;
   }
 
   // Interactive mode: feed readline while waiting for the next tick.
@@ -507,10 +607,13 @@ class Host {
     bus::Frame f;
     for (size_t b = 0; b < channels_.size(); ++b) {
       while (channels_[b]->receive(f, 0) == bus::ChannelError::kOk) {
-        if (recorder_) recorder_->write(f.timestamp_ns, robot_.buses[b].name, f);
+        if (recorder_) recorder_->add(b, f);
         master_->on_frame(b, f, now_);
       }
     }
+    // The frames of one tick all ended on the wire in the tick before: in
+    // one time order across buses, as `vcanoid up --record` writes them.
+    if (recorder_) recorder_->write_all();
   }
 
   // Runs console lines until one has to wait (wait, wait operational) or
@@ -585,6 +688,20 @@ class Host {
     wait_where_ = source_->where();
   }
   void do_command(const CmdEstop&) { safety_.trigger_estop("operator command"); }
+  // `reach X Y Z`: the reach skill on a point, refused here when no arm
+  // reaches it (the skill names the target and the residual).
+  void do_command(const CmdReach& c) {
+    language::Step s;
+    s.action = "reach";
+    s.parameters = {{"x_m", c.x_m}, {"y_m", c.y_m}, {"z_m", c.z_m}};
+    if (!c.hand.empty()) s.parameters["hand"] = c.hand;
+    const language::SkillContext context = skill_context();
+    if (context.q_rad.empty()) return fail_input("reach: not every joint is operational: " + not_operational());
+    const language::Skill k = language::skill_for(s, robot_, &context);
+    if (k.kind == language::Skill::Kind::kUnavailable) return fail_input(k.unavailable);
+    start_plan({s});
+  }
+
   void do_command(const CmdReset&) {
     if (std::string e = auth_.authorise("reset"); !e.empty()) return fail_input(e);
     reset_robot();
@@ -749,17 +866,27 @@ class Host {
       out += buf;
     }
     if (sim_control_path_.empty()) {
-      return say(out + "body: unknown (no IMU or foot sensors on CAN yet, and no sim control socket: "
-                       "VCANOID_RUN_DIR is not set)");
+      return say(out + "body: unknown (no sim control socket: VCANOID_RUN_DIR is not set); " + com_margin());
     }
     if (body_reply_.valid()) return say(out + "body: (the previous status is still waiting for the sim)");
     status_text_ = std::move(out);
+    status_margin_ = com_margin();  // as it is now, not when the sim answers
     body_reply_ = ask_sim("body");
   }
 
   void check_body() {
     if (!body_reply_.valid() || body_reply_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
-    say(status_text_ + body_status_line(body_reply_.get(), first_pelvis_z_m_));
+    say(status_text_ + body_status_line(body_reply_.get(), first_pelvis_z_m_, status_margin_));
+  }
+
+  // The balance estimator's CoM margin, from CAN (docs/control.md).
+  std::string com_margin() const {
+    if (!balance_) {
+      return com_margin_text(std::numeric_limits<double>::quiet_NaN(), options_.balance ? "no balance estimator: the robot has no IMU or no foot sensor"
+                                                   : "no balance estimator: --no-balance");
+    }
+    return com_margin_text(balance_->output().com_margin_m,
+                           "no estimate: it needs every joint operational, the IMU streaming and a foot in contact");
   }
 
   void do_command(const CmdConfirm& c) {
@@ -872,13 +999,23 @@ class Host {
       case K::kExecute: {
         const bool confirmed = r.kind == K::kExecute && r.text.rfind("executing", 0) == 0;
         if (!confirmed) show_plan(r);
-        if (std::string m = language::missing_skill(r.validation.steps, robot_); !m.empty()) {
+        const language::SkillContext context = skill_context();
+        if (std::string m = language::missing_skill(r.validation.steps, robot_, &context); !m.empty()) {
           dialogue_.cancel();
           return fail_input("cannot run this plan: " + m);
         }
         if (std::string m = privileged_step(r.validation.steps); !m.empty()) {
           dialogue_.cancel();
           return fail_input("cannot run this plan: " + m);
+        }
+        if (!options_.experimental_walk) {
+          for (size_t i = 0; i < r.validation.steps.size(); ++i) {
+            if (language::skill_for(r.validation.steps[i], robot_).kind != language::Skill::Kind::kWalk) continue;
+            dialogue_.cancel();
+            return fail_input("cannot run this plan: step " + std::to_string(i + 1) + " " + r.validation.steps[i].action +
+                              ": the walking controller is unfinished (the robot falls within a few steps); "
+                              "vcanoid up --experimental-walk runs it anyway");
+          }
         }
         if (r.kind == K::kConfirm) {
           say("shall I go ahead? (yes/no)");
@@ -962,7 +1099,8 @@ class Host {
   }
 
   bool begin_step() {
-    plan_.skill = language::skill_for(plan_.steps[plan_.step], robot_);
+    const language::SkillContext context = skill_context();
+    plan_.skill = language::skill_for(plan_.steps[plan_.step], robot_, &context);
     plan_.step_started = true;
     plan_.keyframe = 0;
     plan_.keyframe_started = false;
@@ -1001,6 +1139,27 @@ class Host {
       case S::kSay:
         say("robot says: \"" + k.message + "\"");
         return true;
+      case S::kWalk: {
+        if (!balance_ || !balance_->has_orientation() || !balance_->output().active) {
+          return abort_plan("walking needs the balance controller running (the IMU and foot sensors streaming, the robot standing)"), false;
+        }
+        if (std::string e = safety_.check_motion(-1); !e.empty()) return abort_plan(e), false;
+        if (std::string missing = not_operational(); !missing.empty()) return abort_plan("not every joint is operational: " + missing), false;
+        std::vector<double> q;
+        for (const auto& j : master_->joints()) q.push_back(j.setpoint_valid ? j.setpoint_rad : j.position_rad);
+        try {
+          walker_ = std::make_unique<wbc::Walker>(robot_, *balance_,
+                                                  wbc::WalkCommand{k.walk_forward_m, k.walk_left_m, k.walk_turn_rad}, q,
+                                                  wbc::walk_params_for(wbc::leg_length_m(*balance_)));
+        } catch (const std::exception& e) {
+          return abort_plan(e.what()), false;
+        }
+        walk_start_ns_ = now_;
+        char buf[96];
+        std::snprintf(buf, sizeof(buf), "%zu steps, %.1f s", walker_->steps(), walker_->duration_s());
+        say("[" + format_time(now_) + "] " + step_label() + ": " + buf);
+        return true;
+      }
       case S::kUnavailable: break;
     }
     return true;
@@ -1010,6 +1169,7 @@ class Host {
     using S = language::Skill::Kind;
     switch (plan_.skill.kind) {
       case S::kMotion: return motion_finished();
+      case S::kWalk: return walker_ == nullptr;
       case S::kWait: return now_ >= plan_.deadline_ns;
       case S::kWaitOperational:
         if (master_->all_operational()) return true;
@@ -1082,7 +1242,16 @@ class Host {
     return list;
   }
 
-  void start_recording(const std::string& path) { recorder_ = std::make_unique<bus::CandumpWriter>(path); }
+  // The recorder's format (trace/bus_recording.h): epoch time (the default
+  // base or --epoch), one time order across buses; a candump log unless the
+  // extension names another trace format.
+  void start_recording(const std::string& path) {
+    std::vector<std::string> buses;
+    for (const auto& b : robot_.buses) buses.push_back(b.name);
+    recorder_ = std::make_unique<trace::BusRecording>(
+        trace::open_writer(path, trace::format_from_path(path).value_or(trace::Format::kCandump)), buses,
+        options_.epoch_base_s);
+  }
 
   // The recorder's epoch base, so that the admitted log and a recording line up.
   static constexpr int64_t kAdmittedEpochBase_ns = trace::kDefaultEpochBase_s * 1'000'000'000LL;
@@ -1099,11 +1268,17 @@ class Host {
   std::vector<std::unique_ptr<bus::Channel>> channels_;
   std::unique_ptr<CanMaster> master_;
   std::unique_ptr<wbc::BalanceController> balance_;
+  std::unique_ptr<wbc::Walker> walker_;  // while a walk step runs
+  int64_t walk_start_ns_ = 0;
   int64_t last_balance_ns_ = -1;
+  std::unique_ptr<wbc::ArmIk> arm_ik_;
+  std::unique_ptr<wbc::GravityCompensation> gravity_;
+  int64_t gravity_since_ns_ = -1;
+  std::map<std::string, std::array<double, 3>> objects_B_;  // located scene objects, base frame
   std::ofstream control_log_;
   std::unique_ptr<LineSource> source_;
   ReadlineSource* readline_ = nullptr;
-  std::unique_ptr<bus::CandumpWriter> recorder_;
+  std::unique_ptr<trace::BusRecording> recorder_;
   std::ofstream event_log_;
   int64_t now_ = 0;
   int64_t wait_until_ns_ = -1;
@@ -1123,16 +1298,22 @@ class Host {
   std::future<std::string> push_reply_;
   std::future<std::string> body_reply_;  // `status` waits for the sim's body line
   std::string status_text_;
+  std::string status_margin_;
   double first_pelvis_z_m_ = -1;
   std::string push_where_;
 };
 
 }  // namespace
 
-std::string body_status_line(const std::string& reply, double& first_pelvis_z_m) {
-  if (reply.rfind("ok", 0) != 0) {
-    return "body: unknown (no IMU or foot sensors on CAN yet; the sim gave no ground truth: " + reply + ")";
-  }
+std::string com_margin_text(double com_margin_m, const std::string& why_unknown) {
+  if (!std::isfinite(com_margin_m)) return "CoM margin unknown (" + why_unknown + ")";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "CoM margin %.3f m (from CAN)", com_margin_m);
+  return buf;
+}
+
+std::string body_status_line(const std::string& reply, double& first_pelvis_z_m, const std::string& com_margin) {
+  if (reply.rfind("ok", 0) != 0) return "body: unknown (the sim gave no ground truth: " + reply + "); " + com_margin;
   std::map<std::string, double> v;
   std::istringstream in(reply.substr(2));
   std::string word;
@@ -1140,23 +1321,18 @@ std::string body_status_line(const std::string& reply, double& first_pelvis_z_m)
     const size_t eq = word.find('=');
     if (eq != std::string::npos) v[word.substr(0, eq)] = std::strtod(word.c_str() + eq + 1, nullptr);
   }
-  if (!v.count("pelvis_z_m") || !v.count("tilt_rad")) return "body: unknown (the sim's answer: " + reply + ")";
+  if (!v.count("pelvis_z_m") || !v.count("tilt_rad")) {
+    return "body: unknown (the sim's answer: " + reply + "); " + com_margin;
+  }
   const double z = v["pelvis_z_m"], tilt_deg = v["tilt_rad"] * 180.0 / M_PI;
   if (first_pelvis_z_m < 0) first_pelvis_z_m = z;
   // Fallen: the trunk tilted past 30 degrees, or the pelvis below half the
   // height it had at the first answer.
   const bool fallen = tilt_deg > 30.0 || z < 0.5 * first_pelvis_z_m;
   char buf[200];
-  std::snprintf(buf, sizeof(buf), "body (sim ground truth, not from CAN): pelvis %.3f m, tilt %.1f deg, %s", z,
+  std::snprintf(buf, sizeof(buf), "body (sim ground truth, not from CAN): pelvis %.3f m, tilt %.1f deg, %s; ", z,
                 tilt_deg, fallen ? "FALLEN" : "upright");
-  std::string line = buf;
-  if (v.count("com_margin_m") && std::isfinite(v["com_margin_m"])) {
-    std::snprintf(buf, sizeof(buf), ", CoM margin %.3f m", v["com_margin_m"]);
-    line += buf;
-  } else {
-    line += ", CoM margin unknown";
-  }
-  return line;
+  return buf + com_margin;
 }
 
 int run_host(const HostOptions& options) {

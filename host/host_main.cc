@@ -26,7 +26,12 @@ int main(int argc, char** argv) {
   app.add_option("--script", o.script_path, "run console commands from FILE, then exit");
   app.add_option("--console-socket", o.console_socket_path,
                  "take console lines from a program listening on this Unix socket (vcanoid hil run; docs/hil.md)");
-  app.add_option("--record", o.record_path, "record every bus from the first tick (candump log)");
+  app.add_option("--record", o.record_path,
+                 "record every bus from the first tick (candump log, or the format its extension names)");
+  app.add_option("--epoch", o.epoch_base_s,
+                 "recordings (--record, the console's record start) carry virtual time + this base "
+                 "(seconds since 1970; default 2026-01-01T00:00:00Z)")
+      ->capture_default_str();
   app.add_option("--event-log", o.event_log_path,
                  "append supervision events (joint lost, stops, foreign NMT, e-stop) to FILE "
                  "(default $VCANOID_RUN_DIR/logs/host.log when that folder exists)");
@@ -36,13 +41,21 @@ int main(int argc, char** argv) {
   app.add_option("--operator-file", o.operator_file_path,
                  "the operators' hashed passphrases (default $VCANOID_OPERATOR_FILE, else "
                  "~/.config/vcanoid/operators; docs/safety.md)");
+  auto* login = app.add_option("--login", o.login_name,
+                                "log operator NAME in at start (a test rig's operator; docs/safety.md)");
+  app.add_option("--passphrase-file", o.login_passphrase_file, "with --login: the passphrase is the first line of FILE")
+      ->needs(login);
+  login->needs(app.get_option("--passphrase-file"));
   app.add_option("--name", o.name, "clock participant name")->capture_default_str();
   bool no_balance = false;
+  bool experimental_walk = false;
   app.add_flag("--no-balance", no_balance, "do not run the balance controller (the joints' PD alone holds the body)");
+  app.add_flag("--experimental-walk", experimental_walk, "allow the walk and turn skills (the walking controller is unfinished: the robot falls within a few steps)");
   app.add_option("--control-log", o.control_log_path,
                  "CSV of the balance controller per command tick: estimate, centre of mass, DCM error, cost");
   if (auto exit_code = vcanoid::common::parse_args(app, argc, argv)) return *exit_code;
   o.balance = !no_balance;
+  o.experimental_walk = experimental_walk;
   if (std::string e = vcanoid::bus::parse_bus_assignments(buses, o.bus_specs); !e.empty()) {
     std::fprintf(stderr, "vcanoid-host: %s\n", e.c_str());
     return 2;

@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <vector>
 
 namespace vcanoid::host {
 
@@ -32,6 +33,11 @@ class OperatorStore {
   const std::string& path() const { return path_; }
   bool empty() const { return hashes_.empty(); }
   bool has(const std::string& name) const { return hashes_.count(name) != 0; }
+  std::vector<std::string> names() const {
+    std::vector<std::string> out;
+    for (const auto& [n, _] : hashes_) out.push_back(n);
+    return out;
+  }
   // Adds or replaces `name` and rewrites the file (mode 0600). Throws
   // std::invalid_argument for a bad name (letters, digits, '_', '-', '.')
   // or a passphrase shorter than kMinPassphrase; std::runtime_error when

@@ -1,5 +1,6 @@
 #include "host/safety_supervisor.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -97,6 +98,7 @@ SafetySupervisor::SafetySupervisor(const robot::RobotDescription& robot, NodeRol
   last_cmd_rad_.assign(n, 0.0);
   takeover_rad_.assign(n, 0.0);
   last_cmd_ns_.assign(n, -1);
+  tracking_.assign(n, false);
 }
 
 // ------------------------------------------------------------ targets
@@ -141,6 +143,7 @@ void SafetySupervisor::take_over(int joint_index, double position_rad) {
   targets_.at(i) = {position_rad, 0.0, 0.0};
   takeover_rad_[i] = position_rad;
   last_cmd_ns_[i] = -1;
+  tracking_[i] = false;
 }
 
 const TargetState& SafetySupervisor::next_setpoint(int joint_index, double goal_rad, double dt_s) {
@@ -148,7 +151,20 @@ const TargetState& SafetySupervisor::next_setpoint(int joint_index, double goal_
   ShapeLimits full = config_.shape;
   full.velocity_cap_rad_s =
       std::min(full.velocity_cap_rad_s, robot_.joints.at(static_cast<size_t>(joint_index)).velocity_limit_rad_s);
-  shape_step(t, goal_rad, dt_s, limits(joint_index), &full);
+  const ShapeLimits l = limits(joint_index);
+  shape_step(t, goal_rad, dt_s, l, &full);
+  if (std::fabs(t.velocity_rad_s) <= l.velocity_cap_rad_s) tracking_[static_cast<size_t>(joint_index)] = false;
+  return t;
+}
+
+const TargetState& SafetySupervisor::next_track(int joint_index, double target_rad, double velocity_rad_s, double dt_s) {
+  const size_t i = static_cast<size_t>(joint_index);
+  TargetState& t = targets_.at(i);
+  const double cap = robot_.joints.at(i).velocity_limit_rad_s * speed_scale_;
+  t.position_rad += std::clamp(target_rad - t.position_rad, -cap * dt_s, cap * dt_s);
+  t.velocity_rad_s = std::clamp(velocity_rad_s, -cap, cap);
+  t.accel_rad_s2 = 0;
+  tracking_[i] = true;
   return t;
 }
 
@@ -173,6 +189,10 @@ void SafetySupervisor::note_cap_change(double old_cap_rad_s, int64_t now_ns) {
 
 double SafetySupervisor::gate_velocity_cap(int joint_index, int64_t now_ns) const {
   const ShapeLimits l = limits(joint_index);
+  if (joint_index >= 0 && joint_index < static_cast<int>(robot_.joints.size()) &&
+      tracking_[static_cast<size_t>(joint_index)]) {
+    return robot_.joints[static_cast<size_t>(joint_index)].velocity_limit_rad_s * speed_scale_;
+  }
   if (lowered_ns_ < 0 || joint_index < 0 || joint_index >= static_cast<int>(robot_.joints.size())) {
     return l.velocity_cap_rad_s;
   }

@@ -83,6 +83,13 @@ class SafetySupervisor {
   // where it is (a controlled stop's hold: immediate, not shaped).
   void take_over(int joint_index, double position_rad);
   const TargetState& next_setpoint(int joint_index, double goal_rad, double dt_s);
+  // A streamed target instead of a goal (the walking controller's, new
+  // every command period, already smooth): the stream moves towards it by
+  // at most the joint's URDF velocity limit (times the speed scale) per
+  // second, with `velocity_rad_s` (clamped to that) as its velocity. The
+  // frame gate holds such a joint to that limit instead of the caps until a
+  // shaped stream (next_setpoint) is back under them.
+  const TargetState& next_track(int joint_index, double target_rad, double velocity_rad_s, double dt_s);
   void hold_target(int joint_index);
   const TargetState& target(int joint_index) const { return targets_.at(static_cast<size_t>(joint_index)); }
   // The caps of one joint's stream now (the speed scale applied).
@@ -197,6 +204,9 @@ class SafetySupervisor {
   // since the take-over, then takeover_rad_ is the reference).
   std::vector<double> last_cmd_rad_, takeover_rad_;
   std::vector<int64_t> last_cmd_ns_;
+  // Joints whose stream follows a streamed target (next_track), or still
+  // slows from one.
+  std::vector<bool> tracking_;
   size_t resets_allowed_ = 0;  // NMT RESET_NODE frames that release() allowed
   int flash_bus_ = -1;
   uint8_t flash_node_ = 0;

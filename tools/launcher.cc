@@ -347,8 +347,15 @@ class Launcher {
       host.argv.insert(host.argv.end(), {"--bus", robot_.buses[b].name + "=" + spec_for(b)});
     }
     if (!o_.script_path.empty()) host.argv.insert(host.argv.end(), {"--script", o_.script_path});
+    // The console's `record start` records like the recorder: on the same base.
+    if (!o_.record_epoch_s.empty()) host.argv.insert(host.argv.end(), {"--epoch", o_.record_epoch_s});
     if (!o_.control_log_path.empty()) host.argv.insert(host.argv.end(), {"--control-log", o_.control_log_path});
     if (o_.no_balance) host.argv.push_back("--no-balance");
+    if (o_.experimental_walk) host.argv.push_back("--experimental-walk");
+    if (!o_.operator_file.empty()) host.argv.insert(host.argv.end(), {"--operator-file", o_.operator_file});
+    if (!o_.login.empty()) {
+      host.argv.insert(host.argv.end(), {"--login", o_.login, "--passphrase-file", o_.passphrase_file});
+    }
     if (!o_.console_socket_path.empty()) {
       host.argv.insert(host.argv.end(), {"--console-socket", o_.console_socket_path});
     }

@@ -2,7 +2,7 @@
 # every 10 ms on every bus, no new target is accepted, and `reset` brings
 # every joint back into operation.
 suite: e-stop
-up: {fixed_base: true, initial_pose: zero}
+up: {fixed_base: true, initial_pose: zero, operator: true}  # reset is privileged: the rig's operator logs in at start
 cases:
   - name: e-stop stops every joint and latches until reset
     steps:

@@ -1,7 +1,7 @@
 # The command watchdog latches: a joint that missed its commands for 50 ms
 # stays safe when they come back, until an explicit reset.
 suite: watchdog latch
-up: {fixed_base: true, initial_pose: zero}
+up: {fixed_base: true, initial_pose: zero, operator: true}  # reset is privileged: the rig's operator logs in at start
 cases:
   - name: the watchdog's safe state latches until reset
     steps:

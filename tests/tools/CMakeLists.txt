@@ -8,6 +8,10 @@ add_test(NAME cli_front_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_front_
   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${VCANOID_GENERATED_DIR}/tools/cli/command_table.h)
 set_tests_properties(cli_front_test PROPERTIES LABELS integration TIMEOUT 120)
 
+# Operators (docs/safety.md): enrolment, and the host's login at start.
+add_test(NAME operator_cmd_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/operator_cmd_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+set_tests_properties(operator_cmd_test PROPERTIES LABELS integration TIMEOUT 300)
+
 # cmake --install gives a tree that works with the source folder out of sight.
 add_test(NAME install_test COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${VCANOID_SOURCE_DIR})
 set_tests_properties(install_test PROPERTIES LABELS integration TIMEOUT 600)

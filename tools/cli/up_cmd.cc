@@ -31,12 +31,20 @@ int cmd_up(int argc, char** argv) {
   app.add_option("--record", o.record_path,
                  "record every bus into FILE (candump log in one time order; lockstep: virtual time + the --epoch base)");
   app.add_option("--epoch", o.record_epoch_s,
-                 "with --record: recorded time = virtual time + SECONDS since 1970 (default 2026-01-01T00:00:00Z)")
+                 "with --record and the console's record start: recorded time = virtual time + SECONDS since 1970 "
+                 "(default 2026-01-01T00:00:00Z)")
       ->check(CLI::Range(int64_t{0}, trace::kMaxEpochBase_s));
   app.add_option("--state-log", o.state_log_path, "the sim's state log (CSV)");
   app.add_option("--state-log-every", o.state_log_every, "a state log row every Nth tick (default 1)")
       ->check(CLI::PositiveNumber);
   app.add_flag("--no-balance", o.no_balance, "the host runs no balance controller: the joints' PD alone holds the body");
+  app.add_flag("--experimental-walk", o.experimental_walk, "allow the walk and turn skills: the walking controller is unfinished and the robot falls within a few steps (docs/control.md)");
+  app.add_option("--operator-file", o.operator_file,
+                 "the operators' hashed passphrases (default $VCANOID_OPERATOR_FILE, else ~/.config/vcanoid/operators)");
+  auto* login = app.add_option("--login", o.login, "log operator NAME in at start (a test rig's operator; docs/safety.md)");
+  app.add_option("--passphrase-file", o.passphrase_file, "with --login: the passphrase is the first line of FILE")
+      ->needs(login);
+  login->needs(app.get_option("--passphrase-file"));
   app.add_option("--control-log", o.control_log_path,
                  "the host's balance controller log (CSV: its base estimate, centre of mass, DCM error, cost)");
   app.add_option("--kill", o.kills, "NAME@T: SIGKILL process NAME (host, a joint) at virtual time T (repeatable)");

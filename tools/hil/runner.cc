@@ -295,6 +295,17 @@ CaseResult run_case(const LoadedSuite& loaded, const Case& c, const RunOptions& 
   if (fixed_base) argv.push_back("--fixed-base");
   if (auto p = c.up.initial_pose ? c.up.initial_pose : suite.up.initial_pose) argv.insert(argv.end(), {"--initial-pose", *p});
   if (o.seed >= 0) argv.insert(argv.end(), {"--seed", std::to_string(o.seed)});
+  if (c.up.operator_login.value_or(suite.up.operator_login.value_or(false))) {
+    // The rig's operator, enrolled in the run's own folder (a test rig's
+    // passphrase, not a secret), logged in at start.
+    const std::string operators = run_dir + "/operators", pass_file = run_dir + "/passphrase";
+    const std::string pass = "the hil runner operates " + slug(c.name);
+    host::OperatorStore(operators).enroll("hil", pass);
+    std::ofstream out(pass_file);
+    out << pass << "\n";
+    if (!out) throw std::runtime_error(pass_file + ": cannot write");
+    argv.insert(argv.end(), {"--operator-file", operators, "--login", "hil", "--passphrase-file", pass_file});
+  }
   if (o.vcan) argv.push_back("--vcan");
   std::vector<std::string> cycled;
   for (const auto& s : c.steps) {

@@ -230,11 +230,12 @@ class Parser {
   }
 
   UpSettings up(const YAML::Node& n) const {
-    expect_map(n, "up", {"fixed_base", "initial_pose", "timeout"});
+    expect_map(n, "up", {"fixed_base", "initial_pose", "timeout", "operator"});
     UpSettings u;
     if (n["fixed_base"]) u.fixed_base = boolean(n["fixed_base"], "up.fixed_base");
     if (n["initial_pose"]) u.initial_pose = scalar(n["initial_pose"], "up.initial_pose");
     if (n["timeout"]) u.timeout_s = seconds(n["timeout"], "up.timeout");
+    if (n["operator"]) u.operator_login = boolean(n["operator"], "up.operator");
     return u;
   }
 

@@ -192,6 +192,9 @@ struct UpSettings {
   std::optional<bool> fixed_base;
   std::optional<std::string> initial_pose;
   std::optional<double> timeout_s;  // the case's longest virtual time
+  // The host starts with a rig operator logged in, so that privileged lines
+  // (reset, release, raising the speed) run (docs/safety.md).
+  std::optional<bool> operator_login;
 };
 
 struct Case {
