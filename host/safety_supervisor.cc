@@ -151,9 +151,15 @@ const TargetState& SafetySupervisor::next_setpoint(int joint_index, double goal_
   ShapeLimits full = config_.shape;
   full.velocity_cap_rad_s =
       std::min(full.velocity_cap_rad_s, robot_.joints.at(static_cast<size_t>(joint_index)).velocity_limit_rad_s);
-  const ShapeLimits l = limits(joint_index);
-  shape_step(t, goal_rad, dt_s, l, &full);
-  if (std::fabs(t.velocity_rad_s) <= l.velocity_cap_rad_s) tracking_[static_cast<size_t>(joint_index)] = false;
+  if (tracking_[static_cast<size_t>(joint_index)]) {
+    // Off a streamed target: hold where it is (as a controlled stop does),
+    // then shape towards the goal from rest. Braking from up to the URDF
+    // limit at the caps' acceleration could carry it past a joint limit.
+    t.velocity_rad_s = 0;
+    t.accel_rad_s2 = 0;
+    tracking_[static_cast<size_t>(joint_index)] = false;
+  }
+  shape_step(t, goal_rad, dt_s, limits(joint_index), &full);
   return t;
 }
 

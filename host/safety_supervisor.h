@@ -87,8 +87,9 @@ class SafetySupervisor {
   // every command period, already smooth): the stream moves towards it by
   // at most the joint's URDF velocity limit (times the speed scale) per
   // second, with `velocity_rad_s` (clamped to that) as its velocity. The
-  // frame gate holds such a joint to that limit instead of the caps until a
-  // shaped stream (next_setpoint) is back under them.
+  // frame gate holds such a joint to that limit instead of the caps. The
+  // next next_setpoint() starts from rest where the stream is (a hold), and
+  // the gate is back to the caps.
   const TargetState& next_track(int joint_index, double target_rad, double velocity_rad_s, double dt_s);
   void hold_target(int joint_index);
   const TargetState& target(int joint_index) const { return targets_.at(static_cast<size_t>(joint_index)); }
@@ -204,8 +205,7 @@ class SafetySupervisor {
   // since the take-over, then takeover_rad_ is the reference).
   std::vector<double> last_cmd_rad_, takeover_rad_;
   std::vector<int64_t> last_cmd_ns_;
-  // Joints whose stream follows a streamed target (next_track), or still
-  // slows from one.
+  // Joints whose stream follows a streamed target (next_track).
   std::vector<bool> tracking_;
   size_t resets_allowed_ = 0;  // NMT RESET_NODE frames that release() allowed
   int flash_bus_ = -1;

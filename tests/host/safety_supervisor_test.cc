@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -207,6 +208,65 @@ TEST(SafetySupervisorGate, TheShapedStreamIsAdmittedWhileTheSpeedScaleOrCapsAreL
     EXPECT_EQ(s.target(0).position_rad, 1.9) << "landed on the goal";
     EXPECT_EQ(s.target(0).velocity_rad_s, 0.0);
   }
+}
+
+// A streamed target (the walking controller's) is followed up to the URDF
+// velocity limit, above the shaping cap, and its frames pass the gate; a
+// jump in it is rate-limited to that limit; back on a goal, the stream holds
+// where it is and is shaped from rest, with every frame still admitted. The same
+// frames without the tracking are refused: the gate is not widened for
+// anyone else.
+TEST(SafetySupervisorGate, AStreamedTargetIsFollowedUpToTheUrdfLimitAndBackUnderTheCapsOnAGoal) {
+  auto r = test_robot();  // knee: URDF velocity limit 5 rad/s, shaping cap 1.5
+  SafetySupervisor s(r);
+  s.take_over(0, 0.9);
+  int refused = 0;
+  std::string first;
+  double peak = 0, worst_lag = 0;
+  int k = 0;
+  auto send = [&](const TargetState& t) {
+    if (!s.admit_frame(0, cmd_frame(1, t.position_rad, t.velocity_rad_s), k * 2 * kMs) && refused++ == 0) {
+      first = s.record().last_refusal;
+    }
+  };
+  for (; k < 1000; ++k) {  // 2 s of 0.9 + 0.8 sin(2 pi 0.8 t): up to 4.0 rad/s
+    const double t_s = k * 0.002, w = 2 * M_PI * 0.8;
+    const double q = 0.9 + 0.8 * std::sin(w * t_s), qd = 0.8 * w * std::cos(w * t_s);
+    const TargetState& t = s.next_track(0, q, qd, 0.002);
+    peak = std::max(peak, std::fabs(t.velocity_rad_s));
+    worst_lag = std::max(worst_lag, std::fabs(t.position_rad - q));
+    send(t);
+  }
+  EXPECT_EQ(refused, 0) << first;
+  EXPECT_GT(peak, 3.9) << "followed above the 1.5 rad/s cap";
+  EXPECT_LT(worst_lag, 1e-9) << "a smooth stream under the limit is followed exactly";
+  // Back on a goal while moving fast: held, then shaped from rest.
+  ASSERT_GT(std::fabs(s.target(0).velocity_rad_s), 3.0);
+  const double held = s.target(0).position_rad;
+  const TargetState& h = s.next_setpoint(0, 1.0, 0.002);
+  EXPECT_NEAR(h.position_rad, held, 1e-4);
+  EXPECT_LE(std::fabs(h.velocity_rad_s), 0.01);
+  send(h);
+  ++k;
+  for (int i = 0; i < 3000; ++i, ++k) send(s.next_setpoint(0, 1.0, 0.002));
+  EXPECT_EQ(refused, 0) << first;
+  EXPECT_EQ(s.target(0).position_rad, 1.0);
+  // A jump of the streamed target: at most 5 rad/s x 2 ms a period.
+  double before = s.target(0).position_rad;
+  for (int i = 0; i < 50; ++i, ++k) {
+    const TargetState& t = s.next_track(0, 1.9, 0.0, 0.002);
+    EXPECT_LE(std::fabs(t.position_rad - before), 5.0 * 0.002 + 1e-12);
+    EXPECT_GT(t.position_rad, before);
+    before = t.position_rad;
+    send(t);
+  }
+  EXPECT_EQ(refused, 0) << first;
+  // Without the tracking, a frame at 4 rad/s is over the cap.
+  SafetySupervisor plain(r);
+  plain.take_over(0, 0.9);
+  ASSERT_TRUE(plain.admit_frame(0, cmd_frame(1, 0.9, 0.0), 0));
+  EXPECT_FALSE(plain.admit_frame(0, cmd_frame(1, 0.908, 4.0), 2 * kMs));
+  EXPECT_NE(plain.record().last_refusal.find("over the cap"), std::string::npos) << plain.record().last_refusal;
 }
 
 TEST(SafetySupervisorGate, NmtResetOnlyAfterTheOperatorsReleaseAndStopOnlyInAFirmwareUpdate) {

@@ -73,6 +73,8 @@ int cmd_operator(int argc, char** argv) {
   enroll->add_option("NAME", name, "letters, digits, '_', '-', '.'")->required();
   enroll->add_option("--passphrase-file", pass_file, "read the passphrase from the first line of FILE");
   auto* list = app.add_subcommand("list", "print the enrolled operators' names");
+  enroll->fallthrough();
+  list->fallthrough();
   if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   try {
     host::OperatorStore store(file);
