@@ -594,14 +594,10 @@ BusDaemon::BusDaemon(BusDaemonConfig config) : impl_(std::make_unique<Impl>(std:
       throw std::runtime_error("vcanoid-bus: cannot remove stale socket " + m.path + ": " + errno_text(errno));
     }
   }
-  m.listen_fd = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
-  if (m.listen_fd < 0) throw std::runtime_error("vcanoid-bus: socket(AF_UNIX) failed: " + errno_text(errno));
-  if (::bind(m.listen_fd, reinterpret_cast<struct sockaddr*>(&addr), sizeof(addr)) != 0 ||
-      ::listen(m.listen_fd, 128) != 0) {
-    const int err = errno;
-    ::close(m.listen_fd);
-    throw std::runtime_error("vcanoid-bus: cannot listen on " + m.path + ": " + errno_text(err));
-  }
+  // The path appears once the daemon listens: a client that sees it can
+  // connect.
+  m.listen_fd = common::listen_unix(m.path, SOCK_SEQPACKET | SOCK_CLOEXEC | SOCK_NONBLOCK, 128, "vcanoid-bus: socket");
+  if (m.listen_fd < 0) throw std::runtime_error("vcanoid-bus: cannot listen on " + m.path + ": " + errno_text(errno));
   if (::pipe2(m.stop_pipe, O_NONBLOCK | O_CLOEXEC) != 0) {
     const int err = errno;
     ::close(m.listen_fd);

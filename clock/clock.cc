@@ -316,7 +316,6 @@ void ClockClient::done(const PlantOut& out) {
 
 ClockServer::ClockServer(const std::string& path, int64_t period_ns) : path_(path), period_ns_(period_ns) {
   if (period_ns <= 0) throw std::runtime_error("clock period must be positive");
-  sockaddr_un addr = make_addr(path);
   shm_fd_ = ::memfd_create("vcanoid-clock", MFD_CLOEXEC);
   if (shm_fd_ < 0) throw std::runtime_error("clock: memfd_create: " + errno_text());
   if (::ftruncate(shm_fd_, sizeof(Shared)) != 0) throw std::runtime_error("clock: ftruncate: " + errno_text());
@@ -324,14 +323,10 @@ ClockServer::ClockServer(const std::string& path, int64_t period_ns) : path_(pat
   if (p == MAP_FAILED) throw std::runtime_error("clock: mmap: " + errno_text());
   shared_ = new (p) Shared{};  // zero-filled by ftruncate; construct the atomics in place
   slot_used_.assign(kMaxSlots, false);
-  listen_fd_ = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
-  if (listen_fd_ < 0) throw std::runtime_error("clock " + path + ": socket: " + errno_text());
-  ::unlink(path.c_str());
-  if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 || ::listen(listen_fd_, 128) != 0) {
-    std::string why = errno_text();
-    ::close(listen_fd_);
-    throw std::runtime_error("clock " + path + ": cannot listen: " + why);
-  }
+  // The path appears once the server listens: a participant that sees it
+  // can connect.
+  listen_fd_ = common::listen_unix(path, SOCK_SEQPACKET | SOCK_CLOEXEC | SOCK_NONBLOCK, 128, "clock");
+  if (listen_fd_ < 0) throw std::runtime_error("clock " + path + ": cannot listen: " + errno_text());
 }
 
 ClockServer::~ClockServer() {

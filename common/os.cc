@@ -1,5 +1,6 @@
 #include "common/os.h"
 
+#include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -43,6 +44,23 @@ sockaddr_un unix_address(const std::string& path, const std::string& what) {
   }
   std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
   return addr;
+}
+
+int listen_unix(const std::string& path, int type, int backlog, const std::string& what) {
+  const std::string tmp = path + ".~";
+  const sockaddr_un addr = unix_address(tmp, what);
+  const int fd = ::socket(AF_UNIX, type, 0);
+  if (fd < 0) return -1;
+  ::unlink(tmp.c_str());
+  if (::bind(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0 || ::listen(fd, backlog) != 0 ||
+      ::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    errno = err;
+    return -1;
+  }
+  return fd;
 }
 
 int write_all(int fd, const char* data, size_t n, size_t& written) {

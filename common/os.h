@@ -25,6 +25,15 @@ void sleep_until_monotonic_ns(int64_t deadline_ns);
 // `what` and the path when the path does not fit in sun_path.
 sockaddr_un unix_address(const std::string& path, const std::string& what);
 
+// A listening Unix socket of `type` (SOCK_SEQPACKET, SOCK_STREAM, with
+// SOCK_CLOEXEC / SOCK_NONBLOCK) at `path`, which appears only once it
+// listens: bound under a temporary name beside it, then renamed over `path`.
+// A client that finds the path can connect (bind() alone creates the file
+// before listen(), and a connect() in between is refused). Returns the fd,
+// or -1 with errno set and nothing left behind. Throws std::runtime_error
+// naming `what` when the path is too long.
+int listen_unix(const std::string& path, int type, int backlog, const std::string& what);
+
 // Writes the n bytes at `data` to `fd`, retrying on EINTR and after short
 // writes. Returns 0, or the errno of the write that failed; `written` is how
 // many bytes went out either way, for the caller to keep the rest.

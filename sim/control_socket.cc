@@ -34,21 +34,10 @@ bool write_all(int fd, const std::string& s) {
 }  // namespace
 
 ControlSocket::ControlSocket(const std::string& path) : path_(path) {
-  const sockaddr_un a = address(path);
-  listen_fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-  if (listen_fd_ < 0) sys_fail(path, "socket");
-  if (::unlink(path.c_str()) != 0 && errno != ENOENT) {
-    ::close(listen_fd_);
-    sys_fail(path, "unlink");
-  }
-  if (::bind(listen_fd_, reinterpret_cast<const sockaddr*>(&a), sizeof(a)) != 0) {
-    ::close(listen_fd_);
-    sys_fail(path, "bind");
-  }
-  if (::listen(listen_fd_, 8) != 0) {
-    ::close(listen_fd_);
-    sys_fail(path, "listen");
-  }
+  // The path appears once it listens (replacing a stale one): a client
+  // that sees it can connect.
+  listen_fd_ = common::listen_unix(path, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 8, "control socket");
+  if (listen_fd_ < 0) sys_fail(path, "listen");
 }
 
 ControlSocket::~ControlSocket() {
