@@ -111,8 +111,8 @@ class JointFirmware {
     // all transmit in the same tick; JOINT_STATE also at once when the node
     // state changes (change of state, as a CANopen event-driven PDO): a
     // joint that goes SAFE says so in the tick it does, not up to a state
-    // period later (the host-loss requirement: safe on the bus within the
-    // 20 ms watchdog).
+    // period later (the host-loss requirement: safe on the bus within 20 ms
+    // of the host's death, with the 18 ms watchdog).
     if (state_ != last_sent_state_ || (tick_count_ + config_.node_id) % state_ticks_ == 0) send_state();
     if ((tick_count_ + config_.node_id) % heartbeat_ticks_ == 0) send_heartbeat();
     ++tick_count_;

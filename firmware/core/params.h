@@ -50,7 +50,7 @@ inline constexpr double kInf = HUGE_VAL;
 // clang-format off
 #define VCANOID_JOINT_PARAMS(X) \
   X(1,  NodeId,            node_id,              uint8_t,    1,                     1.0, 1,     63,    false, kBadNodeId, "",          "node id (applies at the next restart)") \
-  X(2,  WatchdogTimeoutMs, watchdog_timeout_s,   double,     0.02,                  1e3, 0,     10000, true,  kBadPeriod, "ms",        "command watchdog timeout (at least one control period)") \
+  X(2,  WatchdogTimeoutMs, watchdog_timeout_s,   double,     0.018,                 1e3, 0,     10000, true,  kBadPeriod, "ms",        "command watchdog timeout (at least one control period)") \
   X(3,  WatchdogAction,    watchdog_action,      SafeAction, SafeAction::kDamping,  1.0, 0,     2,     false, kBadLimits, "",          "watchdog action: 0 damping, 1 torque off, 2 hold") \
   X(4,  TorqueLimitNm,     torque_limit_Nm,      double,     10.0,                  1.0, 0,     kInf,  true,  kBadLimits, "N·m",       "output torque limit, whatever the host asks") \
   X(5,  PositionMinRad,    position_min_rad,     double,     -3.14,                 1.0, -kInf, kInf,  false, kBadLimits, "rad",       "soft position limit min (below max): setpoints are clamped") \

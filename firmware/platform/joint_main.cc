@@ -59,7 +59,7 @@ int run(int argc, char** argv) {
   Config c;
   std::string name, can_spec, clock_path = vcanoid::clock::default_clock_path();
   int node = 0;
-  double control_rate_hz = 1000, state_rate_hz = 500, heartbeat_rate_hz = 20, watchdog_ms = 20;
+  double control_rate_hz = 1000, state_rate_hz = 500, heartbeat_rate_hz = 20, watchdog_ms = 18;
   std::string watchdog_action = "damping";
   app.add_option("--name", name, "joint name (the clock participant name)")->required();
   app.add_option("--node", node, "CAN node id, 1..63")->required();

@@ -41,11 +41,11 @@ int node_of(const bus::CandumpEntry& e, uint32_t base) {
 }
 
 // The host goes silent (SIGKILL) at 1 s. Each joint latches its timeout
-// mode 20 ms after the last valid command it received, and reports it in
-// its next state frame (state period 2 ms); the trace stamps a frame with
-// the tick it was sent in, and a command is read one tick after it was
-// sent. So the first Safe report comes at most 20 + 1 + 2 ms after the
-// last command on the trace.
+// mode 18 ms after the last valid command it received and reports it in
+// that tick (JOINT_STATE on a change of state); the trace stamps a frame
+// with the tick it was sent in, and a command is read one tick after it
+// was sent. So the first Safe report comes 18 + 1 ms after the last
+// command on the trace, a tick later if its state frame loses arbitration.
 TEST(FirmwareHil, JointWhoseHostGoesSilentIsSafeWithin20ms) {
   auto robot = robot::load_robot(robot::default_robot_path());
   UpRun r = run_up("fw-silent-host", "wait operational 1\npose stand\nwait 30\n",
@@ -76,8 +76,8 @@ TEST(FirmwareHil, JointWhoseHostGoesSilentIsSafeWithin20ms) {
     ASSERT_TRUE(last_cmd.count(key)) << j.name << " was never commanded";
     ASSERT_TRUE(first_safe.count(key)) << j.name << " never reported safe";
     const double dt = first_safe[key] - last_cmd[key];
-    EXPECT_GE(dt, 0.019) << j.name << ": safe before the timeout";
-    EXPECT_LE(dt, 0.023 + 1e-9) << j.name;
+    EXPECT_GE(dt, 0.019 - 1e-9) << j.name << ": safe before the timeout";
+    EXPECT_LE(dt, 0.020 + 1e-9) << j.name;
   }
 }
 

@@ -134,7 +134,7 @@ TEST(RobotHilSupervision, LegBusDropIsAnnouncedAndStopsTheWholeBody) {
         "JOINT LOST: " + j.name + " (leg_l node " + std::to_string(j.node) + "): SAFE, fault 1 (command timeout)";
     const double t = first(log, msg);
     ASSERT_GE(t, 1.5) << "not announced: " << msg << "; " << where(r);
-    EXPECT_LE(t, 1.5 + 0.030) << msg;  // the 20 ms watchdog, then the next frame
+    EXPECT_LE(t, 1.5 + 0.030) << msg;  // the 18 ms watchdog, then the next frame
     EXPECT_NE(r.output.find(msg), std::string::npos) << "not on the console: " << msg;
   }
   const double t_stop = first(log, "CONTROLLED STOP (category 1, whole body): leg joint lost: left_");

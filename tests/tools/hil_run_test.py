@@ -170,10 +170,10 @@ class HilRun(unittest.TestCase):
         self.assertEqual(r.returncode, 1, r.stdout + r.stderr)
         _, cases = self.cases(os.path.join(self.dir, "w.xml"))
         self.assertTrue(cases["the left knee reaches its target within 1 s"].is_passed)
-        lost = cases["when the host dies every joint is safe within 21 ms"]
+        lost = cases["when the host dies every joint is safe within 20 ms"]
         self.assertEqual(lost.result[0]._tag, "failure")
-        self.assertIn("host_loss.yaml:29) wait_for JOINT_STATE[*].STATE == 3 (SAFE): not == 3 (SAFE) within 0.021 s "
-                      "(timed out at t=0.041000 s): 23 of 23 nodes: JOINT_STATE[left_hip_yaw].STATE was 2 (OPERATIONAL)",
+        self.assertIn("host_loss.yaml:32) wait_for JOINT_STATE[*].STATE == 3 (SAFE): not == 3 (SAFE) within 0.02 s "
+                      "(timed out at t=0.040000 s): 23 of 23 nodes: JOINT_STATE[left_hip_yaw].STATE was 2 (OPERATIONAL)",
                       lost.result[0].message)
 
 

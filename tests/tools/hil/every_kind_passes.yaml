@@ -38,7 +38,7 @@ cases:
       - send: PARAM_REQ[left_knee]
         signals: {COMMAND: READ, INDEX: 2}
       - wait_for: PARAM_RSP[left_knee].VALUE
-        "==": 20
+        "==": 18          # the watchdog timeout, ms
         within: 0.05
   - name: every fault
     steps:
