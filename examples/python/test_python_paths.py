@@ -73,7 +73,7 @@ def robot(tmp_path):
 def test_python_can_drives_a_running_robot(robot):
     with drive.open_bus("127.0.0.1", robot, "leg_l") as bus:
         # A request the knee's firmware answers: its watchdog timeout.
-        assert drive.read_parameter(bus, 4, 2) == (20.0, 0)
+        assert drive.read_parameter(bus, 4, 2) == (18.0, 0)
         # The knee at rest, then moving to 0.5 rad when the host commands it.
         seen = []
         deadline = time.monotonic() + 120  # a hang guard, not a speed check: it ends when the knee arrives

@@ -150,7 +150,7 @@ class HilRun(unittest.TestCase):
 
     def test_a_firmware_with_a_longer_watchdog_fails_the_host_loss_example(self):
         # A build folder whose vcanoid-joint is the same image with the
-        # watchdog timeout (parameter 2) at 100 ms instead of 20 ms. Hard
+        # watchdog timeout (parameter 2) at 100 ms instead of 18 ms. Hard
         # links: the tools find each other from /proc/self/exe.
         fw = os.path.join(self.dir, "fw")
         os.makedirs(os.path.join(fw, "bin"))
