@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 
 #include "bus/bit_timing.h"
 #include "bus/frame.h"
+#include "common/format.h"
 #include "common/resource.h"
 
 namespace vcanoid::dbc {
@@ -17,12 +17,6 @@ uint32_t fd_length(uint32_t len) {
   for (uint32_t l : {12U, 16U, 20U, 24U, 32U, 48U, 64U})
     if (len <= l) return l;
   return 64;
-}
-
-std::string rate_text(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
 }
 
 // A robot rate must match the message's cycle time.
@@ -37,14 +31,14 @@ void check_rate(const Database& db, const char* message, const char* field, doub
   if (!cycle || *cycle <= 0) {
     problems.push_back(db.file + ":" + std::to_string(m->line) + ": " + message +
                        " has no GenMsgCycleTime, the robot's " + field + " is " +
-                       rate_text(rate_hz) + " Hz");
+                       common::format_g(rate_hz) + " Hz");
     return;
   }
   const double dbc_hz = 1000.0 / static_cast<double>(*cycle);
   if (std::fabs(dbc_hz - rate_hz) > 1e-9 * rate_hz)
-    problems.push_back("robot " + std::string(field) + " " + rate_text(rate_hz) + " Hz disagrees with " +
+    problems.push_back("robot " + std::string(field) + " " + common::format_g(rate_hz) + " Hz disagrees with " +
                        message + " GenMsgCycleTime " + std::to_string(*cycle) + " ms (" +
-                       rate_text(dbc_hz) + " Hz) in " + db.file);
+                       common::format_g(dbc_hz) + " Hz) in " + db.file);
 }
 
 }  // namespace

@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "common/format.h"
+
 namespace vcanoid::dbc {
 namespace {
 
@@ -54,18 +56,12 @@ std::vector<std::string> words(std::string_view s) {
 
 std::string fmt_double(double v) {
   if (std::isinf(v)) return v > 0 ? "(1.0 / 0.0)" : "(-1.0 / 0.0)";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  std::string s = buf;
+  std::string s = common::format_g(v, 17);
   if (s.find_first_of(".eE") == std::string::npos) s += ".0";
   return s;
 }
 
-std::string fmt_range(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.15g", v);
-  return buf;
-}
+std::string fmt_range(double v) { return common::format_g(v, 15); }
 
 std::string fmt_int(int64_t v) {
   if (v == std::numeric_limits<int64_t>::min()) return "(-9223372036854775807LL - 1)";

@@ -1,19 +1,13 @@
 #include "host/safety_supervisor.h"
 
 #include <cmath>
-#include <cstdio>
 #include <stdexcept>
 
+#include "common/format.h"
 #include "host/console_parser.h"
 
 namespace vcanoid::host {
 namespace {
-
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.4g", v);
-  return buf;
-}
 
 }  // namespace
 
@@ -88,8 +82,8 @@ std::string SafetySupervisor::check_position(std::string_view joint, double posi
     return "unknown joint '" + std::string(joint) + "'" + (hint.empty() ? "" : "; did you mean '" + hint + "'?");
   }
   if (!std::isfinite(position_rad) || position_rad < j->lower_rad || position_rad > j->upper_rad) {
-    return "joint " + j->name + " pos " + fmt(position_rad) + ": outside the joint's limits [" +
-           fmt(j->lower_rad) + ", " + fmt(j->upper_rad) + "] rad";
+    return "joint " + j->name + " pos " + common::format_g(position_rad, 4) + ": outside the joint's limits [" +
+           common::format_g(j->lower_rad, 4) + ", " + common::format_g(j->upper_rad, 4) + "] rad";
   }
   return "";
 }

@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "common/format.h"
 #include "trace/plot.h"
 
 namespace vcanoid::trace {
@@ -18,11 +19,7 @@ namespace {
 const cv::Scalar kColors[] = {{200, 80, 30}, {40, 150, 40}, {30, 30, 200}, {150, 60, 160}, {0, 140, 200},
                               {120, 120, 0}, {90, 90, 90},  {200, 0, 120}, {0, 90, 160},  {60, 180, 180}};
 
-std::string fmt(double v) {
-  char b[32];
-  std::snprintf(b, sizeof(b), "%.4g", v);
-  return b;
-}
+std::string fmt(double v) { return common::format_g(v, 4); }
 
 }  // namespace
 

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bus/candump_log.h"
+#include "common/format.h"
 #include "trace/formats.h"
 
 namespace vcanoid::trace {
@@ -23,11 +24,7 @@ int64_t signed_raw(const dbc::Signal& s, uint64_t raw) {
   return static_cast<int64_t>((raw ^ sign) - sign);
 }
 
-std::string number(double v) {
-  char b[40];
-  std::snprintf(b, sizeof(b), "%.10g", v);
-  return b;
-}
+std::string number(double v) { return common::format_g(v, 10); }
 
 std::string frame_text(const Record& r) {
   char t[48];

@@ -9,6 +9,8 @@
 #include <optional>
 #include <set>
 
+#include "common/format.h"
+
 namespace vcanoid::language {
 namespace {
 
@@ -34,12 +36,6 @@ bool is_number(const std::string& w, double* v = nullptr) {
   if (ec != std::errc() || p != w.data() + w.size() || !std::isfinite(d)) return false;
   if (v) *v = d;
   return true;
-}
-
-std::string format_number(double d) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%g", d);
-  return buf;
 }
 
 // Does `phrase` (space-separated, '*' = any one word) match words at i?
@@ -190,7 +186,7 @@ std::string normalise(std::string_view text, std::vector<std::string>& words) {
     double v;
     size_t n = read_number_words(raw, i, v);
     if (n > 0) {
-      words.push_back(format_number(v));
+      words.push_back(common::format_g(v));
       i += n;
     } else {
       words.push_back(raw[i++]);

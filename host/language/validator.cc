@@ -2,18 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
+#include "common/format.h"
 #include "host/language/interpreter.h"
 
 namespace vcanoid::language {
 namespace {
-
-std::string fmt(double d) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%g", d);
-  return buf;
-}
 
 std::string get_str(const Step& s, const char* k) {
   auto it = s.parameters.find(k);
@@ -76,12 +70,13 @@ Validation validate(const Plan& plan, std::string_view utterance, const WorldSta
         double d = std::get<double>(val);
         if (!std::isfinite(d) || d < ps->min || d > ps->max) {
           v.valid = false;
-          v.errors.push_back(where + ": " + k + " = " + fmt(d) + " is out of range [" + fmt(ps->min) + ", " +
-                             fmt(ps->max) + "]");
+          v.errors.push_back(where + ": " + k + " = " + common::format_g(d) + " is out of range [" +
+                             common::format_g(ps->min) + ", " + common::format_g(ps->max) + "]");
           continue;
         }
         if (ps->safety_cap && d > *ps->safety_cap) {
-          v.notes.push_back(where + ": " + k + " capped from " + fmt(d) + " to " + fmt(*ps->safety_cap));
+          v.notes.push_back(where + ": " + k + " capped from " + common::format_g(d) + " to " +
+                            common::format_g(*ps->safety_cap));
           d = *ps->safety_cap;
         }
         out.parameters[k] = d;

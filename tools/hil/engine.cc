@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "common/format.h"
 #include "dbc/dbc.h"
 #include "dbc/e2e.h"
 #include "trace/signals.h"
@@ -31,13 +32,9 @@ Verdict worst(Verdict a, Verdict b) {
 
 namespace {
 
-int64_t to_ns(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
+using common::format_g;
 
-std::string num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof(b), "%.6g", v);
-  return b;
-}
+int64_t to_ns(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
 
 }  // namespace
 
@@ -62,7 +59,7 @@ std::string CaseEngine::label_of(size_t i) const {
     case Step::Kind::kHold: what = s.ref.text + " " + s.cmp.describe(); break;
     case Step::Kind::kExpectSim: what = s.sim.name + " " + s.cmp.describe(); break;
     case Step::Kind::kFault: what = s.fault.describe(); break;
-    case Step::Kind::kWait: what = num(s.for_s) + " s"; break;
+    case Step::Kind::kWait: what = format_g(s.for_s) + " s"; break;
     case Step::Kind::kRecord: what = s.text; break;
     case Step::Kind::kFlash: what = s.text + (s.flash.image.empty() ? " " + s.flash.version : " " + s.flash.image); break;
   }
@@ -84,7 +81,7 @@ std::string CaseEngine::time_text(int64_t t_ns) const {
 }
 
 std::string CaseEngine::value_text(const dbc::Signal* sig, double v) const {
-  std::string t = num(v);
+  std::string t = format_g(v);
   if (sig == nullptr) return t;
   if (!sig->unit.empty()) t += " " + sig->unit;
   for (const auto& [raw, name] : sig->value_descriptions) {
@@ -187,7 +184,7 @@ void CaseEngine::check_sim_value(const std::string& reply, bool for_step) {
   for (const Condition* c : sim_conditions_) {
     auto it = values.find(c->sim.name);
     if (it == values.end() || c->cmp.holds(it->second)) continue;
-    fail_condition(*c, to_ns(t_s), c->sim.name + " = " + num(it->second));
+    fail_condition(*c, to_ns(t_s), c->sim.name + " = " + format_g(it->second));
     return;
   }
 }
@@ -261,7 +258,7 @@ void CaseEngine::on_frame(int bus, const bus::Frame& f) {
       ++frames_seen_;
       if (!s.cmp.holds(v)) {
         finish(Verdict::kFail, t,
-               "left the range at " + time_text(t) + ", " + num(static_cast<double>(t - r.start_ns) * 1e-9) +
+               "left the range at " + time_text(t) + ", " + format_g(static_cast<double>(t - r.start_ns) * 1e-9) +
                    " s into the hold: " + stream_text(s.ref, si) + " = " + value_text(s.ref.sig, v) + ", expected " +
                    s.cmp.describe());
       }
@@ -272,7 +269,7 @@ void CaseEngine::on_frame(int bus, const bus::Frame& f) {
       finish(Verdict::kFail, t,
              "a frame of " + stream_text(s.ref, si) + " on " +
                  config_.bus_names[static_cast<size_t>(bus)] + " at " + time_text(t) + ", " +
-                 num(static_cast<double>(t - r.start_ns) * 1e-9) + " s into the " + num(s.for_s) +
+                 format_g(static_cast<double>(t - r.start_ns) * 1e-9) + " s into the " + format_g(s.for_s) +
                  " s in which none may come");
       return;
     }
@@ -295,9 +292,9 @@ void CaseEngine::on_frame(int bus, const bus::Frame& f) {
         finish(Verdict::kPass, t, "");
       } else {
         finish(Verdict::kFail, t,
-               "period " + num(worst_gap) + " s between frames " + std::to_string(worst_i) + " and " +
+               "period " + format_g(worst_gap) + " s between frames " + std::to_string(worst_i) + " and " +
                    std::to_string(worst_i + 1) + " (ending at " + time_text(stamps_[worst_i]) + "), expected " +
-                   num(s.period_s) + " +- " + num(s.tolerance_s) + " s over " + std::to_string(s.frames) + " frames");
+                   format_g(s.period_s) + " +- " + format_g(s.tolerance_s) + " s over " + std::to_string(s.frames) + " frames");
       }
       return;
     }
@@ -482,7 +479,7 @@ void CaseEngine::run_step(int64_t now_ns, Actions& a) {
       }
       if (bad > 4) seen += "; and " + std::to_string(bad - 4) + " more";
       finish(Verdict::kFail, now_ns,
-             "not " + s.cmp.describe() + " within " + num(s.within_s) + " s (timed out at " + time_text(now_ns) +
+             "not " + s.cmp.describe() + " within " + format_g(s.within_s) + " s (timed out at " + time_text(now_ns) +
                  "): " + (s.ref.all_nodes ? std::to_string(bad) + " of " + std::to_string(latest_.size()) + " nodes: " : "") +
                  seen);
       return;
@@ -495,7 +492,7 @@ void CaseEngine::run_step(int64_t now_ns, Actions& a) {
       }
       if (!missing.empty()) {
         finish(Verdict::kInconclusive, now_ns,
-               "no frame of " + s.ref.message + " from " + missing + " during the " + num(s.for_s) +
+               "no frame of " + s.ref.message + " from " + missing + " during the " + format_g(s.for_s) +
                    " s hold: nothing to judge");
       } else {
         finish(Verdict::kPass, now_ns, "");
@@ -509,7 +506,7 @@ void CaseEngine::run_step(int64_t now_ns, Actions& a) {
       const double within = s.within_s > 0 ? s.within_s : 2.0 * s.period_s * (s.frames + 1) + 0.1;
       if (now_ns < r.start_ns + to_ns(within)) return;
       finish(Verdict::kFail, now_ns,
-             "only " + std::to_string(stamps_.size()) + " frames of " + s.ref.text + " within " + num(within) +
+             "only " + std::to_string(stamps_.size()) + " frames of " + s.ref.text + " within " + format_g(within) +
                  " s (timed out at " + time_text(now_ns) + "), expected " + std::to_string(s.frames));
       return;
     }
@@ -535,8 +532,8 @@ void CaseEngine::run_step(int64_t now_ns, Actions& a) {
         sim_pending_.push_back(SimPurpose::kStep);
       } else {
         finish(Verdict::kFail, now_ns,
-               s.sim.name + " = " + num(v) + " at sim time " + num(t_s) + " s, expected " + s.cmp.describe() +
-                   (s.within_s > 0 ? " within " + num(s.within_s) + " s" : ""));
+               s.sim.name + " = " + format_g(v) + " at sim time " + format_g(t_s) + " s, expected " + s.cmp.describe() +
+                   (s.within_s > 0 ? " within " + format_g(s.within_s) + " s" : ""));
       }
       return;
     }
@@ -592,7 +589,7 @@ Actions CaseEngine::tick(int64_t now_ns) {
     if (current_ < results_.size()) {
       if (!started_) results_[current_].start_ns = now_ns;
       finish(Verdict::kError, now_ns,
-             "the case ran out of time: " + num(config_.timeout_s) + " virtual s (up: timeout) at " + time_text(now_ns));
+             "the case ran out of time: " + format_g(config_.timeout_s) + " virtual s (up: timeout) at " + time_text(now_ns));
     }
     decided_ = true;
   }

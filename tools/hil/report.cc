@@ -7,15 +7,11 @@
 #include <map>
 #include <stdexcept>
 
+#include "common/format.h"
+
 namespace vcanoid::hil {
 
 namespace {
-
-std::string seconds(double s) {
-  char b[32];
-  std::snprintf(b, sizeof(b), "%.6f", s);
-  return b;
-}
 
 struct Counts {
   size_t tests = 0, failures = 0, errors = 0;
@@ -28,7 +24,7 @@ struct Counts {
   }
   std::string attrs() const {
     return "tests=\"" + std::to_string(tests) + "\" failures=\"" + std::to_string(failures) + "\" errors=\"" +
-           std::to_string(errors) + "\" skipped=\"0\" time=\"" + seconds(time_s) + "\"";
+           std::to_string(errors) + "\" skipped=\"0\" time=\"" + common::format_f(time_s, 6) + "\"";
   }
 };
 
@@ -70,7 +66,8 @@ std::string junit_xml(const std::vector<CaseResult>& results, int64_t seed) {
          xml_escape(by_suite[name].front()->file) + "\">\n";
     for (const CaseResult* r : by_suite[name]) {
       x += "    <testcase name=\"" + xml_escape(r->name) + "\" classname=\"" + xml_escape(name) + "\" time=\"" +
-           seconds(r->virtual_s) + "\" file=\"" + xml_escape(r->file) + "\" line=\"" + std::to_string(r->line) + "\">\n";
+           common::format_f(r->virtual_s, 6) + "\" file=\"" + xml_escape(r->file) + "\" line=\"" +
+           std::to_string(r->line) + "\">\n";
       x += "      <properties>\n";
       x += "        <property name=\"verdict\" value=\"" + std::string(to_string(r->verdict)) + "\"/>\n";
       if (!r->recording.empty()) x += "        <property name=\"recording\" value=\"" + xml_escape(r->recording) + "\"/>\n";
