@@ -2,8 +2,10 @@
 
 #include <charconv>
 #include <cstdio>
+#include <functional>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 namespace vcanoid::dbc {
 namespace {
@@ -180,7 +182,10 @@ namespace {
 template <typename T>
 std::string show(const T& v) {
   std::ostringstream o;
-  o << v;
+  if constexpr (std::is_enum_v<T>)
+    o << static_cast<int>(v);
+  else
+    o << v;
   return o.str();
 }
 std::string show(const AttributeValue& v) { return value_text(v, "value"); }
@@ -192,10 +197,37 @@ std::string show(const std::vector<std::string>& v) {
   return out + "]";
 }
 
-#define VCANOID_DIFF(where, field, a, b)                                                  \
-  do {                                                                                    \
-    if (!((a) == (b))) return (where) + ": " field " " + show(a) + " vs " + show(b); \
-  } while (0)
+// One field that first_difference() compares: its name in the text and how
+// to read it from the object (a member pointer, or a function such as
+// size_of()), so that each field is named once.
+template <typename Get>
+struct Field {
+  const char* name;
+  Get get;
+};
+template <typename Get>
+Field(const char*, Get) -> Field<Get>;
+
+template <typename T, typename C>
+auto size_of(C T::*member) {
+  return [member](const T& x) { return (x.*member).size(); };
+}
+
+// "where: NAME A vs B" for the first of `fields` (in the order given) on
+// which a and b differ; "" when they agree on all of them.
+template <typename T, typename... Get>
+std::string diff_fields(const std::string& where, const T& a, const T& b, const Field<Get>&... fields) {
+  std::string d;
+  const auto same = [&](const auto& f) {
+    const auto& x = std::invoke(f.get, a);
+    const auto& y = std::invoke(f.get, b);
+    if (x == y) return true;
+    d = where + ": " + f.name + " " + show(x) + " vs " + show(y);
+    return false;
+  };
+  (same(fields) && ...);
+  return d;
+}
 
 std::string diff_attributes(const std::string& where, const Attributes& a, const Attributes& b) {
   for (const auto& [name, value] : a) {
@@ -222,44 +254,39 @@ std::string diff_values(const std::string& where, const ValueDescriptions& a,
 }
 
 std::string diff_signal(const std::string& where, const Signal& a, const Signal& b) {
-  VCANOID_DIFF(where, "name", a.name, b.name);
-  VCANOID_DIFF(where, "start bit", a.start_bit, b.start_bit);
-  VCANOID_DIFF(where, "length", a.length, b.length);
-  VCANOID_DIFF(where, "little endian", a.little_endian, b.little_endian);
-  VCANOID_DIFF(where, "signed", a.is_signed, b.is_signed);
-  VCANOID_DIFF(where, "factor", a.factor, b.factor);
-  VCANOID_DIFF(where, "offset", a.offset, b.offset);
-  VCANOID_DIFF(where, "min", a.min, b.min);
-  VCANOID_DIFF(where, "max", a.max, b.max);
-  VCANOID_DIFF(where, "unit", a.unit, b.unit);
-  VCANOID_DIFF(where, "receivers", a.receivers, b.receivers);
-  VCANOID_DIFF(where, "mux role", static_cast<int>(a.mux_role), static_cast<int>(b.mux_role));
-  VCANOID_DIFF(where, "mux value", a.mux_value, b.mux_value);
-  VCANOID_DIFF(where, "also multiplexor", a.also_multiplexor, b.also_multiplexor);
-  VCANOID_DIFF(where, "mux switch", a.mux_switch, b.mux_switch);
-  VCANOID_DIFF(where, "mux ranges", a.mux_ranges.size(), b.mux_ranges.size());
-  for (size_t i = 0; i < a.mux_ranges.size(); ++i) {
-    VCANOID_DIFF(where, "mux range lo", a.mux_ranges[i].lo, b.mux_ranges[i].lo);
-    VCANOID_DIFF(where, "mux range hi", a.mux_ranges[i].hi, b.mux_ranges[i].hi);
-  }
-  VCANOID_DIFF(where, "comment", a.comment, b.comment);
-  VCANOID_DIFF(where, "value type", static_cast<int>(a.value_type), static_cast<int>(b.value_type));
+  using S = Signal;
+  if (auto d = diff_fields(where, a, b, Field{"name", &S::name}, Field{"start bit", &S::start_bit},
+                           Field{"length", &S::length}, Field{"little endian", &S::little_endian},
+                           Field{"signed", &S::is_signed}, Field{"factor", &S::factor}, Field{"offset", &S::offset},
+                           Field{"min", &S::min}, Field{"max", &S::max}, Field{"unit", &S::unit},
+                           Field{"receivers", &S::receivers}, Field{"mux role", &S::mux_role},
+                           Field{"mux value", &S::mux_value}, Field{"also multiplexor", &S::also_multiplexor},
+                           Field{"mux switch", &S::mux_switch}, Field{"mux ranges", size_of(&S::mux_ranges)});
+      !d.empty())
+    return d;
+  for (size_t i = 0; i < a.mux_ranges.size(); ++i)
+    if (auto d = diff_fields(where, a.mux_ranges[i], b.mux_ranges[i], Field{"mux range lo", &S::MuxRange::lo},
+                             Field{"mux range hi", &S::MuxRange::hi});
+        !d.empty())
+      return d;
+  if (auto d = diff_fields(where, a, b, Field{"comment", &S::comment}, Field{"value type", &S::value_type});
+      !d.empty())
+    return d;
   if (auto d = diff_values(where, a.value_descriptions, b.value_descriptions); !d.empty()) return d;
   return diff_attributes(where, a.attributes, b.attributes);
 }
 
 std::string diff_message(const Message& a, const Message& b) {
+  using M = Message;
   char id[32];
   std::snprintf(id, sizeof id, "0x%X", a.id);
   const std::string where = std::string("message ") + id + " " + a.name;
-  VCANOID_DIFF(where, "id", a.id, b.id);
-  VCANOID_DIFF(where, "extended", a.extended, b.extended);
-  VCANOID_DIFF(where, "name", a.name, b.name);
-  VCANOID_DIFF(where, "length", a.length, b.length);
-  VCANOID_DIFF(where, "transmitter", a.transmitter, b.transmitter);
-  VCANOID_DIFF(where, "extra transmitters", a.extra_transmitters, b.extra_transmitters);
-  VCANOID_DIFF(where, "comment", a.comment, b.comment);
-  VCANOID_DIFF(where, "signal count", a.signals.size(), b.signals.size());
+  if (auto d = diff_fields(where, a, b, Field{"id", &M::id}, Field{"extended", &M::extended}, Field{"name", &M::name},
+                           Field{"length", &M::length}, Field{"transmitter", &M::transmitter},
+                           Field{"extra transmitters", &M::extra_transmitters}, Field{"comment", &M::comment},
+                           Field{"signal count", size_of(&M::signals)});
+      !d.empty())
+    return d;
   for (size_t i = 0; i < a.signals.size(); ++i)
     if (auto d = diff_signal(where + " signal " + a.signals[i].name, a.signals[i], b.signals[i]);
         !d.empty())
@@ -267,47 +294,52 @@ std::string diff_message(const Message& a, const Message& b) {
   return diff_attributes(where, a.attributes, b.attributes);
 }
 
+std::string diff_attribute_definition(const AttributeDefinition& a, const AttributeDefinition& b) {
+  using A = AttributeDefinition;
+  const std::string where = "attribute definition " + a.name;
+  if (auto d = diff_fields(where, a, b, Field{"name", &A::name}, Field{"scope", &A::scope}, Field{"type", &A::type},
+                           Field{"min", &A::min}, Field{"max", &A::max}, Field{"enum values", &A::enum_values},
+                           Field{"has default", [](const A& x) { return x.default_value.has_value(); }});
+      !d.empty() || !a.default_value)
+    return d;
+  return diff_fields(where, a, b,
+                     Field{"default", [](const A& x) -> const AttributeValue& { return *x.default_value; }});
+}
+
 }  // namespace
 
 std::string first_difference(const Database& a, const Database& b) {
+  using D = Database;
   const std::string db = "database";
-  VCANOID_DIFF(db, "version", a.version, b.version);
-  VCANOID_DIFF(db, "comment", a.comment, b.comment);
-  VCANOID_DIFF(db, "node count", a.nodes.size(), b.nodes.size());
+  if (auto d = diff_fields(db, a, b, Field{"version", &D::version}, Field{"comment", &D::comment},
+                           Field{"node count", size_of(&D::nodes)});
+      !d.empty())
+    return d;
   for (size_t i = 0; i < a.nodes.size(); ++i) {
     const std::string where = "node " + a.nodes[i].name;
-    VCANOID_DIFF(where, "name", a.nodes[i].name, b.nodes[i].name);
-    VCANOID_DIFF(where, "comment", a.nodes[i].comment, b.nodes[i].comment);
+    if (auto d = diff_fields(where, a.nodes[i], b.nodes[i], Field{"name", &Node::name},
+                             Field{"comment", &Node::comment});
+        !d.empty())
+      return d;
     if (auto d = diff_attributes(where, a.nodes[i].attributes, b.nodes[i].attributes); !d.empty())
       return d;
   }
-  VCANOID_DIFF(db, "message count", a.messages.size(), b.messages.size());
+  if (auto d = diff_fields(db, a, b, Field{"message count", size_of(&D::messages)}); !d.empty()) return d;
   for (size_t i = 0; i < a.messages.size(); ++i)
     if (auto d = diff_message(a.messages[i], b.messages[i]); !d.empty()) return d;
-  VCANOID_DIFF(db, "value table count", a.value_tables.size(), b.value_tables.size());
+  if (auto d = diff_fields(db, a, b, Field{"value table count", size_of(&D::value_tables)}); !d.empty()) return d;
   for (const auto& [name, table] : a.value_tables) {
     const auto it = b.value_tables.find(name);
     if (it == b.value_tables.end()) return "value table " + name + " only in the first";
     if (auto d = diff_values("value table " + name, table, it->second); !d.empty()) return d;
   }
-  VCANOID_DIFF(db, "attribute definition count", a.attribute_definitions.size(),
-               b.attribute_definitions.size());
-  for (size_t i = 0; i < a.attribute_definitions.size(); ++i) {
-    const auto& x = a.attribute_definitions[i];
-    const auto& y = b.attribute_definitions[i];
-    const std::string where = "attribute definition " + x.name;
-    VCANOID_DIFF(where, "name", x.name, y.name);
-    VCANOID_DIFF(where, "scope", static_cast<int>(x.scope), static_cast<int>(y.scope));
-    VCANOID_DIFF(where, "type", static_cast<int>(x.type), static_cast<int>(y.type));
-    VCANOID_DIFF(where, "min", x.min, y.min);
-    VCANOID_DIFF(where, "max", x.max, y.max);
-    VCANOID_DIFF(where, "enum values", x.enum_values, y.enum_values);
-    VCANOID_DIFF(where, "has default", x.default_value.has_value(), y.default_value.has_value());
-    if (x.default_value) VCANOID_DIFF(where, "default", *x.default_value, *y.default_value);
-  }
+  if (auto d = diff_fields(db, a, b, Field{"attribute definition count", size_of(&D::attribute_definitions)});
+      !d.empty())
+    return d;
+  for (size_t i = 0; i < a.attribute_definitions.size(); ++i)
+    if (auto d = diff_attribute_definition(a.attribute_definitions[i], b.attribute_definitions[i]); !d.empty())
+      return d;
   return diff_attributes("network", a.attributes, b.attributes);
 }
-
-#undef VCANOID_DIFF
 
 }  // namespace vcanoid::dbc
