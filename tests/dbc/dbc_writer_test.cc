@@ -160,6 +160,41 @@ TEST(DbcWriter, FirstDifferenceNamesWhatChanged) {
   }
 }
 
+// The whole text, for each kind of field (enum, list, count, optional), and
+// the first difference in declaration order when several fields differ.
+TEST(DbcWriter, FirstDifferenceTextOfEachKindOfField) {
+  const Database a = parse(kGrammar);
+  const auto differ = [&](auto change) {
+    Database b = a;
+    change(b);
+    return first_difference(a, b);
+  };
+  EXPECT_EQ(differ([](Database& b) { b.version = "2"; }), "database: version 1.2 \"beta\" vs 2");
+  EXPECT_EQ(differ([](Database& b) { b.nodes.pop_back(); }), "database: node count 3 vs 2");
+  EXPECT_EQ(differ([](Database& b) { b.messages[2].signals[1].mux_role = MuxRole::kNone; }),
+            "message 0x200 MOTOROLA signal M1: mux role 2 vs 0");
+  EXPECT_EQ(differ([](Database& b) { b.messages[0].signals[0].receivers = {"GW"}; }),
+            "message 0x100 INTEL signal A: receivers [ECU2,GW] vs [GW]");
+  EXPECT_EQ(differ([](Database& b) { b.messages[0].signals.pop_back(); }), "message 0x100 INTEL: signal count 3 vs 2");
+  EXPECT_EQ(differ([](Database& b) { b.messages[2].signals[3].mux_ranges[0].lo = 1; }),
+            "message 0x200 MOTOROLA signal M3: mux range lo 0 vs 1");
+  EXPECT_EQ(differ([](Database& b) { b.messages[0].signals[2].little_endian = false; }),
+            "message 0x100 INTEL signal F: little endian true vs false");
+  EXPECT_EQ(differ([](Database& b) { b.nodes[0].comment = "x"; }), "node ECU1: comment engine vs x");
+  EXPECT_EQ(differ([](Database& b) { b.attribute_definitions[0].scope = AttributeScope::kSignal; }),
+            "attribute definition GenMsgCycleTime: scope 2 vs 3");
+  EXPECT_EQ(differ([](Database& b) { b.attribute_definitions[2].default_value = 0.25; }),
+            "attribute definition GenSigStartValue: default 0.5 vs 0.25");
+  EXPECT_EQ(differ([](Database& b) { b.attribute_definitions[3].default_value = int64_t{1}; }),
+            "attribute definition NodeAddress: has default false vs true");
+  EXPECT_EQ(differ([](Database& b) {
+              b.messages[0].signals[0].comment = "x";
+              b.messages[0].signals[0].offset = 3;
+              b.messages[0].signals[0].start_bit = 4;
+            }),
+            "message 0x100 INTEL signal A: start bit 3 vs 4");
+}
+
 TEST(DbcWriter, RefusesAStringEndingInABackslash) {
   Database db = parse(kGrammar);
   db.messages[0].comment = "ends in \\";
