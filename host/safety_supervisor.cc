@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "common/format.h"
 #include "dbc/e2e.h"
-
 #include "dbc/vcanoid_protocol.h"
 #include "firmware/core/drive_state.h"
 #include "host/console_parser.h"
@@ -18,11 +18,8 @@ namespace p = vcanoid::protocol;
 
 bool per_node(uint32_t id, uint32_t base) { return id > base && id <= base + 63; }
 
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.4g", v);
-  return buf;
-}
+// The supervisor's numbers in messages: 4 significant digits.
+std::string fmt(double v) { return common::format_g(v, 4); }
 
 }  // namespace
 
@@ -446,8 +443,8 @@ std::string SafetySupervisor::check_position(std::string_view joint, double posi
     return "unknown joint '" + std::string(joint) + "'" + (hint.empty() ? "" : "; did you mean '" + hint + "'?");
   }
   if (!std::isfinite(position_rad) || position_rad < j->lower_rad || position_rad > j->upper_rad) {
-    return "joint " + j->name + " pos " + fmt(position_rad) + ": outside the joint's limits [" +
-           fmt(j->lower_rad) + ", " + fmt(j->upper_rad) + "] rad";
+    return "joint " + j->name + " pos " + common::format_g(position_rad, 4) + ": outside the joint's limits [" +
+           common::format_g(j->lower_rad, 4) + ", " + common::format_g(j->upper_rad, 4) + "] rad";
   }
   return "";
 }
