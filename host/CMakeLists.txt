@@ -31,7 +31,7 @@ target_link_libraries(vcanoid_safety PUBLIC vcanoid_console vcanoid_node_roles v
 # Whole-body control (docs/control.md): the balance estimator and
 # controller, the support polygon, walking. The feet's collision geometry
 # comes from the simulator's URDF reader (vcanoid_urdf, Simbody-free).
-add_library(vcanoid_wbc STATIC wbc/balance.cc wbc/support_polygon.cc wbc/walk.cc)
+add_library(vcanoid_wbc STATIC wbc/balance.cc wbc/support_polygon.cc wbc/walk.cc wbc/fall_detector.cc)
 target_link_libraries(vcanoid_wbc PUBLIC vcanoid_robot PRIVATE vcanoid_urdf)
 
 # The console runs plans (skills), hears WAV files (voice) and pushes the sim

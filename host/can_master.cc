@@ -343,6 +343,18 @@ void CanMaster::reset_all(int64_t now_ns) {
   }
   sensors_.reset(now_ns);
   estop_announced_ = false;
+  compliance_ = {};
+  stop1_since_ns_ = -1;
+}
+
+void CanMaster::stop(int category, const std::string& why, int64_t now_ns) {
+  now_ns_ = now_ns;
+  if (category <= 0) {
+    safety_.trigger_estop("stop category 0: " + why, 0);
+    return;
+  }
+  apply(safety_.controlled_stop(category >= 2 ? 2 : 1, why));
+  if (category == 1 && stop1_since_ns_ < 0) stop1_since_ns_ = now_ns;
 }
 
 bool CanMaster::all_operational() const {
@@ -375,7 +387,7 @@ void CanMaster::tick(int64_t now_ns) {
     if (now_ns - last_estop_tx_ns_ >= static_cast<int64_t>(config_.estop_repeat_s * 1e9)) {
       p::Estop e;
       e.active = 1;
-      e.category = static_cast<uint8_t>(config_.estop_category);
+      e.category = static_cast<uint8_t>(safety_.estop_category());
       for (size_t b = 0; b < channels_.size(); ++b) {
         bus::Frame f;
         f.can_id = p::Estop::kId;
@@ -391,6 +403,21 @@ void CanMaster::tick(int64_t now_ns) {
     return;
   }
 
+  if (stop1_since_ns_ >= 0 && now_ns > stop1_since_ns_) {
+    // Category 1: the controlled stop's hold until every joint is still
+    // (as its latest JOINT_STATE says), then torque off.
+    const bool still = std::all_of(joints_.begin(), joints_.end(), [](const JointView& j) {
+      return !j.have_state || std::fabs(j.velocity_rad_s) < kStandstillVelocity_rad_s;
+    });
+    const bool late = static_cast<double>(now_ns - stop1_since_ns_) * 1e-9 >= config_.stop1_max_s;
+    if (still || late) {
+      stop1_since_ns_ = -1;
+      safety_.trigger_estop(std::string("stop category 1: ") +
+                                (still ? "standstill reached, torque cut" : "no standstill within the time allowed, torque cut"),
+                            0);
+      return tick(now_ns);  // the e-stop's frames go out in this tick
+    }
+  }
   sensors_.tick(now_ns, [this](size_t bus, const bus::Frame& f) { send(bus, f); });
   for (size_t i = 0; i < joints_.size(); ++i) {
     JointView& j = joints_[i];
@@ -445,15 +472,20 @@ void CanMaster::stream_command(size_t index, JointView& j) {
   j.setpoint_rad = t.position_rad;
   j.setpoint_velocity_rad_s = t.velocity_rad_s;
 
-  const double torque_limit = std::min(jc.effort_limit_Nm, 255.0);
+  // The protective fall lowers the torque limit and the gains
+  // (set_compliance); the feed-forward stays within the lowered limit.
+  // A JOINT_CMD torque limit of 0 means none (the firmware's own): never 0.
+  const double full_limit = std::floor(std::min(jc.effort_limit_Nm, 255.0));
+  const double torque_limit = std::min(
+      full_limit, std::max(1.0, std::floor(full_limit * std::clamp(compliance_.torque_limit_scale, 0.0, 1.0))));
   const double tau_ff = std::isfinite(j.torque_ff_Nm) ? std::clamp(j.torque_ff_Nm, -torque_limit, torque_limit) : 0.0;
   p::JointCmd c;
   c.mode = static_cast<uint8_t>(p::JointCmdMode::kPosition);
   c.position_rad = j.setpoint_rad;
   c.velocity_rad_s = j.setpoint_velocity_rad_s;
   c.torque_ff_Nm = tau_ff;
-  c.kp_Nm_rad = jc.kp_Nm_rad;
-  c.kd_Nm_s_rad = jc.kd_Nm_s_rad;
+  c.kp_Nm_rad = jc.kp_Nm_rad * std::clamp(compliance_.kp_scale, 0.0, 1.0);
+  c.kd_Nm_s_rad = jc.kd_Nm_s_rad * std::clamp(compliance_.kd_scale, 0.0, 1.0);
   c.torque_limit_Nm = static_cast<uint8_t>(std::floor(torque_limit));
   bus::Frame f;
   f.can_id = p::JointCmd::id(j.node);

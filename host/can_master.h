@@ -79,10 +79,26 @@ struct JointView {
   int64_t last_nmt_ns = -1'000'000'000;
 };
 
+// Standstill, for the stop categories (docs/safety.md): every joint's
+// JOINT_STATE velocity below this. A category 1 stop cuts torque once the
+// host sees it; the HIL tests and `vcanoid eval safety` judge the stop
+// times from the recording with the same threshold.
+inline constexpr double kStandstillVelocity_rad_s = 0.05;
+
 struct MasterConfig {
   double heartbeat_timeout_periods = 3.0;
-  int estop_category = 1;            // IEC 60204-1 category sent on e-stop
   double estop_repeat_s = 0.01;
+  // A category 1 stop cuts torque at standstill, or after this long at the
+  // latest (a joint that never settles: a body that falls).
+  double stop1_max_s = 2.0;
+};
+
+// The protective fall's joint settings (docs/safety.md): gains and torque
+// limits as fractions of robot.json's and the effort limit, sent on every
+// JOINT_CMD while it is latched. Within the firmware's JOINT_CMD ranges and
+// never above what the supervisor's gate admits.
+struct Compliance {
+  double kp_scale = 1.0, kd_scale = 1.0, torque_limit_scale = 1.0;
 };
 
 class CanMaster {
@@ -108,8 +124,17 @@ class CanMaster {
   // Feed-forward torques for every joint's next commands (0 when the vector
   // is shorter than the joint list).
   void set_torque_ff(const std::vector<double>& torque_Nm);
-  // Sends NMT RESET_NODE to every node and forgets setpoints.
+  // Sends NMT RESET_NODE to every node and forgets setpoints (and the
+  // compliance: the joints' own gains again).
   void reset_all(int64_t now_ns);
+  // An IEC 60204-1 stop of the whole body (docs/safety.md): 0 the e-stop
+  // with category 0 (torque cut at once); 1 every joint holds where it is,
+  // then at standstill (or after stop1_max_s) the e-stop with category 0;
+  // 2 every joint holds where it is, drives on. Latched until reset_all().
+  void stop(int category, const std::string& why, int64_t now_ns);
+  // Every JOINT_CMD from now on carries these gains and torque limits.
+  void set_compliance(const Compliance& c) { compliance_ = c; }
+  const Compliance& compliance() const { return compliance_; }
 
   // Every joint is operational and streaming from a setpoint the master holds.
   bool all_operational() const;
@@ -157,6 +182,8 @@ class CanMaster {
   uint32_t tx_errors_ = 0;
   uint32_t foreign_nmt_ = 0, foreign_frames_ = 0;
   bool estop_announced_ = false;
+  Compliance compliance_;
+  int64_t stop1_since_ns_ = -1;  // a category 1 stop waits for standstill
   int64_t now_ns_ = 0;
   // Frames of the host's own kinds that it sent and has not yet seen come
   // back (receive_own), per bus, with when they were sent. A received frame

@@ -68,6 +68,10 @@ ParseResult parse_console_line(std::string_view line) {
     if (auto e = arity(1, "estop"); !e.empty()) return fail(e);
     return {CmdEstop{}, ""};
   }
+  // "stop" alone (or "stop waving") is a request for the language pipeline.
+  if (verb == "stop" && w.size() == 2 && (w[1] == "0" || w[1] == "1" || w[1] == "2")) {
+    return {CmdStop{w[1][0] - '0'}, ""};
+  }
   if (verb == "reset") {
     if (auto e = arity(1, "reset"); !e.empty()) return fail(e);
     return {CmdReset{}, ""};
@@ -218,14 +222,16 @@ const char* console_help() {
          "                              held limbs, foreign frames; the body (sim ground truth)\n"
          "  joint NAME pos RAD          move one joint (limits are checked first)\n"
          "  pose NAME                   move every joint to a named pose (stand, zero)\n"
-         "  estop                       emergency stop on every bus (latched)\n"
+         "  estop                       emergency stop on every bus (latched; category 1: the joints damp)\n"
+         "  stop 0|1|2                  stop the whole body (IEC 60204-1; latched): 0 torque off at once,\n"
+         "                              1 hold then torque off at standstill, 2 hold with the drives on\n"
          "  reset                       release the e-stop, the body stop and held limbs; reset every node\n"
          "                              (privileged: login first)\n"
          "  login NAME [file PATH]      authenticate an enrolled operator (vcanoid operator enroll NAME)\n"
          "  logout                      end the operator's session\n"
          "  speed PERCENT               scale every motion, e.g. speed 25% (raising it is privileged)\n"
          "  limits VEL ACC JERK         the supervisor's velocity, acceleration, jerk caps (privileged)\n"
-         "  check on|off NAME           a supervisor check: jump_rate, stale (off is privileged)\n"
+         "  check on|off NAME           a supervisor check: jump_rate, stale, fall_detect (off is privileged)\n"
          "  record start FILE           record every bus to FILE (candump log)\n"
          "  record stop                 stop recording\n"
          "  wait SECONDS                let virtual time pass (scripts)\n"

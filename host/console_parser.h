@@ -4,7 +4,11 @@
 //                                stops, held limbs, foreign frames, the body
 //   joint NAME pos RAD           move one joint (checked by the safety supervisor)
 //   pose NAME                    move every joint to a named pose (stand, zero, ...)
-//   estop                        emergency stop on every bus (latched)
+//   estop                        emergency stop on every bus (latched; ESTOP
+//                                category 1: the joints' damping reaction)
+//   stop 0|1|2                   an IEC 60204-1 stop of the whole body (latched;
+//                                docs/safety.md): 0 torque off at once, 1 hold
+//                                then torque off at standstill, 2 hold, drives on
 //   reset                        release the e-stop, the body stop and held
 //                                limbs, and reset every node
 //   record start FILE            record every bus to FILE (candump log, virtual time)
@@ -46,6 +50,7 @@ struct CmdStatus {};
 struct CmdJoint { std::string joint; double position_rad = 0; };
 struct CmdPose { std::string pose; };
 struct CmdEstop {};
+struct CmdStop { int category = 2; };  // IEC 60204-1 category 0, 1 or 2
 struct CmdReset {};
 struct CmdRecordStart { std::string path; };
 struct CmdRecordStop {};
@@ -65,7 +70,8 @@ struct CmdQuit {};
 
 using ConsoleCommand = std::variant<CmdNone, CmdStatus, CmdJoint, CmdPose, CmdEstop, CmdReset, CmdRecordStart,
                                     CmdRecordStop, CmdWait, CmdWaitOperational, CmdPush, CmdListen, CmdConfirm,
-                                    CmdLogin, CmdLogout, CmdSpeed, CmdLimits, CmdCheck, CmdHelp, CmdQuit, CmdReach>;
+                                    CmdLogin, CmdLogout, CmdSpeed, CmdLimits, CmdCheck, CmdHelp, CmdQuit, CmdReach,
+                                    CmdStop>;
 
 struct ParseResult {
   ConsoleCommand command;

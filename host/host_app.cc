@@ -30,6 +30,7 @@
 #include "host/can_master.h"
 #include "host/wbc/arm_ik.h"
 #include "host/wbc/balance.h"
+#include "host/wbc/fall_detector.h"
 #include "host/wbc/walk.h"
 #include "host/wbc/gravity.h"
 #include "host/console_parser.h"
@@ -358,6 +359,8 @@ class Host {
     // its joints' PD alone.
     if (o.balance && !robot_.sensors.imu.link.empty() && !robot_.sensors.force_torque.empty()) {
       balance_ = std::make_unique<wbc::BalanceController>(robot_);
+      // Fall detection watches what balance estimates (docs/safety.md).
+      fall_ = std::make_unique<wbc::FallDetector>(wbc::fall_config_for(robot_, *balance_));
     }
     // The arms' IK (reach, point) and the non-leg joints' gravity
     // feed-forward need the URDF.
@@ -369,7 +372,8 @@ class Host {
       control_log_.open(o.control_log_path);
       if (!control_log_) throw std::runtime_error("control log " + o.control_log_path + ": cannot open: " + std::strerror(errno));
       control_log_ << "time_s,active,base_x_m,base_y_m,base_z_m,com_x_m,com_y_m,com_z_m,dcm_x_m,dcm_y_m,com_rel_x_m,com_rel_y_m,com_vel_x_m_s,com_vel_y_m_s,roll_rad,pitch_rad,cost_us,"
-                      "walking,com_ref_x_m,com_ref_y_m,dcm_ref_x_m,dcm_ref_y_m,dcm_meas_x_m,dcm_meas_y_m,ik_error_m,feet_ref_x_m,feet_ref_y_m,feet_meas_x_m,feet_meas_y_m\n";
+                      "walking,com_ref_x_m,com_ref_y_m,dcm_ref_x_m,dcm_ref_y_m,dcm_meas_x_m,dcm_meas_y_m,ik_error_m,feet_ref_x_m,feet_ref_y_m,feet_meas_x_m,feet_meas_y_m,"
+                      "capture_margin_m,tilt_capture_roll_rad,tilt_capture_pitch_rad,fallen\n";
     }
 
     std::vector<std::string> joint_names, pose_names;
@@ -499,6 +503,16 @@ class Host {
     }
     if (!all) in.imu_valid = false;  // nothing to balance with until every joint is taken over
     const wbc::BalanceOutput& out = balance_->update(in);
+    if (fall_ && !safety_.estopped() && safety_.check_enabled(Check::kFallDetect)) {
+      const wbc::FallState& fs = fall_->update(out, balance_->has_orientation() && all, now_);
+      if (fs.fallen && !safety_.falling()) protective_fall(fs.why);
+    }
+    if (safety_.falling()) {
+      // No balance or gravity torques in a fall: the joints are compliant.
+      master_->set_torque_ff({});
+      log_control(out, nullptr, 0);
+      return;
+    }
     using S = language::Skill::Kind;
     if (walker_ && (!plan_.active || plan_.skill.kind != S::kWalk || !safety_.check_motion(-1).empty())) stop_walk();
     const wbc::WalkOutput* walk = nullptr;
@@ -530,23 +544,76 @@ class Host {
                   out.active ? wbc::GravityCompensation::up_from_tilt(out.roll_rad, out.pitch_rad)
                              : Eigen::Vector3d::UnitZ());
     }
-    const double cost_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+    log_control(out, walk, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+  }
+
+  // One row of the control log (--control-log): the cost is wall time, for
+  // the log only (never in a decision).
+  void log_control(const wbc::BalanceOutput& out, const wbc::WalkOutput* walk, double cost_us) {
     if (control_log_.is_open()) {
       char line[600];
       const wbc::WalkOutput none;
       const wbc::WalkOutput& w = walk ? *walk : none;
       std::snprintf(line, sizeof(line),
                     "%.6f,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.2f,"
-                    "%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n",
+                    "%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%d\n",
                     static_cast<double>(now_) * 1e-9, out.active ? 1 : 0, out.base_position_m.x(),
                     out.base_position_m.y(), out.base_position_m.z(), out.com_m.x(), out.com_m.y(), out.com_m.z(),
                     out.dcm_error_m.x(), out.dcm_error_m.y(), out.com_rel_m.x(), out.com_rel_m.y(),
                     out.com_vel_m_s.x(), out.com_vel_m_s.y(), out.roll_rad, out.pitch_rad, cost_us, walk ? 1 : 0,
                     w.com_ref.x(), w.com_ref.y(), w.dcm_ref.x(), w.dcm_ref.y(), w.dcm_meas.x(), w.dcm_meas.y(),
-                    w.ik_error_m, w.feet_ref.x(), w.feet_ref.y(), w.feet_meas.x(), w.feet_meas.y());
+                    w.ik_error_m, w.feet_ref.x(), w.feet_ref.y(), w.feet_meas.x(), w.feet_meas.y(),
+                    fall_ ? fall_->state().capture_margin_m : NAN, fall_ ? fall_->state().tilt_capture_rad[0] : 0.0,
+                    fall_ ? fall_->state().tilt_capture_rad[1] : 0.0, fall_ && fall_->state().fallen ? 1 : 0);
       control_log_ << line;
     }
   }
+
+  // The protective fall (docs/safety.md): the arms go forward (a hand point
+  // ahead of and below each shoulder, by the arm IK), every other joint
+  // holds where it is, every joint turns compliant (lower gains and torque
+  // limits on its JOINT_CMD), and the latch refuses every new target until
+  // `reset`. Every goal passes the supervisor before the latch.
+  void protective_fall(const std::string& why) {
+    if (walker_) stop_walk();
+    std::vector<double> q, goal;
+    for (const auto& j : master_->joints()) {
+      q.push_back(j.position_rad);
+      goal.push_back(j.setpoint_valid ? j.setpoint_rad : j.position_rad);
+    }
+    size_t arms = 0;
+    if (arm_ik_) {
+      const auto& kin = arm_ik_->kinematics();
+      std::vector<double> ql = kin.zero();
+      for (size_t j = 0; j < q.size() && j < arm_ik_->joint_links().size(); ++j) {
+        if (arm_ik_->joint_links()[j] > 0) ql[static_cast<size_t>(arm_ik_->joint_links()[j])] = q[j];
+      }
+      const auto X = kin.forward(ql);
+      for (const auto& arm : arm_ik_->arms()) {
+        const Eigen::Vector3d shoulder = X[static_cast<size_t>(arm.links.front())].translation();
+        wbc::IkTarget t;
+        t.p_B = shoulder + 0.8 * arm.reach_m *
+                               Eigen::Vector3d(std::cos(kArmsForwardDown_rad), 0, -std::sin(kArmsForwardDown_rad));
+        wbc::IkOptions o;
+        o.restarts = 2;  // one command tick's worth: the best found is good enough
+        const wbc::IkResult r = arm_ik_->solve(arm, t, q, o);
+        for (int j : arm.joints) goal[static_cast<size_t>(j)] = r.q_rad[static_cast<size_t>(j)];
+        ++arms;
+      }
+    }
+    for (size_t j = 0; j < goal.size(); ++j) master_->set_goal(static_cast<int>(j), goal[j], Source::kBalance);
+    master_->set_compliance(kFallCompliance);
+    char buf[200];
+    std::snprintf(buf, sizeof(buf),
+                  "; joints compliant (kp %.0f%%, kd %.0f%%, torque limits %.0f%%), %zu arm%s forward; 'reset' to recover",
+                  kFallCompliance.kp_scale * 100, kFallCompliance.kd_scale * 100,
+                  kFallCompliance.torque_limit_scale * 100, arms, arms == 1 ? "" : "s");
+    announce(safety_.latch_protective_fall("fall detected: " + why + buf));
+  }
+
+  // The protective fall's settings (docs/safety.md).
+  static constexpr Compliance kFallCompliance{0.2, 0.5, 0.3};
+  static constexpr double kArmsForwardDown_rad = 0.5;  // the hands' direction below the horizontal
 
   // Ends a walk where it is: the legs hold their current setpoints.
   void stop_walk() {
@@ -688,6 +755,7 @@ class Host {
     wait_where_ = source_->where();
   }
   void do_command(const CmdEstop&) { safety_.trigger_estop("operator command"); }
+  void do_command(const CmdStop& c) { master_->stop(c.category, "operator command", now_); }
   // `reach X Y Z`: the reach skill on a point, refused here when no arm
   // reaches it (the skill names the target and the residual).
   void do_command(const CmdReach& c) {
@@ -772,7 +840,7 @@ class Host {
   }
   void do_command(const CmdCheck& c) {
     Check check;
-    if (!parse_check(c.name, check)) return fail_input("check " + c.name + ": no such check (jump_rate, stale)");
+    if (!parse_check(c.name, check)) return fail_input("check " + c.name + ": no such check (jump_rate, stale, fall_detect)");
     if (!c.on) {
       if (std::string e = auth_.authorise("switching a supervisor check off"); !e.empty()) return fail_input(e);
     }
@@ -785,6 +853,7 @@ class Host {
   void reset_robot() {
     safety_.release();
     master_->reset_all(now_);
+    if (fall_) fall_->reset();
     announce("e-stop and holds released; every node reset");
   }
   void do_command(const CmdRecordStart& c) {
@@ -1268,6 +1337,7 @@ class Host {
   std::vector<std::unique_ptr<bus::Channel>> channels_;
   std::unique_ptr<CanMaster> master_;
   std::unique_ptr<wbc::BalanceController> balance_;
+  std::unique_ptr<wbc::FallDetector> fall_;
   std::unique_ptr<wbc::Walker> walker_;  // while a walk step runs
   int64_t walk_start_ns_ = 0;
   int64_t last_balance_ns_ = -1;

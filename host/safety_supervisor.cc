@@ -63,6 +63,7 @@ const char* to_string(Check c) {
   switch (c) {
     case Check::kJumpRate: return "jump_rate";
     case Check::kStale: return "stale";
+    case Check::kFallDetect: return "fall_detect";
   }
   return "unknown";
 }
@@ -391,6 +392,7 @@ bool SafetySupervisor::held(int joint_index) const {
 std::string SafetySupervisor::check_motion(int joint_index) const {
   if (estopped_) return "e-stop is active (" + estop_reason_ + "); 'reset' first";
   if (body_stopped()) return "the body is stopped (" + body_stop_reason_ + "); 'reset' first";
+  if (falling()) return "a protective fall is latched (" + fall_reason_ + "); 'reset' first";
   if (held(joint_index)) {
     const size_t limb = static_cast<size_t>(roles_.limb_of[static_cast<size_t>(joint_index)]);
     return "joint " + robot_.joints[static_cast<size_t>(joint_index)].name + " is held with its limb " +
@@ -423,14 +425,26 @@ SafetySupervisor::Reaction SafetySupervisor::sensor_lost(const std::string& why)
   return stop_body("body sensor lost", why);
 }
 
-SafetySupervisor::Reaction SafetySupervisor::stop_body(const std::string& what, const std::string& why) {
+SafetySupervisor::Reaction SafetySupervisor::controlled_stop(int category, const std::string& why) {
+  return stop_body("operator stop", why, category);
+}
+
+std::string SafetySupervisor::latch_protective_fall(const std::string& why) {
+  if (falling()) return "";
+  fall_reason_ = why;
+  return "PROTECTIVE FALL: " + why;
+}
+
+SafetySupervisor::Reaction SafetySupervisor::stop_body(const std::string& what, const std::string& why, int category) {
   Reaction r;
   r.body_stop = true;
   for (size_t k = 0; k < robot_.joints.size(); ++k) r.hold.push_back(static_cast<int>(k));
   if (body_stopped()) return r;  // announced with the first loss; the loss's own line names it
   body_stop_reason_ = what + ": " + why;
-  r.text = "CONTROLLED STOP (category 1, whole body): " + what + ": " + why +
-           "; every joint holds where it is; 'reset' to recover";
+  r.text = "CONTROLLED STOP (category " + std::to_string(category) + ", whole body): " + what + ": " + why +
+           (category == 1 ? "; every joint holds where it is, then torque is cut at standstill"
+                          : "; every joint holds where it is") +
+           "; 'reset' to recover";
   return r;
 }
 
@@ -477,9 +491,14 @@ bool SafetySupervisor::admit(int joint_index, double position_rad, double veloci
   return ok;
 }
 
-void SafetySupervisor::trigger_estop(const std::string& reason) {
-  if (estopped_) return;
+void SafetySupervisor::trigger_estop(const std::string& reason, int category) {
+  category = std::clamp(category, 0, 2);
+  if (estopped_) {
+    estop_category_ = std::min(estop_category_, category);
+    return;
+  }
   estopped_ = true;
+  estop_category_ = category;
   estop_reason_ = reason;
 }
 
@@ -487,7 +506,9 @@ void SafetySupervisor::release() {
   resets_allowed_ = robot_.buses.size();
   estopped_ = false;
   estop_reason_.clear();
+  estop_category_ = 1;
   body_stop_reason_.clear();
+  fall_reason_.clear();
   for (auto& h : limb_hold_) h.clear();
 }
 

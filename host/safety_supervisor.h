@@ -12,7 +12,10 @@
 //   - the body stop (a leg joint left operation, a body sensor was lost):
 //     every joint holds where it is and no new target is accepted;
 //   - limb holds (an arm, torso or neck joint left operation): the joints of
-//     that limb hold where they are; the rest of the body moves on.
+//     that limb hold where they are; the rest of the body moves on;
+//   - the protective fall (a fall detected that balance cannot recover,
+//     host/wbc/fall_detector.h): the protective targets already given run
+//     on; no new target is accepted from any source.
 #pragma once
 
 #include <array>
@@ -57,8 +60,8 @@ struct SafetyConfig {
 
 // The supervisor's checks that an authorised operator may switch off
 // (`check off NAME`): each is named in messages and in docs/safety.md.
-enum class Check : uint8_t { kJumpRate = 0, kStale };
-inline constexpr size_t kCheckCount = 2;
+enum class Check : uint8_t { kJumpRate = 0, kStale, kFallDetect };
+inline constexpr size_t kCheckCount = 3;
 const char* to_string(Check c);
 bool parse_check(std::string_view name, Check& out);
 
@@ -171,7 +174,24 @@ class SafetySupervisor {
   // can no longer balance, so the body stop latches. `why` names the sensor.
   Reaction sensor_lost(const std::string& why);
 
-  void trigger_estop(const std::string& reason);
+  // The e-stop latch, and the IEC 60204-1 category its ESTOP frames carry
+  // (docs/safety.md, "Stop categories"): 0 the joints cut torque at once,
+  // 1 the firmware's damping reaction, 2 its position hold. A stop already
+  // latched keeps its reason; a lower category replaces a higher one (a
+  // category 1 stop that reaches standstill ends in category 0).
+  void trigger_estop(const std::string& reason, int category = 1);
+  int estop_category() const { return estop_category_; }
+  // An operator's or the system's controlled stop of the whole body
+  // (stop category 1 or 2, docs/safety.md): every joint holds where it is
+  // and no new target is accepted until release(). The text names the
+  // category.
+  Reaction controlled_stop(int category, const std::string& why);
+  // The protective fall's latch: from now on no new target is admitted
+  // (check_motion) until release(). "" when it was already latched, else
+  // the announcement.
+  std::string latch_protective_fall(const std::string& why);
+  bool falling() const { return !fall_reason_.empty(); }
+  const std::string& fall_reason() const { return fall_reason_; }
   // The operator's `reset` (privileged: the caller checks the operator):
   // releases the e-stop, the body stop and every hold, and allows one NMT
   // RESET_NODE per bus.
@@ -185,7 +205,7 @@ class SafetySupervisor {
   uint32_t refused_frames() const { return refused_frames_; }
 
  private:
-  Reaction stop_body(const std::string& what, const std::string& why);
+  Reaction stop_body(const std::string& what, const std::string& why, int category = 2);
   std::string admit_joint_cmd(size_t bus, const bus::Frame& f, int64_t now_ns);
   std::string admit_nmt(size_t bus, const bus::Frame& f);
   bool known_node(size_t bus, uint8_t node) const;
@@ -199,7 +219,7 @@ class SafetySupervisor {
   void note_cap_change(double old_cap_rad_s, int64_t now_ns);
   int64_t lowered_ns_ = -1;
   double slowing_from_rad_s_ = 0;
-  std::array<bool, kCheckCount> checks_{true, true};
+  std::array<bool, kCheckCount> checks_{true, true, true};
   std::vector<TargetState> targets_;
   // Per joint: the last admitted JOINT_CMD position and when (-1: none
   // since the take-over, then takeover_rad_ is the reference).
@@ -213,7 +233,9 @@ class SafetySupervisor {
   Record record_;
   NodeRoles roles_;
   bool estopped_ = false;
+  int estop_category_ = 1;
   std::string estop_reason_;
+  std::string fall_reason_;               // "" when no protective fall is latched
   std::string body_stop_reason_;          // "" when no body stop is latched
   std::vector<std::string> limb_hold_;    // limb index -> why it holds, "" when free
   uint32_t refused_frames_ = 0;

@@ -137,7 +137,7 @@ TEST(RobotHilSupervision, LegBusDropIsAnnouncedAndStopsTheWholeBody) {
     EXPECT_LE(t, 1.5 + 0.030) << msg;  // the 18 ms watchdog, then the next frame
     EXPECT_NE(r.output.find(msg), std::string::npos) << "not on the console: " << msg;
   }
-  const double t_stop = first(log, "CONTROLLED STOP (category 1, whole body): leg joint lost: left_");
+  const double t_stop = first(log, "CONTROLLED STOP (category 2, whole body): leg joint lost: left_");
   ASSERT_GE(t_stop, 1.5) << where(r);
   EXPECT_LE(t_stop, 1.530);
   EXPECT_EQ(first(log, "EMERGENCY STOP"), -1) << "a controlled stop, not an e-stop; " << where(r);
@@ -191,7 +191,7 @@ TEST(RobotHilSupervision, ForeignNmtStopOfTheLeftKneeIsReportedAndStopsTheBody) 
   // (refused: not operational); lockstep on the embedded bus it is 0.
   const double t_lost = first(log, "JOINT LOST: left_knee (leg_l node 4): STOPPED, fault ");
   EXPECT_NEAR(t_lost, 1.5, 0.005) << where(r);
-  const double t_stop = first(log, "CONTROLLED STOP (category 1, whole body): leg joint lost: left_knee");
+  const double t_stop = first(log, "CONTROLLED STOP (category 2, whole body): leg joint lost: left_knee");
   ASSERT_GE(t_stop, 1.5) << where(r);
   EXPECT_LE(t_stop, 1.505);
   // The host's own frames (NMT START at bring-up, every JOINT_CMD) are not foreign.

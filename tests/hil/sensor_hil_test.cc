@@ -146,7 +146,7 @@ TEST(SensorHil, ASilentImuStopsTheRobotUnderControl) {
   ASSERT_GE(t_lost, 2.0) << where(r);
   EXPECT_LE(t_lost, 2.03) << "the IMU's 10 ms timeout, then a tick";
   EXPECT_NE(r.output.find("silent: no valid IMU_DATA"), std::string::npos) << where(r);
-  const double t_stop = first_event(r, "CONTROLLED STOP (category 1, whole body): body sensor lost: imu");
+  const double t_stop = first_event(r, "CONTROLLED STOP (category 2, whole body): body sensor lost: imu");
   EXPECT_NEAR(t_stop, t_lost, 1e-3) << where(r);
   for (const auto& f : sensor_frames(r, robot)) {
     if (f.sensor == robot.sensors.imu.name) {
@@ -171,7 +171,7 @@ TEST(SensorHil, AStuckImuStopsTheRobotUnderControl) {
   EXPECT_GE(t_lost, 2.09) << where(r);  // unchanged since the last sample before 2 s
   EXPECT_LE(t_lost, 2.13) << where(r);
   EXPECT_NE(r.output.find("stuck: every value unchanged"), std::string::npos) << where(r);
-  EXPECT_GT(first_event(r, "CONTROLLED STOP (category 1, whole body): body sensor lost: imu"), 0) << where(r);
+  EXPECT_GT(first_event(r, "CONTROLLED STOP (category 2, whole body): body sensor lost: imu"), 0) << where(r);
   // The frames go on, all alike.
   size_t after = 0;
   std::map<std::string, double> frozen;

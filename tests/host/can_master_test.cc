@@ -369,7 +369,7 @@ TEST_F(SupervisionTest, ALostLegJointIsAnnouncedAtOnceAndStopsTheWholeBody) {
   report(1, 3, 0.1, 1);  // knee: SAFE, command timeout
   ASSERT_EQ(events.size(), 2u) << all_events();
   EXPECT_EQ(events[0], "JOINT LOST: knee (leg node 2): SAFE, fault 1 (command timeout)");
-  EXPECT_NE(events[1].find("CONTROLLED STOP (category 1, whole body)"), std::string::npos) << events[1];
+  EXPECT_NE(events[1].find("CONTROLLED STOP (category 2, whole body)"), std::string::npos) << events[1];
   EXPECT_TRUE(safety.body_stopped());
   EXPECT_FALSE(safety.estopped()) << "a controlled stop, not an e-stop";
   // Every other joint goes on receiving commands, holding where it was.
