@@ -409,11 +409,15 @@ void CanMaster::tick(int64_t now_ns) {
     const bool still = std::all_of(joints_.begin(), joints_.end(), [](const JointView& j) {
       return !j.have_state || std::fabs(j.velocity_rad_s) < kStandstillVelocity_rad_s;
     });
+    if (!still) still_since_ns_ = -1;
+    else if (still_since_ns_ < 0) still_since_ns_ = now_ns;
+    const bool held = still && static_cast<double>(now_ns - still_since_ns_) * 1e-9 >= kStandstillHold_s;
     const bool late = static_cast<double>(now_ns - stop1_since_ns_) * 1e-9 >= config_.stop1_max_s;
-    if (still || late) {
+    if (held || late) {
+      still_since_ns_ = -1;
       stop1_since_ns_ = -1;
       safety_.trigger_estop(std::string("stop category 1: ") +
-                                (still ? "standstill reached, torque cut" : "no standstill within the time allowed, torque cut"),
+                                (held ? "standstill reached, torque cut" : "no standstill within the time allowed, torque cut"),
                             0);
       return tick(now_ns);  // the e-stop's frames go out in this tick
     }

@@ -84,6 +84,8 @@ struct JointView {
 // host sees it; the HIL tests and `vcanoid eval safety` judge the stop
 // times from the recording with the same threshold.
 inline constexpr double kStandstillVelocity_rad_s = 0.05;
+// ... held this long (a swinging limb passes through zero velocity).
+inline constexpr double kStandstillHold_s = 0.1;
 
 struct MasterConfig {
   double heartbeat_timeout_periods = 3.0;
@@ -184,6 +186,7 @@ class CanMaster {
   bool estop_announced_ = false;
   Compliance compliance_;
   int64_t stop1_since_ns_ = -1;  // a category 1 stop waits for standstill
+  int64_t still_since_ns_ = -1;  // every joint still since (-1: moving)
   int64_t now_ns_ = 0;
   // Frames of the host's own kinds that it sent and has not yet seen come
   // back (receive_own), per bus, with when they were sent. A received frame

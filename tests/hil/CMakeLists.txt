@@ -63,3 +63,8 @@ set_tests_properties(balance_hil_test PROPERTIES TIMEOUT 600)
 vcanoid_add_test(safety_hil_test SOURCES safety_hil_test.cc LIBS vcanoid_hil_support vcanoid_dbc_load vcanoid_safety LABELS hil)
 add_dependencies(safety_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
 set_tests_properties(safety_hil_test PROPERTIES TIMEOUT 900)
+
+# Fall protection and the stop categories (docs/safety.md).
+vcanoid_add_test(fall_stop_hil_test SOURCES fall_stop_hil_test.cc LIBS vcanoid_hil_support vcanoid_safety_judge LABELS hil)
+add_dependencies(fall_stop_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
+set_tests_properties(fall_stop_hil_test PROPERTIES TIMEOUT 900)

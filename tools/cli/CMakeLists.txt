@@ -46,7 +46,7 @@ set(vcanoid_cli_libs_bus vcanoid_bus_bridge vcanoid_bus_control vcanoid_socketca
 set(vcanoid_cli_libs_dbc vcanoid_dbc_load vcanoid_dbc vcanoid_robot)
 set(vcanoid_cli_libs_eval_language vcanoid_language)
 set(vcanoid_cli_libs_eval_motion vcanoid_tools vcanoid_robot vcanoid_wbc_arm)
-set(vcanoid_cli_libs_eval_safety vcanoid_tools vcanoid_safety vcanoid_candump_log)
+set(vcanoid_cli_libs_eval_safety vcanoid_tools vcanoid_safety vcanoid_candump_log vcanoid_safety_judge)
 set(vcanoid_cli_libs_eval_voice vcanoid_voice)
 set(vcanoid_cli_libs_flash vcanoid_firmware_update vcanoid_safety vcanoid_candump_log vcanoid_robot)
 set(vcanoid_cli_libs_hil vcanoid_hil)
