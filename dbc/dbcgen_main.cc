@@ -15,6 +15,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/cli_args.h"
 #include "dbc/dbc.h"
 #include "dbc/dbcgen.h"
 
@@ -53,7 +54,7 @@ int main(int argc, char** argv) {
   app.add_option("--include", include,
                  "how the source includes the header (default: the header's file name)");
   app.add_flag("-q,--quiet", quiet, "do not print parser warnings");
-  CLI11_PARSE(app, argc, argv);
+  if (auto exit_code = vcanoid::common::parse_args(app, argc, argv)) return *exit_code;  // 2 for bad usage
   try {
     const vcanoid::dbc::Database db = vcanoid::dbc::load(input, parse_options);
     if (!quiet)

@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/cli_args.h"
 #include "clock/clock.h"
 #include "robot/robot_description.h"
 #include "sim/sim_runner.h"
@@ -65,7 +66,7 @@ int main(int argc, char** argv) {
   app.add_option("--video", cfg.video_path, "MP4: third-person view with the head camera inset");
   app.add_option("--video-fps", cfg.video_fps, "video frames per virtual second (default 30)")->check(CLI::PositiveNumber);
   app.add_option("--snapshot", cfg.snapshot_path, "PNG of the third-person view when the run ends");
-  CLI11_PARSE(app, argc, argv);
+  if (auto exit_code = vcanoid::common::parse_args(app, argc, argv)) return *exit_code;  // 2 for bad usage
 
   try {
     cfg.expect = expect;

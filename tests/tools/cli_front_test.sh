@@ -23,6 +23,11 @@ check "unknown command is named" 1 "$(grep -c "unknown command 'frobnicate'" "$w
 check "no command -> 2" 2 $?
 "$vcanoid" bench frobnicate >/dev/null 2>&1
 check "unknown bench -> 2" 2 $?
+# The robot processes and the code generator follow the same exit rule.
+for exe in vcanoid-dbcgen vcanoid-sim; do
+  "$bin/$exe" --frobnicate >/dev/null 2>&1
+  check "$exe bad usage -> 2" 2 $?
+done
 # A front without its tools beside it names the path it tried.
 mkdir "$work/alone" && cp "$vcanoid" "$work/alone/"
 "$work/alone/vcanoid" trace stats x.log >/dev/null 2>"$work/err"
