@@ -60,10 +60,19 @@ void FallDetector::reset() {
   last_ns_ = -1;
   tilt_rate_[0] = tilt_rate_[1] = 0;
   capture_ticks_ = tilt_ticks_ = air_ticks_ = 0;
+  standing_since_ns_ = -1;
+  armed_ = false;
 }
 
 const FallState& FallDetector::update(const BalanceOutput& out, bool have_orientation, int64_t now_ns) {
   if (state_.fallen || !have_orientation) return state_;
+  if (!armed_) {
+    const bool all_loaded = out.active && !out.contact.empty() &&
+                            std::all_of(out.contact.begin(), out.contact.end(), [](bool b) { return b; });
+    if (!all_loaded) standing_since_ns_ = -1;
+    else if (standing_since_ns_ < 0) standing_since_ns_ = now_ns;
+    armed_ = standing_since_ns_ >= 0 && static_cast<double>(now_ns - standing_since_ns_) * 1e-9 >= config_.settle_s;
+  }
   const double h = config_.com_height_m, w = config_.omega0_rad_s;
   // The tilt rate by differences of the estimate (filtered over ~10 ms).
   const double tilt[2] = {out.roll_rad, out.pitch_rad};
@@ -123,6 +132,10 @@ const FallState& FallDetector::update(const BalanceOutput& out, bool have_orient
     std::snprintf(buf, sizeof(buf), "no foot in contact, tilted roll %.1f deg pitch %.1f deg", tilt[0] * 180 / M_PI,
                   tilt[1] * 180 / M_PI);
     why = buf;
+  }
+  if (!armed_) {  // the rates are tracked, nothing is judged
+    capture_ticks_ = tilt_ticks_ = air_ticks_ = 0;
+    return state_;
   }
   if (!why.empty()) {
     state_.fallen = true;

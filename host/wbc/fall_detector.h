@@ -39,8 +39,15 @@ struct FallConfig {
   // left, right (m), and the tilt angles at which the CoM reaches them.
   double edge_forward_m = 0, edge_back_m = 0, edge_left_m = 0, edge_right_m = 0;
   double capture_margin_m = 0.02;
-  double min_tilt_share = 0.5;
+  // The tilt sign needs the body tilted past this share of the edge angle
+  // already: at 0.5 a 10 N s push the balance controller rides out (the
+  // pelvis pitches ~3.4 degrees at 16 degrees/s) read as a fall.
+  double min_tilt_share = 1.0;
   int hold_ticks = 3;
+  // Nothing is judged until the estimator has stood this long with every
+  // foot loaded: the tilt estimate converges over its first seconds (a
+  // robot started on vcan read 18.7 degrees of pitch at 0.07 s).
+  double settle_s = 1.0;
 };
 
 // The configuration of `robot` (its stand pose, or zero without one) from
@@ -74,6 +81,8 @@ class FallDetector {
   double last_tilt_[2] = {0, 0};
   double tilt_rate_[2] = {0, 0};
   int capture_ticks_ = 0, tilt_ticks_ = 0, air_ticks_ = 0;
+  int64_t standing_since_ns_ = -1;  // every foot loaded since; -1: not armed yet
+  bool armed_ = false;
 };
 
 }  // namespace vcanoid::host::wbc
