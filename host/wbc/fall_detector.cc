@@ -11,6 +11,7 @@
 namespace vcanoid::host::wbc {
 namespace {
 constexpr double kGravity_m_s2 = 9.81;
+constexpr double kHold_s = 0.03;  // how long a sign must hold (FallConfig::hold_ticks)
 }
 
 FallConfig fall_config_for(const robot::RobotDescription& robot, const BalanceController& balance) {
@@ -34,6 +35,7 @@ FallConfig fall_config_for(const robot::RobotDescription& robot, const BalanceCo
     }
   }
   FallConfig cfg;
+  cfg.hold_ticks = std::max(1, static_cast<int>(std::ceil(kHold_s * robot.command_rate_hz)));
   cfg.com_height_m = c.z() - lowest;
   if (!(cfg.com_height_m > 0.05)) throw std::runtime_error("fall detection: the centre of mass is not above the soles");
   cfg.omega0_rad_s = std::sqrt(kGravity_m_s2 / cfg.com_height_m);

@@ -43,6 +43,9 @@ struct FallConfig {
   // already: at 0.5 a 10 N s push the balance controller rides out (the
   // pelvis pitches ~3.4 degrees at 16 degrees/s) read as a fall.
   double min_tilt_share = 1.0;
+  // Each sign must hold this many command ticks (fall_config_for: 30 ms):
+  // a capture point estimated from jittery joint rates (free-running on a
+  // loaded vcan) left the polygon by 0.05 m for a few ticks while standing.
   int hold_ticks = 3;
   // Nothing is judged until the estimator has stood this long with every
   // foot loaded: the tilt estimate converges over its first seconds (a
