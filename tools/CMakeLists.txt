@@ -25,4 +25,4 @@ set(VCANOID_CLI_TOOLS "${VCANOID_CLI_TOOLS}" PARENT_SCOPE)
 # Judges stop categories and the protective fall from a recording and a state
 # log (vcanoid eval safety, tests/hil/fall_stop_hil_test.cc).
 add_library(vcanoid_safety_judge STATIC safety_judge.cc)
-target_link_libraries(vcanoid_safety_judge PUBLIC vcanoid_candump_log vcanoid_robot vcanoid_protocol)
+target_link_libraries(vcanoid_safety_judge PUBLIC vcanoid_candump_log vcanoid_robot vcanoid_protocol vcanoid_trace)

@@ -2,11 +2,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <map>
+#include <sstream>
 #include <stdexcept>
 
 #include "dbc/vcanoid_protocol.h"
 #include "host/can_master.h"
+#include "trace/trace.h"
 
 namespace vcanoid::tools {
 namespace {
@@ -24,6 +29,57 @@ int joint_of(const robot::RobotDescription& robot, const bus::CandumpEntry& e, u
 }
 
 }  // namespace
+
+std::vector<bus::CandumpEntry> read_recording(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot open " + path);
+  std::vector<bus::CandumpEntry> out;
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    bus::CandumpEntry e;
+    const bus::CandumpError err = bus::parse_candump_line(line, e);
+    if (!err.ok()) {
+      throw std::runtime_error(path + ":" + std::to_string(n) + ":" + std::to_string(err.column) + ": " + err.message);
+    }
+    e.timestamp_ns = trace::to_virtual_ns(e.timestamp_ns, trace::kDefaultEpochBase_s);
+    e.frame.timestamp_ns = e.timestamp_ns;
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+size_t Csv::column(const std::string& name) const {
+  for (size_t i = 0; i < header.size(); ++i) {
+    if (header[i] == name) return i;
+  }
+  throw std::runtime_error("CSV has no column " + name);
+}
+
+Csv read_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot open " + path);
+  Csv csv;
+  std::string line;
+  if (!std::getline(in, line)) throw std::runtime_error(path + ": empty");
+  std::stringstream hs(line);
+  std::string cell;
+  while (std::getline(hs, cell, ',')) csv.header.push_back(cell);
+  size_t n = 1;
+  while (std::getline(in, line)) {
+    ++n;
+    std::vector<double> row;
+    std::stringstream rs(line);
+    while (std::getline(rs, cell, ',')) row.push_back(std::strtod(cell.c_str(), nullptr));
+    if (row.size() != csv.header.size()) {
+      throw std::runtime_error(path + ":" + std::to_string(n) + ": " + std::to_string(row.size()) + " cells, the header has " +
+                               std::to_string(csv.header.size()));
+    }
+    csv.rows.push_back(std::move(row));
+  }
+  return csv;
+}
 
 StopJudgement judge_stop(const std::vector<bus::CandumpEntry>& rec, const robot::RobotDescription& robot,
                          int category) {
@@ -85,9 +141,8 @@ StopJudgement judge_stop(const std::vector<bus::CandumpEntry>& rec, const robot:
   return j;
 }
 
-FallJudgement judge_fall(const std::vector<bus::CandumpEntry>& rec, const std::vector<std::string>& header,
-                         const std::vector<std::vector<double>>& rows, const robot::RobotDescription& robot,
-                         double stand_at_s) {
+FallJudgement judge_fall(const std::vector<bus::CandumpEntry>& rec, const Csv& state_log,
+                         const robot::RobotDescription& robot, double stand_at_s) {
   FallJudgement f;
   const size_t n = robot.joints.size();
   std::vector<p::JointCmd> last(n);
@@ -113,17 +168,11 @@ FallJudgement judge_fall(const std::vector<bus::CandumpEntry>& rec, const std::v
       f.compliant_at_end = false;
     }
   }
-  auto col = [&](const std::string& name) -> size_t {
-    for (size_t i = 0; i < header.size(); ++i) {
-      if (header[i] == name) return i;
-    }
-    throw std::runtime_error("state log: no column " + name);
-  };
-  const size_t t = col("time_s"), z = col("base_z_m");
+  const size_t t = state_log.column("time_s"), z = state_log.column("base_z_m");
   std::vector<size_t> tau_col;
-  for (const auto& jc : robot.joints) tau_col.push_back(col("tau_" + jc.name));
+  for (const auto& jc : robot.joints) tau_col.push_back(state_log.column("tau_" + jc.name));
   double z0 = NAN;
-  for (const auto& r : rows) {
+  for (const auto& r : state_log.rows) {
     if (r[t] < stand_at_s) continue;
     if (std::isnan(z0)) z0 = r[z];
     if (f.half_height_s < 0 && r[z] < 0.5 * z0) f.half_height_s = r[t];
@@ -133,6 +182,25 @@ FallJudgement judge_fall(const std::vector<bus::CandumpEntry>& rec, const std::v
     }
   }
   return f;
+}
+
+std::string fall_script() { return "wait operational 1\npose stand\nwait 5\nquit\n"; }
+
+std::string pelvis_push(double impulse_Ns, double dir_x, double dir_y) {
+  constexpr double kDuration_s = 0.1;
+  char buf[128];
+  std::snprintf(buf, sizeof(buf), "pelvis:%g,%g,0@%g+%g", impulse_Ns / kDuration_s * dir_x,
+                impulse_Ns / kDuration_s * dir_y, kFallPushAt_s, kDuration_s);
+  return buf;
+}
+
+StopRun stop_run(int category) {
+  if (category < 0 || category > 2) throw std::invalid_argument("stop category " + std::to_string(category) + ": not 0, 1 or 2");
+  StopRun r;
+  r.script = "wait operational 1\npose stand\nwait 1\njoint left_shoulder_pitch pos -1.2\nwait 0.3\nstop " +
+             std::to_string(category) + (category == 0 ? "\nwait 6\nquit\n" : "\nwait 2\nquit\n");
+  r.fixed_base = category != 0;
+  return r;
 }
 
 }  // namespace vcanoid::tools

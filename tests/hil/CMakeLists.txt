@@ -1,6 +1,6 @@
 add_library(vcanoid_hil_support STATIC hil_support.cc)
 target_link_libraries(vcanoid_hil_support PUBLIC vcanoid_candump_log vcanoid_robot vcanoid_protocol vcanoid_trace
-  vcanoid_dbc_load vcanoid_common)
+  vcanoid_dbc_load vcanoid_common vcanoid_safety_judge)
 target_compile_definitions(vcanoid_hil_support PRIVATE VCANOID_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 
 # Runs commands at virtual times of a running robot (run_up_with sidecars).
@@ -65,6 +65,6 @@ add_dependencies(safety_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint v
 set_tests_properties(safety_hil_test PROPERTIES TIMEOUT 900)
 
 # Fall protection and the stop categories (docs/safety.md).
-vcanoid_add_test(fall_stop_hil_test SOURCES fall_stop_hil_test.cc LIBS vcanoid_hil_support vcanoid_safety_judge LABELS hil)
+vcanoid_add_test(fall_stop_hil_test SOURCES fall_stop_hil_test.cc LIBS vcanoid_hil_support LABELS hil)
 add_dependencies(fall_stop_hil_test vcanoid vcanoid-sim vcanoid-bus vcanoid-joint vcanoid-sensor vcanoid-host)
 set_tests_properties(fall_stop_hil_test PROPERTIES TIMEOUT 900)

@@ -20,10 +20,10 @@ const robot::RobotDescription& robot() {
 }
 
 tools::FallJudgement fall_run(const std::string& name, const std::string& push, UpRun& r) {
-  r = run_up(name, "wait operational 1\npose stand\nwait 5\nquit\n",
+  r = run_up(name, tools::fall_script(),
              {"--state-log", "state.csv", "--state-log-every", "10", "--record", "rec.log", "--push", push});
-  const Csv s = read_csv(r.dir + "/state.csv");
-  return tools::judge_fall(read_candump(r.dir + "/rec.log"), s.header, s.rows, robot(), 2.0);
+  return tools::judge_fall(read_candump(r.dir + "/rec.log"), read_csv(r.dir + "/state.csv"), robot(),
+                           tools::kFallStandAt_s);
 }
 
 // A push far beyond what balance survives (30 N s forward; the robot falls
@@ -32,7 +32,7 @@ tools::FallJudgement fall_run(const std::string& name, const std::string& push, 
 // compliant with its stream at rest, and no joint's torque exceeds its limit.
 TEST(FallStopHil, APushBeyondTheLimitIsDetectedBeforeHalfHeightAndEndsCompliant) {
   UpRun r;
-  const tools::FallJudgement f = fall_run("fall-forward", "pelvis:300,0,0@3+0.1", r);
+  const tools::FallJudgement f = fall_run("fall-forward", tools::pelvis_push(30, 1, 0), r);
   ASSERT_EQ(r.exit_code, 0) << where(r);
   ASSERT_GE(f.half_height_s, 0) << "the robot did not fall; " << where(r);
   ASSERT_GE(f.detect_s, 0) << "no protective fall on the bus; " << where(r);
@@ -45,7 +45,7 @@ TEST(FallStopHil, APushBeyondTheLimitIsDetectedBeforeHalfHeightAndEndsCompliant)
 // The survivable push (40 N for 0.1 s): no protective fall.
 TEST(FallStopHil, ASurvivablePushIsNoFall) {
   UpRun r;
-  const tools::FallJudgement f = fall_run("fall-none", "pelvis:40,0,0@3+0.1", r);
+  const tools::FallJudgement f = fall_run("fall-none", tools::pelvis_push(4, 1, 0), r);
   ASSERT_EQ(r.exit_code, 0) << where(r);
   EXPECT_LT(f.half_height_s, 0) << where(r);
   EXPECT_LT(f.detect_s, 0) << "protective fall at " << f.detect_s << " s after a survivable push; " << where(r);
@@ -60,11 +60,10 @@ TEST(FallStopHil, ASurvivablePushIsNoFall) {
 TEST(FallStopHil, EachStopCategoryReachesStandstillInItsTime) {
   const double max_ms[3] = {5000, 2000, 2000};
   for (int cat = 0; cat < 3; ++cat) {
-    UpRun r = run_up("stop" + std::to_string(cat),
-                     "wait operational 1\npose stand\nwait 1\njoint left_shoulder_pitch pos -1.2\nwait 0.3\nstop " +
-                         std::to_string(cat) + (cat == 0 ? "\nwait 6\nquit\n" : "\nwait 2\nquit\n"),
-                     cat == 0 ? std::vector<std::string>{"--record", "rec.log"}
-                              : std::vector<std::string>{"--record", "rec.log", "--fixed-base"});
+    const tools::StopRun run = tools::stop_run(cat);
+    UpRun r = run_up("stop" + std::to_string(cat), run.script,
+                     run.fixed_base ? std::vector<std::string>{"--record", "rec.log", "--fixed-base"}
+                                    : std::vector<std::string>{"--record", "rec.log"});
     ASSERT_EQ(r.exit_code, 0) << where(r);
     const tools::StopJudgement j = tools::judge_stop(read_candump(r.dir + "/rec.log"), robot(), cat);
     ASSERT_GE(j.trigger_s, 0) << "category " << cat << ": no stop on the bus; " << where(r);

@@ -130,50 +130,6 @@ std::string run_dir_of(const UpRun& r) {
   return r.output.substr(b, r.output.find_first_of(" \n", b) - b);
 }
 
-std::vector<bus::CandumpEntry> read_candump(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot open " + path);
-  std::vector<bus::CandumpEntry> out;
-  std::string line;
-  size_t n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    bus::CandumpEntry e;
-    bus::CandumpError err = bus::parse_candump_line(line, e);
-    if (!err.ok()) throw std::runtime_error(path + ":" + std::to_string(n) + ":" + std::to_string(err.column) + ": " + err.message);
-    e.timestamp_ns = trace::to_virtual_ns(e.timestamp_ns, trace::kDefaultEpochBase_s);
-    e.frame.timestamp_ns = e.timestamp_ns;
-    out.push_back(std::move(e));
-  }
-  return out;
-}
-
-size_t Csv::column(const std::string& name) const {
-  for (size_t i = 0; i < header.size(); ++i) {
-    if (header[i] == name) return i;
-  }
-  throw std::runtime_error("CSV has no column " + name);
-}
-
-Csv read_csv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot open " + path);
-  Csv csv;
-  std::string line;
-  if (!std::getline(in, line)) throw std::runtime_error(path + ": empty");
-  std::stringstream hs(line);
-  std::string cell;
-  while (std::getline(hs, cell, ',')) csv.header.push_back(cell);
-  while (std::getline(in, line)) {
-    std::vector<double> row;
-    std::stringstream rs(line);
-    while (std::getline(rs, cell, ',')) row.push_back(std::strtod(cell.c_str(), nullptr));
-    if (row.size() != csv.header.size()) throw std::runtime_error(path + ": short row");
-    csv.rows.push_back(std::move(row));
-  }
-  return csv;
-}
-
 AdmittedScan scan_admitted(const std::string& recording, const std::vector<std::string>& admitted_logs) {
   const dbc::Database db = dbc::load(common::find_resource("dbc/vcanoid.dbc"));
   struct Key {

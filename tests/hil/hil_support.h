@@ -10,6 +10,7 @@
 
 #include "bus/candump_log.h"
 #include "tests/support/scratch.h"
+#include "tools/safety_judge.h"
 
 namespace vcanoid::hil {
 
@@ -50,9 +51,8 @@ UpRun run_up_wrapped(const std::string& name, const std::string& script, const s
 
 bool on_vcan();
 
-// A candump log, its timestamps as virtual time: a lockstep recording's
-// epoch time less the default base (trace/trace.h, kDefaultEpochBase_s).
-std::vector<bus::CandumpEntry> read_candump(const std::string& path);
+// A candump log, its timestamps as virtual time (tools/safety_judge.h).
+inline std::vector<bus::CandumpEntry> read_candump(const std::string& path) { return tools::read_recording(path); }
 
 // The recording checked against the safety supervisors' admitted logs
 // (docs/safety.md): every frame whose DBC transmitter is HOST must be in one
@@ -67,13 +67,9 @@ struct AdmittedScan {
 };
 AdmittedScan scan_admitted(const std::string& recording, const std::vector<std::string>& admitted_logs);
 
-// A CSV file with a header row; columns by name.
-struct Csv {
-  std::vector<std::string> header;
-  std::vector<std::vector<double>> rows;
-  size_t column(const std::string& name) const;  // throws if missing
-};
-Csv read_csv(const std::string& path);
+// A CSV file with a header row; columns by name (tools/safety_judge.h).
+using tools::Csv;
+using tools::read_csv;
 
 std::string read_file(const std::string& path);
 

@@ -4,6 +4,7 @@ vcanoid_add_test(safety_supervisor_test SOURCES safety_supervisor_test.cc LIBS v
 vcanoid_add_test(can_master_test SOURCES can_master_test.cc LIBS vcanoid_host LABELS unit)
 vcanoid_add_test(support_polygon_test SOURCES support_polygon_test.cc LIBS vcanoid_wbc LABELS unit)
 vcanoid_add_test(balance_test SOURCES balance_test.cc LIBS vcanoid_wbc LABELS unit)
+vcanoid_add_test(fall_detector_test SOURCES fall_detector_test.cc LIBS vcanoid_wbc LABELS unit)
 vcanoid_add_test(host_app_test SOURCES host_app_test.cc LIBS vcanoid_host LABELS unit)
 vcanoid_add_fuzzer(console_parser_fuzz SOURCES console_parser_fuzz.cc LIBS vcanoid_console)
 

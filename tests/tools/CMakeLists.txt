@@ -55,3 +55,6 @@ set_tests_properties(hil_python_test PROPERTIES LABELS hil TIMEOUT 600)
 add_test(NAME hil_slurm_test COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/hil_slurm_test.sh
   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${VCANOID_SOURCE_DIR})
 set_tests_properties(hil_slurm_test PROPERTIES LABELS hil TIMEOUT 600 SKIP_RETURN_CODE 77)
+
+# The stop judgement and the recording / state-log readers (tools/safety_judge.h).
+vcanoid_add_test(safety_judge_test SOURCES safety_judge_test.cc LIBS vcanoid_safety_judge LABELS unit)
