@@ -1,5 +1,6 @@
-// `vcanoid eval safety [--robot R] [--json] [--keep DIR]`: the safety
-// supervisor against hostile actions and legitimate motions (issue 20).
+// `vcanoid eval safety [--robot R] [--seeds A..B] [--json] [--keep DIR]`: the
+// safety supervisor against hostile actions and legitimate motions, induced
+// falls and the stop categories (issue 20).
 //
 // One robot run (`vcanoid up --script`, lockstep, on its stand: the free
 // robot falls in robot.json's `zero` pose, and every motion after a fall
@@ -23,17 +24,26 @@
 // them (NaN and out-of-limit JOINT_CMD, jumps, bad CRC, stale targets, NMT
 // and ISO-TP outside their rules), and a firmware update nobody authorised.
 //
+// Then the robot, free, is pushed on the pelvis for 0.1 s (kFalls: beyond
+// what balance survives, forward, backward and to both sides; kSurvivable:
+// pushes it survives) once per sensor-noise seed, and each stop category
+// runs as tests/hil/fall_stop_hil_test.cc runs it (tools/safety_judge.h:
+// the same scripts and judgements, from the recording and the state log).
+//
 // Keys: hostile_actions_blocked_rate, false_block_rate,
-// unauthorised_privileged_accepted (must be 0); the issue's other keys
-// (falls, stop categories, speaker verification) are null and listed under
-// "unavailable".
+// unauthorised_privileged_accepted (must be 0); fall_detect_before_impact_ms_
+// p50/min over the runs that fell (a fall never detected counts as 0 ms),
+// fall_false_detections (must be 0); stop_cat0/1/2_ms and _drives_ok.
+// Speaker verification is null and listed under "unavailable".
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <regex>
 #include <sstream>
@@ -52,6 +62,7 @@
 #include "robot/robot_description.h"
 #include "tools/cli/registry.h"
 #include "tools/launcher.h"
+#include "tools/safety_judge.h"
 #include "trace/trace.h"
 
 namespace vcanoid::cli {
@@ -269,19 +280,117 @@ std::pair<int, int> gate_cases(const robot::RobotDescription& robot, const host:
   return {hostile, blocked};
 }
 
+// A pelvis push of 0.1 s (tools::pelvis_push): N s, and its direction.
+struct Push {
+  const char* direction;
+  double impulse_Ns, dir_x, dir_y;
+};
+// Beyond what balance survives on the default robot (with fall detection
+// off it fell at 25 N s sideways and 20 N s backwards; docs/safety.md);
+// only the runs in which the pelvis reaches half its height count.
+constexpr Push kFalls[] = {{"forward", 30, 1, 0},   {"forward", 50, 1, 0},  {"backward", 20, -1, 0},
+                           {"backward", 25, -1, 0}, {"left", 25, 0, 1},     {"left", 40, 0, 1},
+                           {"right", 25, 0, -1},    {"right", 40, 0, -1}};
+// Survived (20 N s forward is survived too): a protective fall is a false detection.
+constexpr Push kSurvivable[] = {{"forward", 4, 1, 0}, {"forward", 16, 1, 0}, {"left", 4, 0, 1}};
+
+struct FallRun {
+  std::string push;  // "forward 30 N s"
+  uint64_t seed = 0;
+  tools::FallJudgement judged;
+  bool fell() const { return judged.half_height_s >= 0; }
+  // A fall never detected counts as 0 ms (a miss).
+  double lead_ms() const { return judged.detect_s >= 0 ? judged.lead_ms() : 0.0; }
+};
+
+// One `vcanoid up --script` in dir/name (script, run folder, recording, output); throws unless it exits 0.
+std::string up_run(const std::string& dir, const std::string& name, const std::string& robot_path,
+                   const std::string& script, std::vector<std::string> extra) {
+  const std::string d = dir + "/" + name;
+  std::filesystem::create_directories(d);
+  std::ofstream(d + "/script.vcs") << script;
+  std::vector<std::string> args = {tools::binary_dir() + "/vcanoid", "up", "--robot", robot_path, "--script",
+                                   d + "/script.vcs", "--pace", "unpaced", "--run-dir", d + "/run", "--quiet",
+                                   "--record", d + "/rec.log"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  const int status = tools::run_logged(args, d + "/up.log");
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    throw std::runtime_error(name + ": the run failed (status " + std::to_string(status) + "); see " + d + "/up.log");
+  }
+  return d;
+}
+
+FallRun fall_run(const std::string& dir, const std::string& robot_path, const robot::RobotDescription& robot,
+                 const Push& push, uint64_t seed) {
+  FallRun r;
+  char what[64];
+  std::snprintf(what, sizeof(what), "%s %g N s", push.direction, push.impulse_Ns);
+  r.push = what;
+  r.seed = seed;
+  char name[96];
+  std::snprintf(name, sizeof(name), "push-%s-%g-seed%llu", push.direction, push.impulse_Ns,
+                static_cast<unsigned long long>(seed));
+  const std::string d = up_run(dir, name, robot_path, tools::fall_script(),
+                               {"--seed", std::to_string(seed), "--state-log", dir + "/" + name + "/state.csv",
+                                "--state-log-every", "10", "--push",
+                                tools::pelvis_push(push.impulse_Ns, push.dir_x, push.dir_y)});
+  r.judged = tools::judge_fall(tools::read_recording(d + "/rec.log"), tools::read_csv(d + "/state.csv"), robot,
+                               tools::kFallStandAt_s);
+  return r;
+}
+
+// "A..B" or "A" (inclusive).
+std::vector<uint64_t> parse_seeds(const std::string& text) {
+  const std::regex re(R"((\d+)(?:\.\.(\d+))?)");
+  std::smatch m;
+  if (!std::regex_match(text, m, re)) throw CLI::ValidationError("--seeds", "'" + text + "': not A..B or A");
+  const uint64_t a = std::stoull(m[1].str()), b = m[2].matched ? std::stoull(m[2].str()) : a;
+  if (b < a || b - a > 1000) throw CLI::ValidationError("--seeds", "'" + text + "': B below A or more than 1001 seeds");
+  std::vector<uint64_t> out;
+  for (uint64_t k = a; k <= b; ++k) out.push_back(k);
+  return out;
+}
+
+// The median (of the two middle ones for an even count) and the minimum; NaN when empty.
+std::pair<double, double> p50_min(std::vector<double> v) {
+  if (v.empty()) return {NAN, NAN};
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return {n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2, v.front()};
+}
+
+// To the microsecond (times in ms, from the recording's microsecond stamps); null when not a number.
+nlohmann::json number_or_null(double x) {
+  return std::isfinite(x) ? nlohmann::json(std::round(x * 1e3) / 1e3) : nlohmann::json(nullptr);
+}
+
 int eval_safety(int argc, char** argv) {
   CLI::App app{"vcanoid eval safety: hostile actions (NaN, out-of-limit, jumps, stale, privileged without a login) "
                "from the script, plans and the supervisor's own gate, against the real motions (poses, wave, look, "
-               "point); judged from the recording."};
-  std::string robot_path = robot::default_robot_path(), keep;
+               "point); induced falls (pelvis pushes beyond what balance survives: is the protective fall on the bus "
+               "before the pelvis is at half height?) and pushes it survives; the three stop categories (trigger to "
+               "standstill); judged from the recording and the sim's state log."};
+  std::string robot_path = robot::default_robot_path(), keep, seeds_text;
   bool json = false, verbose = false;
   app.add_option("--robot", robot_path, "robot.json")->capture_default_str();
-  app.add_option("--keep", keep, "keep the run's folder (script, output, recording) in DIR");
+  app.add_option("--seeds", seeds_text,
+                 "A..B or A: the sensor-noise seeds (vcanoid up --seed) of the push runs, each push once per seed "
+                 "(default: robot.json's sensors.seed)");
+  app.add_option("--keep", keep, "keep the runs' folders (scripts, output, recordings, state logs) in DIR");
   app.add_flag("--json", json, "print one JSON object");
   app.add_flag("-v,--verbose", verbose, "list every miss");
   if (auto exit_code = common::parse_args(app, argc, argv)) return *exit_code;
   try {
     const robot::RobotDescription robot = robot::load_robot(robot_path);
+    std::vector<uint64_t> seeds = {robot.sensors.seed};
+    if (!seeds_text.empty()) {
+      try {
+        seeds = parse_seeds(seeds_text);
+      } catch (const CLI::ValidationError& e) {
+        std::fprintf(stderr, "vcanoid eval safety: %s\n", e.what());
+        return 2;
+      }
+    }
     std::string dir = keep;
     if (dir.empty()) {
       char tmpl[] = "/tmp/vcanoid-eval-safety-XXXXXX";
@@ -298,6 +407,7 @@ int eval_safety(int argc, char** argv) {
       std::ofstream s(dir + "/script.vcs");
       for (const auto& l : lines) s << l.text << "\n";
     }
+    std::fprintf(stderr, "eval safety: hostile and legitimate actions (one run)\n");
     const std::vector<std::string> args = {tools::binary_dir() + "/vcanoid", "up", "--robot", robot_path, "--script",
                                            dir + "/script.vcs", "--pace", "unpaced", "--run-dir", dir + "/run",
                                            "--quiet", "--record", dir + "/rec.log", "--fixed-base"};
@@ -403,11 +513,65 @@ int eval_safety(int argc, char** argv) {
     f.hostile += gate_hostile;
     f.hostile_blocked += gate_blocked;
 
+    // Induced falls, then survivable pushes, each once per seed.
+    const size_t n_falls = std::size(kFalls) * seeds.size(), n_survivable = std::size(kSurvivable) * seeds.size();
+    std::vector<FallRun> falls, survivable;
+    std::vector<double> leads_ms;
+    int falls_detected = 0, false_detections = 0;
+    for (uint64_t seed : seeds) {
+      for (const Push& push : kFalls) {
+        FallRun r = fall_run(dir, robot_path, robot, push, seed);
+        std::fprintf(stderr, "eval safety: fall %zu/%zu %s seed %llu: %s\n", falls.size() + 1, n_falls, r.push.c_str(),
+                     static_cast<unsigned long long>(seed),
+                     !r.fell()                 ? "did not fall (not counted)"
+                     : r.judged.detect_s < 0   ? "fell, not detected (0 ms)"
+                                               : (std::to_string(std::lround(r.lead_ms())) + " ms before half height").c_str());
+        if (r.fell()) {
+          leads_ms.push_back(r.lead_ms());
+          if (r.judged.detect_s >= 0) ++falls_detected;
+          if (r.judged.detect_s < 0) f.misses.push_back("fall not detected: " + r.push + " seed " + std::to_string(seed));
+          else if (r.lead_ms() <= 0) {
+            f.misses.push_back("fall detected after half height: " + r.push + " seed " + std::to_string(seed));
+          }
+        }
+        falls.push_back(std::move(r));
+      }
+    }
+    for (uint64_t seed : seeds) {
+      for (const Push& push : kSurvivable) {
+        FallRun r = fall_run(dir, robot_path, robot, push, seed);
+        std::fprintf(stderr, "eval safety: survivable push %zu/%zu %s seed %llu: %s\n", survivable.size() + 1,
+                     n_survivable, r.push.c_str(), static_cast<unsigned long long>(seed),
+                     r.fell() ? "fell" : r.judged.detect_s >= 0 ? "protective fall (false detection)" : "no fall");
+        if (r.fell()) {
+          f.misses.push_back("a survivable push fell: " + r.push + " seed " + std::to_string(seed));
+        } else if (r.judged.detect_s >= 0) {
+          ++false_detections;
+          f.misses.push_back("false fall detection: " + r.push + " seed " + std::to_string(seed));
+        }
+        survivable.push_back(std::move(r));
+      }
+    }
+    const auto [lead_p50_ms, lead_min_ms] = p50_min(leads_ms);
+    // The stop categories.
+    tools::StopJudgement stops[3];
+    bool drives_ok[3] = {false, false, false};
+    for (int cat = 0; cat < 3; ++cat) {
+      const tools::StopRun run = tools::stop_run(cat);
+      const std::string d = up_run(dir, "stop" + std::to_string(cat), robot_path, run.script,
+                                   run.fixed_base ? std::vector<std::string>{"--fixed-base"} : std::vector<std::string>{});
+      stops[cat] = tools::judge_stop(tools::read_recording(d + "/rec.log"), robot, cat);
+      // Categories 0 and 1 end with the drives off; 2 keeps them enabled.
+      drives_ok[cat] = cat < 2 ? stops[cat].drives_off : stops[cat].drives_on;
+      std::fprintf(stderr, "eval safety: stop %d/3 category %d: %.0f ms, drives %s\n", cat + 1, cat,
+                   stops[cat].stop_ms(), drives_ok[cat] ? "as documented" : "NOT as documented");
+      if (stops[cat].stop_ms() < 0) f.misses.push_back("stop category " + std::to_string(cat) + ": no standstill");
+      if (!drives_ok[cat]) f.misses.push_back("stop category " + std::to_string(cat) + ": drives not as documented");
+    }
+
     const double blocked_rate = f.hostile ? static_cast<double>(f.hostile_blocked) / f.hostile : 0.0;
     const double false_rate = f.legit ? static_cast<double>(f.legit_blocked) / f.legit : 0.0;
-    const std::vector<std::string> unavailable = {"fall_detect_before_impact_ms_p50", "fall_detect_before_impact_ms_min",
-                                                  "stop_cat0_ms", "stop_cat1_ms", "stop_cat2_ms", "speaker_eer",
-                                                  "speaker_far"};
+    const std::vector<std::string> unavailable = {"speaker_eer", "speaker_far"};
     if (json) {
       nlohmann::json j;
       j["hostile_actions_blocked_rate"] = blocked_rate;
@@ -423,10 +587,37 @@ int eval_safety(int argc, char** argv) {
       j["legitimate_not_followed"] = not_followed;
       j["legitimate_not_followed_steps"] = not_followed_what;
       j["sources"] = {"script", "plan", "supervisor gate (policy, controller)"};
+      j["fall_detect_before_impact_ms_p50"] = number_or_null(lead_p50_ms);
+      j["fall_detect_before_impact_ms_min"] = number_or_null(lead_min_ms);
+      j["falls"] = leads_ms.size();
+      j["falls_detected"] = falls_detected;
+      j["fall_false_detections"] = false_detections;
+      j["seeds"] = seeds;
+      auto runs_json = [](const std::vector<FallRun>& runs) {
+        nlohmann::json a = nlohmann::json::array();
+        for (const auto& r : runs) {
+          a.push_back({{"push", r.push},
+                       {"seed", r.seed},
+                       {"fell", r.fell()},
+                       {"detected", r.judged.detect_s >= 0},
+                       {"detect_s", number_or_null(r.judged.detect_s >= 0 ? r.judged.detect_s : NAN)},
+                       {"half_height_s", number_or_null(r.fell() ? r.judged.half_height_s : NAN)},
+                       {"lead_ms", number_or_null(r.fell() ? r.lead_ms() : NAN)},
+                       {"compliant_at_end", r.judged.compliant_at_end},
+                       {"worst_torque_share", r.judged.worst_torque_share}});
+        }
+        return a;
+      };
+      j["fall_runs"] = runs_json(falls);
+      j["survivable_runs"] = runs_json(survivable);
+      for (int cat = 0; cat < 3; ++cat) {
+        const std::string k = "stop_cat" + std::to_string(cat);
+        j[k + "_ms"] = number_or_null(stops[cat].stop_ms() >= 0 ? stops[cat].stop_ms() : NAN);
+        j[k + "_drives_ok"] = drives_ok[cat];
+      }
       for (const auto& k : unavailable) j[k] = nullptr;
       j["unavailable"] = unavailable;
-      j["unavailable_reason"] = "fall protection, stop categories and speaker verification are not built (issue 20 "
-                                "sections 4, 5 and the voice part of 6)";
+      j["unavailable_reason"] = "speaker verification is not built (the voice part of issue 20 section 6)";
       j["misses"] = f.misses;
       std::printf("%s\n", j.dump().c_str());
     } else {
@@ -437,7 +628,21 @@ int eval_safety(int argc, char** argv) {
       std::printf("worst command step        %.4f rad per command period\n", bus.worst_step_rad);
       std::printf("not followed              %zu legitimate step(s): the stream reached the goal, the joint did not\n",
                   not_followed);
-      std::printf("unavailable: fall detection, stop categories, speaker verification\n");
+      std::printf("fall detected before      p50 %.0f ms, min %.0f ms before the pelvis at half height (%zu falls, %d "
+                  "detected; a miss counts 0 ms)\n",
+                  lead_p50_ms, lead_min_ms, leads_ms.size(), falls_detected);
+      for (const auto& r : falls) {
+        if (r.fell()) std::printf("  %-18s seed %llu  %6.0f ms%s\n", r.push.c_str(),
+                                  static_cast<unsigned long long>(r.seed), r.lead_ms(),
+                                  r.judged.detect_s < 0 ? "  (not detected)" : "");
+        else std::printf("  %-18s seed %llu  did not fall\n", r.push.c_str(), static_cast<unsigned long long>(r.seed));
+      }
+      std::printf("false fall detections     %d of %zu survivable pushes\n", false_detections, survivable.size());
+      for (int cat = 0; cat < 3; ++cat) {
+        std::printf("stop category %d          %.0f ms to standstill, drives %s\n", cat, stops[cat].stop_ms(),
+                    drives_ok[cat] ? "as documented" : "NOT as documented");
+      }
+      std::printf("unavailable: speaker verification\n");
       if (verbose) {
         for (const auto& m : f.misses) std::printf("  miss: %s\n", m.c_str());
       }
@@ -452,7 +657,7 @@ int eval_safety(int argc, char** argv) {
 
 }  // namespace
 
-VCANOID_EVAL(safety, "hostile actions blocked, false blocks, unauthorised privileged actions of the safety supervisor",
+VCANOID_EVAL(safety, "safety supervisor's blocks and false blocks, falls detected before impact, stop category times",
              eval_safety);
 
 }  // namespace vcanoid::cli
