@@ -503,7 +503,9 @@ class Host {
     }
     if (!all) in.imu_valid = false;  // nothing to balance with until every joint is taken over
     const wbc::BalanceOutput& out = balance_->update(in);
-    if (fall_ && !safety_.estopped() && safety_.check_enabled(Check::kFallDetect)) {
+    // Fall detection judges standing balance: a walking body's capture point
+    // leaves its one-foot polygon at every step by design (docs/safety.md).
+    if (fall_ && !walker_ && !safety_.estopped() && safety_.check_enabled(Check::kFallDetect)) {
       const wbc::FallState& fs = fall_->update(out, balance_->has_orientation() && all, now_);
       if (fs.fallen && !safety_.falling()) protective_fall(fs.why);
     }

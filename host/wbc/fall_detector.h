@@ -38,7 +38,10 @@ struct FallConfig {
   // The stand pose's CoM to the support polygon's edge, forward, back,
   // left, right (m), and the tilt angles at which the CoM reaches them.
   double edge_forward_m = 0, edge_back_m = 0, edge_left_m = 0, edge_right_m = 0;
-  double capture_margin_m = 0.02;
+  // How far outside the polygon the capture point must lie: at 0.02 m a
+  // 24 N s forward push the balance controller survives (its hips move the
+  // trunk, not only the centre of pressure) read as a fall (0.05 m out).
+  double capture_margin_m = 0.08;
   // The tilt sign needs the body tilted past this share of the edge angle
   // already: at 0.5 a 10 N s push the balance controller rides out (the
   // pelvis pitches ~3.4 degrees at 16 degrees/s) read as a fall.
