@@ -103,7 +103,12 @@ const FallState& FallDetector::update(const BalanceOutput& out, bool have_orient
     const Eigen::Vector2d xi = c + out.com_vel_m_s / w;
     state_.capture_margin_m = signed_distance_to_edge(out.support_polygon_m, xi);
   }
-  capture_ticks_ = state_.capture_margin_m < -config_.capture_margin_m ? capture_ticks_ + 1 : 0;
+  // The capture sign needs the body to have started tipping too: standing
+  // still, joint rates read with jitter (vcan under load) put the capture
+  // point 0.1 m out for 30 ms while the IMU saw no tilt.
+  const bool tipping = std::fabs(tilt[0]) > config_.capture_min_tilt_share * angle[0] ||
+                       std::fabs(tilt[1]) > config_.capture_min_tilt_share * angle[1];
+  capture_ticks_ = tipping && state_.capture_margin_m < -config_.capture_margin_m ? capture_ticks_ + 1 : 0;
   if (capture_ticks_ >= config_.hold_ticks && why.empty()) {
     std::snprintf(buf, sizeof(buf), "capture point %.3f m outside the support polygon (limit %.3f m)",
                   -state_.capture_margin_m, config_.capture_margin_m);

@@ -42,6 +42,10 @@ struct FallConfig {
   // 24 N s forward push the balance controller survives (its hips move the
   // trunk, not only the centre of pressure) read as a fall (0.05 m out).
   double capture_margin_m = 0.08;
+  // ...with the body tilted past this share of the edge angle (roll or
+  // pitch): on a loaded vcan, a standing robot's capture point from
+  // jittery joint rates was 0.1 m out for 30 ms at no tilt.
+  double capture_min_tilt_share = 0.5;
   // The tilt sign needs the body tilted past this share of the edge angle
   // already: at 0.5 a 10 N s push the balance controller rides out (the
   // pelvis pitches ~3.4 degrees at 16 degrees/s) read as a fall.

@@ -121,6 +121,11 @@ TEST(FallDetector, ACapturePointOutsideThePolygonForHoldTicksIsAFall) {
   for (; t <= settle; t += kTick_ns) ASSERT_FALSE(d.update(standing(), true, t).fallen);
   BalanceOutput o = standing();
   o.com_vel_m_s = {1.0, 0.0};  // xi = 1 / omega0 = 0.25 m ahead: 0.15 m outside
+  // Level, that is noise in the joint rates: no fall however long it lasts.
+  for (int k = 0; k < 10 * c.hold_ticks; ++k, t += kTick_ns) EXPECT_FALSE(d.update(o, true, t).fallen) << k;
+  // Tipping forward past the capture sign's share of the edge angle (but
+  // not past the angle itself, the tilt sign's): a fall after hold_ticks.
+  o.pitch_rad = 0.6 * std::atan2(c.edge_forward_m, c.com_height_m);
   for (int k = 0; k + 1 < c.hold_ticks; ++k, t += kTick_ns) EXPECT_FALSE(d.update(o, true, t).fallen) << k;
   EXPECT_TRUE(d.update(o, true, t).fallen);
   EXPECT_NE(d.state().why.find("capture point"), std::string::npos) << d.state().why;
