@@ -833,6 +833,7 @@ class Parser {
         if (s.empty() || end != s.c_str() + s.size())
           fail_at(at, "a number for attribute " + def->name, "'\"" + s + "\"'");
         if (def->type == AttributeType::kFloat) return d;
+        if (!(std::fabs(d) < 9.2e18)) fail_at(at, "an attribute value in range", "'\"" + s + "\"'");
         return static_cast<int64_t>(d);
       }
       return s;
@@ -847,6 +848,8 @@ class Parser {
     if (fractional) {
       const double d = std::strtod(t.c_str(), nullptr);
       if (std::floor(d) != d) fail_at(at, "an integer for attribute " + def->name, "'" + t + "'");
+      // 21E47483905 is inf: no integer, and casting it is undefined.
+      if (!(std::fabs(d) < 9.2e18)) fail_at(at, "an attribute value in range", "'" + t + "'");
       return static_cast<int64_t>(d);
     }
     errno = 0;
