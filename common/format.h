@@ -4,7 +4,7 @@
 // no text and does not include it).
 #pragma once
 
-#include <cassert>
+#include <algorithm>
 #include <cstddef>
 #include <cstdio>
 #include <string>
@@ -16,7 +16,9 @@ namespace vcanoid::common {
 //   format_g(0.25) == "0.25", format_g(3.14159, 4) == "3.142",
 //   format_g(1e-7) == "1e-07", format_g(2.0) == "2".
 inline std::string format_g(double v, int digits = 6) {
-  assert(digits >= 1 && digits <= 17);
+  // Clamped, not asserted: assert() compiles the source path into every
+  // installed binary (install_test refuses that).
+  digits = std::clamp(digits, 1, 17);
   char buf[32];  // the longest: "-1.2345678901234567e-308"
   std::snprintf(buf, sizeof buf, "%.*g", digits, v);
   return buf;
